@@ -1,0 +1,5 @@
+//! The paper's environments, one file each.
+
+pub mod treemaze;
+
+pub use treemaze::{TreeMaze, TreeMazeConfig};

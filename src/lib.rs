@@ -1,0 +1,52 @@
+//! # ooi: options with Option-Observation Initiation Sets
+//!
+//! Reinforcement learning in POMDPs with memoryless options whose initiation
+//! sets depend on the observation *and the option that just ended*
+//! (Steckelmacher et al., AAAI 2018). With such OOIs a memoryless top-level
+//! policy over memoryless options is as expressive as a finite state
+//! controller.
+//!
+//! The pieces, each one concept, each arrow one way:
+//!
+//! - [`Environment`] (module [`env`]): a Gymnasium-shaped POMDP;
+//!   [`envs`] holds the paper's.
+//! - [`OptionDef`], [`InitiationSet`], [`OptionSet`] (module [`options`]): the
+//!   options ⟨π, I, β⟩ and the masks their initiation sets imply;
+//!   [`option_sets`] holds the paper's designs.
+//! - [`Learner`] (module [`agent`]): the paper's policy-gradient learner, one
+//!   network for the top level and all options, with a value baseline.
+//! - [`nn`]: the dense layers and Adam it is built on.
+//! - [`experiment`]: experiment files, the parallel seeded runner, results and
+//!   plots.
+//!
+//! ```
+//! use ooi::{envs::{TreeMaze, TreeMazeConfig}, option_sets, Environment, Learner, LearnerConfig, Rng};
+//! use rand::SeedableRng;
+//!
+//! let config = TreeMazeConfig::default();
+//! let mut env = TreeMaze::new(config);
+//! let options = option_sets::treemaze::fourteen(&config);
+//! let mut rng = Rng::seed_from_u64(1);
+//! let mut learner = Learner::new(options, env.n_features(), LearnerConfig::default(), &mut rng);
+//! for _ in 0..20 {
+//!     let episode = learner.run_episode(&mut env, &mut rng).unwrap();
+//!     assert!(episode.length >= 19);
+//! }
+//! ```
+#![deny(missing_docs)]
+
+pub mod agent;
+pub mod env;
+pub mod envs;
+pub mod experiment;
+pub mod nn;
+pub mod option_sets;
+pub mod options;
+
+pub use agent::{Episode, LearnError, Learner, LearnerConfig};
+pub use env::{Environment, Observation, Step};
+pub use options::{InitiationSet, OptionDef, OptionPolicy, OptionSet, Termination};
+
+/// The random number generator of every run: PCG 64 (MCG variant), small,
+/// fast and reproducible across platforms and `rand_pcg` versions.
+pub type Rng = rand_pcg::Pcg64Mcg;

@@ -1,0 +1,454 @@
+//! Options ⟨π, I, β⟩ with Option-Observation Initiation Sets.
+//!
+//! An option ([`OptionDef`]) has a memoryless policy over primitive actions
+//! ([`OptionPolicy`]: fixed, or learned among allowed actions) and a
+//! termination ([`Termination`]: fixed or learned). Its initiation set
+//! ([`InitiationSet`]) is a subset of Ω × (O ∪ {∅}), as in the paper:
+//! `O_t = { ω ∈ O : (x_t, ω_{t−1}) ∈ I_ω }` with `ω_0 = ∅` at the start of an
+//! episode. An [`OptionSet`] turns (observation, previous option, current
+//! option) into the paper's mask over the network's `2(|O| + |A|)` outputs.
+//!
+//! **Output layout.** Output `k` of the network means: option or action
+//! `k mod (|O|+|A|)` (options first, then actions, as in the paper's example
+//! masks), and then *continue* the current option if `k < |O|+|A|`, *end* it
+//! otherwise. So an option always runs at least one step, and its termination
+//! is decided together with its action ("do this, then end").
+//!
+//! The top level only picks options, and never ends. Inside an option only
+//! primitive actions are allowed (a two-level hierarchy, as in all of the
+//! paper's experiments). A fixed policy or a fixed termination narrows the
+//! option's mask to one column or one half; where a single output is left
+//! the decision is fixed and needs no network.
+
+use crate::Rng;
+use rand::seq::SliceRandom;
+
+/// How an option picks its primitive actions.
+#[derive(Clone, Debug, PartialEq)]
+pub enum OptionPolicy {
+    /// Learned by the network, among the actions marked `true`.
+    Learned {
+        /// `allowed[a]`: the option may take action `a`.
+        allowed: Vec<bool>,
+    },
+    /// Hand-written: `table[observation index]` is the action taken there.
+    Fixed(Vec<usize>),
+}
+
+/// When an option ends. The end is decided with the action: "take this
+/// action, then end".
+#[derive(Clone, Debug, PartialEq)]
+pub enum Termination {
+    /// Learned by the network (the "end" half of its outputs).
+    Learned,
+    /// Runs until the episode ends.
+    Never,
+    /// Ends after every step: a one-step option.
+    Always,
+    /// Ends after acting in the observations marked `true`.
+    Table(Vec<bool>),
+}
+
+/// One option: a name (for files, errors and plots), a policy and a
+/// termination. Its initiation set lives in the [`OptionSet`], since it names
+/// other options.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OptionDef {
+    /// Name, unique in its set.
+    pub name: String,
+    /// π_ω.
+    pub policy: OptionPolicy,
+    /// β_ω.
+    pub termination: Termination,
+}
+
+/// I_ω ⊆ Ω × (O ∪ {∅}), stored as a product: the previous options (or ∅)
+/// after which ω may start, and the observations in which it may start.
+#[derive(Clone, Debug, PartialEq)]
+pub struct InitiationSet {
+    /// (x, ∅) ∈ I_ω: ω may be the first option of an episode.
+    pub at_start: bool,
+    /// `after[j]`: ω may start right after option `j` ended.
+    pub after: Vec<bool>,
+    /// `observations[x]`: ω may start in observation `x`; `None` for all.
+    pub observations: Option<Vec<bool>>,
+}
+
+impl InitiationSet {
+    /// The set Ω × (O ∪ {∅}) of an option without OOIs.
+    pub fn everywhere(n_options: usize) -> InitiationSet {
+        InitiationSet { at_start: true, after: vec![true; n_options], observations: None }
+    }
+
+    /// May start at the beginning of an episode and after the listed options.
+    pub fn after(n_options: usize, previous: &[usize]) -> InitiationSet {
+        let mut after = vec![false; n_options];
+        for &j in previous {
+            after[j] = true;
+        }
+        InitiationSet { at_start: true, after, observations: None }
+    }
+
+    /// (x, ω_{t−1}) ∈ I_ω, with `previous == None` for ∅. An observation
+    /// without an index is in every observation filter.
+    pub fn contains(&self, observation: Option<usize>, previous: Option<usize>) -> bool {
+        let by_previous = match previous {
+            None => self.at_start,
+            Some(j) => self.after[j],
+        };
+        let by_observation = match (&self.observations, observation) {
+            (Some(obs), Some(x)) => obs.get(x).copied().unwrap_or(false),
+            _ => true,
+        };
+        by_previous && by_observation
+    }
+}
+
+/// A problem with an option set, found when it is built or checked.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum OptionSetError {
+    /// The set has no option.
+    #[error("the option set is empty")]
+    Empty,
+    /// Two options share a name.
+    #[error("two options are named `{0}`")]
+    DuplicateName(String),
+    /// Sizes that do not agree.
+    #[error("option `{option}`: {what}")]
+    Inconsistent {
+        /// The option.
+        option: String,
+        /// What disagrees.
+        what: String,
+    },
+    /// After some previous option (or at the start) no option may start.
+    #[error("no option may start {after}{observation}: every initiation set excludes it; add an option to the OOIs of {after_short}")]
+    NoSuccessor {
+        /// "after option `x` ends" or "at the start of an episode".
+        after: String,
+        /// " in observation k", or empty.
+        observation: String,
+        /// The option or "∅ (the start)".
+        after_short: String,
+    },
+}
+
+/// Options with their initiation sets, and the masks they imply.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OptionSet {
+    n_actions: usize,
+    options: Vec<OptionDef>,
+    initiation: Vec<InitiationSet>,
+}
+
+/// What one network output means.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Output {
+    /// The option (top level) or action (inside an option) chosen.
+    pub choice: Choice,
+    /// End the current option after this step.
+    pub end: bool,
+}
+
+/// An option or a primitive action.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Choice {
+    /// Start option `ω`.
+    Option(usize),
+    /// Take primitive action `a`.
+    Action(usize),
+}
+
+impl OptionSet {
+    /// Builds a set, checking that sizes agree and names are unique.
+    pub fn new(n_actions: usize, options: Vec<OptionDef>, initiation: Vec<InitiationSet>) -> Result<OptionSet, OptionSetError> {
+        if options.is_empty() {
+            return Err(OptionSetError::Empty);
+        }
+        let n = options.len();
+        for (i, o) in options.iter().enumerate() {
+            if options[..i].iter().any(|p| p.name == o.name) {
+                return Err(OptionSetError::DuplicateName(o.name.clone()));
+            }
+            let bad = |what: String| Err(OptionSetError::Inconsistent { option: o.name.clone(), what });
+            match &o.policy {
+                OptionPolicy::Learned { allowed } if allowed.len() != n_actions => {
+                    return bad(format!("allows {} actions, the environment has {n_actions}", allowed.len()))
+                }
+                OptionPolicy::Learned { allowed } if !allowed.iter().any(|&a| a) => {
+                    return bad("allows no action".into())
+                }
+                OptionPolicy::Fixed(table) if table.iter().any(|&a| a >= n_actions) => {
+                    return bad(format!("its fixed policy takes an action ≥ {n_actions}"))
+                }
+                _ => {}
+            }
+        }
+        if initiation.len() != n {
+            return Err(OptionSetError::Inconsistent {
+                option: options[0].name.clone(),
+                what: format!("{} initiation sets for {n} options", initiation.len()),
+            });
+        }
+        for (o, i) in options.iter().zip(&initiation) {
+            if i.after.len() != n {
+                return Err(OptionSetError::Inconsistent {
+                    option: o.name.clone(),
+                    what: format!("its initiation set names {} previous options, the set has {n}", i.after.len()),
+                });
+            }
+        }
+        Ok(OptionSet { n_actions, options, initiation })
+    }
+
+    /// The same options without OOIs: every I_ω = Ω × (O ∪ {∅}).
+    pub fn without_oois(&self) -> OptionSet {
+        let n = self.options.len();
+        OptionSet {
+            n_actions: self.n_actions,
+            options: self.options.clone(),
+            initiation: (0..n).map(|_| InitiationSet::everywhere(n)).collect(),
+        }
+    }
+
+    /// Random OOIs (section "Modified DuplicatedInput"): `n` options that
+    /// learn their policy over every primitive action and their termination,
+    /// each followed by `n / 2` options drawn from `rng`. Any option may start
+    /// an episode.
+    pub fn random_oois(n: usize, n_actions: usize, rng: &mut Rng) -> OptionSet {
+        let options: Vec<OptionDef> = (0..n)
+            .map(|i| OptionDef {
+                name: format!("ω{}", i + 1),
+                policy: OptionPolicy::Learned { allowed: vec![true; n_actions] },
+                termination: Termination::Learned,
+            })
+            .collect();
+        let mut initiation: Vec<InitiationSet> = (0..n)
+            .map(|_| InitiationSet { at_start: true, after: vec![false; n], observations: None })
+            .collect();
+        let mut order: Vec<usize> = (0..n).collect();
+        for previous in 0..n {
+            order.shuffle(rng);
+            for &next in &order[..(n / 2).max(1)] {
+                initiation[next].after[previous] = true;
+            }
+        }
+        OptionSet { n_actions, options, initiation }
+    }
+
+    /// Number of options |O|.
+    pub fn n_options(&self) -> usize {
+        self.options.len()
+    }
+    /// Number of primitive actions |A|.
+    pub fn n_actions(&self) -> usize {
+        self.n_actions
+    }
+    /// Size of the network output and of the mask, 2(|O| + |A|).
+    pub fn n_outputs(&self) -> usize {
+        2 * (self.options.len() + self.n_actions)
+    }
+    /// The options.
+    pub fn options(&self) -> &[OptionDef] {
+        &self.options
+    }
+    /// The initiation sets, one per option.
+    pub fn initiation_sets(&self) -> &[InitiationSet] {
+        &self.initiation
+    }
+    /// Index of the option named `name`.
+    pub fn find(&self, name: &str) -> Option<usize> {
+        self.options.iter().position(|o| o.name == name)
+    }
+
+    /// What output `k` means.
+    pub fn output(&self, k: usize) -> Output {
+        let half = self.options.len() + self.n_actions;
+        let j = k % half;
+        let choice = if j < self.options.len() { Choice::Option(j) } else { Choice::Action(j - self.options.len()) };
+        Output { choice, end: k >= half }
+    }
+
+    /// Writes the top-level mask for observation `x` after `previous`
+    /// (`None` = ∅): 1 on "start ω, continue" for every ω with
+    /// (x, previous) ∈ I_ω, 0 elsewhere. Returns how many are allowed.
+    pub fn top_mask(&self, observation: Option<usize>, previous: Option<usize>, mask: &mut [f32]) -> usize {
+        mask.fill(0.0);
+        let mut count = 0;
+        for (j, i) in self.initiation.iter().enumerate() {
+            if i.contains(observation, previous) {
+                mask[j] = 1.0;
+                count += 1;
+            }
+        }
+        count
+    }
+
+    /// Writes the mask inside option `option` at observation `x`: its allowed
+    /// primitive actions, in the "continue" half, the "end" half, or both as
+    /// its termination says. Returns how many outputs are allowed; 0 means a
+    /// fixed policy or termination table does not cover `x`.
+    pub fn option_mask(&self, option: usize, observation: Option<usize>, mask: &mut [f32]) -> usize {
+        mask.fill(0.0);
+        let o = &self.options[option];
+        let half = self.options.len() + self.n_actions;
+        let (cont, end) = match &o.termination {
+            Termination::Learned => (true, true),
+            Termination::Never => (true, false),
+            Termination::Always => (false, true),
+            Termination::Table(t) => match observation.and_then(|x| t.get(x)) {
+                Some(&e) => (!e, e),
+                None => return 0,
+            },
+        };
+        let mut count = 0;
+        let mut allow = |a: usize| {
+            let col = self.options.len() + a;
+            if cont {
+                mask[col] = 1.0;
+                count += 1;
+            }
+            if end {
+                mask[half + col] = 1.0;
+                count += 1;
+            }
+        };
+        match &o.policy {
+            OptionPolicy::Learned { allowed } => {
+                for (a, _) in allowed.iter().enumerate().filter(|(_, &ok)| ok) {
+                    allow(a);
+                }
+            }
+            OptionPolicy::Fixed(table) => match observation.and_then(|x| table.get(x)) {
+                Some(&a) => allow(a),
+                None => return 0,
+            },
+        }
+        count
+    }
+
+    /// Checks that some option may start at the start of an episode and after
+    /// each option ends, in every observation (of `n_observations`, if the
+    /// environment is discrete). Options that never end are not checked
+    /// after, since nothing follows them.
+    pub fn check_successors(&self, n_observations: Option<usize>) -> Result<(), OptionSetError> {
+        // Without observation filters one observation stands for all.
+        let filtered = self.initiation.iter().any(|i| i.observations.is_some());
+        let observations: Vec<Option<usize>> = match n_observations {
+            Some(n) if filtered => (0..n).map(Some).collect(),
+            _ => vec![None],
+        };
+        let previous = std::iter::once(None).chain(
+            (0..self.options.len()).filter(|&j| self.options[j].termination != Termination::Never).map(Some),
+        );
+        for p in previous {
+            for &x in &observations {
+                if !self.initiation.iter().any(|i| i.contains(x, p)) {
+                    let (after, after_short) = match p {
+                        None => ("at the start of an episode".to_string(), "∅ (the start of an episode)".to_string()),
+                        Some(j) => (format!("after option `{}` ends", self.options[j].name), format!("`{}`", self.options[j].name)),
+                    };
+                    let observation = match x {
+                        Some(x) if filtered => format!(" in observation {x}"),
+                        _ => String::new(),
+                    };
+                    return Err(OptionSetError::NoSuccessor { after, observation, after_short });
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    /// The paper's example: two options, three actions.
+    fn two_options() -> OptionSet {
+        let options = vec![
+            OptionDef { name: "a".into(), policy: OptionPolicy::Learned { allowed: vec![true; 3] }, termination: Termination::Learned },
+            OptionDef { name: "b".into(), policy: OptionPolicy::Learned { allowed: vec![true; 3] }, termination: Termination::Learned },
+        ];
+        // b may not follow itself; a may follow anything.
+        let init = vec![InitiationSet::everywhere(2), InitiationSet::after(2, &[0])];
+        OptionSet::new(3, options, init).unwrap()
+    }
+
+    #[test]
+    fn masks_are_the_papers_example() {
+        let set = two_options();
+        let mut mask = vec![9.0; 10];
+        // Inside any option: (0 0 1 1 1) in both halves.
+        assert_eq!(set.option_mask(0, None, &mut mask), 6);
+        assert_eq!(mask, [0., 0., 1., 1., 1., 0., 0., 1., 1., 1.]);
+        // Top level after a: a = b = 1, end half all zero.
+        assert_eq!(set.top_mask(None, Some(0), &mut mask), 2);
+        assert_eq!(mask, [1., 1., 0., 0., 0., 0., 0., 0., 0., 0.]);
+        // After b: b excluded.
+        assert_eq!(set.top_mask(None, Some(1), &mut mask), 1);
+        assert_eq!(mask, [1., 0., 0., 0., 0., 0., 0., 0., 0., 0.]);
+        // At the start (∅): both.
+        assert_eq!(set.top_mask(None, None, &mut mask), 2);
+        assert_eq!(set.output(1), Output { choice: Choice::Option(1), end: false });
+        assert_eq!(set.output(9), Output { choice: Choice::Action(2), end: true });
+        assert_eq!(set.without_oois().top_mask(None, Some(1), &mut mask), 2);
+    }
+
+    #[test]
+    fn fixed_policy_and_termination_narrow_the_mask() {
+        let options = vec![
+            OptionDef { name: "f".into(), policy: OptionPolicy::Fixed(vec![2, 0]), termination: Termination::Table(vec![true, false]) },
+            OptionDef { name: "g".into(), policy: OptionPolicy::Fixed(vec![1, 1]), termination: Termination::Learned },
+        ];
+        let set = OptionSet::new(3, options, vec![InitiationSet::everywhere(2); 2]).unwrap();
+        let mut mask = vec![0.0; 10];
+        assert_eq!(set.option_mask(0, Some(0), &mut mask), 1);
+        assert_eq!(mask[5 + 2 + 2], 1.0); // action 2, then end
+        assert_eq!(set.option_mask(0, Some(1), &mut mask), 1);
+        assert_eq!(mask[2], 1.0); // action 0, continue
+        assert_eq!(set.option_mask(1, Some(0), &mut mask), 2);
+        assert_eq!((mask[3], mask[8]), (1.0, 1.0));
+        // A table that does not cover the observation gives an empty mask.
+        assert_eq!(set.option_mask(0, Some(5), &mut mask), 0);
+        assert_eq!(set.option_mask(0, None, &mut mask), 0);
+    }
+
+    #[test]
+    fn initiation_sets_filter_observations() {
+        let i = InitiationSet { at_start: false, after: vec![true, false], observations: Some(vec![false, true]) };
+        assert!(i.contains(Some(1), Some(0)));
+        assert!(!i.contains(Some(0), Some(0)));
+        assert!(!i.contains(Some(1), Some(1)));
+        assert!(!i.contains(Some(1), None));
+    }
+
+    #[test]
+    fn no_successor_is_reported_with_the_option() {
+        let options = vec![
+            OptionDef { name: "x".into(), policy: OptionPolicy::Fixed(vec![0]), termination: Termination::Always },
+            OptionDef { name: "y".into(), policy: OptionPolicy::Fixed(vec![0]), termination: Termination::Always },
+        ];
+        // Only x may follow y; nothing may follow x.
+        let init = vec![InitiationSet::after(2, &[1]), InitiationSet::after(2, &[1])];
+        let set = OptionSet::new(1, options, init).unwrap();
+        let err = set.check_successors(Some(1)).unwrap_err();
+        assert!(err.to_string().contains("after option `x` ends"), "{err}");
+        assert!(two_options().check_successors(Some(6)).is_ok());
+    }
+
+    #[test]
+    fn random_oois_follow_the_paper() {
+        let mut rng = Rng::seed_from_u64(5);
+        let set = OptionSet::random_oois(8, 20, &mut rng);
+        let mut mask = vec![0.0; set.n_outputs()];
+        for prev in 0..8 {
+            assert_eq!(set.top_mask(None, Some(prev), &mut mask), 4, "N/2 options after each");
+        }
+        assert_eq!(set.top_mask(None, None, &mut mask), 8);
+        assert_eq!(set.option_mask(3, None, &mut mask), 40);
+        let again = OptionSet::random_oois(8, 20, &mut Rng::seed_from_u64(5));
+        assert_eq!(set, again);
+    }
+}
