@@ -440,7 +440,7 @@ impl Learner {
         // Actor: gradient of −1/(N·M) Σ A log(y_k + 1e-8) with respect to the
         // logits z, through y = ŷ / S and ŷ = σ(z) ∘ mask:
         // ∂L/∂z_j = g (δ_jk − y_k) / S · ŷ_j (1 − ŷ_j), g = −A / (N·M (y_k + 1e-8)).
-        self.actor.zero_grad();
+        // Gradients start at zero: Adam::step clears them.
         let mut critic_out = [0.0f32];
         let mut sq_err = 0.0f64;
         for e in 0..n {
@@ -482,9 +482,10 @@ impl Learner {
             stats.critic_loss = (sq_err / stats.learned as f64) as f32;
             stats.actor_grad_norm = dot(&self.actor.grads, &self.actor.grads).sqrt();
             if !stats.actor_grad_norm.is_finite() {
+                self.actor.zero_grad();
                 return Err(LearnError::NonFinite { episode: self.episodes, what: "the policy gradient" });
             }
-            self.actor_adam.step(&mut self.actor.params, &self.actor.grads);
+            self.actor_adam.step(&mut self.actor.params, &mut self.actor.grads);
         }
         // Critic: MSE on the returns, shuffled minibatches, several epochs.
         self.order.clear();
@@ -492,7 +493,6 @@ impl Learner {
         for _ in 0..self.config.critic_epochs {
             self.order.shuffle(rng);
             for batch in self.order.chunks(self.config.critic_batch) {
-                self.critic.zero_grad();
                 let scale = 2.0 / batch.len() as f32;
                 for &e in batch {
                     let e = e as usize;
@@ -501,7 +501,7 @@ impl Learner {
                     let dv = [scale * (critic_out[0] - self.trace.ret[e])];
                     self.critic.backward(input, &self.hidden, &dv, &mut self.dh);
                 }
-                self.critic_adam.step(&mut self.critic.params, &self.critic.grads);
+                self.critic_adam.step(&mut self.critic.params, &mut self.critic.grads);
             }
         }
         if !self.critic.params.iter().all(|p| p.is_finite()) {

@@ -35,6 +35,9 @@ impl Default for AdamConfig {
 pub struct Adam {
     config: AdamConfig,
     t: i32,
+    /// β1ᵗ and β2ᵗ, kept as running products.
+    beta1_t: f32,
+    beta2_t: f32,
     m: Vec<f32>,
     v: Vec<f32>,
 }
@@ -45,22 +48,34 @@ impl Adam {
         Adam {
             config,
             t: 0,
+            beta1_t: 1.0,
+            beta2_t: 1.0,
             m: vec![0.0; n],
             v: vec![0.0; n],
         }
     }
 
-    /// One step: moves `params` against `grads`.
-    pub fn step(&mut self, params: &mut [f32], grads: &[f32]) {
+    /// Steps taken so far.
+    pub fn steps(&self) -> i32 {
+        self.t
+    }
+
+    /// One step: moves `params` against `grads`, and sets `grads` to zero
+    /// for the next accumulation (in the same pass, which saves one over
+    /// memory: this loop is most of a TreeMaze run).
+    pub fn step(&mut self, params: &mut [f32], grads: &mut [f32]) {
         assert_eq!(params.len(), self.m.len());
         assert_eq!(grads.len(), self.m.len());
         self.t += 1;
         let AdamConfig { learning_rate, beta1, beta2, epsilon } = self.config;
-        let lr_t = learning_rate * (1.0 - beta2.powi(self.t)).sqrt() / (1.0 - beta1.powi(self.t));
-        for (((p, g), m), v) in params.iter_mut().zip(grads).zip(&mut self.m).zip(&mut self.v) {
-            *m = beta1 * *m + (1.0 - beta1) * g;
-            *v = beta2 * *v + (1.0 - beta2) * g * g;
+        self.beta1_t *= beta1;
+        self.beta2_t *= beta2;
+        let lr_t = learning_rate * (1.0 - self.beta2_t).sqrt() / (1.0 - self.beta1_t);
+        for (((p, g), m), v) in params.iter_mut().zip(grads.iter_mut()).zip(&mut self.m).zip(&mut self.v) {
+            *m = beta1 * *m + (1.0 - beta1) * *g;
+            *v = beta2 * *v + (1.0 - beta2) * *g * *g;
             *p -= lr_t * *m / (v.sqrt() + epsilon);
+            *g = 0.0;
         }
     }
 }
@@ -75,7 +90,9 @@ mod tests {
     fn first_step_is_lr_times_sign() {
         let mut adam = Adam::new(3, AdamConfig::default());
         let mut p = vec![1.0, 1.0, 1.0];
-        adam.step(&mut p, &[0.5, -2.0, 0.0]);
+        let mut g = [0.5, -2.0, 0.0];
+        adam.step(&mut p, &mut g);
+        assert_eq!(g, [0.0; 3]);
         assert!((p[0] - 0.999).abs() < 1e-6);
         assert!((p[1] - 1.001).abs() < 1e-6);
         assert_eq!(p[2], 1.0);
@@ -87,8 +104,8 @@ mod tests {
         let mut adam = Adam::new(2, AdamConfig { learning_rate: 0.05, ..Default::default() });
         let mut p = vec![3.0f32, -2.0];
         for _ in 0..2000 {
-            let g = [2.0 * (p[0] - 1.0), 2.0 * (p[1] + 0.5)];
-            adam.step(&mut p, &g);
+            let mut g = [2.0 * (p[0] - 1.0), 2.0 * (p[1] + 0.5)];
+            adam.step(&mut p, &mut g);
         }
         assert!((p[0] - 1.0).abs() < 1e-2 && (p[1] + 0.5).abs() < 1e-2, "{p:?}");
     }

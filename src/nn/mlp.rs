@@ -48,9 +48,7 @@ impl Mlp {
     /// Forward pass; `h` receives the hidden activations (kept for backward).
     pub fn forward(&self, x: &SparseInput, h: &mut [f32], out: &mut [f32]) {
         self.hidden.forward_sparse(&self.params, x, h);
-        for v in h.iter_mut() {
-            *v = v.tanh();
-        }
+        super::tanh_in_place(h);
         self.output.forward_dense(&self.params, h, out);
     }
 
