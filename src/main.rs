@@ -1,20 +1,152 @@
-use ooi::{envs::*, option_sets, Environment, Learner, LearnerConfig, Rng};
-use rand::SeedableRng;
-fn main() {
-    let which = std::env::args().nth(1).unwrap_or("treemaze-14".into());
-    let oois = std::env::args().nth(2).map(|s| s == "1").unwrap_or(true);
-    let c = TreeMazeConfig::default();
-    let mut env = TreeMaze::new(c);
-    let mut set = option_sets::treemaze::by_name(&which, &c).unwrap();
-    if !oois { set = set.without_oois(); }
-    let mut rng = Rng::seed_from_u64(std::env::args().nth(3).map(|s| s.parse().unwrap()).unwrap_or(1));
-    let mut l = Learner::new(set, env.n_features(), LearnerConfig::default(), &mut rng);
-    let t = std::time::Instant::now();
-    let mut acc = 0.0; let mut len = 0;
-    for e in 0..20000 {
-        let ep = l.run_episode(&mut env, &mut rng).unwrap();
-        acc += ep.ret; len += ep.length;
-        if (e + 1) % 2000 == 0 { println!("{e} {:.3} len {:.1} {:?}", acc / 2000.0, len as f32 / 2000.0, l.last_update()); acc = 0.0; len = 0; }
+//! The `ooi` command: a thin shell over the library.
+
+use anyhow::{bail, Context, Result};
+use clap::{Parser, Subcommand};
+use ooi::experiment::{self, results, schema::BUILT_IN, Experiment, RunOptions};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Options with Option-Observation Initiation Sets (Steckelmacher et al.,
+/// AAAI 2018): train the paper's agents and reproduce its experiments.
+///
+/// Start with `ooi run treemaze`: 20 runs of each TreeMaze agent, then the
+/// plot in results/treemaze/plot.png. `ooi list` shows every experiment.
+#[derive(Parser)]
+#[command(version, about, long_about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Train every agent of an experiment and write results and plots.
+    ///
+    /// Each (agent, run) pair trains on its own thread with a seed derived
+    /// from the experiment seed, the agent's name and the run index, so the
+    /// results are the same whatever --jobs is. Finished runs are saved as
+    /// they end; an interrupted experiment continues with --resume.
+    ///
+    /// Writes to the results directory: runs/<agent>/run-<k>.csv (episode,
+    /// return, length), curves.csv (agent, episode, mean, std, sem),
+    /// summary.json, plot.svg and plot.png.
+    Run {
+        /// A built-in experiment (see `ooi list`) or the path of a TOML file.
+        experiment: String,
+        /// Runs per agent [default: the file's; the paper's 20].
+        #[arg(long)]
+        runs: Option<usize>,
+        /// Episodes per run [default: the file's; the paper's counts].
+        #[arg(long)]
+        episodes: Option<usize>,
+        /// Experiment seed [default: the file's].
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Threads; 0 uses every core.
+        #[arg(long, short, default_value_t = 0)]
+        jobs: usize,
+        /// Results directory [default: results/<experiment name>].
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Only these agents, comma-separated.
+        #[arg(long, value_delimiter = ',')]
+        agents: Option<Vec<String>>,
+        /// Continue the experiment already in the results directory,
+        /// skipping its finished runs.
+        #[arg(long)]
+        resume: bool,
+        /// No progress bar.
+        #[arg(long, short)]
+        quiet: bool,
+    },
+    /// Redraw curves.csv, summary.json and the plots of a results directory.
+    Plot {
+        /// A directory written by `ooi run`.
+        results: PathBuf,
+    },
+    /// List the built-in experiments, their agents and option sets.
+    List,
+    /// Measure training speed (episodes per second per thread).
+    ///
+    /// Trains TreeMaze `ooi-14` from scratch on one thread, then on every
+    /// thread at once (one run per thread), and prints episodes per second
+    /// per thread for both.
+    Bench {
+        /// Episodes per measured run.
+        #[arg(long, default_value_t = 20000)]
+        episodes: usize,
+    },
+}
+
+fn main() -> ExitCode {
+    match real_main() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(2)
+        }
     }
-    println!("{:.0} eps/s", 20000.0 / t.elapsed().as_secs_f64());
+}
+
+fn real_main() -> Result<()> {
+    match Cli::parse().command {
+        Command::Run { experiment, runs, episodes, seed, jobs, out, agents, resume, quiet } => {
+            let exp = Experiment::load(&experiment)?;
+            let out = out.unwrap_or_else(|| PathBuf::from("results").join(&exp.name));
+            let options = RunOptions { runs, episodes, seed, jobs, out: out.clone(), agents, resume, progress: !quiet };
+            let summary = experiment::run(&exp, &options)?;
+            print_summary(&summary);
+            println!("results in {}: summary.json, curves.csv, plot.png, plot.svg", out.display());
+            Ok(())
+        }
+        Command::Plot { results: dir } => {
+            let loaded = results::load(&dir).map_err(anyhow::Error::msg)?;
+            if loaded.runs.iter().all(|r| r.is_empty()) {
+                bail!("{}: no finished run to plot yet", dir.display());
+            }
+            let summary = loaded.write_all(&dir).map_err(anyhow::Error::msg)?;
+            print_summary(&summary);
+            println!("wrote {}", dir.join("plot.png").display());
+            Ok(())
+        }
+        Command::List => {
+            for (name, _) in BUILT_IN {
+                let e = Experiment::load(name)?;
+                println!("{name}: {}", e.description);
+                println!("  {} runs × {} episodes, seed {}", e.runs, e.episodes, e.seed);
+                let agents: Vec<&str> = e.agents.iter().map(|a| a.name.as_str()).collect();
+                println!("  agents: {}", agents.join(", "));
+                println!("  option sets: {}", e.environment.option_set_names().join(", "));
+            }
+            Ok(())
+        }
+        Command::Bench { episodes } => bench(episodes),
+    }
+}
+
+fn print_summary(s: &results::Summary) {
+    println!("{}: {} runs × {} episodes, seed {}", s.experiment, s.runs, s.episodes, s.seed);
+    println!("{:<16} {:>10} {:>10} {:>14}", "agent", "final_mean", "final_std", "episodes/s");
+    for a in &s.agents {
+        println!("{:<16} {:>10.3} {:>10.3} {:>14.0}", a.name, a.final_mean, a.final_std, a.episodes_per_second);
+    }
+}
+
+fn bench(episodes: usize) -> Result<()> {
+    use rayon::prelude::*;
+    let exp = Experiment::load("treemaze")?;
+    let agent = exp.agents.iter().position(|a| a.name == "ooi-14").context("treemaze has ooi-14")?;
+    let hidden = indicatif::ProgressBar::hidden();
+    let threads = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
+    println!("TreeMaze ooi-14 training, {episodes} episodes per run, {threads} cores");
+    let (_, seconds) = experiment::train_run_for_bench(&exp, agent, episodes, 1, &hidden)?;
+    let single = episodes as f64 / seconds;
+    println!("one thread:        {single:>9.0} episodes/s per thread");
+    let all: Vec<f64> = (0..threads)
+        .into_par_iter()
+        .map(|k| experiment::train_run_for_bench(&exp, agent, episodes, k as u64 + 1, &hidden).map(|(_, s)| episodes as f64 / s))
+        .collect::<Result<_, _>>()?;
+    let per_thread = all.iter().sum::<f64>() / all.len() as f64;
+    println!("{threads} threads at once: {per_thread:>9.0} episodes/s per thread ({:.2} of one thread alone)", per_thread / single);
+    Ok(())
 }

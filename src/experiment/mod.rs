@@ -1,1 +1,17 @@
-//! Experiments.
+//! Experiments: the file schema, the seeded parallel runner, results and
+//! plots.
+//!
+//! An experiment file ([`schema`]) names an environment, the learner's
+//! hyperparameters and the agents to compare. [`run`] trains every
+//! (agent, run) pair on a thread pool, each run seeded from
+//! (experiment seed, agent name, run index) alone, so results do not depend on
+//! the number of threads. Results are written as they finish and never
+//! overwritten ([`results`]); [`plot`] draws the mean curves with a band.
+
+pub mod plot;
+pub mod results;
+mod runner;
+pub mod schema;
+
+pub use runner::{run, run_seed, train_run as train_run_for_bench, RunError, RunOptions};
+pub use schema::{Agent, EnvironmentSpec, Experiment, ExperimentError};

@@ -1,0 +1,181 @@
+//! `plot.svg` and `plot.png`: one mean curve per agent over runs, smoothed,
+//! with a ±1 standard deviation band, and the optimum as a dashed line.
+//!
+//! Smoothing: each run's returns are averaged over consecutive bins of
+//! `episodes / 150` episodes (at least 1), then mean and standard deviation
+//! are taken over runs per bin. (The published plots used an exponential
+//! moving average and shaded the standard error; the paper's text says
+//! standard deviation, which is what this draws.) Text in the PNG is drawn
+//! with DejaVu Sans embedded in the binary, so no font package is needed.
+
+use super::results::{mean_std, Loaded};
+use plotters::prelude::*;
+use std::path::Path;
+use std::sync::Once;
+
+const BINS: usize = 150;
+
+/// Tableau 10: distinct, and legible on white.
+const COLOURS: [RGBColor; 10] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
+    RGBColor(23, 190, 207),
+];
+
+/// A smoothed curve: bin centres, means and standard deviations.
+pub struct Curve {
+    /// Agent.
+    pub name: String,
+    /// Episode at the centre of each bin.
+    pub x: Vec<f64>,
+    /// Mean over runs of the bin's mean return.
+    pub mean: Vec<f64>,
+    /// Standard deviation over runs.
+    pub std: Vec<f64>,
+}
+
+/// The smoothed curves of every agent.
+pub fn curves(loaded: &Loaded) -> Vec<Curve> {
+    loaded
+        .manifest
+        .agents
+        .iter()
+        .zip(&loaded.runs)
+        .map(|(name, runs)| {
+            let n = runs.iter().map(|r| r.returns.len()).min().unwrap_or(0);
+            let width = n.div_ceil(BINS).max(1);
+            let mut curve = Curve { name: name.clone(), x: vec![], mean: vec![], std: vec![] };
+            let mut start = 0;
+            while start < n {
+                let end = (start + width).min(n);
+                let per_run: Vec<f64> = runs
+                    .iter()
+                    .map(|r| r.returns[start..end].iter().map(|&v| v as f64).sum::<f64>() / (end - start) as f64)
+                    .collect();
+                let (m, s) = mean_std(&per_run);
+                curve.x.push((start + end - 1) as f64 / 2.0);
+                curve.mean.push(m);
+                curve.std.push(s);
+                start = end;
+            }
+            curve
+        })
+        .collect()
+}
+
+fn register_font() {
+    static ONCE: Once = Once::new();
+    ONCE.call_once(|| {
+        // The font is a valid TTF shipped by the `dejavu` crate.
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular());
+    });
+}
+
+fn draw<DB: DrawingBackend>(root: DrawingArea<DB, plotters::coord::Shift>, loaded: &Loaded) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| format!("drawing the plot: {x:?}");
+    root.fill(&WHITE).map_err(e)?;
+    let curves = curves(loaded);
+    let m = &loaded.manifest;
+    let mut lo = f64::INFINITY;
+    let mut hi = f64::NEG_INFINITY;
+    for c in &curves {
+        for (mu, s) in c.mean.iter().zip(&c.std) {
+            if mu.is_finite() {
+                lo = lo.min(mu - s);
+                hi = hi.max(mu + s);
+            }
+        }
+    }
+    if let Some(o) = m.optimum {
+        lo = lo.min(o as f64);
+        hi = hi.max(o as f64);
+    }
+    if !lo.is_finite() {
+        lo = 0.0;
+        hi = 1.0;
+    }
+    let pad = ((hi - lo) * 0.05).max(0.1);
+    let x_max = m.episodes.max(1) as f64;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(format!("{} — mean of {} runs, band ±1 std", m.experiment, m.runs), ("sans-serif", 22))
+        .margin(14)
+        .x_label_area_size(44)
+        .y_label_area_size(56)
+        .build_cartesian_2d(0.0..x_max, (lo - pad)..(hi + pad))
+        .map_err(e)?;
+    chart
+        .configure_mesh()
+        .x_desc("episode")
+        .x_label_formatter(&|x| format!("{x:.0}"))
+        .y_desc("return per episode")
+        .label_style(("sans-serif", 14))
+        .axis_desc_style(("sans-serif", 16))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(e)?;
+    for (i, c) in curves.iter().enumerate() {
+        let colour = COLOURS[i % COLOURS.len()].to_rgba();
+        let band: Vec<(f64, f64)> = c
+            .x
+            .iter()
+            .zip(c.mean.iter().zip(&c.std))
+            .map(|(&x, (&mu, &s))| (x, mu + s))
+            .chain(c.x.iter().zip(c.mean.iter().zip(&c.std)).rev().map(|(&x, (&mu, &s))| (x, mu - s)))
+            .collect();
+        chart.draw_series(std::iter::once(Polygon::new(band, colour.mix(0.15)))).map_err(e)?;
+        chart
+            .draw_series(LineSeries::new(c.x.iter().copied().zip(c.mean.iter().copied()), colour.stroke_width(2)))
+            .map_err(e)?
+            .label(c.name.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2)));
+    }
+    if let Some(o) = m.optimum {
+        let o = o as f64;
+        let dashes = (0..60).map(|i| {
+            let a = x_max * i as f64 / 60.0;
+            PathElement::new(vec![(a, o), (a + x_max / 120.0, o)], BLACK.stroke_width(1))
+        });
+        chart.draw_series(dashes).map_err(e)?;
+        chart
+            .draw_series(std::iter::once(PathElement::new(vec![(0.0, o), (0.0, o)], BLACK)))
+            .map_err(e)?
+            .label(format!("optimum {o:.1}"))
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(1)));
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::LowerRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(RGBColor(180, 180, 180))
+        .label_font(("sans-serif", 14))
+        .draw()
+        .map_err(e)?;
+    root.present().map_err(e)?;
+    Ok(())
+}
+
+/// Writes `plot.svg` and `plot.png` into `out`.
+pub fn write_plots(loaded: &Loaded, out: &Path) -> Result<(), String> {
+    register_font();
+    let size = (960, 600);
+    let mut svg = String::new();
+    draw(SVGBackend::with_string(&mut svg, size).into_drawing_area(), loaded)?;
+    super::results::write_atomic(&out.join("plot.svg"), svg.as_bytes()).map_err(|e| e.to_string())?;
+    // The bitmap backend writes the file itself: draw to a temporary name,
+    // then rename, as for every other result.
+    let png = out.join("plot.png");
+    let tmp = out.join("plot.png.tmp.png");
+    draw(BitMapBackend::new(&tmp, size).into_drawing_area(), loaded)?;
+    std::fs::rename(&tmp, &png).map_err(|e| format!("{}: could not rename the finished file into place: {e}", png.display()))?;
+    Ok(())
+}

@@ -1,0 +1,299 @@
+//! The results directory, read by pandas as well as by `ooi plot`:
+//!
+//! ```text
+//! <out>/experiment.toml          the experiment file as run
+//! <out>/manifest.json            runs, episodes, seed, agents (checked by --resume)
+//! <out>/runs/<agent>/run-<k>.csv episode,return,length (one row per episode)
+//! <out>/runs/<agent>/run-<k>.json seed and training seconds of that run
+//! <out>/curves.csv               agent,episode,mean,std,sem over runs
+//! <out>/summary.json             final levels and throughput per agent
+//! <out>/plot.svg, plot.png       mean curves with a ±std band
+//! ```
+//!
+//! Every file is written to a temporary name and renamed, so a file that
+//! exists is complete; a run's CSV is written last, so its presence marks the
+//! run as done. `std` is the sample standard deviation over runs (0 for one
+//! run) and `sem = std / sqrt(runs)`.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// An I/O problem, with the path it concerns.
+#[derive(Debug, thiserror::Error)]
+#[error("{path}: {what}: {source}")]
+pub struct IoError {
+    /// The file or directory.
+    pub path: PathBuf,
+    /// What was being done.
+    pub what: &'static str,
+    /// The cause.
+    pub source: std::io::Error,
+}
+
+fn io<'a>(path: &'a Path, what: &'static str) -> impl FnOnce(std::io::Error) -> IoError + 'a {
+    move |source| IoError { path: path.to_path_buf(), what, source }
+}
+
+/// Writes `bytes` to `path` atomically (temporary file, then rename).
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), IoError> {
+    let dir = path.parent().unwrap_or(Path::new("."));
+    std::fs::create_dir_all(dir).map_err(io(dir, "could not create the directory"))?;
+    let tmp = path.with_extension(format!("{}.tmp", path.extension().and_then(|e| e.to_str()).unwrap_or("")));
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()
+    })();
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(IoError { path: path.to_path_buf(), what: "could not write", source: e });
+    }
+    std::fs::rename(&tmp, path).map_err(io(path, "could not rename the finished file into place"))
+}
+
+/// One run's per-episode record.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RunRecord {
+    /// Return of each episode.
+    pub returns: Vec<f32>,
+    /// Primitive steps of each episode.
+    pub lengths: Vec<u32>,
+}
+
+impl RunRecord {
+    /// The CSV text: `episode,return,length`.
+    pub fn to_csv(&self) -> String {
+        let mut s = String::with_capacity(self.returns.len() * 16 + 32);
+        s.push_str("episode,return,length\n");
+        for (i, (r, l)) in self.returns.iter().zip(&self.lengths).enumerate() {
+            use std::fmt::Write;
+            let _ = writeln!(s, "{i},{r},{l}");
+        }
+        s
+    }
+
+    /// Reads a run CSV.
+    pub fn read(path: &Path) -> Result<RunRecord, String> {
+        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let mut record = RunRecord::default();
+        for (n, line) in text.lines().enumerate().skip(1) {
+            let mut fields = line.split(',');
+            let parsed = (|| {
+                let _episode = fields.next()?;
+                let r: f32 = fields.next()?.parse().ok()?;
+                let l: u32 = fields.next()?.parse().ok()?;
+                Some((r, l))
+            })();
+            let (r, l) = parsed.ok_or_else(|| format!("{}: line {}: expected `episode,return,length`, found {line:?}", path.display(), n + 1))?;
+            record.returns.push(r);
+            record.lengths.push(l);
+        }
+        Ok(record)
+    }
+
+    /// Mean return over the last 10% of episodes (at least one).
+    pub fn final_mean(&self) -> f64 {
+        let n = self.returns.len();
+        let k = n.div_ceil(10).max(1).min(n.max(1));
+        let tail = &self.returns[n - k.min(n)..];
+        tail.iter().map(|&r| r as f64).sum::<f64>() / tail.len().max(1) as f64
+    }
+}
+
+/// Mean and sample standard deviation.
+pub fn mean_std(xs: &[f64]) -> (f64, f64) {
+    let n = xs.len() as f64;
+    if xs.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    let mean = xs.iter().sum::<f64>() / n;
+    let var = if xs.len() > 1 { xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0) } else { 0.0 };
+    (mean, var.sqrt())
+}
+
+/// Path of a run's CSV.
+pub fn run_csv(out: &Path, agent: &str, run: usize) -> PathBuf {
+    out.join("runs").join(agent).join(format!("run-{run}.csv"))
+}
+
+/// Path of a run's metadata.
+pub fn run_meta(out: &Path, agent: &str, run: usize) -> PathBuf {
+    out.join("runs").join(agent).join(format!("run-{run}.json"))
+}
+
+/// A run's metadata.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RunMeta {
+    /// The run's seed.
+    pub seed: u64,
+    /// Episodes run.
+    pub episodes: usize,
+    /// Wall-clock seconds of training on its thread.
+    pub seconds: f64,
+}
+
+/// What `manifest.json` holds: enough to check that `--resume` continues the
+/// same experiment.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Manifest {
+    /// Experiment name.
+    pub experiment: String,
+    /// Runs per agent.
+    pub runs: usize,
+    /// Episodes per run.
+    pub episodes: usize,
+    /// Experiment seed.
+    pub seed: u64,
+    /// Agents, in order.
+    pub agents: Vec<String>,
+    /// Optimum drawn on the plot, if known.
+    pub optimum: Option<f32>,
+}
+
+/// One agent in `summary.json`.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct AgentSummary {
+    /// Agent name.
+    pub name: String,
+    /// Mean over runs of each run's mean return over its last 10% of episodes.
+    pub final_mean: f64,
+    /// Standard deviation over runs of that per-run figure.
+    pub final_std: f64,
+    /// Training episodes per second per thread.
+    pub episodes_per_second: f64,
+}
+
+/// `summary.json`.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Summary {
+    /// Experiment name.
+    pub experiment: String,
+    /// Runs per agent.
+    pub runs: usize,
+    /// Episodes per run.
+    pub episodes: usize,
+    /// Experiment seed.
+    pub seed: u64,
+    /// One entry per agent.
+    pub agents: Vec<AgentSummary>,
+}
+
+/// The runs of every agent, read back from a results directory.
+pub struct Loaded {
+    /// The manifest.
+    pub manifest: Manifest,
+    /// For each agent (manifest order), its runs.
+    pub runs: Vec<Vec<RunRecord>>,
+    /// For each agent, its runs' metadata.
+    pub meta: Vec<Vec<RunMeta>>,
+}
+
+/// Reads the manifest and every finished run of `out`.
+pub fn load(out: &Path) -> Result<Loaded, String> {
+    let path = out.join("manifest.json");
+    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e} (is this a results directory of `ooi run`?)", path.display()))?;
+    let manifest: Manifest = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut runs = vec![];
+    let mut meta = vec![];
+    for agent in &manifest.agents {
+        let mut rs = vec![];
+        let mut ms = vec![];
+        for k in 0..manifest.runs {
+            let csv = run_csv(out, agent, k);
+            if !csv.exists() {
+                continue;
+            }
+            rs.push(RunRecord::read(&csv)?);
+            let m = run_meta(out, agent, k);
+            let text = std::fs::read_to_string(&m).map_err(|e| format!("{}: {e}", m.display()))?;
+            ms.push(serde_json::from_str(&text).map_err(|e| format!("{}: {e}", m.display()))?);
+        }
+        runs.push(rs);
+        meta.push(ms);
+    }
+    Ok(Loaded { manifest, runs, meta })
+}
+
+impl Loaded {
+    /// The summary of what is loaded.
+    pub fn summary(&self) -> Summary {
+        let agents = self
+            .manifest
+            .agents
+            .iter()
+            .zip(&self.runs)
+            .zip(&self.meta)
+            .map(|((name, runs), meta)| {
+                let finals: Vec<f64> = runs.iter().map(RunRecord::final_mean).collect();
+                let (final_mean, final_std) = mean_std(&finals);
+                let episodes: f64 = meta.iter().map(|m| m.episodes as f64).sum();
+                let seconds: f64 = meta.iter().map(|m| m.seconds).sum();
+                AgentSummary { name: name.clone(), final_mean, final_std, episodes_per_second: if seconds > 0.0 { episodes / seconds } else { 0.0 } }
+            })
+            .collect();
+        Summary { experiment: self.manifest.experiment.clone(), runs: self.manifest.runs, episodes: self.manifest.episodes, seed: self.manifest.seed, agents }
+    }
+
+    /// `curves.csv`: per agent and episode, mean, std and sem of the return
+    /// over runs.
+    pub fn curves_csv(&self) -> String {
+        use std::fmt::Write;
+        let mut s = String::from("agent,episode,mean,std,sem\n");
+        let mut column = vec![];
+        for (name, runs) in self.manifest.agents.iter().zip(&self.runs) {
+            let n = runs.iter().map(|r| r.returns.len()).min().unwrap_or(0);
+            for e in 0..n {
+                column.clear();
+                column.extend(runs.iter().map(|r| r.returns[e] as f64));
+                let (m, sd) = mean_std(&column);
+                let _ = writeln!(s, "{name},{e},{m:.6},{sd:.6},{:.6}", sd / (runs.len() as f64).sqrt());
+            }
+        }
+        s
+    }
+
+    /// Writes `curves.csv`, `summary.json`, `plot.svg` and `plot.png`.
+    pub fn write_all(&self, out: &Path) -> Result<Summary, String> {
+        let summary = self.summary();
+        write_atomic(&out.join("curves.csv"), self.curves_csv().as_bytes()).map_err(|e| e.to_string())?;
+        let json = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
+        write_atomic(&out.join("summary.json"), json.as_bytes()).map_err(|e| e.to_string())?;
+        super::plot::write_plots(self, out)?;
+        Ok(summary)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn csv_round_trips_and_final_mean_is_last_tenth() {
+        let record = RunRecord { returns: (0..20).map(|i| i as f32 * 0.5).collect(), lengths: (0..20).collect() };
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("a/run-0.csv");
+        write_atomic(&p, record.to_csv().as_bytes()).unwrap();
+        let back = RunRecord::read(&p).unwrap();
+        assert_eq!(back, record);
+        // Last 10% of 20 episodes: episodes 18 and 19, returns 9 and 9.5.
+        assert_eq!(back.final_mean(), 9.25);
+        assert!(!dir.path().join("a/run-0.csv.tmp").exists());
+    }
+
+    #[test]
+    fn mean_std_is_the_sample_std() {
+        let (m, s) = mean_std(&[1.0, 2.0, 3.0, 4.0]);
+        assert_eq!(m, 2.5);
+        assert!((s - (5.0f64 / 3.0).sqrt()).abs() < 1e-12);
+        assert_eq!(mean_std(&[7.0]), (7.0, 0.0));
+    }
+
+    #[test]
+    fn malformed_csv_names_the_line() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("r.csv");
+        std::fs::write(&p, "episode,return,length\n0,1.5,3\n1,x,3\n").unwrap();
+        let e = RunRecord::read(&p).unwrap_err();
+        assert!(e.contains("line 3"), "{e}");
+    }
+}
