@@ -430,17 +430,36 @@ impl Learner {
 
     /// One update of the actor and the critic on the batch, then clears it.
     fn update(&mut self, rng: &mut Rng) -> Result<(), LearnError> {
-        let n = self.trace.len();
-        if n == 0 {
+        if self.trace.len() == 0 {
             return Ok(());
         }
+        let stats = self.actor_gradient();
+        if !stats.actor_grad_norm.is_finite() {
+            self.actor.zero_grad();
+            return Err(LearnError::NonFinite { episode: self.episodes, what: "the policy gradient" });
+        }
+        if stats.learned > 0 {
+            self.actor_adam.step(&mut self.actor.params, &mut self.actor.grads);
+        }
+        self.train_critic(rng);
+        if !self.critic.params.iter().all(|p| p.is_finite()) {
+            return Err(LearnError::NonFinite { episode: self.episodes, what: "the value network" });
+        }
+        self.last_update = stats;
+        self.trace.clear();
+        Ok(())
+    }
+
+    /// Accumulates into `actor.grads` the gradient of the actor loss over
+    /// the batch, with advantages from the current critic.
+    ///
+    /// Through y = ŷ / S and ŷ = σ(z) ∘ mask, with g = −A / (N·M (y_k + 1e-8)):
+    /// ∂L/∂z_j = g (δ_jk − y_k) / S · ŷ_j (1 − ŷ_j), zero where masked.
+    fn actor_gradient(&mut self) -> UpdateStats {
+        let n = self.trace.len();
         let m = self.out.len();
         let nh = self.config.hidden;
         let mut stats = UpdateStats { decisions: n, ..Default::default() };
-        // Actor: gradient of −1/(N·M) Σ A log(y_k + 1e-8) with respect to the
-        // logits z, through y = ŷ / S and ŷ = σ(z) ∘ mask:
-        // ∂L/∂z_j = g (δ_jk − y_k) / S · ŷ_j (1 − ŷ_j), g = −A / (N·M (y_k + 1e-8)).
-        // Gradients start at zero: Adam::step clears them.
         let mut critic_out = [0.0f32];
         let mut sq_err = 0.0f64;
         for e in 0..n {
@@ -480,14 +499,16 @@ impl Learner {
             stats.mean_abs_advantage /= l;
             stats.entropy /= l;
             stats.critic_loss = (sq_err / stats.learned as f64) as f32;
-            stats.actor_grad_norm = dot(&self.actor.grads, &self.actor.grads).sqrt();
-            if !stats.actor_grad_norm.is_finite() {
-                self.actor.zero_grad();
-                return Err(LearnError::NonFinite { episode: self.episodes, what: "the policy gradient" });
-            }
-            self.actor_adam.step(&mut self.actor.params, &mut self.actor.grads);
         }
-        // Critic: MSE on the returns, shuffled minibatches, several epochs.
+        stats.actor_grad_norm = dot(&self.actor.grads, &self.actor.grads).sqrt();
+        stats
+    }
+
+    /// Fits the critic to the batch's returns: mean squared error, shuffled
+    /// minibatches, `critic_epochs` passes, one Adam step per minibatch.
+    fn train_critic(&mut self, rng: &mut Rng) {
+        let n = self.trace.len();
+        let mut critic_out = [0.0f32];
         self.order.clear();
         self.order.extend(0..n as u32);
         for _ in 0..self.config.critic_epochs {
@@ -504,11 +525,254 @@ impl Learner {
                 self.critic_adam.step(&mut self.critic.params, &mut self.critic.grads);
             }
         }
-        if !self.critic.params.iter().all(|p| p.is_finite()) {
-            return Err(LearnError::NonFinite { episode: self.episodes, what: "the value network" });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::envs::{TreeMaze, TreeMazeConfig};
+    use crate::options::{InitiationSet, OptionDef, OptionPolicy, Termination};
+    use crate::{Environment, Observation, Step};
+    use rand::SeedableRng;
+
+    /// One observation, one action; the reward of step t is t; ends after 3.
+    struct Chain(usize);
+    impl Environment for Chain {
+        fn name(&self) -> &'static str {
+            "chain"
         }
-        self.last_update = stats;
-        self.trace.clear();
-        Ok(())
+        fn n_features(&self) -> usize {
+            1
+        }
+        fn n_actions(&self) -> usize {
+            1
+        }
+        fn n_observations(&self) -> Option<usize> {
+            Some(1)
+        }
+        fn reset(&mut self, _: &mut Rng, o: &mut Observation) {
+            self.0 = 0;
+            o.set_one_hot(0);
+        }
+        fn step(&mut self, _: usize, _: &mut Rng, o: &mut Observation) -> Result<Step, EnvError> {
+            self.0 += 1;
+            o.set_one_hot(0);
+            Ok(Step { reward: self.0 as f32, terminated: self.0 == 3, truncated: false })
+        }
+    }
+
+    fn one_step_option() -> OptionSet {
+        let o = OptionDef { name: "o".into(), policy: OptionPolicy::Fixed(vec![0]), termination: Termination::Always };
+        OptionSet::new(1, vec![o], vec![InitiationSet::everywhere(1)]).unwrap()
+    }
+
+    #[test]
+    fn returns_sum_later_rewards_and_discount_per_primitive_step() {
+        for (gamma, expected) in [(1.0, [6.0, 6.0, 5.0, 5.0, 3.0, 3.0]), (0.5, [2.75, 2.75, 3.5, 3.5, 3.0, 3.0])] {
+            let mut rng = Rng::seed_from_u64(0);
+            let config = LearnerConfig { gamma, update_every: 1000, ..Default::default() };
+            let mut l = Learner::new(one_step_option(), 1, config, &mut rng);
+            l.episodes = 1; // no update after this episode
+            let ep = l.run_episode(&mut Chain(0), &mut rng).unwrap();
+            assert_eq!(ep, Episode { ret: 6.0, length: 3 });
+            assert_eq!(l.trace.primitive, [false, true, false, true, false, true]);
+            assert_eq!(l.trace.reward, [0.0, 1.0, 0.0, 2.0, 0.0, 3.0]);
+            assert_eq!(l.trace.ret, expected, "gamma {gamma}");
+            // Every decision here had one allowed output: none is sampled.
+            assert!(l.trace.slot.iter().all(|&s| s == NO_SLOT));
+        }
+    }
+
+    fn learner_with_learned_options(seed: u64) -> (Learner, TreeMaze, Rng) {
+        let mut rng = Rng::seed_from_u64(seed);
+        let set = OptionSet::random_oois(4, 3, &mut rng);
+        let config = LearnerConfig { hidden: 8, update_every: 1000, ..Default::default() };
+        let env = TreeMaze::new(TreeMazeConfig { max_steps: 12, ..Default::default() });
+        let l = Learner::new(set, env.n_features(), config, &mut rng);
+        (l, env, rng)
+    }
+
+    /// The policy is σ(z) ∘ mask / Σ, computed here from the network's
+    /// logits and the option set's mask, independently of `policy`.
+    #[test]
+    fn policy_is_the_masked_normalised_sigmoid() {
+        let (mut l, _, _) = learner_with_learned_options(3);
+        let mut obs = Observation { features: vec![0.0; 40], index: Some(7) };
+        obs.features[7] = 1.0;
+        let m = l.options.n_outputs();
+        let mut p = vec![0.0; m];
+        for (option, previous) in [(None, None), (None, Some(2)), (Some(1), None)] {
+            l.policy(&obs, option, previous, &mut p);
+            let mut mask = vec![0.0; m];
+            match option {
+                None => l.options.top_mask(Some(7), previous, &mut mask),
+                Some(o) => l.options.option_mask(o, Some(7), &mut mask),
+            };
+            let mut input = vec![(7u32, 1.0f32)];
+            if let Some(o) = option {
+                input.push((40 + o as u32, 1.0));
+            }
+            let mut h = vec![0.0; 8];
+            let mut z = vec![0.0; m];
+            l.actor.forward(&input, &mut h, &mut z);
+            let yhat: Vec<f64> = z.iter().zip(&mask).map(|(z, m)| *m as f64 / (1.0 + (-*z as f64).exp())).collect();
+            let s: f64 = yhat.iter().sum();
+            for j in 0..m {
+                assert!((p[j] as f64 - yhat[j] / s).abs() < 1e-6, "output {j}");
+                if mask[j] == 0.0 {
+                    assert_eq!(p[j], 0.0);
+                }
+            }
+            assert!((p.iter().sum::<f32>() - 1.0).abs() < 1e-5);
+            if option.is_none() {
+                // The top level picks only options and never ends.
+                assert!(p[4..].iter().all(|&x| x == 0.0));
+            }
+        }
+    }
+
+    /// Decisions are sampled with the policy's probabilities.
+    #[test]
+    fn sampling_follows_the_policy() {
+        let (mut l, _, mut rng) = learner_with_learned_options(4);
+        let mut obs = Observation { features: vec![0.0; 40], index: Some(3) };
+        obs.features[3] = 1.0;
+        let m = l.options.n_outputs();
+        let mut p = vec![0.0; m];
+        l.policy(&obs, Some(0), None, &mut p);
+        let mut counts = vec![0usize; m];
+        let n = 60_000;
+        for _ in 0..n {
+            let allowed = l.options.option_mask(0, Some(3), &mut l.mask);
+            let k = l.decide(&obs, Some(0), allowed, &mut rng).unwrap();
+            counts[k] += 1;
+        }
+        for j in 0..m {
+            let f = counts[j] as f32 / n as f32;
+            // 4.5 standard deviations of a binomial frequency.
+            let tol = 4.5 * (p[j] * (1.0 - p[j]) / n as f32).sqrt() + 1e-6;
+            assert!((f - p[j]).abs() <= tol, "output {j}: frequency {f}, probability {}", p[j]);
+        }
+    }
+
+    /// The actor's gradient against central differences of the loss
+    /// −1/(N·M) Σ_e A_e log(y_e[k_e] + 1e-8) recomputed from scratch, over a
+    /// batch with learned top-level and option decisions.
+    #[test]
+    fn actor_gradient_matches_finite_differences() {
+        let (mut l, mut env, mut rng) = learner_with_learned_options(11);
+        l.episodes = 1;
+        for _ in 0..3 {
+            l.run_episode(&mut env, &mut rng).unwrap();
+        }
+        let n = l.trace.len();
+        let m = l.options.n_outputs();
+        let learned: Vec<usize> = (0..n).filter(|&e| l.trace.slot[e] != NO_SLOT).collect();
+        assert!(learned.len() > 5);
+        assert!(learned.iter().any(|&e| l.trace.primitive[e]), "option decisions are learned too");
+        // Advantages from the critic, and masks from the stored decisions.
+        let advantages: Vec<f64> = learned
+            .iter()
+            .map(|&e| {
+                let mut h = vec![0.0; 8];
+                let mut v = [0.0];
+                l.critic.forward(l.trace.input(e), &mut h, &mut v);
+                (l.trace.ret[e] - v[0]) as f64
+            })
+            .collect();
+        let masks: Vec<Vec<f32>> = learned
+            .iter()
+            .map(|&e| {
+                let s = l.trace.slot[e] as usize;
+                l.trace.yhat[s * m..(s + 1) * m].iter().map(|&y| if y > 0.0 { 1.0 } else { 0.0 }).collect()
+            })
+            .collect();
+        l.actor.zero_grad();
+        l.actor_gradient();
+        let analytic = l.actor.grads.clone();
+        let loss = |net: &Mlp| -> f64 {
+            let mut total = 0.0;
+            for (i, &e) in learned.iter().enumerate() {
+                let mut h = vec![0.0; 8];
+                let mut z = vec![0.0; m];
+                net.forward(l.trace.input(e), &mut h, &mut z);
+                let yhat: Vec<f64> = z.iter().zip(&masks[i]).map(|(z, m)| *m as f64 / (1.0 + (-*z as f64).exp())).collect();
+                let s: f64 = yhat.iter().sum();
+                let k = l.trace.chosen[e] as usize;
+                total -= advantages[i] * (yhat[k] / s + 1e-8).ln();
+            }
+            total / (n * m) as f64
+        };
+        let scale = analytic.iter().fold(0.0f32, |a, g| a.max(g.abs())) as f64;
+        assert!(scale > 0.0);
+        let mut net = l.actor.clone();
+        let eps = 2e-3;
+        for i in 0..net.params.len() {
+            let keep = net.params[i];
+            net.params[i] = keep + eps;
+            let up = loss(&net);
+            net.params[i] = keep - eps;
+            let down = loss(&net);
+            net.params[i] = keep;
+            let numeric = (up - down) / (2.0 * eps as f64);
+            let err = (numeric - analytic[i] as f64).abs();
+            assert!(err < 1e-2 * scale + 2e-2 * numeric.abs(), "param {i}: analytic {}, numeric {numeric}", analytic[i]);
+        }
+    }
+
+    /// A one-step bandit: option `a` earns 1, option `b` earns 0. The policy
+    /// must come to prefer `a` and the baseline must predict its return.
+    #[test]
+    fn learns_a_bandit_and_its_baseline() {
+        struct Bandit;
+        impl Environment for Bandit {
+            fn name(&self) -> &'static str {
+                "bandit"
+            }
+            fn n_features(&self) -> usize {
+                1
+            }
+            fn n_actions(&self) -> usize {
+                2
+            }
+            fn n_observations(&self) -> Option<usize> {
+                Some(1)
+            }
+            fn reset(&mut self, _: &mut Rng, o: &mut Observation) {
+                o.set_one_hot(0);
+            }
+            fn step(&mut self, a: usize, _: &mut Rng, o: &mut Observation) -> Result<Step, EnvError> {
+                o.set_one_hot(0);
+                Ok(Step { reward: if a == 0 { 1.0 } else { 0.0 }, terminated: true, truncated: false })
+            }
+        }
+        let fixed = |name: &str, a| OptionDef { name: name.into(), policy: OptionPolicy::Fixed(vec![a]), termination: Termination::Always };
+        let set = OptionSet::new(2, vec![fixed("a", 0), fixed("b", 1)], vec![InitiationSet::everywhere(2); 2]).unwrap();
+        let mut rng = Rng::seed_from_u64(2);
+        let mut l = Learner::new(set, 1, LearnerConfig { update_every: 1, ..Default::default() }, &mut rng);
+        let mut env = Bandit;
+        for _ in 0..1500 {
+            l.run_episode(&mut env, &mut rng).unwrap();
+        }
+        let obs = Observation { features: vec![1.0], index: Some(0) };
+        let mut p = vec![0.0; 8];
+        l.policy(&obs, None, None, &mut p);
+        assert!(p[0] > 0.9, "P(a) = {}", p[0]);
+        let mut h = vec![0.0; 100];
+        let mut v = [0.0];
+        l.critic.forward(&[(0, 1.0)], &mut h, &mut v);
+        assert!((v[0] - p[0]).abs() < 0.1, "V(top) = {} for an expected return of {}", v[0], p[0]);
+    }
+
+    #[test]
+    fn no_option_available_is_an_error_not_a_panic() {
+        let o = OptionDef { name: "o".into(), policy: OptionPolicy::Fixed(vec![0]), termination: Termination::Always };
+        let init = InitiationSet { at_start: true, after: vec![false], observations: None };
+        let set = OptionSet::new(1, vec![o], vec![init]).unwrap();
+        let mut rng = Rng::seed_from_u64(0);
+        let mut l = Learner::new(set, 1, LearnerConfig::default(), &mut rng);
+        let e = l.run_episode(&mut Chain(0), &mut rng).unwrap_err();
+        assert!(e.to_string().contains("no option may start after option `o` ends"), "{e}");
     }
 }
