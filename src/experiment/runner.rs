@@ -89,18 +89,31 @@ pub fn run_seed(seed: u64, agent: &str, run: usize) -> u64 {
 }
 
 /// Trains one run: `episodes` episodes of a fresh learner.
-pub fn train_run(exp: &Experiment, agent: usize, episodes: usize, seed: u64, progress: &ProgressBar) -> Result<(RunRecord, f64), LearnError> {
+pub fn train_run(
+    exp: &Experiment,
+    agent: usize,
+    episodes: usize,
+    seed: u64,
+    progress: &ProgressBar,
+) -> Result<(RunRecord, f64), LearnError> {
+    crate::nn::flush_subnormals();
     let start = Instant::now();
     let mut rng = Rng::seed_from_u64(seed);
     let mut env = exp.environment.build();
     let a = &exp.agents[agent];
     let mut learner = Learner::new(a.options.clone(), env.n_features(), exp.learner, &mut rng);
-    let mut record = RunRecord { returns: Vec::with_capacity(episodes), lengths: Vec::with_capacity(episodes) };
+    let mut record = RunRecord {
+        returns: Vec::with_capacity(episodes),
+        lengths: Vec::with_capacity(episodes),
+    };
     const TICK: usize = 256;
     for e in 0..episodes {
         let ep = learner.run_episode(env.as_mut(), &mut rng)?;
         if !ep.ret.is_finite() {
-            return Err(LearnError::NonFinite { episode: e, what: "the episode's return" });
+            return Err(LearnError::NonFinite {
+                episode: e,
+                what: "the episode's return",
+            });
         }
         record.returns.push(ep.ret);
         record.lengths.push(ep.length as u32);
@@ -118,14 +131,20 @@ pub fn run(exp: &Experiment, options: &RunOptions) -> Result<Summary, RunError> 
     let episodes = options.episodes.unwrap_or(exp.episodes);
     let seed = options.seed.unwrap_or(exp.seed);
     if runs == 0 || episodes == 0 {
-        return Err(RunError::Invalid("--runs and --episodes must be at least 1".into()));
+        return Err(RunError::Invalid(
+            "--runs and --episodes must be at least 1".into(),
+        ));
     }
     let all: Vec<String> = exp.agents.iter().map(|a| a.name.clone()).collect();
     let chosen: Vec<usize> = match &options.agents {
         None => (0..exp.agents.len()).collect(),
         Some(names) => names
             .iter()
-            .map(|n| all.iter().position(|a| a == n).ok_or_else(|| RunError::UnknownAgent(n.clone(), all.join(", "))))
+            .map(|n| {
+                all.iter()
+                    .position(|a| a == n)
+                    .ok_or_else(|| RunError::UnknownAgent(n.clone(), all.join(", ")))
+            })
             .collect::<Result<_, _>>()?,
     };
     let manifest = Manifest {
@@ -144,7 +163,11 @@ pub fn run(exp: &Experiment, options: &RunOptions) -> Result<Summary, RunError> 
         .flat_map(|&a| (0..runs).map(move |k| (a, k)))
         .filter(|&(a, k)| !results::run_csv(out, &all[a], k).exists())
         .collect();
-    let bar = if options.progress { ProgressBar::new((jobs.len() * episodes) as u64) } else { ProgressBar::hidden() };
+    let bar = if options.progress {
+        ProgressBar::new((jobs.len() * episodes) as u64)
+    } else {
+        ProgressBar::hidden()
+    };
     bar.set_style(
         ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} episodes  {per_sec}  ETA {eta}  {msg}")
             .expect("valid template"),
@@ -158,9 +181,23 @@ pub fn run(exp: &Experiment, options: &RunOptions) -> Result<Summary, RunError> 
         jobs.par_iter().try_for_each(|&(a, k)| {
             let name = &all[a];
             let s = run_seed(seed, name, k);
-            let (record, seconds) = train_run(exp, a, episodes, s, &bar).map_err(|source| RunError::Learn { agent: name.clone(), run: k, source })?;
-            let meta = RunMeta { seed: s, episodes, seconds };
-            write_atomic(&results::run_meta(out, name, k), serde_json::to_string(&meta).expect("serialisable").as_bytes())?;
+            let (record, seconds) =
+                train_run(exp, a, episodes, s, &bar).map_err(|source| RunError::Learn {
+                    agent: name.clone(),
+                    run: k,
+                    source,
+                })?;
+            let meta = RunMeta {
+                seed: s,
+                episodes,
+                seconds,
+            };
+            write_atomic(
+                &results::run_meta(out, name, k),
+                serde_json::to_string(&meta)
+                    .expect("serialisable")
+                    .as_bytes(),
+            )?;
             // Written last: its presence marks the run as finished.
             write_atomic(&results::run_csv(out, name, k), record.to_csv().as_bytes())?;
             Ok(())
@@ -173,17 +210,40 @@ pub fn run(exp: &Experiment, options: &RunOptions) -> Result<Summary, RunError> 
 }
 
 /// Creates `out` for `manifest`, or checks that it may be resumed.
-fn prepare(out: &Path, manifest: &Manifest, exp: &Experiment, resume: bool) -> Result<(), RunError> {
+fn prepare(
+    out: &Path,
+    manifest: &Manifest,
+    exp: &Experiment,
+    resume: bool,
+) -> Result<(), RunError> {
     let path = out.join("manifest.json");
     if path.exists() {
         if !resume {
             return Err(RunError::Exists(out.to_path_buf()));
         }
-        let text = std::fs::read_to_string(&path).map_err(|source| results::IoError { path: path.clone(), what: "could not read", source })?;
-        let found: Manifest = serde_json::from_str(&text).map_err(|e| RunError::Results(format!("{}: {e}", path.display())))?;
-        let describe = |m: &Manifest| format!("experiment {}, {} runs, {} episodes, seed {}, agents {}", m.experiment, m.runs, m.episodes, m.seed, m.agents.join(","));
+        let text = std::fs::read_to_string(&path).map_err(|source| results::IoError {
+            path: path.clone(),
+            what: "could not read",
+            source,
+        })?;
+        let found: Manifest = serde_json::from_str(&text)
+            .map_err(|e| RunError::Results(format!("{}: {e}", path.display())))?;
+        let describe = |m: &Manifest| {
+            format!(
+                "experiment {}, {} runs, {} episodes, seed {}, agents {}",
+                m.experiment,
+                m.runs,
+                m.episodes,
+                m.seed,
+                m.agents.join(",")
+            )
+        };
         if found != *manifest {
-            return Err(RunError::Mismatch { path: out.to_path_buf(), found: describe(&found), wanted: describe(manifest) });
+            return Err(RunError::Mismatch {
+                path: out.to_path_buf(),
+                found: describe(&found),
+                wanted: describe(manifest),
+            });
         }
         return Ok(());
     }
@@ -191,7 +251,12 @@ fn prepare(out: &Path, manifest: &Manifest, exp: &Experiment, resume: bool) -> R
         return Err(RunError::Exists(out.to_path_buf()));
     }
     write_atomic(&out.join("experiment.toml"), exp.text.as_bytes())?;
-    write_atomic(&path, serde_json::to_string_pretty(manifest).expect("serialisable").as_bytes())?;
+    write_atomic(
+        &path,
+        serde_json::to_string_pretty(manifest)
+            .expect("serialisable")
+            .as_bytes(),
+    )?;
     Ok(())
 }
 

@@ -189,7 +189,8 @@ impl fmt::Display for ExperimentError {
 impl std::error::Error for ExperimentError {}
 
 /// The built-in experiments: (name, file text).
-pub const BUILT_IN: [(&str, &str); 1] = [("treemaze", include_str!("../../experiments/treemaze.toml"))];
+pub const BUILT_IN: [(&str, &str); 1] =
+    [("treemaze", include_str!("../../experiments/treemaze.toml"))];
 
 impl Experiment {
     /// A built-in experiment by name, or a TOML file by path.
@@ -216,18 +217,39 @@ impl Experiment {
 
     /// Parses and validates the text of an experiment file.
     pub fn parse(text: &str, source: &str) -> Result<Experiment, ExperimentError> {
-        let err = |field: &str, message: String| ExperimentError { source: source.into(), field: field.into(), message };
+        let err = |field: &str, message: String| ExperimentError {
+            source: source.into(),
+            field: field.into(),
+            message,
+        };
         let file: ExperimentFile = toml::from_str(text).map_err(|e| {
             let message = e.to_string();
-            let message = if message.contains("unknown variant") && message.contains("kind") || message.contains("environment") {
-                format!("{} (environment kinds: {})", message.trim_end(), ENVIRONMENT_KINDS.join(", "))
+            let message = if message.contains("unknown variant") && message.contains("kind")
+                || message.contains("environment")
+            {
+                format!(
+                    "{} (environment kinds: {})",
+                    message.trim_end(),
+                    ENVIRONMENT_KINDS.join(", ")
+                )
             } else {
                 message.trim_end().to_string()
             };
             err("", message)
         })?;
-        if file.name.is_empty() || !file.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_') {
-            return Err(err("name", format!("must be non-empty letters, digits, - or _ (it names a directory), found {:?}", file.name)));
+        if file.name.is_empty()
+            || !file
+                .name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
+        {
+            return Err(err(
+                "name",
+                format!(
+                    "must be non-empty letters, digits, - or _ (it names a directory), found {:?}",
+                    file.name
+                ),
+            ));
         }
         if file.runs == 0 {
             return Err(err("runs", "must be at least 1".into()));
@@ -235,7 +257,9 @@ impl Experiment {
         if file.episodes == 0 {
             return Err(err("episodes", "must be at least 1".into()));
         }
-        file.environment.check().map_err(|m| err("environment", m))?;
+        file.environment
+            .check()
+            .map_err(|m| err("environment", m))?;
         file.learner.check().map_err(|m| err("learner", m))?;
         if file.agents.is_empty() {
             return Err(err("agents", "no agent; add an [[agents]] table".into()));
@@ -244,27 +268,64 @@ impl Experiment {
         let mut agents = Vec::new();
         for (i, spec) in file.agents.iter().enumerate() {
             let at = |f: &str| format!("agents[{i}].{f}");
-            if spec.name.is_empty() || !spec.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_') {
-                return Err(err(&at("name"), format!("must be non-empty letters, digits, - or _, found {:?}", spec.name)));
+            if spec.name.is_empty()
+                || !spec
+                    .name
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
+            {
+                return Err(err(
+                    &at("name"),
+                    format!(
+                        "must be non-empty letters, digits, - or _, found {:?}",
+                        spec.name
+                    ),
+                ));
             }
             if agents.iter().any(|a: &Agent| a.name == spec.name) {
-                return Err(err(&at("name"), format!("`{}` names two agents", spec.name)));
+                return Err(err(
+                    &at("name"),
+                    format!("`{}` names two agents", spec.name),
+                ));
             }
             let designed = file.environment.option_set(&spec.options).ok_or_else(|| {
-                err(&at("options"), format!("unknown option set `{}`; this environment has: {}", spec.options, file.environment.option_set_names().join(", ")))
+                err(
+                    &at("options"),
+                    format!(
+                        "unknown option set `{}`; this environment has: {}",
+                        spec.options,
+                        file.environment.option_set_names().join(", ")
+                    ),
+                )
             })?;
             let options = match (spec.oois.as_str(), &spec.after) {
                 ("designed", None) => designed,
                 ("none", None) => designed.without_oois(),
-                ("designed", Some(after)) => custom_oois(&designed, after, spec.start.as_deref()).map_err(|(f, m)| err(&at(&f), m))?,
-                ("none", Some(_)) => return Err(err(&at("after"), "is given but oois = \"none\"; remove one of them".into())),
-                (other, _) => return Err(err(&at("oois"), format!("unknown value `{other}`; use \"designed\" or \"none\""))),
+                ("designed", Some(after)) => custom_oois(&designed, after, spec.start.as_deref())
+                    .map_err(|(f, m)| err(&at(&f), m))?,
+                ("none", Some(_)) => {
+                    return Err(err(
+                        &at("after"),
+                        "is given but oois = \"none\"; remove one of them".into(),
+                    ))
+                }
+                (other, _) => {
+                    return Err(err(
+                        &at("oois"),
+                        format!("unknown value `{other}`; use \"designed\" or \"none\""),
+                    ))
+                }
             };
             if spec.start.is_some() && spec.after.is_none() {
                 return Err(err(&at("start"), "only goes with `after`".into()));
             }
-            options.check_successors(env.n_observations()).map_err(|e| err(&at("after"), e.to_string()))?;
-            agents.push(Agent { name: spec.name.clone(), options });
+            options
+                .check_successors(env.n_observations())
+                .map_err(|e| err(&at("after"), e.to_string()))?;
+            agents.push(Agent {
+                name: spec.name.clone(),
+                options,
+            });
         }
         Ok(Experiment {
             source: source.into(),
@@ -282,14 +343,30 @@ impl Experiment {
 }
 
 /// The designed options with OOIs from the file; errors as (field, message).
-fn custom_oois(designed: &OptionSet, after: &BTreeMap<String, Vec<String>>, start: Option<&[String]>) -> Result<OptionSet, (String, String)> {
+fn custom_oois(
+    designed: &OptionSet,
+    after: &BTreeMap<String, Vec<String>>,
+    start: Option<&[String]>,
+) -> Result<OptionSet, (String, String)> {
     let names: Vec<&str> = designed.options().iter().map(|o| o.name.as_str()).collect();
     let find = |field: String, name: &str| {
-        designed.find(name).ok_or_else(|| (field, format!("no option is named `{name}`; the options are: {}", names.join(", "))))
+        designed.find(name).ok_or_else(|| {
+            (
+                field,
+                format!(
+                    "no option is named `{name}`; the options are: {}",
+                    names.join(", ")
+                ),
+            )
+        })
     };
     let n = designed.n_options();
     let mut initiation: Vec<InitiationSet> = (0..n)
-        .map(|_| InitiationSet { at_start: start.is_none(), after: vec![false; n], observations: None })
+        .map(|_| InitiationSet {
+            at_start: start.is_none(),
+            after: vec![false; n],
+            observations: None,
+        })
         .collect();
     for (previous, nexts) in after {
         let p = find(format!("after.{previous}"), previous)?;
@@ -305,7 +382,12 @@ fn custom_oois(designed: &OptionSet, after: &BTreeMap<String, Vec<String>>, star
         let j = find("start".into(), s)?;
         initiation[j].at_start = true;
     }
-    OptionSet::new(designed.n_actions(), designed.options().to_vec(), initiation).map_err(|e| ("after".into(), e.to_string()))
+    OptionSet::new(
+        designed.n_actions(),
+        designed.options().to_vec(),
+        initiation,
+    )
+    .map_err(|e| ("after".into(), e.to_string()))
 }
 
 #[cfg(test)]
@@ -318,7 +400,17 @@ mod tests {
         assert_eq!(e.runs, 20);
         assert_eq!(e.episodes, 20000);
         let names: Vec<_> = e.agents.iter().map(|a| a.name.as_str()).collect();
-        assert_eq!(names, ["ooi-14", "ooi-8", "ooi-4", "no-ooi-14", "no-ooi-8", "no-ooi-4"]);
+        assert_eq!(
+            names,
+            [
+                "ooi-14",
+                "ooi-8",
+                "ooi-4",
+                "no-ooi-14",
+                "no-ooi-8",
+                "no-ooi-4"
+            ]
+        );
         assert_eq!(e.learner, LearnerConfig::default());
     }
 
@@ -341,7 +433,8 @@ mod tests {
 
     #[test]
     fn errors_name_the_file_and_field() {
-        let e = parse("[[agents]]\nname = \"a\"\noptions = \"treemaze-14\"\nhidden = 3\n").unwrap_err();
+        let e =
+            parse("[[agents]]\nname = \"a\"\noptions = \"treemaze-14\"\nhidden = 3\n").unwrap_err();
         assert!(e.to_string().starts_with("t.toml: "), "{e}");
         assert!(e.message.contains("unknown field `hidden`"), "{e}");
         let e = parse("[[agents]]\nname = \"a\"\noptions = \"treemaze-15\"\n").unwrap_err();
@@ -351,10 +444,19 @@ mod tests {
         assert_eq!(e.field, "agents[0].after.000");
         assert!(e.message.contains("no option is named `011`"), "{e}");
         let e = parse("[[agents]]\nname = \"a\"\noptions = \"treemaze-4\"\n[agents.after]\n\"000\" = []\n\"010\" = [\"000\"]\n\"100\" = [\"000\"]\n\"110\" = [\"000\"]\n").unwrap_err();
-        assert!(e.message.contains("no option may start after option `000` ends"), "{e}");
-        let e = parse("[[agents]]\nname = \"a\"\noptions = \"treemaze-4\"\noois = \"some\"\n").unwrap_err();
+        assert!(
+            e.message
+                .contains("no option may start after option `000` ends"),
+            "{e}"
+        );
+        let e = parse("[[agents]]\nname = \"a\"\noptions = \"treemaze-4\"\noois = \"some\"\n")
+            .unwrap_err();
         assert_eq!(e.field, "agents[0].oois");
-        let e = Experiment::parse("name = \"t\"\nepisodes = 10\n[environment]\nkind = \"maze\"\n", "x.toml").unwrap_err();
+        let e = Experiment::parse(
+            "name = \"t\"\nepisodes = 10\n[environment]\nkind = \"maze\"\n",
+            "x.toml",
+        )
+        .unwrap_err();
         assert!(e.message.contains("treemaze"), "{e}");
         let e = Experiment::parse("name = \"t\"\nepisodes = 0\n[environment]\nkind = \"treemaze\"\n[[agents]]\nname=\"a\"\noptions=\"treemaze-4\"\n", "x.toml").unwrap_err();
         assert_eq!(e.field, "episodes");

@@ -20,6 +20,24 @@ pub use adam::{Adam, AdamConfig};
 pub use dense::Dense;
 pub use mlp::Mlp;
 
+/// Makes this thread treat subnormal floats as zero (x86 FTZ and DAZ).
+///
+/// Adam's moments of inputs that stay unused decay geometrically into the
+/// subnormal range, where each operation costs a hundred cycles; flushing
+/// them changes values only below 1.2e-38. Call it at the start of every
+/// thread that trains, so that results stay the same whatever the thread
+/// count. A no-op on other processors.
+pub fn flush_subnormals() {
+    #[cfg(target_arch = "x86_64")]
+    #[allow(deprecated)]
+    // SAFETY: only the FTZ (bit 15) and DAZ (bit 6) flags of MXCSR change;
+    // they affect the rounding of subnormal results, nothing else.
+    unsafe {
+        use std::arch::x86_64::{_mm_getcsr, _mm_setcsr};
+        _mm_setcsr(_mm_getcsr() | (1 << 15) | (1 << 6));
+    }
+}
+
 /// A sparse input vector: (index, value) of its non-zero entries.
 pub type SparseInput = [(u32, f32)];
 
@@ -118,7 +136,10 @@ mod tests {
     #[test]
     fn tanh_matches_libm() {
         let mut worst = 0.0f32;
-        let xs: Vec<f32> = (-200_000..=200_000).map(|i| i as f32 * 1e-4).chain([-1e9, 1e9, 1e-30, -0.0]).collect();
+        let xs: Vec<f32> = (-200_000..=200_000)
+            .map(|i| i as f32 * 1e-4)
+            .chain([-1e9, 1e9, 1e-30, -0.0])
+            .collect();
         let mut ys = xs.clone();
         tanh_in_place(&mut ys);
         for (x, y) in xs.iter().zip(&ys) {

@@ -1,0 +1,276 @@
+//! End-to-end tests of the `ooi` command on temporary directories, with tiny
+//! budgets.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn ooi(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_ooi"))
+        .args(args)
+        .output()
+        .expect("the ooi binary runs")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+const SMALL: &str = r#"
+name = "small"
+runs = 3
+episodes = 40
+seed = 9
+
+[environment]
+kind = "treemaze"
+corridor = 3
+height = 2
+max_steps = 60
+
+[learner]
+hidden = 16
+
+[[agents]]
+name = "ooi"
+options = "treemaze-14"
+
+[[agents]]
+name = "flat"
+options = "treemaze-8"
+oois = "none"
+"#;
+
+fn write(dir: &Path, name: &str, text: &str) -> String {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p.to_str().unwrap().to_string()
+}
+
+fn read_runs(out: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut files = vec![];
+    for agent in ["ooi", "flat"] {
+        for k in 0..3 {
+            let p = out.join("runs").join(agent).join(format!("run-{k}.csv"));
+            files.push((p.display().to_string(), std::fs::read(&p).unwrap()));
+        }
+    }
+    files
+}
+
+#[test]
+fn jobs_1_and_2_give_identical_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = write(dir.path(), "small.toml", SMALL);
+    let a = dir.path().join("a");
+    let b = dir.path().join("b");
+    let o = ooi(&[
+        "run",
+        &file,
+        "--jobs",
+        "1",
+        "-q",
+        "--out",
+        a.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = ooi(&[
+        "run",
+        &file,
+        "--jobs",
+        "2",
+        "-q",
+        "--out",
+        b.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (ra, rb) = (read_runs(&a), read_runs(&b));
+    for ((pa, x), (_, y)) in ra.iter().zip(&rb) {
+        assert_eq!(x, y, "{pa} differs between --jobs 1 and --jobs 2");
+        assert_eq!(
+            String::from_utf8_lossy(x).lines().count(),
+            41,
+            "header + 40 episodes"
+        );
+    }
+    // Different runs of one agent have different seeds, so different episodes.
+    assert_ne!(ra[0].1, ra[1].1);
+    for f in [
+        "curves.csv",
+        "summary.json",
+        "plot.svg",
+        "plot.png",
+        "manifest.json",
+        "experiment.toml",
+    ] {
+        assert!(a.join(f).exists(), "{f} missing");
+    }
+    let png = std::fs::read(a.join("plot.png")).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    let svg = std::fs::read_to_string(a.join("plot.svg")).unwrap();
+    assert!(svg.contains("episode") && svg.contains("ooi") && svg.contains("flat"));
+}
+
+#[test]
+fn summary_json_has_the_documented_shape() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = write(dir.path(), "small.toml", SMALL);
+    let out = dir.path().join("r");
+    let o = ooi(&[
+        "run",
+        &file,
+        "-q",
+        "--runs",
+        "2",
+        "--episodes",
+        "30",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["experiment"], "small");
+    assert_eq!(s["runs"], 2);
+    assert_eq!(s["episodes"], 30);
+    assert_eq!(s["seed"], 9);
+    let agents = s["agents"].as_array().unwrap();
+    assert_eq!(agents.len(), 2);
+    // final_mean is the mean over runs of the mean of the last 3 episodes.
+    let mut finals = vec![];
+    for k in 0..2 {
+        let text = std::fs::read_to_string(out.join(format!("runs/ooi/run-{k}.csv"))).unwrap();
+        let returns: Vec<f64> = text
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').nth(1).unwrap().parse().unwrap())
+            .collect();
+        assert_eq!(returns.len(), 30);
+        finals.push(returns[27..].iter().sum::<f64>() / 3.0);
+    }
+    let mean = (finals[0] + finals[1]) / 2.0;
+    assert!((agents[0]["final_mean"].as_f64().unwrap() - mean).abs() < 1e-4);
+    assert!(agents[0]["final_std"].as_f64().unwrap() >= 0.0);
+    assert!(agents[0]["episodes_per_second"].as_f64().unwrap() > 0.0);
+    assert_eq!(agents[1]["name"], "flat");
+    let curves = std::fs::read_to_string(out.join("curves.csv")).unwrap();
+    assert_eq!(curves.lines().next(), Some("agent,episode,mean,std,sem"));
+    assert_eq!(curves.lines().count(), 1 + 2 * 30);
+}
+
+#[test]
+fn results_are_never_overwritten_and_resume_skips_finished_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = write(dir.path(), "small.toml", SMALL);
+    let out = dir.path().join("r");
+    let o_str = out.to_str().unwrap();
+    let o = ooi(&["run", &file, "-q", "--agents", "ooi", "--out", o_str]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let before = std::fs::read(out.join("runs/ooi/run-1.csv")).unwrap();
+    // Again without --resume: refused, exit 2, nothing touched.
+    let o = ooi(&["run", &file, "-q", "--agents", "ooi", "--out", o_str]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--resume"), "{}", stderr(&o));
+    // Simulate an interruption: run 1 lost, run 0 kept but made recognisable.
+    std::fs::remove_file(out.join("runs/ooi/run-1.csv")).unwrap();
+    let marker = "episode,return,length\n0,123,1\n";
+    std::fs::write(out.join("runs/ooi/run-0.csv"), marker).unwrap();
+    let o = ooi(&[
+        "run", &file, "-q", "--agents", "ooi", "--resume", "--out", o_str,
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        std::fs::read_to_string(out.join("runs/ooi/run-0.csv")).unwrap(),
+        marker,
+        "a finished run was redone"
+    );
+    assert_eq!(
+        std::fs::read(out.join("runs/ooi/run-1.csv")).unwrap(),
+        before,
+        "the redone run differs"
+    );
+    // Resume with other settings is refused.
+    let o = ooi(&[
+        "run",
+        &file,
+        "-q",
+        "--agents",
+        "ooi",
+        "--resume",
+        "--episodes",
+        "41",
+        "--out",
+        o_str,
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("cannot resume"), "{}", stderr(&o));
+    // `ooi plot` redraws from the runs.
+    std::fs::remove_file(out.join("plot.png")).unwrap();
+    let o = ooi(&["plot", o_str]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(out.join("plot.png").exists());
+}
+
+/// Each bad input exits with status 2 and one line that names the problem,
+/// never a panic or a backtrace.
+#[test]
+fn bad_input_is_one_clear_error_with_status_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases: Vec<(&str, String, Vec<&str>, &str)> = vec![
+        ("unknown-field.toml", SMALL.replace("seed = 9", "seed = 9\nsede = 3"), vec![], "unknown field `sede`"),
+        ("bad-toml.toml", SMALL.replace("runs = 3", "runs = = 3"), vec![], "line 3"),
+        ("unknown-set.toml", SMALL.replace("treemaze-14", "treemaze-15"), vec![], "agents[0].options"),
+        ("bad-kind.toml", SMALL.replace("kind = \"treemaze\"", "kind = \"tmaze\""), vec![], "tmaze"),
+        (
+            "missing-option.toml",
+            SMALL.replace("options = \"treemaze-14\"", "options = \"treemaze-4\"\n[agents.after]\n\"00\" = [\"00\", \"11\"]\n\"10\" = [\"10\"]\n"),
+            vec![],
+            "no option is named `11`",
+        ),
+        (
+            "no-successor.toml",
+            SMALL.replace("options = \"treemaze-14\"", "options = \"treemaze-4\"\n[agents.after]\n\"00\" = []\n\"10\" = [\"10\"]\n"),
+            vec![],
+            "no option may start after option `00` ends",
+        ),
+        ("unknown-agent.toml", SMALL.to_string(), vec!["--agents", "ooi,lstm"], "unknown agent `lstm`"),
+        ("zero-runs.toml", SMALL.replace("runs = 3", "runs = 0"), vec![], "`runs`"),
+    ];
+    for (name, text, extra, expected) in cases {
+        let file = write(dir.path(), name, &text);
+        let out = dir.path().join(format!("out-{name}"));
+        let mut args = vec!["run", file.as_str(), "-q", "--out", out.to_str().unwrap()];
+        args.extend(extra);
+        let o = ooi(&args);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{name}: {err}");
+        assert!(
+            err.contains(expected),
+            "{name}: expected {expected:?} in {err:?}"
+        );
+        assert!(err.starts_with("error: "), "{name}: {err}");
+        assert!(
+            !err.contains("panicked") && !err.contains("backtrace"),
+            "{name}: {err}"
+        );
+        if !matches!(name, "unknown-agent.toml") {
+            assert!(
+                err.contains(name),
+                "{name}: the message should name the file: {err}"
+            );
+        }
+    }
+    let o = ooi(&["run", "no-such-experiment"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("treemaze"), "{}", stderr(&o));
+}
+
+#[test]
+fn list_shows_the_built_in_experiments() {
+    let o = ooi(&["list"]);
+    assert!(o.status.success());
+    let s = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        s.contains("treemaze") && s.contains("ooi-14") && s.contains("no-ooi-4"),
+        "{s}"
+    );
+}
