@@ -833,16 +833,8 @@ mod tests {
         };
         let scale = analytic.iter().fold(0.0f32, |a, g| a.max(g.abs())) as f64;
         assert!(scale > 0.0);
-        let mut net = l.actor.clone();
-        let eps = 2e-3;
-        for i in 0..net.params.len() {
-            let keep = net.params[i];
-            net.params[i] = keep + eps;
-            let up = loss(&net);
-            net.params[i] = keep - eps;
-            let down = loss(&net);
-            net.params[i] = keep;
-            let numeric = (up - down) / (2.0 * eps as f64);
+        let numeric = crate::nn::mlp::numeric_gradient(&l.actor, 2e-3, loss);
+        for (i, numeric) in numeric.into_iter().enumerate() {
             let err = (numeric - analytic[i] as f64).abs();
             assert!(
                 err < 1e-2 * scale + 2e-2 * numeric.abs(),

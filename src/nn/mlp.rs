@@ -20,6 +20,24 @@ pub struct Mlp {
     pub grads: Vec<f32>,
 }
 
+/// Central differences `(L(θ+ε) − L(θ−ε)) / 2ε` of `loss` with respect to
+/// every parameter of `net`, for gradient checks.
+#[cfg(test)]
+pub(crate) fn numeric_gradient(net: &Mlp, eps: f32, loss: impl Fn(&Mlp) -> f64) -> Vec<f64> {
+    let mut net = net.clone();
+    (0..net.params.len())
+        .map(|i| {
+            let keep = net.params[i];
+            net.params[i] = keep + eps;
+            let up = loss(&net);
+            net.params[i] = keep - eps;
+            let down = loss(&net);
+            net.params[i] = keep;
+            (up - down) / (2.0 * eps as f64)
+        })
+        .collect()
+}
+
 impl Mlp {
     /// A Glorot-initialised network.
     pub fn new(n_in: usize, n_hidden: usize, n_out: usize, rng: &mut Rng) -> Mlp {
@@ -106,16 +124,8 @@ mod tests {
         let mut dh = vec![0.0; n_hidden];
         net.zero_grad();
         net.backward(x, &h, &dout, &mut dh);
-        let eps = 1e-2f32;
         let mut worst = 0.0f64;
-        for i in 0..net.params.len() {
-            let keep = net.params[i];
-            net.params[i] = keep + eps;
-            let up = loss(&net);
-            net.params[i] = keep - eps;
-            let down = loss(&net);
-            net.params[i] = keep;
-            let numeric = (up - down) / (2.0 * eps as f64);
+        for (i, numeric) in numeric_gradient(&net, 1e-2, loss).into_iter().enumerate() {
             let analytic = net.grads[i] as f64;
             let err = (numeric - analytic).abs() / (1e-3 + numeric.abs().max(analytic.abs()));
             worst = worst.max(err);

@@ -14,7 +14,7 @@
 
 mod adam;
 mod dense;
-mod mlp;
+pub(crate) mod mlp;
 
 pub use adam::{Adam, AdamConfig};
 pub use dense::Dense;
