@@ -32,7 +32,7 @@
 
 use crate::env::{EnvError, Environment, Observation};
 use crate::nn::{dot, sigmoid, Adam, AdamConfig, Mlp};
-use crate::options::{Choice, OptionSet};
+use crate::options::{Choice, FixedTopLevel, OptionPolicy, OptionSet, Termination};
 use crate::Rng;
 use rand::seq::SliceRandom;
 use rand::Rng as _;
@@ -123,6 +123,16 @@ pub enum LearnError {
         /// The observation's index.
         observation: Option<usize>,
     },
+    /// The fixed top-level policy has no choice here, or one the OOIs forbid.
+    #[error("episode {episode}: the fixed top-level policy picks {chosen:?} in observation {observation:?}, which the initiation sets do not allow")]
+    FixedTopLevel {
+        /// Episode index.
+        episode: usize,
+        /// The option it picked, if any.
+        chosen: Option<String>,
+        /// The observation's index.
+        observation: Option<usize>,
+    },
     /// Training diverged.
     #[error(
         "episode {episode}: {what} is not finite; training diverged (try a smaller learning_rate)"
@@ -209,6 +219,11 @@ const NO_SLOT: u32 = u32::MAX;
 pub struct Learner {
     config: LearnerConfig,
     options: OptionSet,
+    /// A hand-written top level (the expert), or `None` to learn it.
+    top_level: Option<FixedTopLevel>,
+    /// Whether anything is learned at all (not so for a fully fixed agent,
+    /// whose updates are skipped).
+    learns: bool,
     n_features: usize,
     actor: Mlp,
     critic: Mlp,
@@ -246,7 +261,13 @@ impl Learner {
         };
         let mut trace = Trace::default();
         trace.input_start.push(0);
+        let learns = options.options().iter().any(|o| {
+            matches!(o.policy, OptionPolicy::Learned { .. })
+                || o.termination == Termination::Learned
+        }) || options.n_options() > 1;
         Learner {
+            top_level: None,
+            learns,
             actor_adam: Adam::new(actor.params.len(), adam),
             critic_adam: Adam::new(critic.params.len(), adam),
             actor,
@@ -269,6 +290,16 @@ impl Learner {
             order: Vec::new(),
             options,
         }
+    }
+
+    /// Replaces the learned top level by a fixed one (the paper's expert).
+    pub fn with_fixed_top_level(mut self, top_level: FixedTopLevel) -> Learner {
+        self.top_level = Some(top_level);
+        self.learns = self.options.options().iter().any(|o| {
+            matches!(o.policy, OptionPolicy::Learned { .. })
+                || o.termination == Termination::Learned
+        });
+        self
     }
 
     /// The option set.
@@ -358,7 +389,9 @@ impl Learner {
             }
             t.ret[e] = g;
         }
-        if self.episodes % self.config.update_every == 0 {
+        if !self.learns {
+            self.trace.clear();
+        } else if self.episodes % self.config.update_every == 0 {
             self.update(rng)?;
         }
         self.episodes += 1;
@@ -394,7 +427,20 @@ impl Learner {
                             observation: obs.index,
                         });
                     }
-                    let k = self.decide(obs, None, allowed, rng)?;
+                    let forced = match &self.top_level {
+                        None => None,
+                        Some(fixed) => match fixed.choose(obs.index, previous) {
+                            Some(o) if self.mask.get(o).is_some_and(|&m| m > 0.0) => Some(o),
+                            chosen => {
+                                return Err(LearnError::FixedTopLevel {
+                                    episode: self.episodes,
+                                    chosen: chosen.map(|o| self.options.options()[o].name.clone()),
+                                    observation: obs.index,
+                                })
+                            }
+                        },
+                    };
+                    let k = self.decide(obs, None, allowed, forced, rng)?;
                     self.trace.reward.push(0.0);
                     self.trace.primitive.push(false);
                     match self.options.output(k).choice {
@@ -411,7 +457,7 @@ impl Learner {
                             observation: obs.index,
                         });
                     }
-                    let k = self.decide(obs, Some(o), allowed, rng)?;
+                    let k = self.decide(obs, Some(o), allowed, None, rng)?;
                     let output = self.options.output(k);
                     let Choice::Action(a) = output.choice else {
                         unreachable!("an option's mask only allows actions")
@@ -433,24 +479,27 @@ impl Learner {
         }
     }
 
-    /// Chooses an output under `self.mask` and records the decision.
+    /// Chooses an output under `self.mask` (or takes `forced`, a fixed
+    /// policy's choice) and records the decision.
     fn decide(
         &mut self,
         obs: &Observation,
         option: Option<usize>,
         allowed: usize,
+        forced: Option<usize>,
         rng: &mut Rng,
     ) -> Result<usize, LearnError> {
         self.set_input(obs, option);
         let t = &mut self.trace;
         t.inputs.extend_from_slice(&self.input);
         t.input_start.push(t.inputs.len() as u32);
-        if allowed == 1 {
-            let k = self
-                .mask
-                .iter()
-                .position(|&m| m > 0.0)
-                .expect("one allowed output");
+        if allowed == 1 || forced.is_some() {
+            let k = forced.unwrap_or_else(|| {
+                self.mask
+                    .iter()
+                    .position(|&m| m > 0.0)
+                    .expect("one allowed output")
+            });
             t.chosen.push(k as u32);
             t.slot.push(NO_SLOT);
             return Ok(k);
@@ -758,7 +807,7 @@ mod tests {
         let n = 60_000;
         for _ in 0..n {
             let allowed = l.options.option_mask(0, Some(3), &mut l.mask);
-            let k = l.decide(&obs, Some(0), allowed, &mut rng).unwrap();
+            let k = l.decide(&obs, Some(0), allowed, None, &mut rng).unwrap();
             counts[k] += 1;
         }
         for j in 0..m {

@@ -426,6 +426,24 @@ impl OptionSet {
     }
 }
 
+/// A hand-written memoryless top-level policy μ: the option to start for
+/// each (previous option or ∅, observation). It must respect the OOIs; the
+/// learner reports an error where it picks an option they forbid.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FixedTopLevel {
+    /// `table[0][x]` at the start of an episode, `table[j + 1][x]` after
+    /// option `j`; `None` where the situation cannot arise.
+    pub table: Vec<Vec<Option<usize>>>,
+}
+
+impl FixedTopLevel {
+    /// μ(x, ω_{t−1}).
+    pub fn choose(&self, observation: Option<usize>, previous: Option<usize>) -> Option<usize> {
+        let row = self.table.get(previous.map_or(0, |j| j + 1))?;
+        *row.get(observation?)?
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

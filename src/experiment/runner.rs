@@ -102,6 +102,9 @@ pub fn train_run(
     let mut env = exp.environment.build();
     let a = &exp.agents[agent];
     let mut learner = Learner::new(a.options.clone(), env.n_features(), exp.learner, &mut rng);
+    if let Some(mu) = &a.top_level {
+        learner = learner.with_fixed_top_level(mu.clone());
+    }
     let mut record = RunRecord {
         returns: Vec::with_capacity(episodes),
         lengths: Vec::with_capacity(episodes),

@@ -25,8 +25,8 @@
 //! With `after`, every option of the set must be listed, and options missing
 //! from `start` may not begin an episode (all may, if `start` is absent).
 
-use crate::envs::{TreeMaze, TreeMazeConfig};
-use crate::options::{InitiationSet, OptionSet};
+use crate::envs::{ObjectGathering, ObjectGatheringConfig, TreeMaze, TreeMazeConfig};
+use crate::options::{FixedTopLevel, InitiationSet, OptionSet};
 use crate::{option_sets, Environment, LearnerConfig};
 use std::collections::BTreeMap;
 use std::fmt;
@@ -67,22 +67,26 @@ fn default_runs() -> usize {
 pub enum EnvironmentSpec {
     /// [`TreeMaze`].
     Treemaze(TreeMazeConfig),
+    /// [`ObjectGathering`].
+    ObjectGathering(ObjectGatheringConfig),
 }
 
 /// The kinds of environment, for messages.
-pub const ENVIRONMENT_KINDS: [&str; 1] = ["treemaze"];
+pub const ENVIRONMENT_KINDS: [&str; 2] = ["treemaze", "object-gathering"];
 
 impl EnvironmentSpec {
     /// A fresh environment.
     pub fn build(&self) -> Box<dyn Environment> {
         match self {
             EnvironmentSpec::Treemaze(c) => Box::new(TreeMaze::new(*c)),
+            EnvironmentSpec::ObjectGathering(c) => Box::new(ObjectGathering::new(*c)),
         }
     }
 
     fn check(&self) -> Result<(), String> {
         match self {
             EnvironmentSpec::Treemaze(c) => c.check(),
+            EnvironmentSpec::ObjectGathering(c) => c.check(),
         }
     }
 
@@ -90,6 +94,15 @@ impl EnvironmentSpec {
     pub fn option_set(&self, name: &str) -> Option<OptionSet> {
         match self {
             EnvironmentSpec::Treemaze(c) => option_sets::treemaze::by_name(name, c),
+            EnvironmentSpec::ObjectGathering(_) => option_sets::object_gathering::by_name(name),
+        }
+    }
+
+    /// The hand-written expert for option set `name`, where the paper has one.
+    pub fn expert(&self, name: &str) -> Option<(OptionSet, FixedTopLevel)> {
+        match self {
+            EnvironmentSpec::Treemaze(_) => None,
+            EnvironmentSpec::ObjectGathering(_) => option_sets::object_gathering::expert(name),
         }
     }
 
@@ -97,6 +110,7 @@ impl EnvironmentSpec {
     pub fn option_set_names(&self) -> &'static [&'static str] {
         match self {
             EnvironmentSpec::Treemaze(_) => &option_sets::treemaze::NAMES,
+            EnvironmentSpec::ObjectGathering(_) => &option_sets::object_gathering::NAMES,
         }
     }
 
@@ -104,6 +118,8 @@ impl EnvironmentSpec {
     pub fn optimum(&self) -> Option<f32> {
         match self {
             EnvironmentSpec::Treemaze(c) => Some(c.optimal_return()),
+            // A better policy than the expert exists; its value is not known.
+            EnvironmentSpec::ObjectGathering(_) => None,
         }
     }
 }
@@ -125,6 +141,14 @@ pub struct AgentSpec {
     /// With `after`: the options that may start an episode.
     #[serde(default)]
     pub start: Option<Vec<String>>,
+    /// `"learned"` or `"expert"` (the paper's hand-written top level, where
+    /// the environment has one).
+    #[serde(default = "default_top_level")]
+    pub top_level: String,
+}
+
+fn default_top_level() -> String {
+    "learned".into()
 }
 
 fn default_oois() -> String {
@@ -163,6 +187,8 @@ pub struct Agent {
     pub name: String,
     /// Its options and initiation sets.
     pub options: OptionSet,
+    /// A fixed top level, or `None` to learn it.
+    pub top_level: Option<FixedTopLevel>,
 }
 
 /// A problem with an experiment file: where, and what to change.
@@ -189,8 +215,13 @@ impl fmt::Display for ExperimentError {
 impl std::error::Error for ExperimentError {}
 
 /// The built-in experiments: (name, file text).
-pub const BUILT_IN: [(&str, &str); 1] =
-    [("treemaze", include_str!("../../experiments/treemaze.toml"))];
+pub const BUILT_IN: [(&str, &str); 2] = [
+    ("treemaze", include_str!("../../experiments/treemaze.toml")),
+    (
+        "object-gathering",
+        include_str!("../../experiments/object-gathering.toml"),
+    ),
+];
 
 impl Experiment {
     /// A built-in experiment by name, or a TOML file by path.
@@ -319,12 +350,31 @@ impl Experiment {
             if spec.start.is_some() && spec.after.is_none() {
                 return Err(err(&at("start"), "only goes with `after`".into()));
             }
+            let (options, top_level) = match spec.top_level.as_str() {
+                "learned" => (options, None),
+                "expert" => {
+                    if spec.oois != "designed" || spec.after.is_some() {
+                        let m = "the expert runs on the designed OOIs; remove `oois` and `after`";
+                        return Err(err(&at("top_level"), m.into()));
+                    }
+                    let (set, mu) = file.environment.expert(&spec.options).ok_or_else(|| {
+                        let m = format!("option set `{}` has no built-in expert", spec.options);
+                        err(&at("top_level"), m)
+                    })?;
+                    (set, Some(mu))
+                }
+                other => {
+                    let m = format!("unknown value `{other}`; use \"learned\" or \"expert\"");
+                    return Err(err(&at("top_level"), m));
+                }
+            };
             options
                 .check_successors(env.n_observations())
                 .map_err(|e| err(&at("after"), e.to_string()))?;
             agents.push(Agent {
                 name: spec.name.clone(),
                 options,
+                top_level,
             });
         }
         Ok(Experiment {

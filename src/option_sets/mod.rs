@@ -3,4 +3,5 @@
 //! Kept apart from `envs`: an environment knows nothing of options, and an
 //! option set is the designer's knowledge of a task, not part of the task.
 
+pub mod object_gathering;
 pub mod treemaze;
