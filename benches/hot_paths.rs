@@ -18,15 +18,9 @@ fn benches(c: &mut Criterion) {
     let mut h = vec![0.0; 100];
     let mut out = vec![0.0; 34];
     let one_hot = [(7u32, 1.0f32), (45, 1.0)];
-    c.bench_function("forward_one_hot", |b| {
-        b.iter(|| net.forward(black_box(&one_hot), &mut h, &mut out))
-    });
-    let dense: Vec<(u32, f32)> = (0..54)
-        .map(|i| (i, if i == 7 || i == 45 { 1.0 } else { 0.0 }))
-        .collect();
-    c.bench_function("forward_dense_input", |b| {
-        b.iter(|| net.forward(black_box(&dense), &mut h, &mut out))
-    });
+    c.bench_function("forward_one_hot", |b| b.iter(|| net.forward(black_box(&one_hot), &mut h, &mut out)));
+    let dense: Vec<(u32, f32)> = (0..54).map(|i| (i, if i == 7 || i == 45 { 1.0 } else { 0.0 })).collect();
+    c.bench_function("forward_dense_input", |b| b.iter(|| net.forward(black_box(&dense), &mut h, &mut out)));
 
     let mut critic = Mlp::new(54, 100, 1, &mut rng);
     let mut adam = Adam::new(critic.params.len(), AdamConfig::default());
@@ -45,15 +39,9 @@ fn benches(c: &mut Criterion) {
 
     let config = TreeMazeConfig::default();
     let mut env = TreeMaze::new(config);
-    let mut learner = Learner::new(
-        option_sets::treemaze::fourteen(&config),
-        env.n_features(),
-        LearnerConfig::default(),
-        &mut rng,
-    );
-    c.bench_function("treemaze_ooi14_episode", |b| {
-        b.iter(|| learner.run_episode(&mut env, &mut rng).unwrap())
-    });
+    let mut learner =
+        Learner::new(option_sets::treemaze::fourteen(&config), env.n_features(), LearnerConfig::default(), &mut rng);
+    c.bench_function("treemaze_ooi14_episode", |b| b.iter(|| learner.run_episode(&mut env, &mut rng).unwrap()));
 }
 
 criterion_group!(hot_paths, benches);

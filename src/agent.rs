@@ -76,10 +76,7 @@ impl LearnerConfig {
             return Err("hidden must be at least 1".into());
         }
         if !(self.learning_rate > 0.0 && self.learning_rate.is_finite()) {
-            return Err(format!(
-                "learning_rate must be a positive number, found {}",
-                self.learning_rate
-            ));
+            return Err(format!("learning_rate must be a positive number, found {}", self.learning_rate));
         }
         if !(0.0..=1.0).contains(&self.gamma) {
             return Err(format!("gamma must be in [0, 1], found {}", self.gamma));
@@ -134,9 +131,7 @@ pub enum LearnError {
         observation: Option<usize>,
     },
     /// Training diverged.
-    #[error(
-        "episode {episode}: {what} is not finite; training diverged (try a smaller learning_rate)"
-    )]
+    #[error("episode {episode}: {what} is not finite; training diverged (try a smaller learning_rate)")]
     NonFinite {
         /// Episode index.
         episode: usize,
@@ -245,26 +240,19 @@ pub struct Learner {
 
 impl Learner {
     /// A learner for `options` over observations of `n_features` features.
-    pub fn new(
-        options: OptionSet,
-        n_features: usize,
-        config: LearnerConfig,
-        rng: &mut Rng,
-    ) -> Learner {
+    pub fn new(options: OptionSet, n_features: usize, config: LearnerConfig, rng: &mut Rng) -> Learner {
         let n_in = n_features + options.n_options();
         let m = options.n_outputs();
         let actor = Mlp::new(n_in, config.hidden, m, rng);
         let critic = Mlp::new(n_in, config.hidden, 1, rng);
-        let adam = AdamConfig {
-            learning_rate: config.learning_rate,
-            ..AdamConfig::default()
-        };
+        let adam = AdamConfig { learning_rate: config.learning_rate, ..AdamConfig::default() };
         let mut trace = Trace::default();
         trace.input_start.push(0);
-        let learns = options.options().iter().any(|o| {
-            matches!(o.policy, OptionPolicy::Learned { .. })
-                || o.termination == Termination::Learned
-        }) || options.n_options() > 1;
+        let learns = options
+            .options()
+            .iter()
+            .any(|o| matches!(o.policy, OptionPolicy::Learned { .. }) || o.termination == Termination::Learned)
+            || options.n_options() > 1;
         Learner {
             top_level: None,
             learns,
@@ -277,10 +265,7 @@ impl Learner {
             trace,
             episodes: 0,
             last_update: UpdateStats::default(),
-            observation: Observation {
-                features: vec![0.0; n_features],
-                index: None,
-            },
+            observation: Observation { features: vec![0.0; n_features], index: None },
             input: Vec::with_capacity(n_in),
             hidden: vec![0.0; config.hidden],
             out: vec![0.0; m],
@@ -295,10 +280,11 @@ impl Learner {
     /// Replaces the learned top level by a fixed one (the paper's expert).
     pub fn with_fixed_top_level(mut self, top_level: FixedTopLevel) -> Learner {
         self.top_level = Some(top_level);
-        self.learns = self.options.options().iter().any(|o| {
-            matches!(o.policy, OptionPolicy::Learned { .. })
-                || o.termination == Termination::Learned
-        });
+        self.learns = self
+            .options
+            .options()
+            .iter()
+            .any(|o| matches!(o.policy, OptionPolicy::Learned { .. }) || o.termination == Termination::Learned);
         self
     }
 
@@ -334,16 +320,11 @@ impl Learner {
         probabilities: &mut [f32],
     ) {
         match option {
-            None => self
-                .options
-                .top_mask(observation.index, previous, &mut self.mask),
-            Some(o) => self
-                .options
-                .option_mask(o, observation.index, &mut self.mask),
+            None => self.options.top_mask(observation.index, previous, &mut self.mask),
+            Some(o) => self.options.option_mask(o, observation.index, &mut self.mask),
         };
         self.set_input(observation, option);
-        self.actor
-            .forward(&self.input, &mut self.hidden, &mut self.out);
+        self.actor.forward(&self.input, &mut self.hidden, &mut self.out);
         let mut sum = 0.0;
         for ((p, z), m) in probabilities.iter_mut().zip(&self.out).zip(&self.mask) {
             *p = sigmoid(*z) * m;
@@ -367,11 +348,7 @@ impl Learner {
     }
 
     /// Runs one episode, learning from it (every `update_every` episodes).
-    pub fn run_episode(
-        &mut self,
-        env: &mut dyn Environment,
-        rng: &mut Rng,
-    ) -> Result<Episode, LearnError> {
+    pub fn run_episode(&mut self, env: &mut dyn Environment, rng: &mut Rng) -> Result<Episode, LearnError> {
         let first = self.trace.len();
         let mut obs = std::mem::take(&mut self.observation);
         env.reset(rng, &mut obs);
@@ -406,10 +383,7 @@ impl Learner {
     ) -> Result<Episode, LearnError> {
         let mut previous: Option<usize> = None;
         let mut current: Option<usize> = None;
-        let mut episode = Episode {
-            ret: 0.0,
-            length: 0,
-        };
+        let mut episode = Episode { ret: 0.0, length: 0 };
         loop {
             match current {
                 None => {
@@ -419,10 +393,7 @@ impl Learner {
                             episode: self.episodes,
                             after: match previous {
                                 None => "at the start of the episode".into(),
-                                Some(p) => format!(
-                                    "after option `{}` ends",
-                                    self.options.options()[p].name
-                                ),
+                                Some(p) => format!("after option `{}` ends", self.options.options()[p].name),
                             },
                             observation: obs.index,
                         });
@@ -459,9 +430,7 @@ impl Learner {
                     }
                     let k = self.decide(obs, Some(o), allowed, None, rng)?;
                     let output = self.options.output(k);
-                    let Choice::Action(a) = output.choice else {
-                        unreachable!("an option's mask only allows actions")
-                    };
+                    let Choice::Action(a) = output.choice else { unreachable!("an option's mask only allows actions") };
                     let step = env.step(a, rng, obs)?;
                     self.trace.reward.push(step.reward);
                     self.trace.primitive.push(true);
@@ -494,18 +463,12 @@ impl Learner {
         t.inputs.extend_from_slice(&self.input);
         t.input_start.push(t.inputs.len() as u32);
         if allowed == 1 || forced.is_some() {
-            let k = forced.unwrap_or_else(|| {
-                self.mask
-                    .iter()
-                    .position(|&m| m > 0.0)
-                    .expect("one allowed output")
-            });
+            let k = forced.unwrap_or_else(|| self.mask.iter().position(|&m| m > 0.0).expect("one allowed output"));
             t.chosen.push(k as u32);
             t.slot.push(NO_SLOT);
             return Ok(k);
         }
-        self.actor
-            .forward(&self.input, &mut self.hidden, &mut self.out);
+        self.actor.forward(&self.input, &mut self.hidden, &mut self.out);
         let slot = t.yhat.len() / self.out.len();
         let mut sum = 0.0f32;
         for (z, m) in self.out.iter_mut().zip(&self.mask) {
@@ -513,10 +476,7 @@ impl Learner {
             sum += *z;
         }
         if !(sum > 0.0 && sum.is_finite()) {
-            return Err(LearnError::NonFinite {
-                episode: self.episodes,
-                what: "the policy's output",
-            });
+            return Err(LearnError::NonFinite { episode: self.episodes, what: "the policy's output" });
         }
         let u = rng.random::<f32>() * sum;
         let mut acc = 0.0;
@@ -545,21 +505,14 @@ impl Learner {
         let stats = self.actor_gradient();
         if !stats.actor_grad_norm.is_finite() {
             self.actor.zero_grad();
-            return Err(LearnError::NonFinite {
-                episode: self.episodes,
-                what: "the policy gradient",
-            });
+            return Err(LearnError::NonFinite { episode: self.episodes, what: "the policy gradient" });
         }
         if stats.learned > 0 {
-            self.actor_adam
-                .step(&mut self.actor.params, &mut self.actor.grads);
+            self.actor_adam.step(&mut self.actor.params, &mut self.actor.grads);
         }
         self.train_critic(rng);
         if !self.critic.params.iter().all(|p| p.is_finite()) {
-            return Err(LearnError::NonFinite {
-                episode: self.episodes,
-                what: "the value network",
-            });
+            return Err(LearnError::NonFinite { episode: self.episodes, what: "the value network" });
         }
         self.last_update = stats;
         self.trace.clear();
@@ -575,10 +528,7 @@ impl Learner {
         let n = self.trace.len();
         let m = self.out.len();
         let nh = self.config.hidden;
-        let mut stats = UpdateStats {
-            decisions: n,
-            ..Default::default()
-        };
+        let mut stats = UpdateStats { decisions: n, ..Default::default() };
         let mut critic_out = [0.0f32];
         let mut sq_err = 0.0f64;
         for e in 0..n {
@@ -587,8 +537,7 @@ impl Learner {
                 continue;
             }
             let input = self.trace.input(e);
-            self.critic
-                .forward(input, &mut self.hidden, &mut critic_out);
+            self.critic.forward(input, &mut self.hidden, &mut critic_out);
             let advantage = self.trace.ret[e] - critic_out[0];
             sq_err += (advantage as f64).powi(2);
             let s = slot as usize;
@@ -637,15 +586,13 @@ impl Learner {
                 let scale = 2.0 / batch.len() as f32;
                 for &e in batch {
                     let e = e as usize;
-                    let input = &self.trace.inputs[self.trace.input_start[e] as usize
-                        ..self.trace.input_start[e + 1] as usize];
-                    self.critic
-                        .forward(input, &mut self.hidden, &mut critic_out);
+                    let input =
+                        &self.trace.inputs[self.trace.input_start[e] as usize..self.trace.input_start[e + 1] as usize];
+                    self.critic.forward(input, &mut self.hidden, &mut critic_out);
                     let dv = [scale * (critic_out[0] - self.trace.ret[e])];
                     self.critic.backward(input, &self.hidden, &dv, &mut self.dh);
                 }
-                self.critic_adam
-                    .step(&mut self.critic.params, &mut self.critic.grads);
+                self.critic_adam.step(&mut self.critic.params, &mut self.critic.grads);
             }
         }
     }
@@ -682,45 +629,24 @@ mod tests {
         fn step(&mut self, _: usize, _: &mut Rng, o: &mut Observation) -> Result<Step, EnvError> {
             self.0 += 1;
             o.set_one_hot(0);
-            Ok(Step {
-                reward: self.0 as f32,
-                terminated: self.0 == 3,
-                truncated: false,
-            })
+            Ok(Step { reward: self.0 as f32, terminated: self.0 == 3, truncated: false })
         }
     }
 
     fn one_step_option() -> OptionSet {
-        let o = OptionDef {
-            name: "o".into(),
-            policy: OptionPolicy::Fixed(vec![0]),
-            termination: Termination::Always,
-        };
+        let o = OptionDef { name: "o".into(), policy: OptionPolicy::Fixed(vec![0]), termination: Termination::Always };
         OptionSet::new(1, vec![o], vec![InitiationSet::everywhere(1)]).unwrap()
     }
 
     #[test]
     fn returns_sum_later_rewards_and_discount_per_primitive_step() {
-        for (gamma, expected) in [
-            (1.0, [6.0, 6.0, 5.0, 5.0, 3.0, 3.0]),
-            (0.5, [2.75, 2.75, 3.5, 3.5, 3.0, 3.0]),
-        ] {
+        for (gamma, expected) in [(1.0, [6.0, 6.0, 5.0, 5.0, 3.0, 3.0]), (0.5, [2.75, 2.75, 3.5, 3.5, 3.0, 3.0])] {
             let mut rng = Rng::seed_from_u64(0);
-            let config = LearnerConfig {
-                gamma,
-                update_every: 1000,
-                ..Default::default()
-            };
+            let config = LearnerConfig { gamma, update_every: 1000, ..Default::default() };
             let mut l = Learner::new(one_step_option(), 1, config, &mut rng);
             l.episodes = 1; // no update after this episode
             let ep = l.run_episode(&mut Chain(0), &mut rng).unwrap();
-            assert_eq!(
-                ep,
-                Episode {
-                    ret: 6.0,
-                    length: 3
-                }
-            );
+            assert_eq!(ep, Episode { ret: 6.0, length: 3 });
             assert_eq!(l.trace.primitive, [false, true, false, true, false, true]);
             assert_eq!(l.trace.reward, [0.0, 1.0, 0.0, 2.0, 0.0, 3.0]);
             assert_eq!(l.trace.ret, expected, "gamma {gamma}");
@@ -732,15 +658,8 @@ mod tests {
     fn learner_with_learned_options(seed: u64) -> (Learner, TreeMaze, Rng) {
         let mut rng = Rng::seed_from_u64(seed);
         let set = OptionSet::random_oois(4, 3, &mut rng);
-        let config = LearnerConfig {
-            hidden: 8,
-            update_every: 1000,
-            ..Default::default()
-        };
-        let env = TreeMaze::new(TreeMazeConfig {
-            max_steps: 12,
-            ..Default::default()
-        });
+        let config = LearnerConfig { hidden: 8, update_every: 1000, ..Default::default() };
+        let env = TreeMaze::new(TreeMazeConfig { max_steps: 12, ..Default::default() });
         let l = Learner::new(set, env.n_features(), config, &mut rng);
         (l, env, rng)
     }
@@ -750,10 +669,7 @@ mod tests {
     #[test]
     fn policy_is_the_masked_normalised_sigmoid() {
         let (mut l, _, _) = learner_with_learned_options(3);
-        let mut obs = Observation {
-            features: vec![0.0; 40],
-            index: Some(7),
-        };
+        let mut obs = Observation { features: vec![0.0; 40], index: Some(7) };
         obs.features[7] = 1.0;
         let m = l.options.n_outputs();
         let mut p = vec![0.0; m];
@@ -771,11 +687,7 @@ mod tests {
             let mut h = vec![0.0; 8];
             let mut z = vec![0.0; m];
             l.actor.forward(&input, &mut h, &mut z);
-            let yhat: Vec<f64> = z
-                .iter()
-                .zip(&mask)
-                .map(|(z, m)| *m as f64 / (1.0 + (-*z as f64).exp()))
-                .collect();
+            let yhat: Vec<f64> = z.iter().zip(&mask).map(|(z, m)| *m as f64 / (1.0 + (-*z as f64).exp())).collect();
             let s: f64 = yhat.iter().sum();
             for j in 0..m {
                 assert!((p[j] as f64 - yhat[j] / s).abs() < 1e-6, "output {j}");
@@ -795,10 +707,7 @@ mod tests {
     #[test]
     fn sampling_follows_the_policy() {
         let (mut l, _, mut rng) = learner_with_learned_options(4);
-        let mut obs = Observation {
-            features: vec![0.0; 40],
-            index: Some(3),
-        };
+        let mut obs = Observation { features: vec![0.0; 40], index: Some(3) };
         obs.features[3] = 1.0;
         let m = l.options.n_outputs();
         let mut p = vec![0.0; m];
@@ -814,11 +723,7 @@ mod tests {
             let f = counts[j] as f32 / n as f32;
             // 4.5 standard deviations of a binomial frequency.
             let tol = 4.5 * (p[j] * (1.0 - p[j]) / n as f32).sqrt() + 1e-6;
-            assert!(
-                (f - p[j]).abs() <= tol,
-                "output {j}: frequency {f}, probability {}",
-                p[j]
-            );
+            assert!((f - p[j]).abs() <= tol, "output {j}: frequency {f}, probability {}", p[j]);
         }
     }
 
@@ -836,10 +741,7 @@ mod tests {
         let m = l.options.n_outputs();
         let learned: Vec<usize> = (0..n).filter(|&e| l.trace.slot[e] != NO_SLOT).collect();
         assert!(learned.len() > 5);
-        assert!(
-            learned.iter().any(|&e| l.trace.primitive[e]),
-            "option decisions are learned too"
-        );
+        assert!(learned.iter().any(|&e| l.trace.primitive[e]), "option decisions are learned too");
         // Advantages from the critic, and masks from the stored decisions.
         let advantages: Vec<f64> = learned
             .iter()
@@ -854,10 +756,7 @@ mod tests {
             .iter()
             .map(|&e| {
                 let s = l.trace.slot[e] as usize;
-                l.trace.yhat[s * m..(s + 1) * m]
-                    .iter()
-                    .map(|&y| if y > 0.0 { 1.0 } else { 0.0 })
-                    .collect()
+                l.trace.yhat[s * m..(s + 1) * m].iter().map(|&y| if y > 0.0 { 1.0 } else { 0.0 }).collect()
             })
             .collect();
         l.actor.zero_grad();
@@ -869,11 +768,8 @@ mod tests {
                 let mut h = vec![0.0; 8];
                 let mut z = vec![0.0; m];
                 net.forward(l.trace.input(e), &mut h, &mut z);
-                let yhat: Vec<f64> = z
-                    .iter()
-                    .zip(&masks[i])
-                    .map(|(z, m)| *m as f64 / (1.0 + (-*z as f64).exp()))
-                    .collect();
+                let yhat: Vec<f64> =
+                    z.iter().zip(&masks[i]).map(|(z, m)| *m as f64 / (1.0 + (-*z as f64).exp())).collect();
                 let s: f64 = yhat.iter().sum();
                 let k = l.trace.chosen[e] as usize;
                 total -= advantages[i] * (yhat[k] / s + 1e-8).ln();
@@ -914,18 +810,9 @@ mod tests {
             fn reset(&mut self, _: &mut Rng, o: &mut Observation) {
                 o.set_one_hot(0);
             }
-            fn step(
-                &mut self,
-                a: usize,
-                _: &mut Rng,
-                o: &mut Observation,
-            ) -> Result<Step, EnvError> {
+            fn step(&mut self, a: usize, _: &mut Rng, o: &mut Observation) -> Result<Step, EnvError> {
                 o.set_one_hot(0);
-                Ok(Step {
-                    reward: if a == 0 { 1.0 } else { 0.0 },
-                    terminated: true,
-                    truncated: false,
-                })
+                Ok(Step { reward: if a == 0 { 1.0 } else { 0.0 }, terminated: true, truncated: false })
             }
         }
         let fixed = |name: &str, a| OptionDef {
@@ -933,64 +820,31 @@ mod tests {
             policy: OptionPolicy::Fixed(vec![a]),
             termination: Termination::Always,
         };
-        let set = OptionSet::new(
-            2,
-            vec![fixed("a", 0), fixed("b", 1)],
-            vec![InitiationSet::everywhere(2); 2],
-        )
-        .unwrap();
+        let set = OptionSet::new(2, vec![fixed("a", 0), fixed("b", 1)], vec![InitiationSet::everywhere(2); 2]).unwrap();
         let mut rng = Rng::seed_from_u64(2);
-        let mut l = Learner::new(
-            set,
-            1,
-            LearnerConfig {
-                update_every: 1,
-                ..Default::default()
-            },
-            &mut rng,
-        );
+        let mut l = Learner::new(set, 1, LearnerConfig { update_every: 1, ..Default::default() }, &mut rng);
         let mut env = Bandit;
         for _ in 0..1500 {
             l.run_episode(&mut env, &mut rng).unwrap();
         }
-        let obs = Observation {
-            features: vec![1.0],
-            index: Some(0),
-        };
+        let obs = Observation { features: vec![1.0], index: Some(0) };
         let mut p = vec![0.0; 8];
         l.policy(&obs, None, None, &mut p);
         assert!(p[0] > 0.9, "P(a) = {}", p[0]);
         let mut h = vec![0.0; 100];
         let mut v = [0.0];
         l.critic.forward(&[(0, 1.0)], &mut h, &mut v);
-        assert!(
-            (v[0] - p[0]).abs() < 0.1,
-            "V(top) = {} for an expected return of {}",
-            v[0],
-            p[0]
-        );
+        assert!((v[0] - p[0]).abs() < 0.1, "V(top) = {} for an expected return of {}", v[0], p[0]);
     }
 
     #[test]
     fn no_option_available_is_an_error_not_a_panic() {
-        let o = OptionDef {
-            name: "o".into(),
-            policy: OptionPolicy::Fixed(vec![0]),
-            termination: Termination::Always,
-        };
-        let init = InitiationSet {
-            at_start: true,
-            after: vec![false],
-            observations: None,
-        };
+        let o = OptionDef { name: "o".into(), policy: OptionPolicy::Fixed(vec![0]), termination: Termination::Always };
+        let init = InitiationSet { at_start: true, after: vec![false], observations: None };
         let set = OptionSet::new(1, vec![o], vec![init]).unwrap();
         let mut rng = Rng::seed_from_u64(0);
         let mut l = Learner::new(set, 1, LearnerConfig::default(), &mut rng);
         let e = l.run_episode(&mut Chain(0), &mut rng).unwrap_err();
-        assert!(
-            e.to_string()
-                .contains("no option may start after option `o` ends"),
-            "{e}"
-        );
+        assert!(e.to_string().contains("no option may start after option `o` ends"), "{e}");
     }
 }

@@ -28,10 +28,7 @@ pub struct Observation {
 impl Observation {
     /// An observation buffer sized for `env`.
     pub fn for_env(env: &dyn Environment) -> Observation {
-        Observation {
-            features: vec![0.0; env.n_features()],
-            index: None,
-        }
+        Observation { features: vec![0.0; env.n_features()], index: None }
     }
 
     /// Sets the features to the one-hot encoding of `index` (and the index).
@@ -98,10 +95,5 @@ pub trait Environment: Send {
     /// Starts a new episode and writes its first observation.
     fn reset(&mut self, rng: &mut Rng, observation: &mut Observation);
     /// Applies `action` and writes the next observation.
-    fn step(
-        &mut self,
-        action: usize,
-        rng: &mut Rng,
-        observation: &mut Observation,
-    ) -> Result<Step, EnvError>;
+    fn step(&mut self, action: usize, rng: &mut Rng, observation: &mut Observation) -> Result<Step, EnvError>;
 }

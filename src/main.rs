@@ -68,9 +68,9 @@ enum Command {
     List,
     /// Measure training speed (episodes per second per thread).
     ///
-    /// Trains TreeMaze `ooi-14` from scratch on one thread, then on every
-    /// thread at once (one run per thread), and prints episodes per second
-    /// per thread for both.
+    /// Trains TreeMaze `ooi-14` and object-gathering `ooi` from scratch on
+    /// one thread, then on every thread at once (one run per thread), and
+    /// prints episodes (and primitive steps) per second per thread.
     Bench {
         /// Episodes per measured run.
         #[arg(long, default_value_t = 20000)]
@@ -90,35 +90,13 @@ fn main() -> ExitCode {
 
 fn real_main() -> Result<()> {
     match Cli::parse().command {
-        Command::Run {
-            experiment,
-            runs,
-            episodes,
-            seed,
-            jobs,
-            out,
-            agents,
-            resume,
-            quiet,
-        } => {
+        Command::Run { experiment, runs, episodes, seed, jobs, out, agents, resume, quiet } => {
             let exp = Experiment::load(&experiment)?;
             let out = out.unwrap_or_else(|| PathBuf::from("results").join(&exp.name));
-            let options = RunOptions {
-                runs,
-                episodes,
-                seed,
-                jobs,
-                out: out.clone(),
-                agents,
-                resume,
-                progress: !quiet,
-            };
+            let options = RunOptions { runs, episodes, seed, jobs, out: out.clone(), agents, resume, progress: !quiet };
             let summary = experiment::run(&exp, &options)?;
             print_summary(&summary);
-            println!(
-                "results in {}: summary.json, curves.csv, plot.png, plot.svg",
-                out.display()
-            );
+            println!("results in {}: summary.json, curves.csv, plot.png, plot.svg", out.display());
             Ok(())
         }
         Command::Plot { results: dir } => {
@@ -135,16 +113,10 @@ fn real_main() -> Result<()> {
             for (name, _) in BUILT_IN {
                 let e = Experiment::load(name)?;
                 println!("{name}: {}", e.description);
-                println!(
-                    "  {} runs × {} episodes, seed {}",
-                    e.runs, e.episodes, e.seed
-                );
+                println!("  {} runs × {} episodes, seed {}", e.runs, e.episodes, e.seed);
                 let agents: Vec<&str> = e.agents.iter().map(|a| a.name.as_str()).collect();
                 println!("  agents: {}", agents.join(", "));
-                println!(
-                    "  option sets: {}",
-                    e.environment.option_set_names().join(", ")
-                );
+                println!("  option sets: {}", e.environment.option_set_names().join(", "));
             }
             Ok(())
         }
@@ -153,46 +125,36 @@ fn real_main() -> Result<()> {
 }
 
 fn print_summary(s: &results::Summary) {
-    println!(
-        "{}: {} runs × {} episodes, seed {}",
-        s.experiment, s.runs, s.episodes, s.seed
-    );
-    println!(
-        "{:<16} {:>10} {:>10} {:>14}",
-        "agent", "final_mean", "final_std", "episodes/s"
-    );
+    println!("{}: {} runs × {} episodes, seed {}", s.experiment, s.runs, s.episodes, s.seed);
+    println!("{:<16} {:>10} {:>10} {:>14}", "agent", "final_mean", "final_std", "episodes/s");
     for a in &s.agents {
-        println!(
-            "{:<16} {:>10.3} {:>10.3} {:>14.0}",
-            a.name, a.final_mean, a.final_std, a.episodes_per_second
-        );
+        println!("{:<16} {:>10.3} {:>10.3} {:>14.0}", a.name, a.final_mean, a.final_std, a.episodes_per_second);
     }
 }
 
+/// The experiments and agents `ooi bench` measures.
+const BENCHMARKS: [(&str, &str); 2] = [("treemaze", "ooi-14"), ("object-gathering", "ooi")];
+
 fn bench(episodes: usize) -> Result<()> {
     use rayon::prelude::*;
-    let exp = Experiment::load("treemaze")?;
-    let agent = exp
-        .agents
-        .iter()
-        .position(|a| a.name == "ooi-14")
-        .context("treemaze has ooi-14")?;
     let hidden = indicatif::ProgressBar::hidden();
-    let threads = std::thread::available_parallelism()
-        .map(|n| n.get())
-        .unwrap_or(1);
-    println!("TreeMaze ooi-14 training, {episodes} episodes per run, {threads} cores");
-    let (_, seconds) = experiment::train_run_for_bench(&exp, agent, episodes, 1, &hidden)?;
-    let single = episodes as f64 / seconds;
-    println!("one thread:        {single:>9.0} episodes/s per thread");
-    let all: Vec<f64> = (0..threads)
-        .into_par_iter()
-        .map(|k| {
-            experiment::train_run_for_bench(&exp, agent, episodes, k as u64 + 1, &hidden)
-                .map(|(_, s)| episodes as f64 / s)
-        })
-        .collect::<Result<_, _>>()?;
-    let per_thread = all.iter().sum::<f64>() / all.len() as f64;
-    println!("{threads} threads at once: {per_thread:>9.0} episodes/s per thread ({:.2} of one thread alone)", per_thread / single);
+    let threads = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
+    println!("training from scratch, {episodes} episodes per run, {threads} cores");
+    for (name, agent) in BENCHMARKS {
+        let exp = Experiment::load(name)?;
+        let a = exp.agents.iter().position(|x| x.name == agent).context("benchmark agent exists")?;
+        let run = |seed: u64| {
+            experiment::train_run_for_bench(&exp, a, episodes, seed, &hidden)
+                .map(|(r, s)| (episodes as f64 / s, r.lengths.iter().map(|&l| l as f64).sum::<f64>() / s))
+        };
+        let (single, steps) = run(1)?;
+        let all: Vec<(f64, f64)> = (0..threads).into_par_iter().map(|k| run(k as u64 + 1)).collect::<Result<_, _>>()?;
+        let per_thread = all.iter().map(|x| x.0).sum::<f64>() / all.len() as f64;
+        println!(
+            "{name} {agent}: one thread {single:.0} episodes/s ({steps:.0} steps/s); \
+             {threads} threads at once {per_thread:.0} episodes/s per thread ({:.2} of one thread alone)",
+            per_thread / single
+        );
+    }
     Ok(())
 }

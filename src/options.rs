@@ -77,11 +77,7 @@ pub struct InitiationSet {
 impl InitiationSet {
     /// The set Ω × (O ∪ {∅}) of an option without OOIs.
     pub fn everywhere(n_options: usize) -> InitiationSet {
-        InitiationSet {
-            at_start: true,
-            after: vec![true; n_options],
-            observations: None,
-        }
+        InitiationSet { at_start: true, after: vec![true; n_options], observations: None }
     }
 
     /// May start at the beginning of an episode and after the listed options.
@@ -90,11 +86,7 @@ impl InitiationSet {
         for &j in previous {
             after[j] = true;
         }
-        InitiationSet {
-            at_start: true,
-            after,
-            observations: None,
-        }
+        InitiationSet { at_start: true, after, observations: None }
     }
 
     /// (x, ω_{t−1}) ∈ I_ω, with `previous == None` for ∅. An observation
@@ -182,18 +174,10 @@ impl OptionSet {
             if options[..i].iter().any(|p| p.name == o.name) {
                 return Err(OptionSetError::DuplicateName(o.name.clone()));
             }
-            let bad = |what: String| {
-                Err(OptionSetError::Inconsistent {
-                    option: o.name.clone(),
-                    what,
-                })
-            };
+            let bad = |what: String| Err(OptionSetError::Inconsistent { option: o.name.clone(), what });
             match &o.policy {
                 OptionPolicy::Learned { allowed } if allowed.len() != n_actions => {
-                    return bad(format!(
-                        "allows {} actions, the environment has {n_actions}",
-                        allowed.len()
-                    ))
+                    return bad(format!("allows {} actions, the environment has {n_actions}", allowed.len()))
                 }
                 OptionPolicy::Learned { allowed } if !allowed.iter().any(|&a| a) => {
                     return bad("allows no action".into())
@@ -214,18 +198,11 @@ impl OptionSet {
             if i.after.len() != n {
                 return Err(OptionSetError::Inconsistent {
                     option: o.name.clone(),
-                    what: format!(
-                        "its initiation set names {} previous options, the set has {n}",
-                        i.after.len()
-                    ),
+                    what: format!("its initiation set names {} previous options, the set has {n}", i.after.len()),
                 });
             }
         }
-        Ok(OptionSet {
-            n_actions,
-            options,
-            initiation,
-        })
+        Ok(OptionSet { n_actions, options, initiation })
     }
 
     /// The same options without OOIs: every I_ω = Ω × (O ∪ {∅}).
@@ -246,19 +223,12 @@ impl OptionSet {
         let options: Vec<OptionDef> = (0..n)
             .map(|i| OptionDef {
                 name: format!("ω{}", i + 1),
-                policy: OptionPolicy::Learned {
-                    allowed: vec![true; n_actions],
-                },
+                policy: OptionPolicy::Learned { allowed: vec![true; n_actions] },
                 termination: Termination::Learned,
             })
             .collect();
-        let mut initiation: Vec<InitiationSet> = (0..n)
-            .map(|_| InitiationSet {
-                at_start: true,
-                after: vec![false; n],
-                observations: None,
-            })
-            .collect();
+        let mut initiation: Vec<InitiationSet> =
+            (0..n).map(|_| InitiationSet { at_start: true, after: vec![false; n], observations: None }).collect();
         let mut order: Vec<usize> = (0..n).collect();
         for previous in 0..n {
             order.shuffle(rng);
@@ -266,11 +236,7 @@ impl OptionSet {
                 initiation[next].after[previous] = true;
             }
         }
-        OptionSet {
-            n_actions,
-            options,
-            initiation,
-        }
+        OptionSet { n_actions, options, initiation }
     }
 
     /// Number of options |O|.
@@ -302,26 +268,14 @@ impl OptionSet {
     pub fn output(&self, k: usize) -> Output {
         let half = self.options.len() + self.n_actions;
         let j = k % half;
-        let choice = if j < self.options.len() {
-            Choice::Option(j)
-        } else {
-            Choice::Action(j - self.options.len())
-        };
-        Output {
-            choice,
-            end: k >= half,
-        }
+        let choice = if j < self.options.len() { Choice::Option(j) } else { Choice::Action(j - self.options.len()) };
+        Output { choice, end: k >= half }
     }
 
     /// Writes the top-level mask for observation `x` after `previous`
     /// (`None` = ∅): 1 on "start ω, continue" for every ω with
     /// (x, previous) ∈ I_ω, 0 elsewhere. Returns how many are allowed.
-    pub fn top_mask(
-        &self,
-        observation: Option<usize>,
-        previous: Option<usize>,
-        mask: &mut [f32],
-    ) -> usize {
+    pub fn top_mask(&self, observation: Option<usize>, previous: Option<usize>, mask: &mut [f32]) -> usize {
         mask.fill(0.0);
         let mut count = 0;
         for (j, i) in self.initiation.iter().enumerate() {
@@ -337,12 +291,7 @@ impl OptionSet {
     /// primitive actions, in the "continue" half, the "end" half, or both as
     /// its termination says. Returns how many outputs are allowed; 0 means a
     /// fixed policy or termination table does not cover `x`.
-    pub fn option_mask(
-        &self,
-        option: usize,
-        observation: Option<usize>,
-        mask: &mut [f32],
-    ) -> usize {
+    pub fn option_mask(&self, option: usize, observation: Option<usize>, mask: &mut [f32]) -> usize {
         mask.fill(0.0);
         let o = &self.options[option];
         let half = self.options.len() + self.n_actions;
@@ -392,19 +341,13 @@ impl OptionSet {
             Some(n) if filtered => (0..n).map(Some).collect(),
             _ => vec![None],
         };
-        let previous = std::iter::once(None).chain(
-            (0..self.options.len())
-                .filter(|&j| self.options[j].termination != Termination::Never)
-                .map(Some),
-        );
+        let previous = std::iter::once(None)
+            .chain((0..self.options.len()).filter(|&j| self.options[j].termination != Termination::Never).map(Some));
         for p in previous {
             for &x in &observations {
                 if !self.initiation.iter().any(|i| i.contains(x, p)) {
                     let (after, after_short) = match p {
-                        None => (
-                            "at the start of an episode".to_string(),
-                            "∅ (the start of an episode)".to_string(),
-                        ),
+                        None => ("at the start of an episode".to_string(), "∅ (the start of an episode)".to_string()),
                         Some(j) => (
                             format!("after option `{}` ends", self.options[j].name),
                             format!("`{}`", self.options[j].name),
@@ -414,11 +357,7 @@ impl OptionSet {
                         Some(x) if filtered => format!(" in observation {x}"),
                         _ => String::new(),
                     };
-                    return Err(OptionSetError::NoSuccessor {
-                        after,
-                        observation,
-                        after_short,
-                    });
+                    return Err(OptionSetError::NoSuccessor { after, observation, after_short });
                 }
             }
         }
@@ -454,16 +393,12 @@ mod tests {
         let options = vec![
             OptionDef {
                 name: "a".into(),
-                policy: OptionPolicy::Learned {
-                    allowed: vec![true; 3],
-                },
+                policy: OptionPolicy::Learned { allowed: vec![true; 3] },
                 termination: Termination::Learned,
             },
             OptionDef {
                 name: "b".into(),
-                policy: OptionPolicy::Learned {
-                    allowed: vec![true; 3],
-                },
+                policy: OptionPolicy::Learned { allowed: vec![true; 3] },
                 termination: Termination::Learned,
             },
         ];
@@ -487,20 +422,8 @@ mod tests {
         assert_eq!(mask, [1., 0., 0., 0., 0., 0., 0., 0., 0., 0.]);
         // At the start (∅): both.
         assert_eq!(set.top_mask(None, None, &mut mask), 2);
-        assert_eq!(
-            set.output(1),
-            Output {
-                choice: Choice::Option(1),
-                end: false
-            }
-        );
-        assert_eq!(
-            set.output(9),
-            Output {
-                choice: Choice::Action(2),
-                end: true
-            }
-        );
+        assert_eq!(set.output(1), Output { choice: Choice::Option(1), end: false });
+        assert_eq!(set.output(9), Output { choice: Choice::Action(2), end: true });
         assert_eq!(set.without_oois().top_mask(None, Some(1), &mut mask), 2);
     }
 
@@ -512,11 +435,7 @@ mod tests {
                 policy: OptionPolicy::Fixed(vec![2, 0]),
                 termination: Termination::Table(vec![true, false]),
             },
-            OptionDef {
-                name: "g".into(),
-                policy: OptionPolicy::Fixed(vec![1, 1]),
-                termination: Termination::Learned,
-            },
+            OptionDef { name: "g".into(), policy: OptionPolicy::Fixed(vec![1, 1]), termination: Termination::Learned },
         ];
         let set = OptionSet::new(3, options, vec![InitiationSet::everywhere(2); 2]).unwrap();
         let mut mask = vec![0.0; 10];
@@ -533,11 +452,7 @@ mod tests {
 
     #[test]
     fn initiation_sets_filter_observations() {
-        let i = InitiationSet {
-            at_start: false,
-            after: vec![true, false],
-            observations: Some(vec![false, true]),
-        };
+        let i = InitiationSet { at_start: false, after: vec![true, false], observations: Some(vec![false, true]) };
         assert!(i.contains(Some(1), Some(0)));
         assert!(!i.contains(Some(0), Some(0)));
         assert!(!i.contains(Some(1), Some(1)));
@@ -547,16 +462,8 @@ mod tests {
     #[test]
     fn no_successor_is_reported_with_the_option() {
         let options = vec![
-            OptionDef {
-                name: "x".into(),
-                policy: OptionPolicy::Fixed(vec![0]),
-                termination: Termination::Always,
-            },
-            OptionDef {
-                name: "y".into(),
-                policy: OptionPolicy::Fixed(vec![0]),
-                termination: Termination::Always,
-            },
+            OptionDef { name: "x".into(), policy: OptionPolicy::Fixed(vec![0]), termination: Termination::Always },
+            OptionDef { name: "y".into(), policy: OptionPolicy::Fixed(vec![0]), termination: Termination::Always },
         ];
         // Only x may follow y; nothing may follow x.
         let init = vec![InitiationSet::after(2, &[1]), InitiationSet::after(2, &[1])];
@@ -572,11 +479,7 @@ mod tests {
         let set = OptionSet::random_oois(8, 20, &mut rng);
         let mut mask = vec![0.0; set.n_outputs()];
         for prev in 0..8 {
-            assert_eq!(
-                set.top_mask(None, Some(prev), &mut mask),
-                4,
-                "N/2 options after each"
-            );
+            assert_eq!(set.top_mask(None, Some(prev), &mut mask), 4, "N/2 options after each");
         }
         assert_eq!(set.top_mask(None, None, &mut mask), 8);
         assert_eq!(set.option_mask(3, None, &mut mask), 40);

@@ -5,10 +5,7 @@ use std::path::Path;
 use std::process::{Command, Output};
 
 fn ooi(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_ooi"))
-        .args(args)
-        .output()
-        .expect("the ooi binary runs")
+    Command::new(env!("CARGO_BIN_EXE_ooi")).args(args).output().expect("the ooi binary runs")
 }
 
 fn stderr(o: &Output) -> String {
@@ -63,45 +60,18 @@ fn jobs_1_and_2_give_identical_runs() {
     let file = write(dir.path(), "small.toml", SMALL);
     let a = dir.path().join("a");
     let b = dir.path().join("b");
-    let o = ooi(&[
-        "run",
-        &file,
-        "--jobs",
-        "1",
-        "-q",
-        "--out",
-        a.to_str().unwrap(),
-    ]);
+    let o = ooi(&["run", &file, "--jobs", "1", "-q", "--out", a.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let o = ooi(&[
-        "run",
-        &file,
-        "--jobs",
-        "2",
-        "-q",
-        "--out",
-        b.to_str().unwrap(),
-    ]);
+    let o = ooi(&["run", &file, "--jobs", "2", "-q", "--out", b.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     let (ra, rb) = (read_runs(&a), read_runs(&b));
     for ((pa, x), (_, y)) in ra.iter().zip(&rb) {
         assert_eq!(x, y, "{pa} differs between --jobs 1 and --jobs 2");
-        assert_eq!(
-            String::from_utf8_lossy(x).lines().count(),
-            41,
-            "header + 40 episodes"
-        );
+        assert_eq!(String::from_utf8_lossy(x).lines().count(), 41, "header + 40 episodes");
     }
     // Different runs of one agent have different seeds, so different episodes.
     assert_ne!(ra[0].1, ra[1].1);
-    for f in [
-        "curves.csv",
-        "summary.json",
-        "plot.svg",
-        "plot.png",
-        "manifest.json",
-        "experiment.toml",
-    ] {
+    for f in ["curves.csv", "summary.json", "plot.svg", "plot.png", "manifest.json", "experiment.toml"] {
         assert!(a.join(f).exists(), "{f} missing");
     }
     let png = std::fs::read(a.join("plot.png")).unwrap();
@@ -115,17 +85,7 @@ fn summary_json_has_the_documented_shape() {
     let dir = tempfile::tempdir().unwrap();
     let file = write(dir.path(), "small.toml", SMALL);
     let out = dir.path().join("r");
-    let o = ooi(&[
-        "run",
-        &file,
-        "-q",
-        "--runs",
-        "2",
-        "--episodes",
-        "30",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = ooi(&["run", &file, "-q", "--runs", "2", "--episodes", "30", "--out", out.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
@@ -139,11 +99,7 @@ fn summary_json_has_the_documented_shape() {
     let mut finals = vec![];
     for k in 0..2 {
         let text = std::fs::read_to_string(out.join(format!("runs/ooi/run-{k}.csv"))).unwrap();
-        let returns: Vec<f64> = text
-            .lines()
-            .skip(1)
-            .map(|l| l.split(',').nth(1).unwrap().parse().unwrap())
-            .collect();
+        let returns: Vec<f64> = text.lines().skip(1).map(|l| l.split(',').nth(1).unwrap().parse().unwrap()).collect();
         assert_eq!(returns.len(), 30);
         finals.push(returns[27..].iter().sum::<f64>() / 3.0);
     }
@@ -174,33 +130,12 @@ fn results_are_never_overwritten_and_resume_skips_finished_runs() {
     std::fs::remove_file(out.join("runs/ooi/run-1.csv")).unwrap();
     let marker = "episode,return,length\n0,123,1\n";
     std::fs::write(out.join("runs/ooi/run-0.csv"), marker).unwrap();
-    let o = ooi(&[
-        "run", &file, "-q", "--agents", "ooi", "--resume", "--out", o_str,
-    ]);
+    let o = ooi(&["run", &file, "-q", "--agents", "ooi", "--resume", "--out", o_str]);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert_eq!(
-        std::fs::read_to_string(out.join("runs/ooi/run-0.csv")).unwrap(),
-        marker,
-        "a finished run was redone"
-    );
-    assert_eq!(
-        std::fs::read(out.join("runs/ooi/run-1.csv")).unwrap(),
-        before,
-        "the redone run differs"
-    );
+    assert_eq!(std::fs::read_to_string(out.join("runs/ooi/run-0.csv")).unwrap(), marker, "a finished run was redone");
+    assert_eq!(std::fs::read(out.join("runs/ooi/run-1.csv")).unwrap(), before, "the redone run differs");
     // Resume with other settings is refused.
-    let o = ooi(&[
-        "run",
-        &file,
-        "-q",
-        "--agents",
-        "ooi",
-        "--resume",
-        "--episodes",
-        "41",
-        "--out",
-        o_str,
-    ]);
+    let o = ooi(&["run", &file, "-q", "--agents", "ooi", "--resume", "--episodes", "41", "--out", o_str]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("cannot resume"), "{}", stderr(&o));
     // `ooi plot` redraws from the runs.
@@ -222,13 +157,19 @@ fn bad_input_is_one_clear_error_with_status_2() {
         ("bad-kind.toml", SMALL.replace("kind = \"treemaze\"", "kind = \"tmaze\""), vec![], "tmaze"),
         (
             "missing-option.toml",
-            SMALL.replace("options = \"treemaze-14\"", "options = \"treemaze-4\"\n[agents.after]\n\"00\" = [\"00\", \"11\"]\n\"10\" = [\"10\"]\n"),
+            SMALL.replace(
+                "options = \"treemaze-14\"",
+                "options = \"treemaze-4\"\n[agents.after]\n\"00\" = [\"00\", \"11\"]\n\"10\" = [\"10\"]\n",
+            ),
             vec![],
             "no option is named `11`",
         ),
         (
             "no-successor.toml",
-            SMALL.replace("options = \"treemaze-14\"", "options = \"treemaze-4\"\n[agents.after]\n\"00\" = []\n\"10\" = [\"10\"]\n"),
+            SMALL.replace(
+                "options = \"treemaze-14\"",
+                "options = \"treemaze-4\"\n[agents.after]\n\"00\" = []\n\"10\" = [\"10\"]\n",
+            ),
             vec![],
             "no option may start after option `00` ends",
         ),
@@ -243,20 +184,11 @@ fn bad_input_is_one_clear_error_with_status_2() {
         let o = ooi(&args);
         let err = stderr(&o);
         assert_eq!(o.status.code(), Some(2), "{name}: {err}");
-        assert!(
-            err.contains(expected),
-            "{name}: expected {expected:?} in {err:?}"
-        );
+        assert!(err.contains(expected), "{name}: expected {expected:?} in {err:?}");
         assert!(err.starts_with("error: "), "{name}: {err}");
-        assert!(
-            !err.contains("panicked") && !err.contains("backtrace"),
-            "{name}: {err}"
-        );
+        assert!(!err.contains("panicked") && !err.contains("backtrace"), "{name}: {err}");
         if !matches!(name, "unknown-agent.toml") {
-            assert!(
-                err.contains(name),
-                "{name}: the message should name the file: {err}"
-            );
+            assert!(err.contains(name), "{name}: the message should name the file: {err}");
         }
     }
     let o = ooi(&["run", "no-such-experiment"]);
@@ -269,8 +201,5 @@ fn list_shows_the_built_in_experiments() {
     let o = ooi(&["list"]);
     assert!(o.status.success());
     let s = String::from_utf8_lossy(&o.stdout);
-    assert!(
-        s.contains("treemaze") && s.contains("ooi-14") && s.contains("no-ooi-4"),
-        "{s}"
-    );
+    assert!(s.contains("treemaze") && s.contains("ooi-14") && s.contains("no-ooi-4"), "{s}");
 }

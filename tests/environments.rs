@@ -2,7 +2,8 @@
 //! the same seed gives the same episode, observations have the declared size
 //! and index range, and out-of-range actions are refused.
 
-use ooi::envs::{TreeMaze, TreeMazeConfig};
+use ooi::envs::object_gathering::Fill;
+use ooi::envs::{ObjectGathering, ObjectGatheringConfig, TreeMaze, TreeMazeConfig};
 use ooi::{Environment, Observation, Rng};
 use rand::{Rng as _, SeedableRng};
 
@@ -18,13 +19,7 @@ fn episode(env: &mut dyn Environment, seed: u64) -> Trace {
     for _ in 0..2000 {
         let a = actions.random_range(0..env.n_actions());
         let s = env.step(a, &mut rng, &mut obs).expect("an in-range action");
-        trace.push((
-            obs.features.clone(),
-            obs.index,
-            s.reward,
-            s.terminated,
-            s.truncated,
-        ));
+        trace.push((obs.features.clone(), obs.index, s.reward, s.terminated, s.truncated));
         if s.done() {
             break;
         }
@@ -42,11 +37,7 @@ fn check(make: &dyn Fn() -> Box<dyn Environment>) {
         let last = a.last().unwrap();
         assert!(last.3 || last.4, "{name}: episode did not end");
         for (features, index, reward, ..) in &a {
-            assert_eq!(
-                features.len(),
-                env.n_features(),
-                "{name}: feature vector size"
-            );
+            assert_eq!(features.len(), env.n_features(), "{name}: feature vector size");
             assert!(reward.is_finite());
             match (env.n_observations(), index) {
                 (Some(n), Some(i)) => assert!(*i < n, "{name}: observation index {i} ≥ {n}"),
@@ -59,20 +50,18 @@ fn check(make: &dyn Fn() -> Box<dyn Environment>) {
     let mut obs = Observation::for_env(env.as_ref());
     env.reset(&mut rng, &mut obs);
     let n = env.n_actions();
-    assert!(
-        env.step(n, &mut rng, &mut obs).is_err(),
-        "{name}: action {n} accepted"
-    );
+    assert!(env.step(n, &mut rng, &mut obs).is_err(), "{name}: action {n} accepted");
 }
 
 #[test]
 fn treemaze_passes_the_checker() {
     check(&|| Box::new(TreeMaze::new(TreeMazeConfig::default())));
-    check(&|| {
-        Box::new(TreeMaze::new(TreeMazeConfig {
-            corridor: 2,
-            height: 4,
-            max_steps: 50,
-        }))
-    });
+    check(&|| Box::new(TreeMaze::new(TreeMazeConfig { corridor: 2, height: 4, max_steps: 50 })));
+}
+
+#[test]
+fn object_gathering_passes_the_checker() {
+    check(&|| Box::new(ObjectGathering::new(ObjectGatheringConfig::default())));
+    let independent = ObjectGatheringConfig { fill: Fill::Independent, max_steps: 30 };
+    check(&|| Box::new(ObjectGathering::new(independent)));
 }

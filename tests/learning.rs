@@ -9,9 +9,7 @@ use rand::SeedableRng;
 fn train(set: OptionSet, env: &mut dyn Environment, episodes: usize, seed: u64) -> Vec<f32> {
     let mut rng = Rng::seed_from_u64(seed);
     let mut learner = Learner::new(set, env.n_features(), LearnerConfig::default(), &mut rng);
-    (0..episodes)
-        .map(|_| learner.run_episode(env, &mut rng).unwrap().ret)
-        .collect()
+    (0..episodes).map(|_| learner.run_episode(env, &mut rng).unwrap().ret).collect()
 }
 
 fn mean(xs: &[f32]) -> f32 {
@@ -24,20 +22,10 @@ fn mean(xs: &[f32]) -> f32 {
 fn treemaze_ooi_14_learns_the_optimum_and_no_ooi_does_not() {
     let config = TreeMazeConfig::default();
     let mut env = TreeMaze::new(config);
-    let returns = train(
-        option_sets::treemaze::fourteen(&config),
-        &mut env,
-        12_000,
-        5,
-    );
+    let returns = train(option_sets::treemaze::fourteen(&config), &mut env, 12_000, 5);
     let last = mean(&returns[11_000..]);
     assert!(last >= 8.0, "ooi-14 reached {last}");
-    let returns = train(
-        option_sets::treemaze::fourteen(&config).without_oois(),
-        &mut env,
-        12_000,
-        5,
-    );
+    let returns = train(option_sets::treemaze::fourteen(&config).without_oois(), &mut env, 12_000, 5);
     let last = mean(&returns[11_000..]);
     assert!(last <= 2.0, "no-ooi-14 reached {last}");
 }
@@ -74,18 +62,10 @@ impl Environment for Alternate {
         self.t += 1;
         o.set_one_hot(0);
         if self.previous == Some(a) {
-            return Ok(Step {
-                reward: 0.0,
-                terminated: true,
-                truncated: false,
-            });
+            return Ok(Step { reward: 0.0, terminated: true, truncated: false });
         }
         self.previous = Some(a);
-        Ok(Step {
-            reward: 1.0,
-            terminated: false,
-            truncated: self.t >= 10,
-        })
+        Ok(Step { reward: 1.0, terminated: false, truncated: self.t >= 10 })
     }
 }
 
@@ -98,17 +78,12 @@ impl Environment for Alternate {
 fn learned_option_policies_and_terminations_solve_abab() {
     let learned = |name: &str| OptionDef {
         name: name.into(),
-        policy: OptionPolicy::Learned {
-            allowed: vec![true; 2],
-        },
+        policy: OptionPolicy::Learned { allowed: vec![true; 2] },
         termination: Termination::Learned,
     };
     let init = vec![InitiationSet::after(2, &[1]), InitiationSet::after(2, &[0])];
     let set = OptionSet::new(2, vec![learned("ω1"), learned("ω2")], init).unwrap();
-    let mut env = Alternate {
-        previous: None,
-        t: 0,
-    };
+    let mut env = Alternate { previous: None, t: 0 };
     let returns = train(set.clone(), &mut env, 10_000, 1);
     let last = mean(&returns[9_000..]);
     assert!(last >= 9.5, "with OOIs: {last} of 10");

@@ -48,10 +48,7 @@ pub struct ObjectGatheringConfig {
 
 impl Default for ObjectGatheringConfig {
     fn default() -> Self {
-        ObjectGatheringConfig {
-            fill: Fill::Same,
-            max_steps: 200,
-        }
+        ObjectGatheringConfig { fill: Fill::Same, max_steps: 200 }
     }
 }
 
@@ -86,13 +83,7 @@ pub struct ObjectGathering {
 impl ObjectGathering {
     /// A new environment.
     pub fn new(config: ObjectGatheringConfig) -> ObjectGathering {
-        ObjectGathering {
-            config,
-            objects: [0, 0],
-            emptyings_left: 0,
-            t: 0,
-            done: true,
-        }
+        ObjectGathering { config, objects: [0, 0], emptyings_left: 0, t: 0, done: true }
     }
 
     /// Objects left in (A, B).
@@ -140,23 +131,12 @@ impl Environment for ObjectGathering {
         observation.index = Some(0);
     }
 
-    fn step(
-        &mut self,
-        action: usize,
-        rng: &mut Rng,
-        observation: &mut Observation,
-    ) -> Result<Step, EnvError> {
+    fn step(&mut self, action: usize, rng: &mut Rng, observation: &mut Observation) -> Result<Step, EnvError> {
         if action >= 3 {
-            return Err(EnvError::ActionOutOfRange {
-                env: "object-gathering",
-                action,
-                n_actions: 3,
-            });
+            return Err(EnvError::ActionOutOfRange { env: "object-gathering", action, n_actions: 3 });
         }
         if self.done {
-            return Err(EnvError::EpisodeOver {
-                env: "object-gathering",
-            });
+            return Err(EnvError::EpisodeOver { env: "object-gathering" });
         }
         self.t += 1;
         let (reward, seen, terminated) = if action == ROOT {
@@ -176,11 +156,7 @@ impl Environment for ObjectGathering {
         self.done = terminated || truncated;
         observation.features[0] = seen as f32;
         observation.index = Some(seen);
-        Ok(Step {
-            reward,
-            terminated,
-            truncated,
-        })
+        Ok(Step { reward, terminated, truncated })
     }
 }
 
@@ -210,10 +186,7 @@ mod tests {
         let s = env.step(TERMINAL_A, &mut rng, &mut obs).unwrap();
         assert_eq!((s.reward, obs.index, s.terminated), (-2.0, Some(0), false));
         let refilled = env.objects()[1];
-        assert!(
-            (2..=4).contains(&refilled),
-            "B refilled with 2–4, found {refilled}"
-        );
+        assert!((2..=4).contains(&refilled), "B refilled with 2–4, found {refilled}");
         assert_eq!(env.objects()[0], 0);
         assert_eq!(env.emptyings_left(), 1);
         let mut total = 2.0;
@@ -225,10 +198,7 @@ mod tests {
         }
         let s = env.step(TERMINAL_B, &mut rng, &mut obs).unwrap();
         assert_eq!((s.reward, obs.index, s.terminated), (-2.0, Some(0), true));
-        assert!(
-            (2..=4).contains(&env.objects()[0]),
-            "A refilled at the last emptying too"
-        );
+        assert!((2..=4).contains(&env.objects()[0]), "A refilled at the last emptying too");
         assert!(env.step(ROOT, &mut rng, &mut obs).is_err());
         assert_eq!(total, 2.0 + 2.0 * refilled as f32);
     }
@@ -237,10 +207,7 @@ mod tests {
     fn fills_are_same_or_independent() {
         let mut rng = Rng::seed_from_u64(2);
         let mut same = ObjectGathering::new(ObjectGatheringConfig::default());
-        let mut ind = ObjectGathering::new(ObjectGatheringConfig {
-            fill: Fill::Independent,
-            ..Default::default()
-        });
+        let mut ind = ObjectGathering::new(ObjectGatheringConfig { fill: Fill::Independent, ..Default::default() });
         let mut obs = Observation::for_env(&same);
         let mut differ = 0;
         for _ in 0..200 {
@@ -250,18 +217,12 @@ mod tests {
             ind.reset(&mut rng, &mut obs);
             differ += (ind.objects()[0] != ind.objects()[1]) as usize;
         }
-        assert!(
-            differ > 100,
-            "independent fills differ about 2/3 of the time: {differ}/200"
-        );
+        assert!(differ > 100, "independent fills differ about 2/3 of the time: {differ}/200");
     }
 
     #[test]
     fn truncated_after_max_steps() {
-        let mut env = ObjectGathering::new(ObjectGatheringConfig {
-            max_steps: 3,
-            ..Default::default()
-        });
+        let mut env = ObjectGathering::new(ObjectGatheringConfig { max_steps: 3, ..Default::default() });
         let mut obs = Observation::for_env(&env);
         let mut rng = Rng::seed_from_u64(0);
         env.reset(&mut rng, &mut obs);

@@ -49,11 +49,7 @@ pub struct TreeMazeConfig {
 
 impl Default for TreeMazeConfig {
     fn default() -> Self {
-        TreeMazeConfig {
-            corridor: 5,
-            height: 3,
-            max_steps: 1000,
-        }
+        TreeMazeConfig { corridor: 5, height: 3, max_steps: 1000 }
     }
 }
 
@@ -81,15 +77,7 @@ pub struct TreeMaze {
 impl TreeMaze {
     /// A TreeMaze; `config` must have been checked by [`TreeMazeConfig::check`].
     pub fn new(config: TreeMazeConfig) -> TreeMaze {
-        TreeMaze {
-            config,
-            depth: 0,
-            position: 0,
-            node: 0,
-            goal: 0,
-            t: 0,
-            done: true,
-        }
+        TreeMaze { config, depth: 0, position: 0, node: 0, goal: 0, t: 0, done: true }
     }
 
     /// The goal leaf of the current episode (its bits, most significant first).
@@ -103,12 +91,7 @@ impl TreeMaze {
     }
 
     /// Index of the observation (depth, distance, bit).
-    pub fn observation_index(
-        config: &TreeMazeConfig,
-        depth: usize,
-        distance: usize,
-        bit: usize,
-    ) -> usize {
+    pub fn observation_index(config: &TreeMazeConfig, depth: usize, distance: usize, bit: usize) -> usize {
         (depth * config.corridor + distance) * 2 + bit
     }
 
@@ -121,18 +104,9 @@ impl TreeMaze {
 
     fn observe(&self, observation: &mut Observation) {
         let h = self.config.height;
-        let bit = if self.t < h {
-            (self.goal >> (h - 1 - self.t)) & 1
-        } else {
-            0
-        };
+        let bit = if self.t < h { (self.goal >> (h - 1 - self.t)) & 1 } else { 0 };
         let distance = self.config.corridor - 1 - self.position;
-        observation.set_one_hot(Self::observation_index(
-            &self.config,
-            self.depth,
-            distance,
-            bit,
-        ));
+        observation.set_one_hot(Self::observation_index(&self.config, self.depth, distance, bit));
     }
 }
 
@@ -140,16 +114,10 @@ impl TreeMazeConfig {
     /// Checks the parameters, naming the first one out of range.
     pub fn check(&self) -> Result<(), String> {
         if self.corridor < 2 {
-            return Err(format!(
-                "corridor must be at least 2, found {}",
-                self.corridor
-            ));
+            return Err(format!("corridor must be at least 2, found {}", self.corridor));
         }
         if !(1..=16).contains(&self.height) {
-            return Err(format!(
-                "height must be from 1 to 16, found {}",
-                self.height
-            ));
+            return Err(format!("height must be from 1 to 16, found {}", self.height));
         }
         if self.max_steps == 0 {
             return Err("max_steps must be at least 1".into());
@@ -197,18 +165,9 @@ impl Environment for TreeMaze {
         self.observe(observation);
     }
 
-    fn step(
-        &mut self,
-        action: usize,
-        _rng: &mut Rng,
-        observation: &mut Observation,
-    ) -> Result<Step, EnvError> {
+    fn step(&mut self, action: usize, _rng: &mut Rng, observation: &mut Observation) -> Result<Step, EnvError> {
         if action >= 3 {
-            return Err(EnvError::ActionOutOfRange {
-                env: "treemaze",
-                action,
-                n_actions: 3,
-            });
+            return Err(EnvError::ActionOutOfRange { env: "treemaze", action, n_actions: 3 });
         }
         if self.done {
             return Err(EnvError::EpisodeOver { env: "treemaze" });
@@ -233,11 +192,7 @@ impl Environment for TreeMaze {
         let truncated = !at_leaf && self.t >= self.config.max_steps;
         self.done = at_leaf || truncated;
         self.observe(observation);
-        Ok(Step {
-            reward,
-            terminated: at_leaf,
-            truncated,
-        })
+        Ok(Step { reward, terminated: at_leaf, truncated })
     }
 }
 
@@ -264,9 +219,7 @@ mod tests {
         // The bits are shown at t = 0, 1, 2 (after reset, we re-observe with the set goal).
         env.observe(&mut obs);
         assert_eq!(obs.index, Some(TreeMaze::observation_index(&c, 0, 4, 1)));
-        let plan = [
-            2, 2, 2, 2, DOWN, 2, 2, 2, 2, UP, 2, 2, 2, 2, DOWN, 2, 2, 2, 2,
-        ];
+        let plan = [2, 2, 2, 2, DOWN, 2, 2, 2, 2, UP, 2, 2, 2, 2, DOWN, 2, 2, 2, 2];
         let mut total = 0.0;
         let mut seen = vec![];
         for (i, &a) in plan.iter().enumerate() {
@@ -287,10 +240,7 @@ mod tests {
         assert_eq!(seen[3], (0, 0, 0));
         assert_eq!(seen[4], (1, 4, 0));
         assert_eq!(seen[18], (3, 0, 0));
-        assert_eq!(
-            env.step(RIGHT, &mut rng, &mut obs),
-            Err(EnvError::EpisodeOver { env: "treemaze" })
-        );
+        assert_eq!(env.step(RIGHT, &mut rng, &mut obs), Err(EnvError::EpisodeOver { env: "treemaze" }));
     }
 
     #[test]
@@ -301,13 +251,8 @@ mod tests {
         // Up in mid-corridor does nothing but costs a step.
         let s = env.step(UP, &mut rng, &mut obs).unwrap();
         assert_eq!(s.reward, -0.1);
-        assert_eq!(
-            TreeMaze::decode_observation(&env.config, obs.index.unwrap()).1,
-            4
-        );
-        let plan = [
-            2, 2, 2, 2, 2, DOWN, 2, 2, 2, 2, DOWN, 2, 2, 2, 2, DOWN, 2, 2, 2, 2,
-        ];
+        assert_eq!(TreeMaze::decode_observation(&env.config, obs.index.unwrap()).1, 4);
+        let plan = [2, 2, 2, 2, 2, DOWN, 2, 2, 2, 2, DOWN, 2, 2, 2, 2, DOWN, 2, 2, 2, 2];
         let mut total = s.reward;
         for &a in &plan {
             let s = env.step(a, &mut rng, &mut obs).unwrap();
@@ -322,10 +267,7 @@ mod tests {
 
     #[test]
     fn truncated_at_time_limit() {
-        let mut env = TreeMaze::new(TreeMazeConfig {
-            max_steps: 7,
-            ..Default::default()
-        });
+        let mut env = TreeMaze::new(TreeMazeConfig { max_steps: 7, ..Default::default() });
         let mut obs = Observation::for_env(&env);
         let mut rng = Rng::seed_from_u64(0);
         env.reset(&mut rng, &mut obs);
@@ -335,9 +277,6 @@ mod tests {
             assert!(!s.terminated);
         }
         assert!(env.step(UP, &mut rng, &mut obs).is_err());
-        assert!(matches!(
-            env.step(3, &mut rng, &mut obs),
-            Err(EnvError::ActionOutOfRange { .. })
-        ));
+        assert!(matches!(env.step(3, &mut rng, &mut obs), Err(EnvError::ActionOutOfRange { .. })));
     }
 }

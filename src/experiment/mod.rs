@@ -14,4 +14,4 @@ mod runner;
 pub mod schema;
 
 pub use runner::{run, run_seed, train_run as train_run_for_bench, RunError, RunOptions};
-pub use schema::{Agent, EnvironmentSpec, Experiment, ExperimentError};
+pub use schema::{Agent, AgentOptions, EnvironmentSpec, Experiment, ExperimentError};

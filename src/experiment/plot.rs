@@ -51,21 +51,13 @@ pub fn curves(loaded: &Loaded) -> Vec<Curve> {
         .map(|(name, runs)| {
             let n = runs.iter().map(|r| r.returns.len()).min().unwrap_or(0);
             let width = n.div_ceil(BINS).max(1);
-            let mut curve = Curve {
-                name: name.clone(),
-                x: vec![],
-                mean: vec![],
-                std: vec![],
-            };
+            let mut curve = Curve { name: name.clone(), x: vec![], mean: vec![], std: vec![] };
             let mut start = 0;
             while start < n {
                 let end = (start + width).min(n);
                 let per_run: Vec<f64> = runs
                     .iter()
-                    .map(|r| {
-                        r.returns[start..end].iter().map(|&v| v as f64).sum::<f64>()
-                            / (end - start) as f64
-                    })
+                    .map(|r| r.returns[start..end].iter().map(|&v| v as f64).sum::<f64>() / (end - start) as f64)
                     .collect();
                 let (m, s) = mean_std(&per_run);
                 curve.x.push((start + end - 1) as f64 / 2.0);
@@ -82,18 +74,11 @@ fn register_font() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
         // The font is a valid TTF shipped by the `dejavu` crate.
-        let _ = plotters::style::register_font(
-            "sans-serif",
-            FontStyle::Normal,
-            dejavu::sans::regular(),
-        );
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular());
     });
 }
 
-fn draw<DB: DrawingBackend>(
-    root: DrawingArea<DB, plotters::coord::Shift>,
-    loaded: &Loaded,
-) -> Result<(), String>
+fn draw<DB: DrawingBackend>(root: DrawingArea<DB, plotters::coord::Shift>, loaded: &Loaded) -> Result<(), String>
 where
     DB::ErrorType: 'static,
 {
@@ -122,10 +107,7 @@ where
     let pad = ((hi - lo) * 0.05).max(0.1);
     let x_max = m.episodes.max(1) as f64;
     let mut chart = ChartBuilder::on(&root)
-        .caption(
-            format!("{} — mean of {} runs, band ±1 std", m.experiment, m.runs),
-            ("sans-serif", 22),
-        )
+        .caption(format!("{} — mean of {} runs, band ±1 std", m.experiment, m.runs), ("sans-serif", 22))
         .margin(14)
         .x_label_area_size(44)
         .y_label_area_size(56)
@@ -147,26 +129,14 @@ where
             c.x.iter()
                 .zip(c.mean.iter().zip(&c.std))
                 .map(|(&x, (&mu, &s))| (x, mu + s))
-                .chain(
-                    c.x.iter()
-                        .zip(c.mean.iter().zip(&c.std))
-                        .rev()
-                        .map(|(&x, (&mu, &s))| (x, mu - s)),
-                )
+                .chain(c.x.iter().zip(c.mean.iter().zip(&c.std)).rev().map(|(&x, (&mu, &s))| (x, mu - s)))
                 .collect();
+        chart.draw_series(std::iter::once(Polygon::new(band, colour.mix(0.15)))).map_err(e)?;
         chart
-            .draw_series(std::iter::once(Polygon::new(band, colour.mix(0.15))))
-            .map_err(e)?;
-        chart
-            .draw_series(LineSeries::new(
-                c.x.iter().copied().zip(c.mean.iter().copied()),
-                colour.stroke_width(2),
-            ))
+            .draw_series(LineSeries::new(c.x.iter().copied().zip(c.mean.iter().copied()), colour.stroke_width(2)))
             .map_err(e)?
             .label(c.name.clone())
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
-            });
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2)));
     }
     if let Some(o) = m.optimum {
         let o = o as f64;
@@ -176,10 +146,7 @@ where
         });
         chart.draw_series(dashes).map_err(e)?;
         chart
-            .draw_series(std::iter::once(PathElement::new(
-                vec![(0.0, o), (0.0, o)],
-                BLACK,
-            )))
+            .draw_series(std::iter::once(PathElement::new(vec![(0.0, o), (0.0, o)], BLACK)))
             .map_err(e)?
             .label(format!("optimum {o:.1}"))
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(1)));
@@ -201,22 +168,14 @@ pub fn write_plots(loaded: &Loaded, out: &Path) -> Result<(), String> {
     register_font();
     let size = (960, 600);
     let mut svg = String::new();
-    draw(
-        SVGBackend::with_string(&mut svg, size).into_drawing_area(),
-        loaded,
-    )?;
-    super::results::write_atomic(&out.join("plot.svg"), svg.as_bytes())
-        .map_err(|e| e.to_string())?;
+    draw(SVGBackend::with_string(&mut svg, size).into_drawing_area(), loaded)?;
+    super::results::write_atomic(&out.join("plot.svg"), svg.as_bytes()).map_err(|e| e.to_string())?;
     // The bitmap backend writes the file itself: draw to a temporary name,
     // then rename, as for every other result.
     let png = out.join("plot.png");
     let tmp = out.join("plot.png.tmp.png");
     draw(BitMapBackend::new(&tmp, size).into_drawing_area(), loaded)?;
-    std::fs::rename(&tmp, &png).map_err(|e| {
-        format!(
-            "{}: could not rename the finished file into place: {e}",
-            png.display()
-        )
-    })?;
+    std::fs::rename(&tmp, &png)
+        .map_err(|e| format!("{}: could not rename the finished file into place: {e}", png.display()))?;
     Ok(())
 }

@@ -31,21 +31,14 @@ pub struct IoError {
 }
 
 fn io<'a>(path: &'a Path, what: &'static str) -> impl FnOnce(std::io::Error) -> IoError + 'a {
-    move |source| IoError {
-        path: path.to_path_buf(),
-        what,
-        source,
-    }
+    move |source| IoError { path: path.to_path_buf(), what, source }
 }
 
 /// Writes `bytes` to `path` atomically (temporary file, then rename).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), IoError> {
     let dir = path.parent().unwrap_or(Path::new("."));
     std::fs::create_dir_all(dir).map_err(io(dir, "could not create the directory"))?;
-    let tmp = path.with_extension(format!(
-        "{}.tmp",
-        path.extension().and_then(|e| e.to_str()).unwrap_or("")
-    ));
+    let tmp = path.with_extension(format!("{}.tmp", path.extension().and_then(|e| e.to_str()).unwrap_or("")));
     let result = (|| {
         let mut f = std::fs::File::create(&tmp)?;
         f.write_all(bytes)?;
@@ -53,11 +46,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), IoError> {
     })();
     if let Err(e) = result {
         let _ = std::fs::remove_file(&tmp);
-        return Err(IoError {
-            path: path.to_path_buf(),
-            what: "could not write",
-            source: e,
-        });
+        return Err(IoError { path: path.to_path_buf(), what: "could not write", source: e });
     }
     std::fs::rename(&tmp, path).map_err(io(path, "could not rename the finished file into place"))
 }
@@ -96,11 +85,7 @@ impl RunRecord {
                 Some((r, l))
             })();
             let (r, l) = parsed.ok_or_else(|| {
-                format!(
-                    "{}: line {}: expected `episode,return,length`, found {line:?}",
-                    path.display(),
-                    n + 1
-                )
+                format!("{}: line {}: expected `episode,return,length`, found {line:?}", path.display(), n + 1)
             })?;
             record.returns.push(r);
             record.lengths.push(l);
@@ -124,11 +109,7 @@ pub fn mean_std(xs: &[f64]) -> (f64, f64) {
         return (f64::NAN, f64::NAN);
     }
     let mean = xs.iter().sum::<f64>() / n;
-    let var = if xs.len() > 1 {
-        xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)
-    } else {
-        0.0
-    };
+    let var = if xs.len() > 1 { xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0) } else { 0.0 };
     (mean, var.sqrt())
 }
 
@@ -212,14 +193,9 @@ pub struct Loaded {
 /// Reads the manifest and every finished run of `out`.
 pub fn load(out: &Path) -> Result<Loaded, String> {
     let path = out.join("manifest.json");
-    let text = std::fs::read_to_string(&path).map_err(|e| {
-        format!(
-            "{}: {e} (is this a results directory of `ooi run`?)",
-            path.display()
-        )
-    })?;
-    let manifest: Manifest =
-        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+    let text = std::fs::read_to_string(&path)
+        .map_err(|e| format!("{}: {e} (is this a results directory of `ooi run`?)", path.display()))?;
+    let manifest: Manifest = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
     let mut runs = vec![];
     let mut meta = vec![];
     for agent in &manifest.agents {
@@ -238,11 +214,7 @@ pub fn load(out: &Path) -> Result<Loaded, String> {
         runs.push(rs);
         meta.push(ms);
     }
-    Ok(Loaded {
-        manifest,
-        runs,
-        meta,
-    })
+    Ok(Loaded { manifest, runs, meta })
 }
 
 impl Loaded {
@@ -263,11 +235,7 @@ impl Loaded {
                     name: name.clone(),
                     final_mean,
                     final_std,
-                    episodes_per_second: if seconds > 0.0 {
-                        episodes / seconds
-                    } else {
-                        0.0
-                    },
+                    episodes_per_second: if seconds > 0.0 { episodes / seconds } else { 0.0 },
                 }
             })
             .collect();
@@ -292,11 +260,7 @@ impl Loaded {
                 column.clear();
                 column.extend(runs.iter().map(|r| r.returns[e] as f64));
                 let (m, sd) = mean_std(&column);
-                let _ = writeln!(
-                    s,
-                    "{name},{e},{m:.6},{sd:.6},{:.6}",
-                    sd / (runs.len() as f64).sqrt()
-                );
+                let _ = writeln!(s, "{name},{e},{m:.6},{sd:.6},{:.6}", sd / (runs.len() as f64).sqrt());
             }
         }
         s
@@ -305,8 +269,7 @@ impl Loaded {
     /// Writes `curves.csv`, `summary.json`, `plot.svg` and `plot.png`.
     pub fn write_all(&self, out: &Path) -> Result<Summary, String> {
         let summary = self.summary();
-        write_atomic(&out.join("curves.csv"), self.curves_csv().as_bytes())
-            .map_err(|e| e.to_string())?;
+        write_atomic(&out.join("curves.csv"), self.curves_csv().as_bytes()).map_err(|e| e.to_string())?;
         let json = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
         write_atomic(&out.join("summary.json"), json.as_bytes()).map_err(|e| e.to_string())?;
         super::plot::write_plots(self, out)?;
@@ -320,10 +283,7 @@ mod tests {
 
     #[test]
     fn csv_round_trips_and_final_mean_is_last_tenth() {
-        let record = RunRecord {
-            returns: (0..20).map(|i| i as f32 * 0.5).collect(),
-            lengths: (0..20).collect(),
-        };
+        let record = RunRecord { returns: (0..20).map(|i| i as f32 * 0.5).collect(), lengths: (0..20).collect() };
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("a/run-0.csv");
         write_atomic(&p, record.to_csv().as_bytes()).unwrap();

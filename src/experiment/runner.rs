@@ -101,22 +101,17 @@ pub fn train_run(
     let mut rng = Rng::seed_from_u64(seed);
     let mut env = exp.environment.build();
     let a = &exp.agents[agent];
-    let mut learner = Learner::new(a.options.clone(), env.n_features(), exp.learner, &mut rng);
+    let options = a.options.build(&mut rng);
+    let mut learner = Learner::new(options, env.n_features(), exp.learner, &mut rng);
     if let Some(mu) = &a.top_level {
         learner = learner.with_fixed_top_level(mu.clone());
     }
-    let mut record = RunRecord {
-        returns: Vec::with_capacity(episodes),
-        lengths: Vec::with_capacity(episodes),
-    };
+    let mut record = RunRecord { returns: Vec::with_capacity(episodes), lengths: Vec::with_capacity(episodes) };
     const TICK: usize = 256;
     for e in 0..episodes {
         let ep = learner.run_episode(env.as_mut(), &mut rng)?;
         if !ep.ret.is_finite() {
-            return Err(LearnError::NonFinite {
-                episode: e,
-                what: "the episode's return",
-            });
+            return Err(LearnError::NonFinite { episode: e, what: "the episode's return" });
         }
         record.returns.push(ep.ret);
         record.lengths.push(ep.length as u32);
@@ -134,20 +129,14 @@ pub fn run(exp: &Experiment, options: &RunOptions) -> Result<Summary, RunError> 
     let episodes = options.episodes.unwrap_or(exp.episodes);
     let seed = options.seed.unwrap_or(exp.seed);
     if runs == 0 || episodes == 0 {
-        return Err(RunError::Invalid(
-            "--runs and --episodes must be at least 1".into(),
-        ));
+        return Err(RunError::Invalid("--runs and --episodes must be at least 1".into()));
     }
     let all: Vec<String> = exp.agents.iter().map(|a| a.name.clone()).collect();
     let chosen: Vec<usize> = match &options.agents {
         None => (0..exp.agents.len()).collect(),
         Some(names) => names
             .iter()
-            .map(|n| {
-                all.iter()
-                    .position(|a| a == n)
-                    .ok_or_else(|| RunError::UnknownAgent(n.clone(), all.join(", ")))
-            })
+            .map(|n| all.iter().position(|a| a == n).ok_or_else(|| RunError::UnknownAgent(n.clone(), all.join(", "))))
             .collect::<Result<_, _>>()?,
     };
     let manifest = Manifest {
@@ -166,14 +155,12 @@ pub fn run(exp: &Experiment, options: &RunOptions) -> Result<Summary, RunError> 
         .flat_map(|&a| (0..runs).map(move |k| (a, k)))
         .filter(|&(a, k)| !results::run_csv(out, &all[a], k).exists())
         .collect();
-    let bar = if options.progress {
-        ProgressBar::new((jobs.len() * episodes) as u64)
-    } else {
-        ProgressBar::hidden()
-    };
+    let bar = if options.progress { ProgressBar::new((jobs.len() * episodes) as u64) } else { ProgressBar::hidden() };
     bar.set_style(
-        ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} episodes  {per_sec}  ETA {eta}  {msg}")
-            .expect("valid template"),
+        ProgressStyle::with_template(
+            "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} episodes  {per_sec}  ETA {eta}  {msg}",
+        )
+        .expect("valid template"),
     );
     bar.set_message(format!("{} runs to do", jobs.len()));
     let pool = rayon::ThreadPoolBuilder::new()
@@ -184,22 +171,15 @@ pub fn run(exp: &Experiment, options: &RunOptions) -> Result<Summary, RunError> 
         jobs.par_iter().try_for_each(|&(a, k)| {
             let name = &all[a];
             let s = run_seed(seed, name, k);
-            let (record, seconds) =
-                train_run(exp, a, episodes, s, &bar).map_err(|source| RunError::Learn {
-                    agent: name.clone(),
-                    run: k,
-                    source,
-                })?;
-            let meta = RunMeta {
-                seed: s,
-                episodes,
-                seconds,
-            };
+            let (record, seconds) = train_run(exp, a, episodes, s, &bar).map_err(|source| RunError::Learn {
+                agent: name.clone(),
+                run: k,
+                source,
+            })?;
+            let meta = RunMeta { seed: s, episodes, seconds };
             write_atomic(
                 &results::run_meta(out, name, k),
-                serde_json::to_string(&meta)
-                    .expect("serialisable")
-                    .as_bytes(),
+                serde_json::to_string(&meta).expect("serialisable").as_bytes(),
             )?;
             // Written last: its presence marks the run as finished.
             write_atomic(&results::run_csv(out, name, k), record.to_csv().as_bytes())?;
@@ -213,12 +193,7 @@ pub fn run(exp: &Experiment, options: &RunOptions) -> Result<Summary, RunError> 
 }
 
 /// Creates `out` for `manifest`, or checks that it may be resumed.
-fn prepare(
-    out: &Path,
-    manifest: &Manifest,
-    exp: &Experiment,
-    resume: bool,
-) -> Result<(), RunError> {
+fn prepare(out: &Path, manifest: &Manifest, exp: &Experiment, resume: bool) -> Result<(), RunError> {
     let path = out.join("manifest.json");
     if path.exists() {
         if !resume {
@@ -229,8 +204,8 @@ fn prepare(
             what: "could not read",
             source,
         })?;
-        let found: Manifest = serde_json::from_str(&text)
-            .map_err(|e| RunError::Results(format!("{}: {e}", path.display())))?;
+        let found: Manifest =
+            serde_json::from_str(&text).map_err(|e| RunError::Results(format!("{}: {e}", path.display())))?;
         let describe = |m: &Manifest| {
             format!(
                 "experiment {}, {} runs, {} episodes, seed {}, agents {}",
@@ -254,12 +229,7 @@ fn prepare(
         return Err(RunError::Exists(out.to_path_buf()));
     }
     write_atomic(&out.join("experiment.toml"), exp.text.as_bytes())?;
-    write_atomic(
-        &path,
-        serde_json::to_string_pretty(manifest)
-            .expect("serialisable")
-            .as_bytes(),
-    )?;
+    write_atomic(&path, serde_json::to_string_pretty(manifest).expect("serialisable").as_bytes())?;
     Ok(())
 }
 

@@ -25,7 +25,9 @@
 //! With `after`, every option of the set must be listed, and options missing
 //! from `start` may not begin an episode (all may, if `start` is absent).
 
-use crate::envs::{ObjectGathering, ObjectGatheringConfig, TreeMaze, TreeMazeConfig};
+use crate::envs::{
+    DuplicatedInput, DuplicatedInputConfig, ObjectGathering, ObjectGatheringConfig, TreeMaze, TreeMazeConfig,
+};
 use crate::options::{FixedTopLevel, InitiationSet, OptionSet};
 use crate::{option_sets, Environment, LearnerConfig};
 use std::collections::BTreeMap;
@@ -69,10 +71,12 @@ pub enum EnvironmentSpec {
     Treemaze(TreeMazeConfig),
     /// [`ObjectGathering`].
     ObjectGathering(ObjectGatheringConfig),
+    /// [`DuplicatedInput`].
+    DuplicatedInput(DuplicatedInputConfig),
 }
 
 /// The kinds of environment, for messages.
-pub const ENVIRONMENT_KINDS: [&str; 2] = ["treemaze", "object-gathering"];
+pub const ENVIRONMENT_KINDS: [&str; 3] = ["treemaze", "object-gathering", "duplicated-input"];
 
 impl EnvironmentSpec {
     /// A fresh environment.
@@ -80,6 +84,7 @@ impl EnvironmentSpec {
         match self {
             EnvironmentSpec::Treemaze(c) => Box::new(TreeMaze::new(*c)),
             EnvironmentSpec::ObjectGathering(c) => Box::new(ObjectGathering::new(*c)),
+            EnvironmentSpec::DuplicatedInput(c) => Box::new(DuplicatedInput::new(*c)),
         }
     }
 
@@ -87,6 +92,7 @@ impl EnvironmentSpec {
         match self {
             EnvironmentSpec::Treemaze(c) => c.check(),
             EnvironmentSpec::ObjectGathering(c) => c.check(),
+            EnvironmentSpec::DuplicatedInput(_) => Ok(()),
         }
     }
 
@@ -95,14 +101,15 @@ impl EnvironmentSpec {
         match self {
             EnvironmentSpec::Treemaze(c) => option_sets::treemaze::by_name(name, c),
             EnvironmentSpec::ObjectGathering(_) => option_sets::object_gathering::by_name(name),
+            EnvironmentSpec::DuplicatedInput(_) => option_sets::duplicated_input::by_name(name, 20),
         }
     }
 
     /// The hand-written expert for option set `name`, where the paper has one.
     pub fn expert(&self, name: &str) -> Option<(OptionSet, FixedTopLevel)> {
         match self {
-            EnvironmentSpec::Treemaze(_) => None,
             EnvironmentSpec::ObjectGathering(_) => option_sets::object_gathering::expert(name),
+            _ => None,
         }
     }
 
@@ -111,6 +118,7 @@ impl EnvironmentSpec {
         match self {
             EnvironmentSpec::Treemaze(_) => &option_sets::treemaze::NAMES,
             EnvironmentSpec::ObjectGathering(_) => &option_sets::object_gathering::NAMES,
+            EnvironmentSpec::DuplicatedInput(_) => &option_sets::duplicated_input::NAMES,
         }
     }
 
@@ -120,6 +128,8 @@ impl EnvironmentSpec {
             EnvironmentSpec::Treemaze(c) => Some(c.optimal_return()),
             // A better policy than the expert exists; its value is not known.
             EnvironmentSpec::ObjectGathering(_) => None,
+            // Depends on the tape; about 20.7 at the full length of 30.
+            EnvironmentSpec::DuplicatedInput(_) => None,
         }
     }
 }
@@ -186,9 +196,51 @@ pub struct Agent {
     /// Name.
     pub name: String,
     /// Its options and initiation sets.
-    pub options: OptionSet,
+    pub options: AgentOptions,
     /// A fixed top level, or `None` to learn it.
     pub top_level: Option<FixedTopLevel>,
+}
+
+/// An agent's options: a fixed set, or random OOIs drawn for each run.
+#[derive(Clone, Debug)]
+pub enum AgentOptions {
+    /// The same set in every run.
+    Set(OptionSet),
+    /// `n` learned options with random OOIs ([`OptionSet::random_oois`]),
+    /// drawn from the run's RNG before anything else (or without OOIs).
+    Random {
+        /// Number of options.
+        n: usize,
+        /// Primitive actions of the environment.
+        n_actions: usize,
+        /// Draw the OOIs (`true`) or give every option every initiation.
+        with_oois: bool,
+    },
+}
+
+impl AgentOptions {
+    /// The option set of one run.
+    pub fn build(&self, rng: &mut crate::Rng) -> OptionSet {
+        match self {
+            AgentOptions::Set(set) => set.clone(),
+            AgentOptions::Random { n, n_actions, with_oois } => {
+                let set = OptionSet::random_oois(*n, *n_actions, rng);
+                if *with_oois {
+                    set
+                } else {
+                    set.without_oois()
+                }
+            }
+        }
+    }
+
+    /// The set, if it is the same in every run.
+    pub fn fixed(&self) -> Option<&OptionSet> {
+        match self {
+            AgentOptions::Set(set) => Some(set),
+            AgentOptions::Random { .. } => None,
+        }
+    }
 }
 
 /// A problem with an experiment file: where, and what to change.
@@ -215,12 +267,10 @@ impl fmt::Display for ExperimentError {
 impl std::error::Error for ExperimentError {}
 
 /// The built-in experiments: (name, file text).
-pub const BUILT_IN: [(&str, &str); 2] = [
+pub const BUILT_IN: [(&str, &str); 3] = [
     ("treemaze", include_str!("../../experiments/treemaze.toml")),
-    (
-        "object-gathering",
-        include_str!("../../experiments/object-gathering.toml"),
-    ),
+    ("object-gathering", include_str!("../../experiments/object-gathering.toml")),
+    ("duplicated-input", include_str!("../../experiments/duplicated-input.toml")),
 ];
 
 impl Experiment {
@@ -237,10 +287,7 @@ impl Experiment {
                 Err(ExperimentError {
                     source: name_or_path.into(),
                     field: String::new(),
-                    message: format!(
-                        "not a built-in experiment ({}) and not a readable file: {e}",
-                        names.join(", ")
-                    ),
+                    message: format!("not a built-in experiment ({}) and not a readable file: {e}", names.join(", ")),
                 })
             }
         }
@@ -248,38 +295,22 @@ impl Experiment {
 
     /// Parses and validates the text of an experiment file.
     pub fn parse(text: &str, source: &str) -> Result<Experiment, ExperimentError> {
-        let err = |field: &str, message: String| ExperimentError {
-            source: source.into(),
-            field: field.into(),
-            message,
-        };
+        let err =
+            |field: &str, message: String| ExperimentError { source: source.into(), field: field.into(), message };
         let file: ExperimentFile = toml::from_str(text).map_err(|e| {
             let message = e.to_string();
-            let message = if message.contains("unknown variant") && message.contains("kind")
-                || message.contains("environment")
-            {
-                format!(
-                    "{} (environment kinds: {})",
-                    message.trim_end(),
-                    ENVIRONMENT_KINDS.join(", ")
-                )
-            } else {
-                message.trim_end().to_string()
-            };
+            let message =
+                if message.contains("unknown variant") && message.contains("kind") || message.contains("environment") {
+                    format!("{} (environment kinds: {})", message.trim_end(), ENVIRONMENT_KINDS.join(", "))
+                } else {
+                    message.trim_end().to_string()
+                };
             err("", message)
         })?;
-        if file.name.is_empty()
-            || !file
-                .name
-                .chars()
-                .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
-        {
+        if file.name.is_empty() || !file.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_') {
             return Err(err(
                 "name",
-                format!(
-                    "must be non-empty letters, digits, - or _ (it names a directory), found {:?}",
-                    file.name
-                ),
+                format!("must be non-empty letters, digits, - or _ (it names a directory), found {:?}", file.name),
             ));
         }
         if file.runs == 0 {
@@ -288,9 +319,7 @@ impl Experiment {
         if file.episodes == 0 {
             return Err(err("episodes", "must be at least 1".into()));
         }
-        file.environment
-            .check()
-            .map_err(|m| err("environment", m))?;
+        file.environment.check().map_err(|m| err("environment", m))?;
         file.learner.check().map_err(|m| err("learner", m))?;
         if file.agents.is_empty() {
             return Err(err("agents", "no agent; add an [[agents]] table".into()));
@@ -299,25 +328,35 @@ impl Experiment {
         let mut agents = Vec::new();
         for (i, spec) in file.agents.iter().enumerate() {
             let at = |f: &str| format!("agents[{i}].{f}");
-            if spec.name.is_empty()
-                || !spec
-                    .name
-                    .chars()
-                    .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
-            {
+            if spec.name.is_empty() || !spec.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_') {
                 return Err(err(
                     &at("name"),
-                    format!(
-                        "must be non-empty letters, digits, - or _, found {:?}",
-                        spec.name
-                    ),
+                    format!("must be non-empty letters, digits, - or _, found {:?}", spec.name),
                 ));
             }
             if agents.iter().any(|a: &Agent| a.name == spec.name) {
-                return Err(err(
-                    &at("name"),
-                    format!("`{}` names two agents", spec.name),
-                ));
+                return Err(err(&at("name"), format!("`{}` names two agents", spec.name)));
+            }
+            if let Some(n) = spec.options.strip_prefix("random-") {
+                let n: usize =
+                    n.parse().ok().filter(|&n| n >= 2).ok_or_else(|| {
+                        err(&at("options"), format!("`{}`: random-N needs a whole N ≥ 2", spec.options))
+                    })?;
+                if spec.after.is_some() || spec.start.is_some() || spec.top_level != "learned" {
+                    let m = "random OOIs take no `after`, `start` or expert top level";
+                    return Err(err(&at("options"), m.into()));
+                }
+                let with_oois = match spec.oois.as_str() {
+                    "designed" => true,
+                    "none" => false,
+                    other => {
+                        let m = format!("unknown value `{other}`; use \"designed\" or \"none\"");
+                        return Err(err(&at("oois"), m));
+                    }
+                };
+                let options = AgentOptions::Random { n, n_actions: env.n_actions(), with_oois };
+                agents.push(Agent { name: spec.name.clone(), options, top_level: None });
+                continue;
             }
             let designed = file.environment.option_set(&spec.options).ok_or_else(|| {
                 err(
@@ -332,19 +371,14 @@ impl Experiment {
             let options = match (spec.oois.as_str(), &spec.after) {
                 ("designed", None) => designed,
                 ("none", None) => designed.without_oois(),
-                ("designed", Some(after)) => custom_oois(&designed, after, spec.start.as_deref())
-                    .map_err(|(f, m)| err(&at(&f), m))?,
+                ("designed", Some(after)) => {
+                    custom_oois(&designed, after, spec.start.as_deref()).map_err(|(f, m)| err(&at(&f), m))?
+                }
                 ("none", Some(_)) => {
-                    return Err(err(
-                        &at("after"),
-                        "is given but oois = \"none\"; remove one of them".into(),
-                    ))
+                    return Err(err(&at("after"), "is given but oois = \"none\"; remove one of them".into()))
                 }
                 (other, _) => {
-                    return Err(err(
-                        &at("oois"),
-                        format!("unknown value `{other}`; use \"designed\" or \"none\""),
-                    ))
+                    return Err(err(&at("oois"), format!("unknown value `{other}`; use \"designed\" or \"none\"")))
                 }
             };
             if spec.start.is_some() && spec.after.is_none() {
@@ -368,14 +402,8 @@ impl Experiment {
                     return Err(err(&at("top_level"), m));
                 }
             };
-            options
-                .check_successors(env.n_observations())
-                .map_err(|e| err(&at("after"), e.to_string()))?;
-            agents.push(Agent {
-                name: spec.name.clone(),
-                options,
-                top_level,
-            });
+            options.check_successors(env.n_observations()).map_err(|e| err(&at("after"), e.to_string()))?;
+            agents.push(Agent { name: spec.name.clone(), options: AgentOptions::Set(options), top_level });
         }
         Ok(Experiment {
             source: source.into(),
@@ -400,23 +428,13 @@ fn custom_oois(
 ) -> Result<OptionSet, (String, String)> {
     let names: Vec<&str> = designed.options().iter().map(|o| o.name.as_str()).collect();
     let find = |field: String, name: &str| {
-        designed.find(name).ok_or_else(|| {
-            (
-                field,
-                format!(
-                    "no option is named `{name}`; the options are: {}",
-                    names.join(", ")
-                ),
-            )
-        })
+        designed
+            .find(name)
+            .ok_or_else(|| (field, format!("no option is named `{name}`; the options are: {}", names.join(", "))))
     };
     let n = designed.n_options();
     let mut initiation: Vec<InitiationSet> = (0..n)
-        .map(|_| InitiationSet {
-            at_start: start.is_none(),
-            after: vec![false; n],
-            observations: None,
-        })
+        .map(|_| InitiationSet { at_start: start.is_none(), after: vec![false; n], observations: None })
         .collect();
     for (previous, nexts) in after {
         let p = find(format!("after.{previous}"), previous)?;
@@ -426,18 +444,17 @@ fn custom_oois(
         }
     }
     if let Some(missing) = names.iter().find(|name| !after.contains_key(**name)) {
-        return Err(("after".into(), format!("option `{missing}` is not listed; give every option the list of options that may follow it")));
+        return Err((
+            "after".into(),
+            format!("option `{missing}` is not listed; give every option the list of options that may follow it"),
+        ));
     }
     for s in start.unwrap_or(&[]) {
         let j = find("start".into(), s)?;
         initiation[j].at_start = true;
     }
-    OptionSet::new(
-        designed.n_actions(),
-        designed.options().to_vec(),
-        initiation,
-    )
-    .map_err(|e| ("after".into(), e.to_string()))
+    OptionSet::new(designed.n_actions(), designed.options().to_vec(), initiation)
+        .map_err(|e| ("after".into(), e.to_string()))
 }
 
 #[cfg(test)]
@@ -450,17 +467,7 @@ mod tests {
         assert_eq!(e.runs, 20);
         assert_eq!(e.episodes, 20000);
         let names: Vec<_> = e.agents.iter().map(|a| a.name.as_str()).collect();
-        assert_eq!(
-            names,
-            [
-                "ooi-14",
-                "ooi-8",
-                "ooi-4",
-                "no-ooi-14",
-                "no-ooi-8",
-                "no-ooi-4"
-            ]
-        );
+        assert_eq!(names, ["ooi-14", "ooi-8", "ooi-4", "no-ooi-14", "no-ooi-8", "no-ooi-4"]);
         assert_eq!(e.learner, LearnerConfig::default());
     }
 
@@ -473,7 +480,7 @@ mod tests {
     #[test]
     fn custom_oois_are_read() {
         let e = parse("[[agents]]\nname = \"a\"\noptions = \"treemaze-4\"\nstart = [\"000\"]\n[agents.after]\n\"000\" = [\"010\"]\n\"010\" = [\"000\"]\n\"100\" = [\"000\"]\n\"110\" = [\"000\"]\n").unwrap();
-        let set = &e.agents[0].options;
+        let set = e.agents[0].options.fixed().unwrap();
         let mut mask = vec![0.0; set.n_outputs()];
         assert_eq!(set.top_mask(None, None, &mut mask), 1);
         assert_eq!(mask[0], 1.0);
@@ -483,30 +490,22 @@ mod tests {
 
     #[test]
     fn errors_name_the_file_and_field() {
-        let e =
-            parse("[[agents]]\nname = \"a\"\noptions = \"treemaze-14\"\nhidden = 3\n").unwrap_err();
+        let e = parse("[[agents]]\nname = \"a\"\noptions = \"treemaze-14\"\nhidden = 3\n").unwrap_err();
         assert!(e.to_string().starts_with("t.toml: "), "{e}");
         assert!(e.message.contains("unknown field `hidden`"), "{e}");
         let e = parse("[[agents]]\nname = \"a\"\noptions = \"treemaze-15\"\n").unwrap_err();
         assert_eq!(e.field, "agents[0].options");
         assert!(e.message.contains("treemaze-14"), "{e}");
-        let e = parse("[[agents]]\nname = \"a\"\noptions = \"treemaze-4\"\n[agents.after]\n\"000\" = [\"011\"]\n").unwrap_err();
+        let e = parse("[[agents]]\nname = \"a\"\noptions = \"treemaze-4\"\n[agents.after]\n\"000\" = [\"011\"]\n")
+            .unwrap_err();
         assert_eq!(e.field, "agents[0].after.000");
         assert!(e.message.contains("no option is named `011`"), "{e}");
         let e = parse("[[agents]]\nname = \"a\"\noptions = \"treemaze-4\"\n[agents.after]\n\"000\" = []\n\"010\" = [\"000\"]\n\"100\" = [\"000\"]\n\"110\" = [\"000\"]\n").unwrap_err();
-        assert!(
-            e.message
-                .contains("no option may start after option `000` ends"),
-            "{e}"
-        );
-        let e = parse("[[agents]]\nname = \"a\"\noptions = \"treemaze-4\"\noois = \"some\"\n")
-            .unwrap_err();
+        assert!(e.message.contains("no option may start after option `000` ends"), "{e}");
+        let e = parse("[[agents]]\nname = \"a\"\noptions = \"treemaze-4\"\noois = \"some\"\n").unwrap_err();
         assert_eq!(e.field, "agents[0].oois");
-        let e = Experiment::parse(
-            "name = \"t\"\nepisodes = 10\n[environment]\nkind = \"maze\"\n",
-            "x.toml",
-        )
-        .unwrap_err();
+        let e =
+            Experiment::parse("name = \"t\"\nepisodes = 10\n[environment]\nkind = \"maze\"\n", "x.toml").unwrap_err();
         assert!(e.message.contains("treemaze"), "{e}");
         let e = Experiment::parse("name = \"t\"\nepisodes = 0\n[environment]\nkind = \"treemaze\"\n[[agents]]\nname=\"a\"\noptions=\"treemaze-4\"\n", "x.toml").unwrap_err();
         assert_eq!(e.field, "episodes");

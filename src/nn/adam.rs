@@ -21,12 +21,7 @@ pub struct AdamConfig {
 
 impl Default for AdamConfig {
     fn default() -> Self {
-        AdamConfig {
-            learning_rate: 0.001,
-            beta1: 0.9,
-            beta2: 0.999,
-            epsilon: 1e-8,
-        }
+        AdamConfig { learning_rate: 0.001, beta1: 0.9, beta2: 0.999, epsilon: 1e-8 }
     }
 }
 
@@ -45,14 +40,7 @@ pub struct Adam {
 impl Adam {
     /// State for a network of `n` parameters.
     pub fn new(n: usize, config: AdamConfig) -> Adam {
-        Adam {
-            config,
-            t: 0,
-            beta1_t: 1.0,
-            beta2_t: 1.0,
-            m: vec![0.0; n],
-            v: vec![0.0; n],
-        }
+        Adam { config, t: 0, beta1_t: 1.0, beta2_t: 1.0, m: vec![0.0; n], v: vec![0.0; n] }
     }
 
     /// Steps taken so far.
@@ -67,21 +55,11 @@ impl Adam {
         assert_eq!(params.len(), self.m.len());
         assert_eq!(grads.len(), self.m.len());
         self.t += 1;
-        let AdamConfig {
-            learning_rate,
-            beta1,
-            beta2,
-            epsilon,
-        } = self.config;
+        let AdamConfig { learning_rate, beta1, beta2, epsilon } = self.config;
         self.beta1_t *= beta1;
         self.beta2_t *= beta2;
         let lr_t = learning_rate * (1.0 - self.beta2_t).sqrt() / (1.0 - self.beta1_t);
-        for (((p, g), m), v) in params
-            .iter_mut()
-            .zip(grads.iter_mut())
-            .zip(&mut self.m)
-            .zip(&mut self.v)
-        {
+        for (((p, g), m), v) in params.iter_mut().zip(grads.iter_mut()).zip(&mut self.m).zip(&mut self.v) {
             *m = beta1 * *m + (1.0 - beta1) * *g;
             *v = beta2 * *v + (1.0 - beta2) * *g * *g;
             *p -= lr_t * *m / (v.sqrt() + epsilon);
@@ -111,21 +89,12 @@ mod tests {
     /// Minimises a quadratic; checks the moments are carried over steps.
     #[test]
     fn minimises_a_quadratic() {
-        let mut adam = Adam::new(
-            2,
-            AdamConfig {
-                learning_rate: 0.05,
-                ..Default::default()
-            },
-        );
+        let mut adam = Adam::new(2, AdamConfig { learning_rate: 0.05, ..Default::default() });
         let mut p = vec![3.0f32, -2.0];
         for _ in 0..2000 {
             let mut g = [2.0 * (p[0] - 1.0), 2.0 * (p[1] + 0.5)];
             adam.step(&mut p, &mut g);
         }
-        assert!(
-            (p[0] - 1.0).abs() < 1e-2 && (p[1] + 0.5).abs() < 1e-2,
-            "{p:?}"
-        );
+        assert!((p[0] - 1.0).abs() < 1e-2 && (p[1] + 0.5).abs() < 1e-2, "{p:?}");
     }
 }

@@ -25,11 +25,7 @@ pub struct Dense {
 impl Dense {
     /// A layer whose parameters start at `offset`.
     pub fn new(n_in: usize, n_out: usize, offset: usize) -> Dense {
-        Dense {
-            n_in,
-            n_out,
-            offset,
-        }
+        Dense { n_in, n_out, offset }
     }
 
     /// Number of parameters (weights and biases).
@@ -90,33 +86,20 @@ impl Dense {
 
     /// Accumulates `dW += dout xᵀ`, `db += dout` for a sparse `x`.
     pub fn backward_sparse(&self, grads: &mut [f32], x: &SparseInput, dout: &[f32]) {
-        let (gw, gb) =
-            grads[self.offset..self.offset + self.size()].split_at_mut(self.n_in * self.n_out);
+        let (gw, gb) = grads[self.offset..self.offset + self.size()].split_at_mut(self.n_in * self.n_out);
         for (g, d) in gb.iter_mut().zip(dout) {
             *g += d;
         }
         for &(i, v) in x {
-            axpy(
-                v,
-                dout,
-                &mut gw[i as usize * self.n_out..(i as usize + 1) * self.n_out],
-            );
+            axpy(v, dout, &mut gw[i as usize * self.n_out..(i as usize + 1) * self.n_out]);
         }
     }
 
     /// Accumulates `dW += dout xᵀ`, `db += dout` for a dense `x`, and writes
     /// `dx = Wᵀ dout`.
-    pub fn backward_dense(
-        &self,
-        params: &[f32],
-        grads: &mut [f32],
-        x: &[f32],
-        dout: &[f32],
-        dx: &mut [f32],
-    ) {
+    pub fn backward_dense(&self, params: &[f32], grads: &mut [f32], x: &[f32], dout: &[f32], dx: &mut [f32]) {
         let w = &params[self.w_range()];
-        let (gw, gb) =
-            grads[self.offset..self.offset + self.size()].split_at_mut(self.n_in * self.n_out);
+        let (gw, gb) = grads[self.offset..self.offset + self.size()].split_at_mut(self.n_in * self.n_out);
         for (g, d) in gb.iter_mut().zip(dout) {
             *g += d;
         }

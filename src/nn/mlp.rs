@@ -47,12 +47,7 @@ impl Mlp {
         let mut params = vec![0.0; n];
         hidden.init_glorot(&mut params, rng);
         output.init_glorot(&mut params, rng);
-        Mlp {
-            hidden,
-            output,
-            params,
-            grads: vec![0.0; n],
-        }
+        Mlp { hidden, output, params, grads: vec![0.0; n] }
     }
 
     /// Number of inputs.
@@ -79,8 +74,7 @@ impl Mlp {
     /// respect to `out` is `dout`, at input `x` with activations `h` from
     /// [`Mlp::forward`]. `dh` is scratch of `n_hidden`.
     pub fn backward(&mut self, x: &SparseInput, h: &[f32], dout: &[f32], dh: &mut [f32]) {
-        self.output
-            .backward_dense(&self.params, &mut self.grads, h, dout, dh);
+        self.output.backward_dense(&self.params, &mut self.grads, h, dout, dh);
         for (d, hv) in dh.iter_mut().zip(h) {
             *d *= 1.0 - hv * hv;
         }
@@ -112,10 +106,7 @@ mod tests {
             let mut h = vec![0.0; n_hidden];
             let mut out = vec![0.0; n_out];
             net.forward(x, &mut h, &mut out);
-            out.iter()
-                .zip(&c)
-                .map(|(o, c)| (c * o * o / 2.0) as f64)
-                .sum::<f64>()
+            out.iter().zip(&c).map(|(o, c)| (c * o * o / 2.0) as f64).sum::<f64>()
         };
         let mut h = vec![0.0; n_hidden];
         let mut out = vec![0.0; n_out];
@@ -129,10 +120,7 @@ mod tests {
             let analytic = net.grads[i] as f64;
             let err = (numeric - analytic).abs() / (1e-3 + numeric.abs().max(analytic.abs()));
             worst = worst.max(err);
-            assert!(
-                err < 2e-2,
-                "param {i}: analytic {analytic}, numeric {numeric}"
-            );
+            assert!(err < 2e-2, "param {i}: analytic {analytic}, numeric {numeric}");
         }
         assert!(worst < 2e-2);
     }

@@ -136,10 +136,7 @@ mod tests {
     #[test]
     fn tanh_matches_libm() {
         let mut worst = 0.0f32;
-        let xs: Vec<f32> = (-200_000..=200_000)
-            .map(|i| i as f32 * 1e-4)
-            .chain([-1e9, 1e9, 1e-30, -0.0])
-            .collect();
+        let xs: Vec<f32> = (-200_000..=200_000).map(|i| i as f32 * 1e-4).chain([-1e9, 1e9, 1e-30, -0.0]).collect();
         let mut ys = xs.clone();
         tanh_in_place(&mut ys);
         for (x, y) in xs.iter().zip(&ys) {

@@ -3,5 +3,6 @@
 //! Kept apart from `envs`: an environment knows nothing of options, and an
 //! option set is the designer's knowledge of a task, not part of the task.
 
+pub mod duplicated_input;
 pub mod object_gathering;
 pub mod treemaze;

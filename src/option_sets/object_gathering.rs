@@ -15,9 +15,7 @@
 //! journey; its expected return is 10.
 
 use crate::envs::object_gathering::{ROOT, TERMINAL_A, TERMINAL_B};
-use crate::options::{
-    FixedTopLevel, InitiationSet, OptionDef, OptionPolicy, OptionSet, Termination,
-};
+use crate::options::{FixedTopLevel, InitiationSet, OptionDef, OptionPolicy, OptionSet, Termination};
 
 /// Names of the built-in sets.
 pub const NAMES: [&str; 1] = ["object-gathering-12"];
@@ -32,14 +30,8 @@ pub fn by_name(name: &str) -> Option<OptionSet> {
 pub fn expert(name: &str) -> Option<(OptionSet, FixedTopLevel)> {
     (name == NAMES[0]).then(|| {
         let set = twelve();
-        let options = set
-            .options()
-            .iter()
-            .map(|o| OptionDef {
-                termination: Termination::Always,
-                ..o.clone()
-            })
-            .collect();
+        let options =
+            set.options().iter().map(|o| OptionDef { termination: Termination::Always, ..o.clone() }).collect();
         let set = OptionSet::new(3, options, set.initiation_sets().to_vec()).expect("consistent");
         (set, expert_top_level())
     })
@@ -62,8 +54,7 @@ pub fn twelve() -> OptionSet {
             options.push(option(format!("{prefix}{i}"), action));
         }
     }
-    let mut initiation: Vec<InitiationSet> =
-        (0..12).map(|_| InitiationSet::after(12, &[])).collect();
+    let mut initiation: Vec<InitiationSet> = (0..12).map(|_| InitiationSet::after(12, &[])).collect();
     for i in 0..4 {
         initiation[G[i]].after[R[i]] = true;
         initiation[B[i]].after[R[i]] = true;
@@ -103,10 +94,7 @@ mod tests {
         let j = set.find(name).unwrap();
         let mut mask = vec![0.0; set.n_outputs()];
         set.top_mask(None, Some(j), &mut mask);
-        (0..set.n_options())
-            .filter(|&i| mask[i] > 0.0)
-            .map(|i| set.options()[i].name.clone())
-            .collect()
+        (0..set.n_options()).filter(|&i| mask[i] > 0.0).map(|i| set.options()[i].name.clone()).collect()
     }
 
     #[test]
@@ -125,10 +113,7 @@ mod tests {
         // Inside G2: its one action, continue or end.
         let mut mask = vec![0.0; 30];
         assert_eq!(set.option_mask(5, Some(0), &mut mask), 2);
-        assert_eq!(
-            (mask[12 + TERMINAL_A], mask[15 + 12 + TERMINAL_A]),
-            (1.0, 1.0)
-        );
+        assert_eq!((mask[12 + TERMINAL_A], mask[15 + 12 + TERMINAL_A]), (1.0, 1.0));
     }
 
     #[test]
@@ -143,9 +128,6 @@ mod tests {
                 }
             }
         }
-        assert!(set
-            .options()
-            .iter()
-            .all(|o| o.termination == Termination::Always));
+        assert!(set.options().iter().all(|o| o.termination == Termination::Always));
     }
 }

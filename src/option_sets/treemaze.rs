@@ -93,11 +93,7 @@ pub fn fourteen(config: &TreeMazeConfig) -> OptionSet {
             } else {
                 OptionPolicy::Fixed(to_leaf(config, bits))
             },
-            termination: if known < h {
-                Termination::Always
-            } else {
-                Termination::Never
-            },
+            termination: if known < h { Termination::Always } else { Termination::Never },
         })
         .collect::<Vec<_>>();
     let n = states.len();
@@ -107,9 +103,7 @@ pub fn fourteen(config: &TreeMazeConfig) -> OptionSet {
             let previous: Vec<usize> = states
                 .iter()
                 .enumerate()
-                .filter(|(_, &(pk, pb))| {
-                    (pk + 1 == known && pb == bits >> 1) || (known == h && pk == h && pb == bits)
-                })
+                .filter(|(_, &(pk, pb))| (pk + 1 == known && pb == bits >> 1) || (known == h && pk == h && pb == bits))
                 .map(|(j, _)| j)
                 .collect();
             InitiationSet::after(n, &previous)
@@ -127,11 +121,7 @@ fn may_follow(previous: usize, next: usize, height: usize) -> bool {
     let flipped = previous ^ next;
     let single = flipped.count_ones() == 1 && next & flipped != 0;
     // Positions below the lowest set bit of `previous` (all, if it is 0).
-    let below_last_one = if previous == 0 {
-        (1 << height) - 1
-    } else {
-        (previous & previous.wrapping_neg()) - 1
-    };
+    let below_last_one = if previous == 0 { (1 << height) - 1 } else { (previous & previous.wrapping_neg()) - 1 };
     single && flipped & below_last_one != 0
 }
 
@@ -183,10 +173,7 @@ mod tests {
         let j = set.find(name).unwrap();
         let mut mask = vec![0.0; set.n_outputs()];
         set.top_mask(None, Some(j), &mut mask);
-        (0..set.n_options())
-            .filter(|&i| mask[i] > 0.0)
-            .map(|i| set.options()[i].name.clone())
-            .collect()
+        (0..set.n_options()).filter(|&i| mask[i] > 0.0).map(|i| set.options()[i].name.clone()).collect()
     }
 
     #[test]
@@ -199,11 +186,7 @@ mod tests {
         assert_eq!(followers(&set, "10-"), ["100", "101"]);
         assert_eq!(followers(&set, "011"), ["011"]);
         let mut mask = vec![0.0; 34];
-        assert_eq!(
-            set.top_mask(Some(0), None, &mut mask),
-            14,
-            "any option may start an episode"
-        );
+        assert_eq!(set.top_mask(Some(0), None, &mut mask), 14, "any option may start an episode");
         assert!(set.check_successors(Some(40)).is_ok());
     }
 

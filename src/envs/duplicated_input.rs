@@ -1,0 +1,328 @@
+//! Modified DuplicatedInput (section "Modified DuplicatedInput").
+//!
+//! **Description.** Copy an input tape to the output, removing the duplicate
+//! of every B and D (`ABBCCEDD` → `ABCCED`; B and D always come in pairs),
+//! seeing one input symbol at a time and not the position of the read head.
+//!
+//! **Actions.** 20 composite actions, index `a = (move · 2 + write) · 5 +
+//! symbol`: `move` 0 left / 1 right, `write` 0 no / 1 yes, `symbol` A–E.
+//! The action writes first (if it does), then moves the head.
+//!
+//! **Observations.** One-hot over 6: the symbol under the head (A–E, `0..5`)
+//! or blank (`5`) when the head is off the tape. The head starts on the first
+//! symbol and may go one cell off either end.
+//!
+//! **Rewards.** +1 for each correct symbol written; a wrong one gives −0.5
+//! and ends the episode; reaching the time limit gives −1.
+//!
+//! **Start.** A new tape of `N` symbols: the published code's curriculum
+//! (`length = "curriculum"`, default: `N` starts at 2 and grows by one after
+//! 10 consecutive episodes in which the whole output was written, up to 30;
+//! it reproduces the published curve), or the paper's text
+//! (`length = "random"`: `N` uniform in 20–30).
+//!
+//! **End.** Terminated when the whole output is written or on a wrong write;
+//! truncated after `N + output length + 4` steps.
+
+use crate::env::{EnvError, Environment, Observation, Step};
+use crate::Rng;
+use rand::Rng as _;
+
+/// How tape lengths are chosen.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TapeLength {
+    /// Start at 2, +1 after 10 consecutive complete episodes, up to 30.
+    Curriculum,
+    /// Uniform in 20–30 at every reset.
+    Random,
+}
+
+/// DuplicatedInput parameters.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DuplicatedInputConfig {
+    /// Tape-length rule.
+    pub length: TapeLength,
+}
+
+impl Default for DuplicatedInputConfig {
+    fn default() -> Self {
+        DuplicatedInputConfig { length: TapeLength::Curriculum }
+    }
+}
+
+/// Symbols on the tape.
+pub const SYMBOLS: usize = 5;
+/// Observation index of the blank.
+pub const BLANK: usize = 5;
+const B: u8 = 1;
+const D: u8 = 3;
+const MAX_LENGTH: usize = 30;
+
+/// The composite action that moves (`right`), writes (`write`) and names `symbol`.
+pub fn action(right: bool, write: bool, symbol: usize) -> usize {
+    ((right as usize) * 2 + write as usize) * SYMBOLS + symbol
+}
+
+/// (right, write, symbol) of a composite action.
+pub fn decode_action(a: usize) -> (bool, bool, usize) {
+    let symbol = a % SYMBOLS;
+    let mw = a / SYMBOLS;
+    (mw / 2 == 1, mw % 2 == 1, symbol)
+}
+
+/// The environment.
+#[derive(Clone, Debug)]
+pub struct DuplicatedInput {
+    config: DuplicatedInputConfig,
+    input: Vec<u8>,
+    target: Vec<u8>,
+    head: isize,
+    written: usize,
+    t: usize,
+    done: bool,
+    /// Curriculum state: current length and consecutive complete episodes.
+    length: usize,
+    streak: usize,
+}
+
+impl DuplicatedInput {
+    /// A new environment.
+    pub fn new(config: DuplicatedInputConfig) -> DuplicatedInput {
+        DuplicatedInput {
+            config,
+            input: vec![],
+            target: vec![],
+            head: 0,
+            written: 0,
+            t: 0,
+            done: true,
+            length: 2,
+            streak: 0,
+        }
+    }
+
+    /// The current input tape (symbols `0..5`).
+    pub fn input(&self) -> &[u8] {
+        &self.input
+    }
+
+    /// The output to write.
+    pub fn target(&self) -> &[u8] {
+        &self.target
+    }
+
+    /// The curriculum's current tape length.
+    pub fn curriculum_length(&self) -> usize {
+        self.length
+    }
+
+    /// Replaces the tape (for hand-worked tests); the episode restarts on it.
+    pub fn set_input(&mut self, input: &[u8], observation: &mut Observation) {
+        self.input = input.to_vec();
+        self.target = dedup(&self.input);
+        self.head = 0;
+        self.written = 0;
+        self.t = 0;
+        self.done = false;
+        self.observe(observation);
+    }
+
+    fn time_limit(&self) -> usize {
+        self.input.len() + self.target.len() + 4
+    }
+
+    fn observe(&self, observation: &mut Observation) {
+        let x = if self.head >= 0 && (self.head as usize) < self.input.len() {
+            self.input[self.head as usize] as usize
+        } else {
+            BLANK
+        };
+        observation.set_one_hot(x);
+    }
+}
+
+/// The input without the second symbol of each B or D pair.
+fn dedup(input: &[u8]) -> Vec<u8> {
+    let mut out = vec![];
+    let mut i = 0;
+    while i < input.len() {
+        out.push(input[i]);
+        i += if input[i] == B || input[i] == D { 2 } else { 1 };
+    }
+    out
+}
+
+/// A random tape of `n` symbols in which B and D come in pairs.
+fn random_tape(n: usize, rng: &mut Rng) -> Vec<u8> {
+    let mut tape = Vec::with_capacity(n);
+    while tape.len() < n {
+        let room_for_pair = n - tape.len() >= 2;
+        let s: u8 =
+            if room_for_pair { rng.random_range(0..SYMBOLS as u8) } else { [0u8, 2, 4][rng.random_range(0..3)] };
+        tape.push(s);
+        if s == B || s == D {
+            tape.push(s);
+        }
+    }
+    tape
+}
+
+impl Environment for DuplicatedInput {
+    fn name(&self) -> &'static str {
+        "duplicated-input"
+    }
+    fn n_features(&self) -> usize {
+        SYMBOLS + 1
+    }
+    fn n_actions(&self) -> usize {
+        4 * SYMBOLS
+    }
+    fn n_observations(&self) -> Option<usize> {
+        Some(SYMBOLS + 1)
+    }
+
+    fn reset(&mut self, rng: &mut Rng, observation: &mut Observation) {
+        let n = match self.config.length {
+            TapeLength::Curriculum => self.length,
+            TapeLength::Random => rng.random_range(20..=MAX_LENGTH),
+        };
+        let tape = random_tape(n, rng);
+        self.set_input(&tape, observation);
+    }
+
+    fn step(&mut self, action: usize, _rng: &mut Rng, observation: &mut Observation) -> Result<Step, EnvError> {
+        if action >= 4 * SYMBOLS {
+            return Err(EnvError::ActionOutOfRange { env: "duplicated-input", action, n_actions: 4 * SYMBOLS });
+        }
+        if self.done {
+            return Err(EnvError::EpisodeOver { env: "duplicated-input" });
+        }
+        let (right, write, symbol) = decode_action(action);
+        self.t += 1;
+        let mut reward = 0.0;
+        let mut terminated = false;
+        if write {
+            if self.target.get(self.written) == Some(&(symbol as u8)) {
+                reward = 1.0;
+                self.written += 1;
+                terminated = self.written == self.target.len();
+            } else {
+                reward = -0.5;
+                terminated = true;
+            }
+        }
+        let n = self.input.len() as isize;
+        self.head = (self.head + if right { 1 } else { -1 }).clamp(-1, n);
+        let truncated = !terminated && self.t >= self.time_limit();
+        if truncated {
+            reward -= 1.0;
+        }
+        self.done = terminated || truncated;
+        if self.done && self.config.length == TapeLength::Curriculum {
+            if self.written == self.target.len() {
+                self.streak += 1;
+                if self.streak >= 10 && self.length < MAX_LENGTH {
+                    self.length += 1;
+                    self.streak = 0;
+                }
+            } else {
+                self.streak = 0;
+            }
+        }
+        self.observe(observation);
+        Ok(Step { reward, terminated, truncated })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    const A_: u8 = 0;
+    const C_: u8 = 2;
+    const E_: u8 = 4;
+
+    /// ABBCCEDD → ABCCED, written by hand: copy A, copy B and skip its
+    /// duplicate, copy C twice, copy E, copy D and stop (6 × +1).
+    #[test]
+    fn hand_worked_episode() {
+        let mut env = DuplicatedInput::new(DuplicatedInputConfig::default());
+        let mut obs = Observation::for_env(&env);
+        let mut rng = Rng::seed_from_u64(0);
+        env.set_input(&[A_, B, B, C_, C_, E_, D, D], &mut obs);
+        assert_eq!(env.target(), [A_, B, C_, C_, E_, D]);
+        let copy = |s: usize| action(true, true, s);
+        let skip = action(true, false, 0);
+        let plan = [copy(0), copy(1), skip, copy(2), copy(2), copy(4), copy(3)];
+        let seen_before: Vec<usize> = vec![0, 1, 1, 2, 2, 4, 3];
+        let mut total = 0.0;
+        for (i, (&a, &x)) in plan.iter().zip(&seen_before).enumerate() {
+            assert_eq!(obs.index, Some(x), "step {i}");
+            let s = env.step(a, &mut rng, &mut obs).unwrap();
+            total += s.reward;
+            assert_eq!(s.terminated, i == 6);
+        }
+        assert_eq!(total, 6.0);
+    }
+
+    #[test]
+    fn wrong_write_ends_and_time_limit_costs_one() {
+        let mut env = DuplicatedInput::new(DuplicatedInputConfig::default());
+        let mut obs = Observation::for_env(&env);
+        let mut rng = Rng::seed_from_u64(0);
+        env.set_input(&[C_, A_], &mut obs);
+        let s = env.step(action(true, true, 1), &mut rng, &mut obs).unwrap();
+        assert_eq!((s.reward, s.terminated), (-0.5, true));
+        // Time limit: 2 + 2 + 4 = 8 steps of moving left without writing.
+        env.set_input(&[C_, A_], &mut obs);
+        for i in 0..8 {
+            let s = env.step(action(false, false, 0), &mut rng, &mut obs).unwrap();
+            assert_eq!(obs.index, Some(BLANK), "off the left end, blank");
+            assert_eq!((s.truncated, s.reward), (i == 7, if i == 7 { -1.0 } else { 0.0 }));
+        }
+    }
+
+    #[test]
+    fn tapes_pair_b_and_d_and_the_curriculum_grows() {
+        let mut rng = Rng::seed_from_u64(1);
+        for n in 1..40 {
+            let t = random_tape(n, &mut rng);
+            assert_eq!(t.len(), n);
+            let out = dedup(&t);
+            let mut i = 0;
+            for &s in &out {
+                assert_eq!(t[i], s);
+                i += if s == B || s == D {
+                    assert_eq!(t[i + 1], s);
+                    2
+                } else {
+                    1
+                };
+            }
+        }
+        let mut env = DuplicatedInput::new(DuplicatedInputConfig::default());
+        let mut obs = Observation::for_env(&env);
+        for _ in 0..10 {
+            env.reset(&mut rng, &mut obs);
+            assert_eq!(env.input().len(), 2);
+            let target = env.target().to_vec();
+            for s in target {
+                // Copy, and skip the duplicate of a pair.
+                env.step(action(true, true, s as usize), &mut rng, &mut obs).unwrap();
+                if s == B || s == D {
+                    env.step(action(true, false, 0), &mut rng, &mut obs).ok();
+                }
+            }
+        }
+        env.reset(&mut rng, &mut obs);
+        assert_eq!(env.curriculum_length(), 3, "ten complete episodes add one symbol");
+        let mut random = DuplicatedInput::new(DuplicatedInputConfig { length: TapeLength::Random });
+        for _ in 0..50 {
+            random.reset(&mut rng, &mut obs);
+            assert!((20..=30).contains(&random.input().len()));
+        }
+    }
+}
