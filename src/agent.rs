@@ -277,6 +277,23 @@ impl Learner {
         }
     }
 
+    /// Replaces the networks' parameters (saved by a run, see
+    /// `experiment::results::Weights`); the sizes must match.
+    pub fn load_weights(&mut self, actor: &[f32], critic: &[f32]) -> Result<(), String> {
+        if actor.len() != self.actor.params.len() || critic.len() != self.critic.params.len() {
+            return Err(format!(
+                "the weights have {} actor and {} critic parameters, this agent needs {} and {}",
+                actor.len(),
+                critic.len(),
+                self.actor.params.len(),
+                self.critic.params.len()
+            ));
+        }
+        self.actor.params.copy_from_slice(actor);
+        self.critic.params.copy_from_slice(critic);
+        Ok(())
+    }
+
     /// Replaces the learned top level by a fixed one (the paper's expert).
     pub fn with_fixed_top_level(mut self, top_level: FixedTopLevel) -> Learner {
         self.top_level = Some(top_level);

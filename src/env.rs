@@ -94,6 +94,14 @@ pub trait Environment: Send {
     fn n_observations(&self) -> Option<usize>;
     /// Starts a new episode and writes its first observation.
     fn reset(&mut self, rng: &mut Rng, observation: &mut Observation);
+    /// A short human-readable name of observation `index` (for `ooi explain`).
+    fn observation_label(&self, index: usize) -> String {
+        format!("x{index}")
+    }
+    /// A short human-readable name of action `action`.
+    fn action_label(&self, action: usize) -> String {
+        format!("a{action}")
+    }
     /// Applies `action` and writes the next observation.
     fn step(&mut self, action: usize, rng: &mut Rng, observation: &mut Observation) -> Result<Step, EnvError>;
 }

@@ -39,6 +39,7 @@ pub mod agent;
 pub mod env;
 pub mod envs;
 pub mod experiment;
+pub mod explain;
 pub mod nn;
 pub mod option_sets;
 pub mod options;

@@ -66,6 +66,19 @@ enum Command {
     },
     /// List the built-in experiments, their agents and option sets.
     List,
+    /// Show what a trained agent does: the top level's choice in each
+    /// observation after each previous option, and each option's action and
+    /// termination in each observation (discrete environments).
+    Explain {
+        /// A directory written by `ooi run`.
+        results: PathBuf,
+        /// The agent to explain.
+        #[arg(long)]
+        agent: String,
+        /// Which run.
+        #[arg(long, default_value_t = 0)]
+        run: usize,
+    },
     /// Measure training speed (episodes per second per thread).
     ///
     /// Trains TreeMaze `ooi-14` and object-gathering `ooi` from scratch on
@@ -121,6 +134,10 @@ fn real_main() -> Result<()> {
             Ok(())
         }
         Command::Bench { episodes } => bench(episodes),
+        Command::Explain { results: dir, agent, run } => {
+            print!("{}", ooi::explain::explain(&dir, &agent, run).map_err(anyhow::Error::msg)?);
+            Ok(())
+        }
     }
 }
 
@@ -145,7 +162,7 @@ fn bench(episodes: usize) -> Result<()> {
         let a = exp.agents.iter().position(|x| x.name == agent).context("benchmark agent exists")?;
         let run = |seed: u64| {
             experiment::train_run_for_bench(&exp, a, episodes, seed, &hidden)
-                .map(|(r, s)| (episodes as f64 / s, r.lengths.iter().map(|&l| l as f64).sum::<f64>() / s))
+                .map(|(r, s, _)| (episodes as f64 / s, r.lengths.iter().map(|&l| l as f64).sum::<f64>() / s))
         };
         let (single, steps) = run(1)?;
         let all: Vec<(f64, f64)> = (0..threads).into_par_iter().map(|k| run(k as u64 + 1)).collect::<Result<_, _>>()?;

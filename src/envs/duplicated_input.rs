@@ -10,19 +10,23 @@
 //!
 //! **Observations.** One-hot over 6: the symbol under the head (A–E, `0..5`)
 //! or blank (`5`) when the head is off the tape. The head starts on the first
-//! symbol and may go one cell off either end.
+//! symbol and may wander off either end (as in Gym's algorithmic tapes).
 //!
 //! **Rewards.** +1 for each correct symbol written; a wrong one gives −0.5
-//! and ends the episode; reaching the time limit gives −1.
+//! and ends the episode; a step past the time limit gives −1 (instead of its
+//! own reward) and ends it.
 //!
-//! **Start.** A new tape of `N` symbols: the published code's curriculum
-//! (`length = "curriculum"`, default: `N` starts at 2 and grows by one after
-//! 10 consecutive episodes in which the whole output was written, up to 30;
-//! it reproduces the published curve), or the paper's text
-//! (`length = "random"`: `N` uniform in 20–30).
+//! **Start.** A new tape of `N` symbols. With `length = "curriculum"` (the
+//! published code's, which used Gym's algorithmic-tape curriculum; default,
+//! it reproduces the published curve) `N` is drawn from `m, m+1, m+2` (at
+//! most 30), where `m` starts at 2 and grows by one, up to 30, each time the
+//! worst of the last 10 episodes fell short of the whole output by at most 1
+//! (so, in effect, after 10 perfect episodes in a row). With
+//! `length = "random"` (the paper's text) `N` is uniform in 20–30.
 //!
 //! **End.** Terminated when the whole output is written or on a wrong write;
-//! truncated after `N + output length + 4` steps.
+//! truncated at step `N + output length + 5`, the first past the limit
+//! `N + output length + 4`.
 
 use crate::env::{EnvError, Environment, Observation, Step};
 use crate::Rng;
@@ -59,6 +63,8 @@ pub const BLANK: usize = 5;
 const B: u8 = 1;
 const D: u8 = 3;
 const MAX_LENGTH: usize = 30;
+/// Episodes looked at by the curriculum.
+const PROMOTION_WINDOW: usize = 10;
 
 /// The composite action that moves (`right`), writes (`write`) and names `symbol`.
 pub fn action(right: bool, write: bool, symbol: usize) -> usize {
@@ -82,9 +88,11 @@ pub struct DuplicatedInput {
     written: usize,
     t: usize,
     done: bool,
-    /// Curriculum state: current length and consecutive complete episodes.
+    ret: f32,
+    /// Curriculum state: the minimum length `m`, and by how much each of
+    /// the last episodes fell short of the whole output.
     length: usize,
-    streak: usize,
+    shortfalls: std::collections::VecDeque<f32>,
 }
 
 impl DuplicatedInput {
@@ -98,8 +106,9 @@ impl DuplicatedInput {
             written: 0,
             t: 0,
             done: true,
+            ret: 0.0,
             length: 2,
-            streak: 0,
+            shortfalls: std::collections::VecDeque::with_capacity(PROMOTION_WINDOW + 1),
         }
     }
 
@@ -113,7 +122,7 @@ impl DuplicatedInput {
         &self.target
     }
 
-    /// The curriculum's current tape length.
+    /// The curriculum's current minimum tape length `m`.
     pub fn curriculum_length(&self) -> usize {
         self.length
     }
@@ -125,8 +134,23 @@ impl DuplicatedInput {
         self.head = 0;
         self.written = 0;
         self.t = 0;
+        self.ret = 0.0;
         self.done = false;
         self.observe(observation);
+    }
+
+    /// After an episode: promotes the curriculum when the worst of the last
+    /// 10 episodes fell short of the whole output by at most 1.
+    fn level_up(&mut self) {
+        self.shortfalls.push_back(self.ret - self.target.len() as f32);
+        if self.shortfalls.len() > PROMOTION_WINDOW {
+            self.shortfalls.pop_front();
+        }
+        let worst = self.shortfalls.iter().copied().fold(f32::INFINITY, f32::min);
+        if self.shortfalls.len() == PROMOTION_WINDOW && worst >= -1.0 && self.length < MAX_LENGTH {
+            self.length += 1;
+            self.shortfalls.clear();
+        }
     }
 
     fn time_limit(&self) -> usize {
@@ -183,9 +207,22 @@ impl Environment for DuplicatedInput {
         Some(SYMBOLS + 1)
     }
 
+    fn observation_label(&self, index: usize) -> String {
+        ["A", "B", "C", "D", "E", "blank"].get(index).unwrap_or(&"?").to_string()
+    }
+    fn action_label(&self, a: usize) -> String {
+        let (right, write, symbol) = decode_action(a);
+        let dir = if right { "right" } else { "left" };
+        if write {
+            format!("write {}, {dir}", self.observation_label(symbol))
+        } else {
+            format!("no write, {dir}")
+        }
+    }
+
     fn reset(&mut self, rng: &mut Rng, observation: &mut Observation) {
         let n = match self.config.length {
-            TapeLength::Curriculum => self.length,
+            TapeLength::Curriculum => (self.length + rng.random_range(0..3)).min(MAX_LENGTH),
             TapeLength::Random => rng.random_range(20..=MAX_LENGTH),
         };
         let tape = random_tape(n, rng);
@@ -213,23 +250,15 @@ impl Environment for DuplicatedInput {
                 terminated = true;
             }
         }
-        let n = self.input.len() as isize;
-        self.head = (self.head + if right { 1 } else { -1 }).clamp(-1, n);
-        let truncated = !terminated && self.t >= self.time_limit();
+        self.head += if right { 1 } else { -1 };
+        let truncated = !terminated && self.t > self.time_limit();
         if truncated {
-            reward -= 1.0;
+            reward = -1.0;
         }
+        self.ret += reward;
         self.done = terminated || truncated;
         if self.done && self.config.length == TapeLength::Curriculum {
-            if self.written == self.target.len() {
-                self.streak += 1;
-                if self.streak >= 10 && self.length < MAX_LENGTH {
-                    self.length += 1;
-                    self.streak = 0;
-                }
-            } else {
-                self.streak = 0;
-            }
+            self.level_up();
         }
         self.observe(observation);
         Ok(Step { reward, terminated, truncated })
@@ -276,12 +305,21 @@ mod tests {
         env.set_input(&[C_, A_], &mut obs);
         let s = env.step(action(true, true, 1), &mut rng, &mut obs).unwrap();
         assert_eq!((s.reward, s.terminated), (-0.5, true));
-        // Time limit: 2 + 2 + 4 = 8 steps of moving left without writing.
+        // Time limit 2 + 2 + 4 = 8: the ninth step ends the episode with −1.
         env.set_input(&[C_, A_], &mut obs);
-        for i in 0..8 {
+        for i in 0..9 {
             let s = env.step(action(false, false, 0), &mut rng, &mut obs).unwrap();
             assert_eq!(obs.index, Some(BLANK), "off the left end, blank");
-            assert_eq!((s.truncated, s.reward), (i == 7, if i == 7 { -1.0 } else { 0.0 }));
+            assert_eq!((s.truncated, s.reward), (i == 8, if i == 8 { -1.0 } else { 0.0 }));
+        }
+        // The head may wander off: as many steps back to see the tape again.
+        env.set_input(&[C_, A_], &mut obs);
+        for _ in 0..3 {
+            env.step(action(false, false, 0), &mut rng, &mut obs).unwrap();
+        }
+        for x in [BLANK, BLANK, 2] {
+            env.step(action(true, false, 0), &mut rng, &mut obs).unwrap();
+            assert_eq!(obs.index, Some(x));
         }
     }
 
@@ -307,7 +345,7 @@ mod tests {
         let mut obs = Observation::for_env(&env);
         for _ in 0..10 {
             env.reset(&mut rng, &mut obs);
-            assert_eq!(env.input().len(), 2);
+            assert!((2..=4).contains(&env.input().len()));
             let target = env.target().to_vec();
             for s in target {
                 // Copy, and skip the duplicate of a pair.
@@ -319,6 +357,23 @@ mod tests {
         }
         env.reset(&mut rng, &mut obs);
         assert_eq!(env.curriculum_length(), 3, "ten complete episodes add one symbol");
+        // Nine episodes one symbol short and one two short: no promotion.
+        for i in 0..10 {
+            env.reset(&mut rng, &mut obs);
+            let target = env.target().to_vec();
+            let keep = target.len() - if i == 4 { 2 } else { 1 };
+            for &s in &target[..keep] {
+                env.step(action(true, true, s as usize), &mut rng, &mut obs).unwrap();
+                if s == B || s == D {
+                    env.step(action(true, false, 0), &mut rng, &mut obs).unwrap();
+                }
+            }
+            // A wrong write ends it: −0.5 more.
+            let wrong = (target[keep] as usize + 1) % SYMBOLS;
+            env.step(action(true, true, wrong), &mut rng, &mut obs).unwrap();
+        }
+        env.reset(&mut rng, &mut obs);
+        assert_eq!(env.curriculum_length(), 3, "a shortfall of 1.5 or more blocks promotion");
         let mut random = DuplicatedInput::new(DuplicatedInputConfig { length: TapeLength::Random });
         for _ in 0..50 {
             random.reset(&mut rng, &mut obs);

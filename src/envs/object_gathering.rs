@@ -117,6 +117,13 @@ impl Environment for ObjectGathering {
         Some(2)
     }
 
+    fn observation_label(&self, index: usize) -> String {
+        ["root/empty", "full"].get(index).unwrap_or(&"?").to_string()
+    }
+    fn action_label(&self, action: usize) -> String {
+        ["root", "terminal A", "terminal B"].get(action).unwrap_or(&"?").to_string()
+    }
+
     fn reset(&mut self, rng: &mut Rng, observation: &mut Observation) {
         let a = rng.random_range(2..=4);
         let b = match self.config.fill {

@@ -155,6 +155,14 @@ impl Environment for TreeMaze {
         Some(self.config.n_observations())
     }
 
+    fn observation_label(&self, index: usize) -> String {
+        let (depth, distance, bit) = Self::decode_observation(&self.config, index);
+        format!("d{depth} k{distance} b{bit}")
+    }
+    fn action_label(&self, action: usize) -> String {
+        ["up", "down", "right"].get(action).unwrap_or(&"?").to_string()
+    }
+
     fn reset(&mut self, rng: &mut Rng, observation: &mut Observation) {
         self.depth = 0;
         self.position = 0;

@@ -123,6 +123,42 @@ pub fn run_meta(out: &Path, agent: &str, run: usize) -> PathBuf {
     out.join("runs").join(agent).join(format!("run-{run}.json"))
 }
 
+/// Path of a run's trained weights.
+pub fn run_weights(out: &Path, agent: &str, run: usize) -> PathBuf {
+    out.join("runs").join(agent).join(format!("run-{run}.weights.json"))
+}
+
+/// A run's trained networks, `runs/<agent>/run-<k>.weights.json`.
+///
+/// Both networks are [`crate::nn::Mlp`]s: `actor` and `critic` are their flat
+/// parameter vectors, in the order W1 (`inputs` rows of `hidden`, row `i` the
+/// weights leaving input `i`), b1 (`hidden`), W2 (`hidden` rows of `outputs`,
+/// or of 1 for the critic), b2. Inputs are the observation's features then
+/// the one-hot current option; outputs are laid out as
+/// [`crate::options::OptionSet::output`] says.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Weights {
+    /// `"ooi-weights-1"`.
+    pub format: String,
+    /// Agent name.
+    pub agent: String,
+    /// Run index.
+    pub run: usize,
+    /// Network inputs (features + options).
+    pub inputs: usize,
+    /// Hidden units.
+    pub hidden: usize,
+    /// Policy outputs, 2(|O| + |A|).
+    pub outputs: usize,
+    /// Policy parameters.
+    pub actor: Vec<f32>,
+    /// Value parameters.
+    pub critic: Vec<f32>,
+}
+
+/// The format tag of [`Weights`].
+pub const WEIGHTS_FORMAT: &str = "ooi-weights-1";
+
 /// A run's metadata.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RunMeta {

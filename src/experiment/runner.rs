@@ -1,6 +1,6 @@
 //! Runs × agents on a thread pool, each run owning its RNG.
 
-use super::results::{self, write_atomic, Manifest, RunMeta, RunRecord, Summary};
+use super::results::{self, write_atomic, Manifest, RunMeta, RunRecord, Summary, Weights};
 use super::schema::Experiment;
 use crate::{LearnError, Learner, Rng};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -95,7 +95,7 @@ pub fn train_run(
     episodes: usize,
     seed: u64,
     progress: &ProgressBar,
-) -> Result<(RunRecord, f64), LearnError> {
+) -> Result<(RunRecord, f64, Learner), LearnError> {
     crate::nn::flush_subnormals();
     let start = Instant::now();
     let mut rng = Rng::seed_from_u64(seed);
@@ -120,7 +120,7 @@ pub fn train_run(
         }
     }
     progress.inc((episodes % TICK) as u64);
-    Ok((record, start.elapsed().as_secs_f64()))
+    Ok((record, start.elapsed().as_secs_f64(), learner))
 }
 
 /// Runs `exp` as `options` say, writes every result, and returns the summary.
@@ -171,11 +171,21 @@ pub fn run(exp: &Experiment, options: &RunOptions) -> Result<Summary, RunError> 
         jobs.par_iter().try_for_each(|&(a, k)| {
             let name = &all[a];
             let s = run_seed(seed, name, k);
-            let (record, seconds) = train_run(exp, a, episodes, s, &bar).map_err(|source| RunError::Learn {
+            let (record, seconds, learner) = train_run(exp, a, episodes, s, &bar).map_err(|source| {
+                RunError::Learn { agent: name.clone(), run: k, source }
+            })?;
+            let weights = Weights {
+                format: results::WEIGHTS_FORMAT.into(),
                 agent: name.clone(),
                 run: k,
-                source,
-            })?;
+                inputs: learner.actor().n_in(),
+                hidden: learner.actor().n_hidden(),
+                outputs: learner.actor().n_out(),
+                actor: learner.actor().params.clone(),
+                critic: learner.critic().params.clone(),
+            };
+            let json = serde_json::to_string(&weights).expect("serialisable");
+            write_atomic(&results::run_weights(out, name, k), json.as_bytes())?;
             let meta = RunMeta { seed: s, episodes, seconds };
             write_atomic(
                 &results::run_meta(out, name, k),
