@@ -662,6 +662,7 @@ mod tests {
             let config = LearnerConfig { gamma, update_every: 1000, ..Default::default() };
             let mut l = Learner::new(one_step_option(), 1, config, &mut rng);
             l.episodes = 1; // no update after this episode
+            l.learns = true; // nothing is learned here, but keep the trace to look at
             let ep = l.run_episode(&mut Chain(0), &mut rng).unwrap();
             assert_eq!(ep, Episode { ret: 6.0, length: 3 });
             assert_eq!(l.trace.primitive, [false, true, false, true, false, true]);
