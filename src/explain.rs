@@ -83,7 +83,7 @@ pub fn explain(dir: &Path, agent: &str, run: usize) -> Result<String, String> {
         }
         let _ = writeln!(s);
     }
-    let _ = writeln!(s, "\noptions: the most likely action (and whether the option then ends), by observation");
+    let _ = writeln!(s, "\noptions: the most likely action, and the probability of ending after it, by observation");
     for (o, name) in names.iter().enumerate() {
         let _ = writeln!(s, "{name}:");
         for x in 0..n_obs {
@@ -92,19 +92,19 @@ pub fn explain(dir: &Path, agent: &str, run: usize) -> Result<String, String> {
                 continue;
             }
             learner.policy(&observation(x), Some(o), None, &mut p);
-            let (k, &pk) = p.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)).expect("outputs");
-            let out = options.output(k);
-            let action = match out.choice {
-                Choice::Action(a) => env.action_label(a),
-                Choice::Option(_) => "?".into(),
-            };
-            let end: f32 = p[p.len() / 2..].iter().sum();
+            // P(action) sums its "continue" and "end" outputs.
+            let half = p.len() / 2;
+            let n_options = options.n_options();
+            let (a, pa) = (0..options.n_actions())
+                .map(|a| (a, p[n_options + a] + p[half + n_options + a]))
+                .max_by(|x, y| x.1.total_cmp(&y.1))
+                .expect("actions");
+            let end: f32 = p[half..].iter().sum();
             let _ = writeln!(
                 s,
-                "  {:<label_width$}  {:<22} then {:<8} p = {pk:.2}  (P(end) = {end:.2})",
+                "  {:<label_width$}  {:<22} P = {pa:.2}   then ends with P = {end:.2}",
                 env.observation_label(x),
-                action,
-                if out.end { "end" } else { "continue" }
+                env.action_label(a),
             );
         }
     }

@@ -43,6 +43,7 @@ pub mod explain;
 pub mod nn;
 pub mod option_sets;
 pub mod options;
+pub mod pomdp;
 
 pub use agent::{Episode, LearnError, Learner, LearnerConfig};
 pub use env::{Environment, Observation, Step};

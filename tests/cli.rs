@@ -203,3 +203,45 @@ fn list_shows_the_built_in_experiments() {
     let s = String::from_utf8_lossy(&o.stdout);
     assert!(s.contains("treemaze") && s.contains("ooi-14") && s.contains("no-ooi-4"), "{s}");
 }
+
+/// `ooi explain` rebuilds a trained agent from its results directory and
+/// prints the top level's choices and each option's behaviour.
+#[test]
+fn explain_prints_the_top_level_and_the_options() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = r#"
+name = "di"
+runs = 1
+episodes = 30
+[environment]
+kind = "duplicated-input"
+[learner]
+hidden = 8
+[[agents]]
+name = "ooi"
+options = "duplicated-input-2"
+[[agents]]
+name = "rnd"
+options = "random-4"
+"#;
+    let file = write(dir.path(), "di.toml", text);
+    let out = dir.path().join("r");
+    let o = ooi(&["run", &file, "-q", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let weights: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("runs/ooi/run-0.weights.json")).unwrap()).unwrap();
+    assert_eq!(weights["format"], "ooi-weights-1");
+    assert_eq!(weights["inputs"], 6 + 2);
+    assert_eq!(weights["outputs"], 2 * (2 + 20));
+    assert_eq!(weights["actor"].as_array().unwrap().len(), 8 * 8 + 8 + 8 * 44 + 44);
+    for agent in ["ooi", "rnd"] {
+        let o = ooi(&["explain", out.to_str().unwrap(), "--agent", agent]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let s = String::from_utf8_lossy(&o.stdout);
+        assert!(s.contains("after ∅") && s.contains("blank") && s.contains("write"), "{s}");
+        assert!(s.contains("ω1:") && s.contains("ω2:"), "{s}");
+    }
+    let o = ooi(&["explain", out.to_str().unwrap(), "--agent", "nobody"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("unknown agent `nobody`"));
+}
