@@ -38,8 +38,10 @@
 pub mod agent;
 pub mod env;
 pub mod envs;
+pub mod evaluate;
 pub mod experiment;
 pub mod explain;
+pub mod fsc;
 pub mod nn;
 pub mod option_sets;
 pub mod options;

@@ -66,6 +66,22 @@ enum Command {
     },
     /// List the built-in experiments, their agents and option sets.
     List,
+    /// Finite state controllers: `ooi fsc reduce <fsc.toml>` prints the
+    /// option set with OOIs of the paper's Theorem 1 reduction.
+    Fsc {
+        #[command(subcommand)]
+        command: FscCommand,
+    },
+    /// Exact expected discounted return of an FSC and of its Theorem 1
+    /// reduction on an explicit POMDP (two lines, `fsc:` and `reduction:`).
+    Evaluate {
+        /// A `.pomdp` file, or a shipped one: tiger, load-unload, abab.
+        #[arg(long)]
+        pomdp: String,
+        /// An FSC file (TOML: nodes, action, initial, successor).
+        #[arg(long)]
+        fsc: String,
+    },
     /// Show what a trained agent does: the top level's choice in each
     /// observation after each previous option, and each option's action and
     /// termination in each observation (discrete environments).
@@ -88,6 +104,15 @@ enum Command {
         /// Episodes per measured run.
         #[arg(long, default_value_t = 20000)]
         episodes: usize,
+    },
+}
+
+#[derive(Subcommand)]
+enum FscCommand {
+    /// Print the options, their OOIs and the top level μ that represent the FSC.
+    Reduce {
+        /// An FSC file (TOML: nodes, action, initial, successor).
+        fsc: String,
     },
 }
 
@@ -134,6 +159,21 @@ fn real_main() -> Result<()> {
             Ok(())
         }
         Command::Bench { episodes } => bench(episodes),
+        Command::Fsc { command: FscCommand::Reduce { fsc } } => {
+            let fsc = ooi::fsc::Fsc::load(&fsc).map_err(anyhow::Error::msg)?;
+            print!("{}", fsc.reduce().describe(&|x| format!("observation {x}")));
+            Ok(())
+        }
+        Command::Evaluate { pomdp, fsc } => {
+            let model = ooi::pomdp::load(&pomdp).map_err(anyhow::Error::msg)?;
+            let controller = ooi::fsc::Fsc::load(&fsc).map_err(anyhow::Error::msg)?;
+            let v =
+                ooi::evaluate::fsc_value(&model, &controller).map_err(|e| anyhow::anyhow!("{fsc} on {pomdp}: {e}"))?;
+            let r = ooi::evaluate::options_value(&model, &controller.reduce()).map_err(anyhow::Error::msg)?;
+            println!("fsc: {v}");
+            println!("reduction: {r}");
+            Ok(())
+        }
         Command::Explain { results: dir, agent, run } => {
             print!("{}", ooi::explain::explain(&dir, &agent, run).map_err(anyhow::Error::msg)?);
             Ok(())

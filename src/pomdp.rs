@@ -217,7 +217,10 @@ impl Pomdp {
                 "discount" => {
                     let d = p.number("a discount")?;
                     if !(0.0..=1.0).contains(&d) {
-                        return Err(PomdpError { line: p.last_line, message: format!("discount must be in [0, 1], found {d}") });
+                        return Err(PomdpError {
+                            line: p.last_line,
+                            message: format!("discount must be in [0, 1], found {d}"),
+                        });
                     }
                     discount = Some(d);
                 }
@@ -226,7 +229,12 @@ impl Pomdp {
                     cost = match v.text {
                         "reward" => false,
                         "cost" => true,
-                        other => return Err(PomdpError { line: v.line, message: format!("expected `reward` or `cost`, found `{other}`") }),
+                        other => {
+                            return Err(PomdpError {
+                                line: v.line,
+                                message: format!("expected `reward` or `cost`, found `{other}`"),
+                            })
+                        }
                     };
                 }
                 "states" => states = Some(p.names("state")?),
@@ -479,7 +487,8 @@ impl Pomdp {
     /// Checks that every row of T, O and b₀ is a probability distribution.
     fn check(&self) -> Result<(), PomdpError> {
         let bad = |message: String| Err(PomdpError { line: 0, message });
-        let is_distribution = |row: &[f64]| row.iter().all(|&p| p >= 0.0) && (row.iter().sum::<f64>() - 1.0).abs() < 1e-6;
+        let is_distribution =
+            |row: &[f64]| row.iter().all(|&p| p >= 0.0) && (row.iter().sum::<f64>() - 1.0).abs() < 1e-6;
         if !is_distribution(&self.start) {
             return bad(format!("start: the distribution sums to {}, not 1", self.start.iter().sum::<f64>()));
         }
@@ -701,9 +710,15 @@ R: 1 : s2
         assert_eq!(m.r[0][0][0][0], -1.0);
         assert_eq!(m.r[0][1][2], [-3.0, -4.0]);
         assert_eq!(m.r[1][2][1], [-3.0, -4.0]);
-        let m = Pomdp::parse("discount: 0.5\nstates: 2\nactions: a\nobservations: 1\nstart: 1\nT: a identity\nO: a uniform\n").unwrap();
+        let m = Pomdp::parse(
+            "discount: 0.5\nstates: 2\nactions: a\nobservations: 1\nstart: 1\nT: a identity\nO: a uniform\n",
+        )
+        .unwrap();
         assert_eq!(m.start, [0.0, 1.0]);
-        let m = Pomdp::parse("discount: 0.5\nstates: 2\nactions: a\nobservations: 1\nT: a identity\nO: a uniform\nstart: 1").unwrap();
+        let m = Pomdp::parse(
+            "discount: 0.5\nstates: 2\nactions: a\nobservations: 1\nT: a identity\nO: a uniform\nstart: 1",
+        )
+        .unwrap();
         assert_eq!(m.start, [0.0, 1.0]);
         let m = Pomdp::parse("discount: 0.5\nstates: 2\nactions: a\nobservations: 1\nstart: 0.25 0.75\nstart exclude: 0\nT: a identity\nO: a uniform\n").unwrap();
         assert_eq!(m.start, [0.0, 1.0]);

@@ -171,9 +171,8 @@ pub fn run(exp: &Experiment, options: &RunOptions) -> Result<Summary, RunError> 
         jobs.par_iter().try_for_each(|&(a, k)| {
             let name = &all[a];
             let s = run_seed(seed, name, k);
-            let (record, seconds, learner) = train_run(exp, a, episodes, s, &bar).map_err(|source| {
-                RunError::Learn { agent: name.clone(), run: k, source }
-            })?;
+            let (record, seconds, learner) = train_run(exp, a, episodes, s, &bar)
+                .map_err(|source| RunError::Learn { agent: name.clone(), run: k, source })?;
             let weights = Weights {
                 format: results::WEIGHTS_FORMAT.into(),
                 agent: name.clone(),

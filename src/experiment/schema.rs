@@ -73,10 +73,26 @@ pub enum EnvironmentSpec {
     ObjectGathering(ObjectGatheringConfig),
     /// [`DuplicatedInput`].
     DuplicatedInput(DuplicatedInputConfig),
+    /// An explicit POMDP from a `.pomdp` file ([`crate::pomdp::PomdpEnv`]).
+    Pomdp(PomdpSpec),
+}
+
+/// A `.pomdp` file as an environment.
+#[derive(Clone, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct PomdpSpec {
+    /// A shipped POMDP (`tiger`, `load-unload`, `abab`) or a path (relative
+    /// to the working directory).
+    pub file: String,
+    /// Steps per episode (episodes of an explicit POMDP never terminate).
+    pub max_steps: usize,
+    /// The model, read when the experiment is validated.
+    #[serde(skip)]
+    pub model: Option<std::sync::Arc<crate::pomdp::Pomdp>>,
 }
 
 /// The kinds of environment, for messages.
-pub const ENVIRONMENT_KINDS: [&str; 3] = ["treemaze", "object-gathering", "duplicated-input"];
+pub const ENVIRONMENT_KINDS: [&str; 4] = ["treemaze", "object-gathering", "duplicated-input", "pomdp"];
 
 impl EnvironmentSpec {
     /// A fresh environment.
@@ -85,14 +101,25 @@ impl EnvironmentSpec {
             EnvironmentSpec::Treemaze(c) => Box::new(TreeMaze::new(*c)),
             EnvironmentSpec::ObjectGathering(c) => Box::new(ObjectGathering::new(*c)),
             EnvironmentSpec::DuplicatedInput(c) => Box::new(DuplicatedInput::new(*c)),
+            EnvironmentSpec::Pomdp(p) => {
+                let model = p.model.clone().expect("the POMDP is read when the experiment is validated");
+                Box::new(crate::pomdp::PomdpEnv::new(model, p.max_steps))
+            }
         }
     }
 
-    fn check(&self) -> Result<(), String> {
+    fn check(&mut self) -> Result<(), String> {
         match self {
             EnvironmentSpec::Treemaze(c) => c.check(),
             EnvironmentSpec::ObjectGathering(c) => c.check(),
             EnvironmentSpec::DuplicatedInput(_) => Ok(()),
+            EnvironmentSpec::Pomdp(p) => {
+                if p.max_steps == 0 {
+                    return Err("max_steps must be at least 1".into());
+                }
+                p.model = Some(std::sync::Arc::new(crate::pomdp::load(&p.file)?));
+                Ok(())
+            }
         }
     }
 
@@ -102,6 +129,7 @@ impl EnvironmentSpec {
             EnvironmentSpec::Treemaze(c) => option_sets::treemaze::by_name(name, c),
             EnvironmentSpec::ObjectGathering(_) => option_sets::object_gathering::by_name(name),
             EnvironmentSpec::DuplicatedInput(_) => option_sets::duplicated_input::by_name(name, 20),
+            EnvironmentSpec::Pomdp(p) => option_sets::pomdp::by_name(name, p.model.as_ref()?.actions.len()),
         }
     }
 
@@ -119,6 +147,7 @@ impl EnvironmentSpec {
             EnvironmentSpec::Treemaze(_) => &option_sets::treemaze::NAMES,
             EnvironmentSpec::ObjectGathering(_) => &option_sets::object_gathering::NAMES,
             EnvironmentSpec::DuplicatedInput(_) => &option_sets::duplicated_input::NAMES,
+            EnvironmentSpec::Pomdp(_) => &option_sets::pomdp::NAMES,
         }
     }
 
@@ -130,6 +159,9 @@ impl EnvironmentSpec {
             EnvironmentSpec::ObjectGathering(_) => None,
             // Depends on the tape; about 20.7 at the full length of 30.
             EnvironmentSpec::DuplicatedInput(_) => None,
+            // ABAB earns at most 1 per step.
+            EnvironmentSpec::Pomdp(p) if p.file == "abab" => Some(p.max_steps as f32),
+            EnvironmentSpec::Pomdp(_) => None,
         }
     }
 }
@@ -267,10 +299,11 @@ impl fmt::Display for ExperimentError {
 impl std::error::Error for ExperimentError {}
 
 /// The built-in experiments: (name, file text).
-pub const BUILT_IN: [(&str, &str); 3] = [
+pub const BUILT_IN: [(&str, &str); 4] = [
     ("treemaze", include_str!("../../experiments/treemaze.toml")),
     ("object-gathering", include_str!("../../experiments/object-gathering.toml")),
     ("duplicated-input", include_str!("../../experiments/duplicated-input.toml")),
+    ("abab", include_str!("../../experiments/abab.toml")),
 ];
 
 impl Experiment {
@@ -297,7 +330,7 @@ impl Experiment {
     pub fn parse(text: &str, source: &str) -> Result<Experiment, ExperimentError> {
         let err =
             |field: &str, message: String| ExperimentError { source: source.into(), field: field.into(), message };
-        let file: ExperimentFile = toml::from_str(text).map_err(|e| {
+        let mut file: ExperimentFile = toml::from_str(text).map_err(|e| {
             let message = e.to_string();
             let message =
                 if message.contains("unknown variant") && message.contains("kind") || message.contains("environment") {

@@ -5,4 +5,5 @@
 
 pub mod duplicated_input;
 pub mod object_gathering;
+pub mod pomdp;
 pub mod treemaze;
