@@ -54,6 +54,26 @@ pub struct LearnerConfig {
     pub critic_epochs: usize,
     /// Minibatch size of critic training (published code: 10).
     pub critic_batch: usize,
+    /// How the policy's masked sigmoids are normalised in the loss; see
+    /// [`Normalisation`].
+    pub normalisation: Normalisation,
+}
+
+/// The denominator of `y = ŷ / Σ ŷ` in the actor loss.
+///
+/// While acting both are the paper's per-decision distribution. When
+/// learning, the published code computed the sum with `K.sum` over the
+/// whole batch tensor, so each decision's probability was divided by the sum
+/// over *every* sampled decision of the batch (`Batch`, the default: it is
+/// what reproduced the published curves). `Decision` divides by the
+/// decision's own sum, as the paper's equation reads.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Normalisation {
+    /// Over all sampled decisions of the batch (published code).
+    Batch,
+    /// Over each decision's outputs (paper).
+    Decision,
 }
 
 impl Default for LearnerConfig {
@@ -65,6 +85,7 @@ impl Default for LearnerConfig {
             gamma: 1.0,
             critic_epochs: 10,
             critic_batch: 10,
+            normalisation: Normalisation::Batch,
         }
     }
 }
@@ -236,6 +257,7 @@ pub struct Learner {
     dout: Vec<f32>,
     dh: Vec<f32>,
     order: Vec<u32>,
+    advantages: Vec<f32>,
 }
 
 impl Learner {
@@ -273,6 +295,7 @@ impl Learner {
             dout: vec![0.0; m],
             dh: vec![0.0; config.hidden],
             order: Vec::new(),
+            advantages: Vec::new(),
             options,
         }
     }
@@ -545,17 +568,48 @@ impl Learner {
         let n = self.trace.len();
         let m = self.out.len();
         let nh = self.config.hidden;
+        let c = 1.0 / (n * m) as f32;
         let mut stats = UpdateStats { decisions: n, ..Default::default() };
         let mut critic_out = [0.0f32];
         let mut sq_err = 0.0f64;
+        // Advantages with the critic as it was while acting.
+        self.advantages.clear();
+        for e in 0..n {
+            if self.trace.slot[e] == NO_SLOT {
+                continue;
+            }
+            self.critic.forward(self.trace.input(e), &mut self.hidden, &mut critic_out);
+            self.advantages.push(self.trace.ret[e] - critic_out[0]);
+        }
+        // With the batch normalisation, π_e = ŷ_e[k_e] / S with S the sum of
+        // ŷ over every sampled decision of the batch; the common term
+        // G = c/S Σ_e A_e π_e / (π_e + 1e-8) then pushes every allowed output.
+        let (batch_sum, common) = match self.config.normalisation {
+            Normalisation::Decision => (0.0, 0.0),
+            Normalisation::Batch => {
+                let total: f32 = self.trace.yhat.iter().sum();
+                let mut g = 0.0f32;
+                let mut i = 0;
+                for e in 0..n {
+                    let slot = self.trace.slot[e];
+                    if slot == NO_SLOT {
+                        continue;
+                    }
+                    let pk = self.trace.yhat[slot as usize * m + self.trace.chosen[e] as usize] / total;
+                    g += self.advantages[i] * pk / (pk + 1e-8);
+                    i += 1;
+                }
+                (total, c * g / total)
+            }
+        };
+        let mut i = 0;
         for e in 0..n {
             let slot = self.trace.slot[e];
             if slot == NO_SLOT {
                 continue;
             }
-            let input = self.trace.input(e);
-            self.critic.forward(input, &mut self.hidden, &mut critic_out);
-            let advantage = self.trace.ret[e] - critic_out[0];
+            let advantage = self.advantages[i];
+            i += 1;
             sq_err += (advantage as f64).powi(2);
             let s = slot as usize;
             let yhat = &self.trace.yhat[s * m..(s + 1) * m];
@@ -563,17 +617,31 @@ impl Learner {
             let sum: f32 = yhat.iter().sum();
             let k = self.trace.chosen[e] as usize;
             let yk = yhat[k] / sum;
-            let g = -advantage / ((n * m) as f32 * (yk + 1e-8));
             let mut entropy = 0.0;
-            for (j, (d, &y)) in self.dout.iter_mut().zip(yhat).enumerate() {
-                let delta = if j == k { 1.0 } else { 0.0 };
-                *d = g * (delta - yk) / sum * y * (1.0 - y);
+            match self.config.normalisation {
+                Normalisation::Decision => {
+                    let g = -advantage * c / (yk + 1e-8);
+                    for (j, (d, &y)) in self.dout.iter_mut().zip(yhat).enumerate() {
+                        let delta = if j == k { 1.0 } else { 0.0 };
+                        *d = g * (delta - yk) / sum * y * (1.0 - y);
+                    }
+                }
+                Normalisation::Batch => {
+                    let pk = yhat[k] / batch_sum;
+                    let direct = -advantage * c / ((pk + 1e-8) * batch_sum);
+                    for (j, (d, &y)) in self.dout.iter_mut().zip(yhat).enumerate() {
+                        let own = if j == k { direct } else { 0.0 };
+                        *d = (own + common) * y * (1.0 - y);
+                    }
+                }
+            }
+            for &y in yhat {
                 if y > 0.0 {
                     let p = y / sum;
                     entropy -= p * p.ln();
                 }
             }
-            self.actor.backward(input, h, &self.dout, &mut self.dh);
+            self.actor.backward(self.trace.input(e), h, &self.dout, &mut self.dh);
             stats.learned += 1;
             stats.mean_advantage += advantage;
             stats.mean_abs_advantage += advantage.abs();
@@ -750,7 +818,14 @@ mod tests {
     /// batch with learned top-level and option decisions.
     #[test]
     fn actor_gradient_matches_finite_differences() {
+        for normalisation in [Normalisation::Decision, Normalisation::Batch] {
+            check_actor_gradient(normalisation);
+        }
+    }
+
+    fn check_actor_gradient(normalisation: Normalisation) {
         let (mut l, mut env, mut rng) = learner_with_learned_options(11);
+        l.config.normalisation = normalisation;
         l.episodes = 1;
         for _ in 0..3 {
             l.run_episode(&mut env, &mut rng).unwrap();
@@ -780,17 +855,27 @@ mod tests {
         l.actor.zero_grad();
         l.actor_gradient();
         let analytic = l.actor.grads.clone();
+        // Decision: y = ŷ / Σ_j ŷ_j per decision. Batch: y = ŷ / Σ_{e,j} ŷ_ej.
         let loss = |net: &Mlp| -> f64 {
+            let yhats: Vec<Vec<f64>> = learned
+                .iter()
+                .enumerate()
+                .map(|(i, &e)| {
+                    let mut h = vec![0.0; 8];
+                    let mut z = vec![0.0; m];
+                    net.forward(l.trace.input(e), &mut h, &mut z);
+                    z.iter().zip(&masks[i]).map(|(z, m)| *m as f64 / (1.0 + (-*z as f64).exp())).collect()
+                })
+                .collect();
+            let batch: f64 = yhats.iter().flatten().sum();
             let mut total = 0.0;
             for (i, &e) in learned.iter().enumerate() {
-                let mut h = vec![0.0; 8];
-                let mut z = vec![0.0; m];
-                net.forward(l.trace.input(e), &mut h, &mut z);
-                let yhat: Vec<f64> =
-                    z.iter().zip(&masks[i]).map(|(z, m)| *m as f64 / (1.0 + (-*z as f64).exp())).collect();
-                let s: f64 = yhat.iter().sum();
+                let s: f64 = match normalisation {
+                    Normalisation::Decision => yhats[i].iter().sum(),
+                    Normalisation::Batch => batch,
+                };
                 let k = l.trace.chosen[e] as usize;
-                total -= advantages[i] * (yhat[k] / s + 1e-8).ln();
+                total -= advantages[i] * (yhats[i][k] / s + 1e-8).ln();
             }
             total / (n * m) as f64
         };
@@ -801,7 +886,7 @@ mod tests {
             let err = (numeric - analytic[i] as f64).abs();
             assert!(
                 err < 1e-2 * scale + 2e-2 * numeric.abs(),
-                "param {i}: analytic {}, numeric {numeric}",
+                "{normalisation:?}: param {i}: analytic {}, numeric {numeric}",
                 analytic[i]
             );
         }

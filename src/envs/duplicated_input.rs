@@ -48,11 +48,13 @@ pub enum TapeLength {
 pub struct DuplicatedInputConfig {
     /// Tape-length rule.
     pub length: TapeLength,
+    /// The curriculum's first minimum length `m`.
+    pub start_length: usize,
 }
 
 impl Default for DuplicatedInputConfig {
     fn default() -> Self {
-        DuplicatedInputConfig { length: TapeLength::Curriculum }
+        DuplicatedInputConfig { length: TapeLength::Curriculum, start_length: 2 }
     }
 }
 
@@ -107,7 +109,7 @@ impl DuplicatedInput {
             t: 0,
             done: true,
             ret: 0.0,
-            length: 2,
+            length: config.start_length.clamp(1, MAX_LENGTH),
             shortfalls: std::collections::VecDeque::with_capacity(PROMOTION_WINDOW + 1),
         }
     }
@@ -222,7 +224,7 @@ impl Environment for DuplicatedInput {
 
     fn reset(&mut self, rng: &mut Rng, observation: &mut Observation) {
         let n = match self.config.length {
-            TapeLength::Curriculum => (self.length + rng.random_range(0..3)).min(MAX_LENGTH),
+            TapeLength::Curriculum => self.length + rng.random_range(0..3),
             TapeLength::Random => rng.random_range(20..=MAX_LENGTH),
         };
         let tape = random_tape(n, rng);
@@ -374,7 +376,8 @@ mod tests {
         }
         env.reset(&mut rng, &mut obs);
         assert_eq!(env.curriculum_length(), 3, "a shortfall of 1.5 or more blocks promotion");
-        let mut random = DuplicatedInput::new(DuplicatedInputConfig { length: TapeLength::Random });
+        let mut random =
+            DuplicatedInput::new(DuplicatedInputConfig { length: TapeLength::Random, ..Default::default() });
         for _ in 0..50 {
             random.reset(&mut rng, &mut obs);
             assert!((20..=30).contains(&random.input().len()));
