@@ -97,7 +97,8 @@ enum Command {
     },
     /// Measure training speed (episodes per second per thread).
     ///
-    /// Trains TreeMaze `ooi-14` and object-gathering `ooi` from scratch on
+    /// Trains TreeMaze `ooi-14`, object-gathering `ooi` and DuplicatedInput
+    /// `ooi` from scratch on
     /// one thread, then on every thread at once (one run per thread), and
     /// prints episodes (and primitive steps) per second per thread.
     Bench {
@@ -190,7 +191,8 @@ fn print_summary(s: &results::Summary) {
 }
 
 /// The experiments and agents `ooi bench` measures.
-const BENCHMARKS: [(&str, &str); 2] = [("treemaze", "ooi-14"), ("object-gathering", "ooi")];
+const BENCHMARKS: [(&str, &str); 3] =
+    [("treemaze", "ooi-14"), ("object-gathering", "ooi"), ("duplicated-input", "ooi")];
 
 fn bench(episodes: usize) -> Result<()> {
     use rayon::prelude::*;

@@ -14,10 +14,12 @@
 
 mod adam;
 mod dense;
+mod lstm;
 pub(crate) mod mlp;
 
 pub use adam::{Adam, AdamConfig};
 pub use dense::Dense;
+pub use lstm::{Lstm, StepCache};
 pub use mlp::Mlp;
 
 /// Makes this thread treat subnormal floats as zero (x86 FTZ and DAZ).

@@ -1,0 +1,18 @@
+//! The `.pomdp` reader must return a model or an error for any input, never
+//! panic; a model it returns must have distributions where it promises them.
+#![no_main]
+
+use libfuzzer_sys::fuzz_target;
+
+fuzz_target!(|data: &[u8]| {
+    if let Ok(text) = std::str::from_utf8(data) {
+        if let Ok(m) = ooi::pomdp::Pomdp::parse(text) {
+            assert!((m.start.iter().sum::<f64>() - 1.0).abs() < 1e-6);
+            for rows in &m.t {
+                for row in rows {
+                    assert!((row.iter().sum::<f64>() - 1.0).abs() < 1e-6);
+                }
+            }
+        }
+    }
+});
