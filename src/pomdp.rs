@@ -97,6 +97,9 @@ struct Parser<'a> {
     last_line: usize,
 }
 
+/// The largest |A|·|S|²·|Ω| the reader accepts (dense tables, 8 bytes each).
+pub const MAX_ENTRIES: u128 = 1 << 25;
+
 const KEYWORDS: [&str; 10] = ["discount", "values", "states", "actions", "observations", "start", "T", "O", "R", "E"];
 
 impl<'a> Parser<'a> {
@@ -146,6 +149,9 @@ impl<'a> Parser<'a> {
     fn names(&mut self, what: &str) -> Result<Vec<String>, PomdpError> {
         let first = self.next(what)?;
         if let Ok(n) = first.text.parse::<usize>() {
+            if n > 1 << 20 {
+                return Err(PomdpError { line: first.line, message: format!("{n} {what}s are more than this reader supports") });
+            }
             if n == 0 {
                 return Err(PomdpError { line: first.line, message: format!("{what} must number at least 1") });
             }
@@ -248,6 +254,17 @@ impl Pomdp {
         let observations = observations.ok_or_else(|| missing("observations"))?;
         let discount = discount.ok_or_else(|| missing("discount"))?;
         let (ns, na, no) = (states.len(), actions.len(), observations.len());
+        // R is stored dense over (a, s, s', x): refuse what would not fit.
+        let entries = (na as u128) * (ns as u128) * (ns as u128) * (no as u128);
+        if entries > MAX_ENTRIES {
+            return Err(PomdpError {
+                line: 0,
+                message: format!(
+                    "{ns} states, {na} actions and {no} observations make {entries} reward entries; \
+                     at most {MAX_ENTRIES} are supported"
+                ),
+            });
+        }
         let mut m = Pomdp {
             t: vec![vec![vec![0.0; ns]; ns]; na],
             o: vec![vec![vec![0.0; no]; ns]; na],
@@ -743,5 +760,10 @@ R: 1 : s2
         }
         assert!(Pomdp::parse("states: 2\n").unwrap_err().to_string().contains("no `actions:`"));
         assert!(Pomdp::parse("discount: 2\n").unwrap_err().to_string().contains("discount must be in [0, 1]"));
+        // Found by the fuzzer: a huge count must be refused, not allocated.
+        let huge = "discount: 0.5\nstates: 99999999999999\nactions: 2\nobservations: 2\n";
+        assert!(Pomdp::parse(huge).unwrap_err().to_string().contains("more than this reader supports"));
+        let big = "discount: 0.5\nstates: 100000\nactions: 2\nobservations: 2\n";
+        assert!(Pomdp::parse(big).unwrap_err().to_string().contains("at most"));
     }
 }
