@@ -31,7 +31,7 @@
 //!    the batch and the M = 2(|O|+|A|) outputs (Keras' mean), then the critic.
 
 use crate::env::{EnvError, Environment, Observation};
-use crate::nn::{dot, sigmoid, Adam, AdamConfig, Mlp};
+use crate::nn::{dot, sigmoid, Adam, AdamConfig, LstmNet, Mlp, SparseInput, StepCache};
 use crate::options::{Choice, FixedTopLevel, OptionPolicy, OptionSet, Termination};
 use crate::Rng;
 use rand::seq::SliceRandom;
@@ -57,6 +57,27 @@ pub struct LearnerConfig {
     /// How the policy's masked sigmoids are normalised in the loss; see
     /// [`Normalisation`].
     pub normalisation: Normalisation,
+    /// The hidden layer of both networks: `"mlp"` (the paper's 100 tanh
+    /// units, `hidden`) or `"lstm"` (the paper's "LSTM over options",
+    /// `lstm_units` units, its state carried through the episode).
+    pub network: Network,
+    /// LSTM units (paper: 20).
+    pub lstm_units: usize,
+}
+
+/// The hidden layer of the policy and value networks.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Network {
+    /// One dense tanh layer: the memoryless networks of the paper.
+    Mlp,
+    /// An LSTM layer stepped at every decision of an episode, its state
+    /// carried from the episode's start, trained by backpropagation through
+    /// the whole episode (the policy in one pass per update, the value in
+    /// `critic_epochs` passes over the episodes in shuffled order, one Adam
+    /// step per episode). The published code instead fed a zero-padded
+    /// window of the last 30 decisions to a stateless LSTM.
+    Lstm,
 }
 
 /// The denominator of `y = ŷ / Σ ŷ` in the actor loss.
@@ -86,6 +107,8 @@ impl Default for LearnerConfig {
             critic_epochs: 10,
             critic_batch: 10,
             normalisation: Normalisation::Batch,
+            network: Network::Mlp,
+            lstm_units: 20,
         }
     }
 }
@@ -93,8 +116,8 @@ impl Default for LearnerConfig {
 impl LearnerConfig {
     /// Checks ranges, naming the first field out of range.
     pub fn check(&self) -> Result<(), String> {
-        if self.hidden == 0 {
-            return Err("hidden must be at least 1".into());
+        if self.hidden == 0 || self.lstm_units == 0 {
+            return Err("hidden and lstm_units must be at least 1".into());
         }
         if !(self.learning_rate > 0.0 && self.learning_rate.is_finite()) {
             return Err(format!("learning_rate must be a positive number, found {}", self.learning_rate));
@@ -229,6 +252,45 @@ impl Trace {
 
 const NO_SLOT: u32 = u32::MAX;
 
+/// The LSTM networks and what acting with them keeps for learning.
+#[derive(Clone, Debug)]
+struct Recurrent {
+    actor: LstmNet,
+    critic: LstmNet,
+    /// The actor's step at every decision of the batch (its state evolves
+    /// through fixed decisions too), in trace order.
+    caches: Vec<StepCache>,
+    /// Trace index where each episode of the batch starts.
+    episode_start: Vec<usize>,
+    /// The actor's state now.
+    state: StepCache,
+    scratch: Vec<f32>,
+}
+
+impl Recurrent {
+    /// Runs `net` over the entries `range` of `trace` from a zero state.
+    fn run(net: &LstmNet, trace: &Trace, range: std::ops::Range<usize>) -> Vec<StepCache> {
+        let units = net.lstm.units;
+        let mut caches: Vec<StepCache> = Vec::with_capacity(range.len());
+        for e in range {
+            let mut c = StepCache::new(units);
+            if let Some(prev) = caches.last() {
+                c.h_prev.copy_from_slice(&prev.h);
+                c.c_prev.copy_from_slice(&prev.c);
+            }
+            net.step(trace.input(e), &mut c);
+            caches.push(c);
+        }
+        caches
+    }
+
+    fn episodes(&self, n: usize) -> Vec<std::ops::Range<usize>> {
+        let mut starts = self.episode_start.clone();
+        starts.push(n);
+        starts.windows(2).map(|w| w[0]..w[1]).filter(|r| !r.is_empty()).collect()
+    }
+}
+
 /// The paper's agent: a policy network over options and actions with OOI
 /// masks, a value baseline, policy gradient with Adam.
 #[derive(Clone, Debug)]
@@ -243,6 +305,9 @@ pub struct Learner {
     n_features: usize,
     actor: Mlp,
     critic: Mlp,
+    /// The recurrent networks, used instead of `actor` and `critic` when
+    /// `config.network` is `Lstm`.
+    recurrent: Option<Recurrent>,
     actor_adam: Adam,
     critic_adam: Adam,
     trace: Trace,
@@ -265,8 +330,26 @@ impl Learner {
     pub fn new(options: OptionSet, n_features: usize, config: LearnerConfig, rng: &mut Rng) -> Learner {
         let n_in = n_features + options.n_options();
         let m = options.n_outputs();
-        let actor = Mlp::new(n_in, config.hidden, m, rng);
-        let critic = Mlp::new(n_in, config.hidden, 1, rng);
+        let (actor, critic, recurrent) = match config.network {
+            Network::Mlp => (Mlp::new(n_in, config.hidden, m, rng), Mlp::new(n_in, config.hidden, 1, rng), None),
+            Network::Lstm => {
+                let r = Recurrent {
+                    actor: LstmNet::new(n_in, config.lstm_units, m, rng),
+                    critic: LstmNet::new(n_in, config.lstm_units, 1, rng),
+                    caches: vec![],
+                    episode_start: vec![],
+                    state: StepCache::new(config.lstm_units),
+                    scratch: vec![],
+                };
+                // Placeholders, never used: the recurrent networks act instead.
+                let none = Mlp::new(0, 1, 1, rng);
+                (none.clone(), none, Some(r))
+            }
+        };
+        let (n_actor, n_critic) = match &recurrent {
+            None => (actor.params.len(), critic.params.len()),
+            Some(r) => (r.actor.params.len(), r.critic.params.len()),
+        };
         let adam = AdamConfig { learning_rate: config.learning_rate, ..AdamConfig::default() };
         let mut trace = Trace::default();
         trace.input_start.push(0);
@@ -278,8 +361,9 @@ impl Learner {
         Learner {
             top_level: None,
             learns,
-            actor_adam: Adam::new(actor.params.len(), adam),
-            critic_adam: Adam::new(critic.params.len(), adam),
+            actor_adam: Adam::new(n_actor, adam),
+            critic_adam: Adam::new(n_critic, adam),
+            recurrent,
             actor,
             critic,
             config,
@@ -289,31 +373,56 @@ impl Learner {
             last_update: UpdateStats::default(),
             observation: Observation { features: vec![0.0; n_features], index: None },
             input: Vec::with_capacity(n_in),
-            hidden: vec![0.0; config.hidden],
+            hidden: vec![0.0; if config.network == Network::Mlp { config.hidden } else { config.lstm_units }],
             out: vec![0.0; m],
             mask: vec![0.0; m],
             dout: vec![0.0; m],
-            dh: vec![0.0; config.hidden],
+            dh: vec![0.0; if config.network == Network::Mlp { config.hidden } else { config.lstm_units }],
             order: Vec::new(),
             advantages: Vec::new(),
             options,
         }
     }
 
+    /// The policy network's parameters (flat, as `nn` lays them out).
+    pub fn actor_params(&self) -> &[f32] {
+        self.recurrent.as_ref().map_or(&self.actor.params, |r| &r.actor.params)
+    }
+
+    /// The value network's parameters.
+    pub fn critic_params(&self) -> &[f32] {
+        self.recurrent.as_ref().map_or(&self.critic.params, |r| &r.critic.params)
+    }
+
+    /// (inputs, hidden units, outputs) of the policy network.
+    pub fn actor_shape(&self) -> (usize, usize, usize) {
+        match &self.recurrent {
+            None => (self.actor.n_in(), self.actor.n_hidden(), self.actor.n_out()),
+            Some(r) => (r.actor.lstm.n_in, r.actor.lstm.units, r.actor.head.n_out),
+        }
+    }
+
     /// Replaces the networks' parameters (saved by a run, see
     /// `experiment::results::Weights`); the sizes must match.
     pub fn load_weights(&mut self, actor: &[f32], critic: &[f32]) -> Result<(), String> {
-        if actor.len() != self.actor.params.len() || critic.len() != self.critic.params.len() {
+        let (na, nc) = (self.actor_params().len(), self.critic_params().len());
+        if actor.len() != na || critic.len() != nc {
             return Err(format!(
-                "the weights have {} actor and {} critic parameters, this agent needs {} and {}",
+                "the weights have {} actor and {} critic parameters, this agent needs {na} and {nc}",
                 actor.len(),
                 critic.len(),
-                self.actor.params.len(),
-                self.critic.params.len()
             ));
         }
-        self.actor.params.copy_from_slice(actor);
-        self.critic.params.copy_from_slice(critic);
+        match &mut self.recurrent {
+            None => {
+                self.actor.params.copy_from_slice(actor);
+                self.critic.params.copy_from_slice(critic);
+            }
+            Some(r) => {
+                r.actor.params.copy_from_slice(actor);
+                r.critic.params.copy_from_slice(critic);
+            }
+        }
         Ok(())
     }
 
@@ -364,7 +473,15 @@ impl Learner {
             Some(o) => self.options.option_mask(o, observation.index, &mut self.mask),
         };
         self.set_input(observation, option);
-        self.actor.forward(&self.input, &mut self.hidden, &mut self.out);
+        match &self.recurrent {
+            None => self.actor.forward(&self.input, &mut self.hidden, &mut self.out),
+            Some(r) => {
+                // An LSTM's policy depends on its state: this is the first step's.
+                let mut c = StepCache::new(r.actor.lstm.units);
+                r.actor.step(&self.input, &mut c);
+                r.actor.output(&c.h, &mut self.out);
+            }
+        }
         let mut sum = 0.0;
         for ((p, z), m) in probabilities.iter_mut().zip(&self.out).zip(&self.mask) {
             *p = sigmoid(*z) * m;
@@ -390,6 +507,10 @@ impl Learner {
     /// Runs one episode, learning from it (every `update_every` episodes).
     pub fn run_episode(&mut self, env: &mut dyn Environment, rng: &mut Rng) -> Result<Episode, LearnError> {
         let first = self.trace.len();
+        if let Some(r) = &mut self.recurrent {
+            r.episode_start.push(first);
+            r.state = StepCache::new(r.actor.lstm.units);
+        }
         let mut obs = std::mem::take(&mut self.observation);
         env.reset(rng, &mut obs);
         let result = self.act_episode(env, rng, &mut obs);
@@ -502,13 +623,26 @@ impl Learner {
         let t = &mut self.trace;
         t.inputs.extend_from_slice(&self.input);
         t.input_start.push(t.inputs.len() as u32);
+        // A recurrent network steps at every decision, fixed ones included.
+        if let Some(r) = &mut self.recurrent {
+            let mut c = StepCache::new(r.actor.lstm.units);
+            c.h_prev.copy_from_slice(&r.state.h);
+            c.c_prev.copy_from_slice(&r.state.c);
+            r.actor.step(&self.input, &mut c);
+            r.state.h.copy_from_slice(&c.h);
+            r.state.c.copy_from_slice(&c.c);
+            r.caches.push(c);
+        }
         if allowed == 1 || forced.is_some() {
             let k = forced.unwrap_or_else(|| self.mask.iter().position(|&m| m > 0.0).expect("one allowed output"));
             t.chosen.push(k as u32);
             t.slot.push(NO_SLOT);
             return Ok(k);
         }
-        self.actor.forward(&self.input, &mut self.hidden, &mut self.out);
+        match &self.recurrent {
+            None => self.actor.forward(&self.input, &mut self.hidden, &mut self.out),
+            Some(r) => r.actor.output(&r.state.h, &mut self.out),
+        }
         let slot = t.yhat.len() / self.out.len();
         let mut sum = 0.0f32;
         for (z, m) in self.out.iter_mut().zip(&self.mask) {
@@ -532,7 +666,9 @@ impl Learner {
         }
         t.chosen.push(k as u32);
         t.slot.push(slot as u32);
-        t.hidden.extend_from_slice(&self.hidden);
+        if self.recurrent.is_none() {
+            t.hidden.extend_from_slice(&self.hidden[..self.config.hidden]);
+        }
         t.yhat.extend_from_slice(&self.out);
         Ok(k)
     }
@@ -548,10 +684,17 @@ impl Learner {
             return Err(LearnError::NonFinite { episode: self.episodes, what: "the policy gradient" });
         }
         if stats.learned > 0 {
-            self.actor_adam.step(&mut self.actor.params, &mut self.actor.grads);
+            match &mut self.recurrent {
+                None => self.actor_adam.step(&mut self.actor.params, &mut self.actor.grads),
+                Some(r) => self.actor_adam.step(&mut r.actor.params, &mut r.actor.grads),
+            }
         }
         self.train_critic(rng);
-        if !self.critic.params.iter().all(|p| p.is_finite()) {
+        if let Some(r) = &mut self.recurrent {
+            r.caches.clear();
+            r.episode_start.clear();
+        }
+        if !self.critic_params().iter().all(|p| p.is_finite()) {
             return Err(LearnError::NonFinite { episode: self.episodes, what: "the value network" });
         }
         self.last_update = stats;
@@ -574,12 +717,27 @@ impl Learner {
         let mut sq_err = 0.0f64;
         // Advantages with the critic as it was while acting.
         self.advantages.clear();
-        for e in 0..n {
-            if self.trace.slot[e] == NO_SLOT {
-                continue;
+        match &self.recurrent {
+            None => {
+                for e in 0..n {
+                    if self.trace.slot[e] == NO_SLOT {
+                        continue;
+                    }
+                    self.critic.forward(self.trace.input(e), &mut self.hidden, &mut critic_out);
+                    self.advantages.push(self.trace.ret[e] - critic_out[0]);
+                }
             }
-            self.critic.forward(self.trace.input(e), &mut self.hidden, &mut critic_out);
-            self.advantages.push(self.trace.ret[e] - critic_out[0]);
+            Some(r) => {
+                for range in r.episodes(n) {
+                    let caches = Recurrent::run(&r.critic, &self.trace, range.clone());
+                    for (e, c) in range.zip(&caches) {
+                        if self.trace.slot[e] != NO_SLOT {
+                            r.critic.output(&c.h, &mut critic_out);
+                            self.advantages.push(self.trace.ret[e] - critic_out[0]);
+                        }
+                    }
+                }
+            }
         }
         // With the batch normalisation, π_e = ŷ_e[k_e] / S with S the sum of
         // ŷ over every sampled decision of the batch; the common term
@@ -602,6 +760,7 @@ impl Learner {
                 (total, c * g / total)
             }
         };
+        let mut douts: Vec<Option<Vec<f32>>> = if self.recurrent.is_some() { vec![None; n] } else { vec![] };
         let mut i = 0;
         for e in 0..n {
             let slot = self.trace.slot[e];
@@ -613,7 +772,7 @@ impl Learner {
             sq_err += (advantage as f64).powi(2);
             let s = slot as usize;
             let yhat = &self.trace.yhat[s * m..(s + 1) * m];
-            let h = &self.trace.hidden[s * nh..(s + 1) * nh];
+            let h = if self.recurrent.is_none() { &self.trace.hidden[s * nh..(s + 1) * nh] } else { &[][..] };
             let sum: f32 = yhat.iter().sum();
             let k = self.trace.chosen[e] as usize;
             let yk = yhat[k] / sum;
@@ -641,11 +800,20 @@ impl Learner {
                     entropy -= p * p.ln();
                 }
             }
-            self.actor.backward(self.trace.input(e), h, &self.dout, &mut self.dh);
+            match &self.recurrent {
+                None => self.actor.backward(self.trace.input(e), h, &self.dout, &mut self.dh),
+                Some(_) => douts[e] = Some(self.dout.clone()),
+            }
             stats.learned += 1;
             stats.mean_advantage += advantage;
             stats.mean_abs_advantage += advantage.abs();
             stats.entropy += entropy;
+        }
+        if let Some(r) = &mut self.recurrent {
+            for range in r.episodes(n) {
+                let inputs: Vec<&SparseInput> = range.clone().map(|e| self.trace.input(e)).collect();
+                r.actor.backward_sequence(&inputs, &r.caches[range.clone()], &douts[range], &mut r.scratch);
+            }
         }
         if stats.learned > 0 {
             let l = stats.learned as f32;
@@ -654,7 +822,8 @@ impl Learner {
             stats.entropy /= l;
             stats.critic_loss = (sq_err / stats.learned as f64) as f32;
         }
-        stats.actor_grad_norm = dot(&self.actor.grads, &self.actor.grads).sqrt();
+        let grads = self.recurrent.as_ref().map_or(&self.actor.grads, |r| &r.actor.grads);
+        stats.actor_grad_norm = dot(grads, grads).sqrt();
         stats
     }
 
@@ -663,6 +832,29 @@ impl Learner {
     fn train_critic(&mut self, rng: &mut Rng) {
         let n = self.trace.len();
         let mut critic_out = [0.0f32];
+        if let Some(r) = &mut self.recurrent {
+            // Whole episodes, shuffled, one Adam step each, BPTT through each.
+            let mut episodes = r.episodes(n);
+            for _ in 0..self.config.critic_epochs {
+                episodes.shuffle(rng);
+                for range in &episodes {
+                    let caches = Recurrent::run(&r.critic, &self.trace, range.clone());
+                    let scale = 2.0 / range.len() as f32;
+                    let douts: Vec<Option<Vec<f32>>> = range
+                        .clone()
+                        .zip(&caches)
+                        .map(|(e, c)| {
+                            r.critic.output(&c.h, &mut critic_out);
+                            Some(vec![scale * (critic_out[0] - self.trace.ret[e])])
+                        })
+                        .collect();
+                    let inputs: Vec<&SparseInput> = range.clone().map(|e| self.trace.input(e)).collect();
+                    r.critic.backward_sequence(&inputs, &caches, &douts, &mut r.scratch);
+                    self.critic_adam.step(&mut r.critic.params, &mut r.critic.grads);
+                }
+            }
+            return;
+        }
         self.order.clear();
         self.order.extend(0..n as u32);
         for _ in 0..self.config.critic_epochs {
@@ -889,6 +1081,86 @@ mod tests {
                 "{normalisation:?}: param {i}: analytic {}, numeric {numeric}",
                 analytic[i]
             );
+        }
+    }
+
+    /// The recurrent actor's gradient (backpropagation through each episode)
+    /// against central differences of the loss recomputed from scratch.
+    #[test]
+    fn recurrent_actor_gradient_matches_finite_differences() {
+        for normalisation in [Normalisation::Decision, Normalisation::Batch] {
+            let mut rng = Rng::seed_from_u64(13);
+            let set = OptionSet::random_oois(3, 3, &mut rng);
+            let config = LearnerConfig { network: Network::Lstm, lstm_units: 5, normalisation, update_every: 1000, ..Default::default() };
+            let mut env = TreeMaze::new(TreeMazeConfig { max_steps: 8, ..Default::default() });
+            let mut l = Learner::new(set, env.n_features(), config, &mut rng);
+            l.episodes = 1;
+            for _ in 0..3 {
+                l.run_episode(&mut env, &mut rng).unwrap();
+            }
+            let n = l.trace.len();
+            let m = l.options.n_outputs();
+            let r = l.recurrent.clone().unwrap();
+            let episodes = r.episodes(n);
+            assert_eq!(episodes.len(), 3);
+            assert_eq!(r.caches.len(), n);
+            // Advantages from the critic run over each episode.
+            let mut values = vec![0.0f64; n];
+            for range in &episodes {
+                let caches = Recurrent::run(&r.critic, &l.trace, range.clone());
+                for (e, c) in range.clone().zip(&caches) {
+                    let mut v = [0.0];
+                    r.critic.output(&c.h, &mut v);
+                    values[e] = v[0] as f64;
+                }
+            }
+            l.actor_gradient();
+            let analytic = l.recurrent.as_ref().unwrap().actor.grads.clone();
+            let masks: Vec<Vec<f32>> = (0..n)
+                .map(|e| match l.trace.slot[e] {
+                    NO_SLOT => vec![],
+                    s => l.trace.yhat[s as usize * m..(s as usize + 1) * m].iter().map(|&y| (y > 0.0) as u8 as f32).collect(),
+                })
+                .collect();
+            let loss = |params: &[f32]| -> f64 {
+                let mut net = r.actor.clone();
+                net.params.copy_from_slice(params);
+                let mut yhats: Vec<(usize, Vec<f64>)> = vec![];
+                for range in &episodes {
+                    let caches = Recurrent::run(&net, &l.trace, range.clone());
+                    for (e, c) in range.clone().zip(&caches) {
+                        if l.trace.slot[e] == NO_SLOT {
+                            continue;
+                        }
+                        let mut z = vec![0.0; m];
+                        net.output(&c.h, &mut z);
+                        yhats.push((e, z.iter().zip(&masks[e]).map(|(z, k)| *k as f64 / (1.0 + (-*z as f64).exp())).collect()));
+                    }
+                }
+                let batch: f64 = yhats.iter().flat_map(|(_, y)| y).sum();
+                let mut total = 0.0;
+                for (e, y) in &yhats {
+                    let s = if normalisation == Normalisation::Batch { batch } else { y.iter().sum() };
+                    let k = l.trace.chosen[*e] as usize;
+                    total -= (l.trace.ret[*e] as f64 - values[*e]) * (y[k] / s + 1e-8).ln();
+                }
+                total / (n * m) as f64
+            };
+            let scale = analytic.iter().fold(0.0f32, |a, g| a.max(g.abs())) as f64;
+            assert!(scale > 0.0);
+            let mut p = r.actor.params.clone();
+            let eps = 2e-3;
+            for i in 0..p.len() {
+                let keep = p[i];
+                p[i] = keep + eps;
+                let up = loss(&p);
+                p[i] = keep - eps;
+                let down = loss(&p);
+                p[i] = keep;
+                let numeric = (up - down) / (2.0 * eps as f64);
+                let err = (numeric - analytic[i] as f64).abs();
+                assert!(err < 1e-2 * scale + 2e-2 * numeric.abs(), "{normalisation:?} param {i}: analytic {}, numeric {numeric}", analytic[i]);
+            }
         }
     }
 

@@ -266,3 +266,63 @@ mod tests {
         assert_eq!(b, [0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0]);
     }
 }
+
+/// An LSTM layer and a dense head: the recurrent variant of [`super::Mlp`].
+#[derive(Clone, Debug)]
+pub struct LstmNet {
+    /// The recurrent layer.
+    pub lstm: Lstm,
+    /// Units → outputs.
+    pub head: super::Dense,
+    /// All parameters: the LSTM's then the head's.
+    pub params: Vec<f32>,
+    /// Accumulated gradients, same layout.
+    pub grads: Vec<f32>,
+}
+
+impl LstmNet {
+    /// A freshly initialised network.
+    pub fn new(n_in: usize, units: usize, n_out: usize, rng: &mut Rng) -> LstmNet {
+        let lstm = Lstm::new(n_in, units, 0);
+        let head = super::Dense::new(units, n_out, lstm.size());
+        let n = lstm.size() + head.size();
+        let mut params = vec![0.0; n];
+        lstm.init(&mut params, rng);
+        head.init_glorot(&mut params, rng);
+        LstmNet { lstm, head, params, grads: vec![0.0; n] }
+    }
+
+    /// One step from the state in `cache.h_prev`/`cache.c_prev`.
+    pub fn step(&self, x: &SparseInput, cache: &mut StepCache) {
+        self.lstm.step(&self.params, x, cache);
+    }
+
+    /// The head's output for state `h`.
+    pub fn output(&self, h: &[f32], out: &mut [f32]) {
+        self.head.forward_dense(&self.params, h, out);
+    }
+
+    /// Backpropagation through a sequence whose head-output gradients are
+    /// `douts[t]` (`None` where the output was not used).
+    pub fn backward_sequence(
+        &mut self,
+        inputs: &[&SparseInput],
+        caches: &[StepCache],
+        douts: &[Option<Vec<f32>>],
+        scratch: &mut Vec<f32>,
+    ) {
+        let units = self.lstm.units;
+        let dh: Vec<Vec<f32>> = caches
+            .iter()
+            .zip(douts)
+            .map(|(c, d)| {
+                let mut dh = vec![0.0; units];
+                if let Some(d) = d {
+                    self.head.backward_dense(&self.params, &mut self.grads, &c.h, d, &mut dh);
+                }
+                dh
+            })
+            .collect();
+        self.lstm.backward_sequence(&self.params, &mut self.grads, inputs, caches, &dh, scratch);
+    }
+}

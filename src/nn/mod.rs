@@ -19,7 +19,7 @@ pub(crate) mod mlp;
 
 pub use adam::{Adam, AdamConfig};
 pub use dense::Dense;
-pub use lstm::{Lstm, StepCache};
+pub use lstm::{Lstm, LstmNet, StepCache};
 pub use mlp::Mlp;
 
 /// Makes this thread treat subnormal floats as zero (x86 FTZ and DAZ).

@@ -1,0 +1,83 @@
+//! The LSTM baseline is competent: with primitive actions only it learns a
+//! T-maze whose cue is seen only at the start, which no memoryless policy
+//! can solve.
+
+use ooi::agent::Network;
+use ooi::env::EnvError;
+use ooi::options::{InitiationSet, OptionDef, OptionPolicy, OptionSet, Termination};
+use ooi::{Environment, Learner, LearnerConfig, Observation, Rng, Step};
+use rand::{Rng as _, SeedableRng};
+
+/// Observation 0 or 1 (the cue) at the start, 2 in the corridor, 3 at the
+/// junction; actions 0 up, 1 down, 2 forward. At the junction, up or down
+/// ends the episode: +1 if it matches the cue, −1 otherwise. Turning in the
+/// corridor or going forward at the junction does nothing. Truncated after
+/// 30 steps. The cue must be kept for 5 steps; a memoryless policy earns 0
+/// at best; the optimum is 1.
+struct TMaze {
+    cue: usize,
+    position: usize,
+    t: usize,
+}
+
+const CORRIDOR: usize = 4;
+
+impl Environment for TMaze {
+    fn name(&self) -> &'static str {
+        "t-maze"
+    }
+    fn n_features(&self) -> usize {
+        4
+    }
+    fn n_actions(&self) -> usize {
+        3
+    }
+    fn n_observations(&self) -> Option<usize> {
+        Some(4)
+    }
+    fn reset(&mut self, rng: &mut Rng, o: &mut Observation) {
+        self.cue = rng.random_range(0..2);
+        self.position = 0;
+        self.t = 0;
+        o.set_one_hot(self.cue);
+    }
+    fn step(&mut self, a: usize, _: &mut Rng, o: &mut Observation) -> Result<Step, EnvError> {
+        self.t += 1;
+        if self.position == CORRIDOR && a != 2 {
+            o.set_one_hot(3);
+            return Ok(Step { reward: if a == self.cue { 1.0 } else { -1.0 }, terminated: true, truncated: false });
+        }
+        if self.position < CORRIDOR && a == 2 {
+            self.position += 1;
+        }
+        o.set_one_hot(if self.position == CORRIDOR { 3 } else { 2 });
+        Ok(Step { reward: 0.0, terminated: false, truncated: self.t >= 30 })
+    }
+}
+
+/// One one-step option per primitive action, no OOIs: the top level picks
+/// primitive actions.
+fn primitive_actions(n: usize) -> OptionSet {
+    let options = (0..n)
+        .map(|a| OptionDef { name: format!("a{a}"), policy: OptionPolicy::Fixed(vec![a; 4]), termination: Termination::Always })
+        .collect();
+    OptionSet::new(n, options, vec![InitiationSet::everywhere(n); n]).unwrap()
+}
+
+fn train(network: Network, episodes: usize, seed: u64) -> f32 {
+    let mut env = TMaze { cue: 0, position: 0, t: 0 };
+    let mut rng = Rng::seed_from_u64(seed);
+    let config = LearnerConfig { network, ..Default::default() };
+    let mut l = Learner::new(primitive_actions(3), 4, config, &mut rng);
+    let returns: Vec<f32> = (0..episodes).map(|_| l.run_episode(&mut env, &mut rng).unwrap().ret).collect();
+    returns[episodes - 500..].iter().sum::<f32>() / 500.0
+}
+
+#[test]
+fn lstm_learns_a_t_maze_that_a_memoryless_policy_cannot() {
+    // The paper's learner with 20 LSTM units and its learning rate 0.001.
+    let lstm = train(Network::Lstm, 12_000, 3);
+    assert!(lstm >= 0.95, "LSTM: {lstm}");
+    let mlp = train(Network::Mlp, 4_000, 3);
+    assert!(mlp <= 0.2, "memoryless: {mlp}");
+}
