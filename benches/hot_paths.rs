@@ -6,7 +6,7 @@
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use ooi::envs::{TreeMaze, TreeMazeConfig};
-use ooi::nn::{Adam, AdamConfig, Mlp};
+use ooi::nn::{Adam, AdamConfig, LstmNet, Mlp, StepCache};
 use ooi::{option_sets, Environment, Learner, LearnerConfig, Rng};
 use rand::SeedableRng;
 
@@ -34,6 +34,43 @@ fn benches(c: &mut Criterion) {
                 critic.backward(&x, &h, &[0.2 * (v[0] - 1.0)], &mut dh);
             }
             adam.step(&mut critic.params, &mut critic.grads);
+        })
+    });
+
+    // LSTM over options, 20 units, TreeMaze-sized inputs and outputs.
+    let mut lstm = LstmNet::new(54, 20, 34, &mut rng);
+    let mut cache = StepCache::new(20);
+    c.bench_function("lstm20_act_step", |b| {
+        b.iter(|| {
+            let mut next = StepCache::new(20);
+            next.h_prev.copy_from_slice(&cache.h);
+            next.c_prev.copy_from_slice(&cache.c);
+            lstm.step(black_box(&one_hot), &mut next);
+            lstm.output(&next.h, &mut out);
+            cache = next;
+        })
+    });
+    let inputs: Vec<[(u32, f32); 2]> = (0..50u32).map(|t| [(t % 40, 1.0), (40 + t % 14, 1.0)]).collect();
+    let mut lstm_adam = Adam::new(lstm.params.len(), AdamConfig::default());
+    let mut scratch = vec![];
+    c.bench_function("lstm20_update_50_steps", |b| {
+        b.iter(|| {
+            // Forward through the episode, output gradients at every step,
+            // backpropagation through time, one Adam step.
+            let mut caches: Vec<StepCache> = Vec::with_capacity(50);
+            for x in &inputs {
+                let mut c = StepCache::new(20);
+                if let Some(p) = caches.last() {
+                    c.h_prev.copy_from_slice(&p.h);
+                    c.c_prev.copy_from_slice(&p.c);
+                }
+                lstm.step(x, &mut c);
+                caches.push(c);
+            }
+            let douts: Vec<Option<Vec<f32>>> = (0..50).map(|t| Some(vec![0.01 * (t % 3) as f32; 34])).collect();
+            let refs: Vec<&[(u32, f32)]> = inputs.iter().map(|x| x.as_slice()).collect();
+            lstm.backward_sequence(&refs, &caches, &douts, &mut scratch);
+            lstm_adam.step(&mut lstm.params, &mut lstm.grads);
         })
     });
 

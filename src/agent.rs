@@ -258,8 +258,10 @@ struct Recurrent {
     actor: LstmNet,
     critic: LstmNet,
     /// The actor's step at every decision of the batch (its state evolves
-    /// through fixed decisions too), in trace order.
+    /// through fixed decisions too), in trace order: the first `used`; the
+    /// rest are kept for reuse, so that acting allocates nothing.
     caches: Vec<StepCache>,
+    used: usize,
     /// Trace index where each episode of the batch starts.
     episode_start: Vec<usize>,
     /// The actor's state now.
@@ -337,6 +339,7 @@ impl Learner {
                     actor: LstmNet::new(n_in, config.lstm_units, m, rng),
                     critic: LstmNet::new(n_in, config.lstm_units, 1, rng),
                     caches: vec![],
+                    used: 0,
                     episode_start: vec![],
                     state: StepCache::new(config.lstm_units),
                     scratch: vec![],
@@ -529,6 +532,10 @@ impl Learner {
         }
         if !self.learns {
             self.trace.clear();
+            if let Some(r) = &mut self.recurrent {
+                r.used = 0;
+                r.episode_start.clear();
+            }
         } else if self.episodes % self.config.update_every == 0 {
             self.update(rng)?;
         }
@@ -625,13 +632,16 @@ impl Learner {
         t.input_start.push(t.inputs.len() as u32);
         // A recurrent network steps at every decision, fixed ones included.
         if let Some(r) = &mut self.recurrent {
-            let mut c = StepCache::new(r.actor.lstm.units);
+            if r.used == r.caches.len() {
+                r.caches.push(StepCache::new(r.actor.lstm.units));
+            }
+            let c = &mut r.caches[r.used];
+            r.used += 1;
             c.h_prev.copy_from_slice(&r.state.h);
             c.c_prev.copy_from_slice(&r.state.c);
-            r.actor.step(&self.input, &mut c);
+            r.actor.step(&self.input, c);
             r.state.h.copy_from_slice(&c.h);
             r.state.c.copy_from_slice(&c.c);
-            r.caches.push(c);
         }
         if allowed == 1 || forced.is_some() {
             let k = forced.unwrap_or_else(|| self.mask.iter().position(|&m| m > 0.0).expect("one allowed output"));
@@ -691,7 +701,7 @@ impl Learner {
         }
         self.train_critic(rng);
         if let Some(r) = &mut self.recurrent {
-            r.caches.clear();
+            r.used = 0;
             r.episode_start.clear();
         }
         if !self.critic_params().iter().all(|p| p.is_finite()) {
@@ -707,6 +717,7 @@ impl Learner {
     ///
     /// Through y = ŷ / S and ŷ = σ(z) ∘ mask, with g = −A / (N·M (y_k + 1e-8)):
     /// ∂L/∂z_j = g (δ_jk − y_k) / S · ŷ_j (1 − ŷ_j), zero where masked.
+    #[allow(clippy::needless_range_loop)] // e indexes several parallel arrays
     fn actor_gradient(&mut self) -> UpdateStats {
         let n = self.trace.len();
         let m = self.out.len();
@@ -1091,7 +1102,13 @@ mod tests {
         for normalisation in [Normalisation::Decision, Normalisation::Batch] {
             let mut rng = Rng::seed_from_u64(13);
             let set = OptionSet::random_oois(3, 3, &mut rng);
-            let config = LearnerConfig { network: Network::Lstm, lstm_units: 5, normalisation, update_every: 1000, ..Default::default() };
+            let config = LearnerConfig {
+                network: Network::Lstm,
+                lstm_units: 5,
+                normalisation,
+                update_every: 1000,
+                ..Default::default()
+            };
             let mut env = TreeMaze::new(TreeMazeConfig { max_steps: 8, ..Default::default() });
             let mut l = Learner::new(set, env.n_features(), config, &mut rng);
             l.episodes = 1;
@@ -1103,7 +1120,7 @@ mod tests {
             let r = l.recurrent.clone().unwrap();
             let episodes = r.episodes(n);
             assert_eq!(episodes.len(), 3);
-            assert_eq!(r.caches.len(), n);
+            assert_eq!(r.used, n);
             // Advantages from the critic run over each episode.
             let mut values = vec![0.0f64; n];
             for range in &episodes {
@@ -1119,7 +1136,10 @@ mod tests {
             let masks: Vec<Vec<f32>> = (0..n)
                 .map(|e| match l.trace.slot[e] {
                     NO_SLOT => vec![],
-                    s => l.trace.yhat[s as usize * m..(s as usize + 1) * m].iter().map(|&y| (y > 0.0) as u8 as f32).collect(),
+                    s => l.trace.yhat[s as usize * m..(s as usize + 1) * m]
+                        .iter()
+                        .map(|&y| (y > 0.0) as u8 as f32)
+                        .collect(),
                 })
                 .collect();
             let loss = |params: &[f32]| -> f64 {
@@ -1134,7 +1154,10 @@ mod tests {
                         }
                         let mut z = vec![0.0; m];
                         net.output(&c.h, &mut z);
-                        yhats.push((e, z.iter().zip(&masks[e]).map(|(z, k)| *k as f64 / (1.0 + (-*z as f64).exp())).collect()));
+                        yhats.push((
+                            e,
+                            z.iter().zip(&masks[e]).map(|(z, k)| *k as f64 / (1.0 + (-*z as f64).exp())).collect(),
+                        ));
                     }
                 }
                 let batch: f64 = yhats.iter().flat_map(|(_, y)| y).sum();
@@ -1159,7 +1182,11 @@ mod tests {
                 p[i] = keep;
                 let numeric = (up - down) / (2.0 * eps as f64);
                 let err = (numeric - analytic[i] as f64).abs();
-                assert!(err < 1e-2 * scale + 2e-2 * numeric.abs(), "{normalisation:?} param {i}: analytic {}, numeric {numeric}", analytic[i]);
+                assert!(
+                    err < 1e-2 * scale + 2e-2 * numeric.abs(),
+                    "{normalisation:?} param {i}: analytic {}, numeric {numeric}",
+                    analytic[i]
+                );
             }
         }
     }

@@ -150,7 +150,10 @@ impl<'a> Parser<'a> {
         let first = self.next(what)?;
         if let Ok(n) = first.text.parse::<usize>() {
             if n > 1 << 20 {
-                return Err(PomdpError { line: first.line, message: format!("{n} {what}s are more than this reader supports") });
+                return Err(PomdpError {
+                    line: first.line,
+                    message: format!("{n} {what}s are more than this reader supports"),
+                });
             }
             if n == 0 {
                 return Err(PomdpError { line: first.line, message: format!("{what} must number at least 1") });

@@ -59,7 +59,11 @@ impl Environment for TMaze {
 /// primitive actions.
 fn primitive_actions(n: usize) -> OptionSet {
     let options = (0..n)
-        .map(|a| OptionDef { name: format!("a{a}"), policy: OptionPolicy::Fixed(vec![a; 4]), termination: Termination::Always })
+        .map(|a| OptionDef {
+            name: format!("a{a}"),
+            policy: OptionPolicy::Fixed(vec![a; 4]),
+            termination: Termination::Always,
+        })
         .collect();
     OptionSet::new(n, options, vec![InitiationSet::everywhere(n); n]).unwrap()
 }

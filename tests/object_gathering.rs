@@ -54,7 +54,7 @@ fn expert_agent_averages_ten() {
 fn built_in_experiment_is_the_papers() {
     let e = Experiment::load("object-gathering").unwrap();
     let names: Vec<_> = e.agents.iter().map(|a| a.name.as_str()).collect();
-    assert_eq!(names, ["ooi", "no-ooi", "expert"]);
+    assert_eq!(names, ["ooi", "no-ooi", "expert", "lstm"]);
     assert_eq!((e.runs, e.episodes), (20, 35_000));
     assert!(e.agents[2].top_level.is_some());
 }

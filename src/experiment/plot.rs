@@ -105,7 +105,7 @@ where
         hi = 1.0;
     }
     let pad = ((hi - lo) * 0.05).max(0.1);
-    let x_max = m.episodes.max(1) as f64;
+    let x_max = m.agent_episodes.iter().copied().chain([m.episodes]).max().unwrap_or(1).max(1) as f64;
     let mut chart = ChartBuilder::on(&root)
         .caption(format!("{} — mean of {} runs, band ±1 std", m.experiment, m.runs), ("sans-serif", 22))
         .margin(14)

@@ -144,6 +144,10 @@ pub struct Weights {
     pub agent: String,
     /// Run index.
     pub run: usize,
+    /// `"mlp"`, or `"lstm"` (then `hidden` is the LSTM's units and the
+    /// parameters are [`crate::nn::LstmNet`]'s: W, R, b of the gates
+    /// input/forget/cell/output, then the head).
+    pub network: crate::agent::Network,
     /// Network inputs (features + options).
     pub inputs: usize,
     /// Hidden units.
@@ -184,6 +188,9 @@ pub struct Manifest {
     pub seed: u64,
     /// Agents, in order.
     pub agents: Vec<String>,
+    /// Episodes per run of each agent (an agent may have its own count).
+    #[serde(default)]
+    pub agent_episodes: Vec<usize>,
     /// Optimum drawn on the plot, if known.
     pub optimum: Option<f32>,
 }

@@ -102,7 +102,7 @@ pub fn train_run(
     let mut env = exp.environment.build();
     let a = &exp.agents[agent];
     let options = a.options.build(&mut rng);
-    let mut learner = Learner::new(options, env.n_features(), exp.learner, &mut rng);
+    let mut learner = Learner::new(options, env.n_features(), a.learner, &mut rng);
     if let Some(mu) = &a.top_level {
         learner = learner.with_fixed_top_level(mu.clone());
     }
@@ -139,12 +139,15 @@ pub fn run(exp: &Experiment, options: &RunOptions) -> Result<Summary, RunError> 
             .map(|n| all.iter().position(|a| a == n).ok_or_else(|| RunError::UnknownAgent(n.clone(), all.join(", "))))
             .collect::<Result<_, _>>()?,
     };
+    // --episodes overrides every agent; otherwise an agent may have its own.
+    let episodes_of = |a: usize| options.episodes.or(exp.agents[a].episodes).unwrap_or(exp.episodes);
     let manifest = Manifest {
         experiment: exp.name.clone(),
         runs,
         episodes,
         seed,
         agents: chosen.iter().map(|&i| all[i].clone()).collect(),
+        agent_episodes: chosen.iter().map(|&i| episodes_of(i)).collect(),
         optimum: exp.environment.optimum(),
     };
     let out = &options.out;
@@ -155,7 +158,8 @@ pub fn run(exp: &Experiment, options: &RunOptions) -> Result<Summary, RunError> 
         .flat_map(|&a| (0..runs).map(move |k| (a, k)))
         .filter(|&(a, k)| !results::run_csv(out, &all[a], k).exists())
         .collect();
-    let bar = if options.progress { ProgressBar::new((jobs.len() * episodes) as u64) } else { ProgressBar::hidden() };
+    let total: usize = jobs.iter().map(|&(a, _)| episodes_of(a)).sum();
+    let bar = if options.progress { ProgressBar::new(total as u64) } else { ProgressBar::hidden() };
     bar.set_style(
         ProgressStyle::with_template(
             "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} episodes  {per_sec}  ETA {eta}  {msg}",
@@ -171,17 +175,20 @@ pub fn run(exp: &Experiment, options: &RunOptions) -> Result<Summary, RunError> 
         jobs.par_iter().try_for_each(|&(a, k)| {
             let name = &all[a];
             let s = run_seed(seed, name, k);
+            let episodes = episodes_of(a);
             let (record, seconds, learner) = train_run(exp, a, episodes, s, &bar)
                 .map_err(|source| RunError::Learn { agent: name.clone(), run: k, source })?;
+            let (inputs, hidden, outputs) = learner.actor_shape();
             let weights = Weights {
                 format: results::WEIGHTS_FORMAT.into(),
                 agent: name.clone(),
                 run: k,
-                inputs: learner.actor().n_in(),
-                hidden: learner.actor().n_hidden(),
-                outputs: learner.actor().n_out(),
-                actor: learner.actor().params.clone(),
-                critic: learner.critic().params.clone(),
+                network: exp.agents[a].learner.network,
+                inputs,
+                hidden,
+                outputs,
+                actor: learner.actor_params().to_vec(),
+                critic: learner.critic_params().to_vec(),
             };
             let json = serde_json::to_string(&weights).expect("serialisable");
             write_atomic(&results::run_weights(out, name, k), json.as_bytes())?;

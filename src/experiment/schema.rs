@@ -187,6 +187,16 @@ pub struct AgentSpec {
     /// the environment has one).
     #[serde(default = "default_top_level")]
     pub top_level: String,
+    /// `"mlp"` (default) or `"lstm"`: the hidden layer of this agent's
+    /// networks, overriding `[learner]`.
+    #[serde(default)]
+    pub network: Option<crate::agent::Network>,
+    /// LSTM units of this agent, overriding `[learner]`.
+    #[serde(default)]
+    pub lstm_units: Option<usize>,
+    /// Episodes per run of this agent, overriding the experiment's.
+    #[serde(default)]
+    pub episodes: Option<usize>,
 }
 
 fn default_top_level() -> String {
@@ -231,6 +241,10 @@ pub struct Agent {
     pub options: AgentOptions,
     /// A fixed top level, or `None` to learn it.
     pub top_level: Option<FixedTopLevel>,
+    /// Its hyperparameters: the experiment's, with the agent's overrides.
+    pub learner: LearnerConfig,
+    /// Episodes per run, where the agent has its own count.
+    pub episodes: Option<usize>,
 }
 
 /// An agent's options: a fixed set, or random OOIs drawn for each run.
@@ -388,7 +402,14 @@ impl Experiment {
                     }
                 };
                 let options = AgentOptions::Random { n, n_actions: env.n_actions(), with_oois };
-                agents.push(Agent { name: spec.name.clone(), options, top_level: None });
+                let learner = agent_learner(&file.learner, spec).map_err(|m| err(&at("lstm_units"), m))?;
+                agents.push(Agent {
+                    name: spec.name.clone(),
+                    options,
+                    top_level: None,
+                    learner,
+                    episodes: spec.episodes,
+                });
                 continue;
             }
             let designed = file.environment.option_set(&spec.options).ok_or_else(|| {
@@ -436,7 +457,17 @@ impl Experiment {
                 }
             };
             options.check_successors(env.n_observations()).map_err(|e| err(&at("after"), e.to_string()))?;
-            agents.push(Agent { name: spec.name.clone(), options: AgentOptions::Set(options), top_level });
+            let learner = agent_learner(&file.learner, spec).map_err(|m| err(&at("lstm_units"), m))?;
+            if spec.episodes == Some(0) {
+                return Err(err(&at("episodes"), "must be at least 1".into()));
+            }
+            agents.push(Agent {
+                name: spec.name.clone(),
+                options: AgentOptions::Set(options),
+                top_level,
+                learner,
+                episodes: spec.episodes,
+            });
         }
         Ok(Experiment {
             source: source.into(),
@@ -451,6 +482,19 @@ impl Experiment {
             agents,
         })
     }
+}
+
+/// The experiment's hyperparameters with an agent's overrides.
+fn agent_learner(base: &LearnerConfig, spec: &AgentSpec) -> Result<LearnerConfig, String> {
+    let mut config = *base;
+    if let Some(n) = spec.network {
+        config.network = n;
+    }
+    if let Some(u) = spec.lstm_units {
+        config.lstm_units = u;
+    }
+    config.check()?;
+    Ok(config)
 }
 
 /// The designed options with OOIs from the file; errors as (field, message).
@@ -500,7 +544,9 @@ mod tests {
         assert_eq!(e.runs, 20);
         assert_eq!(e.episodes, 20000);
         let names: Vec<_> = e.agents.iter().map(|a| a.name.as_str()).collect();
-        assert_eq!(names, ["ooi-14", "ooi-8", "ooi-4", "no-ooi-14", "no-ooi-8", "no-ooi-4"]);
+        assert_eq!(names, ["ooi-14", "ooi-8", "ooi-4", "no-ooi-14", "no-ooi-8", "no-ooi-4", "lstm-14"]);
+        assert_eq!(e.agents[6].episodes, Some(100_000));
+        assert_eq!(e.agents[6].learner.network, crate::agent::Network::Lstm);
         assert_eq!(e.learner, LearnerConfig::default());
     }
 
