@@ -66,10 +66,11 @@ pub struct LearnerConfig {
 }
 
 /// The hidden layer of the policy and value networks.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Network {
     /// One dense tanh layer: the memoryless networks of the paper.
+    #[default]
     Mlp,
     /// An LSTM layer stepped at every decision of an episode, its state
     /// carried from the episode's start, trained by backpropagation through

@@ -146,7 +146,8 @@ pub struct Weights {
     pub run: usize,
     /// `"mlp"`, or `"lstm"` (then `hidden` is the LSTM's units and the
     /// parameters are [`crate::nn::LstmNet`]'s: W, R, b of the gates
-    /// input/forget/cell/output, then the head).
+    /// input/forget/cell/output, then the head). Absent means `"mlp"`.
+    #[serde(default)]
     pub network: crate::agent::Network,
     /// Network inputs (features + options).
     pub inputs: usize,
