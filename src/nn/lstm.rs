@@ -257,6 +257,46 @@ mod tests {
         }
     }
 
+    /// A zero-padded window with an output at its last step only, through
+    /// [`LstmNet::backward_sequence`].
+    #[test]
+    fn padded_window_gradient_matches_finite_differences() {
+        let mut rng = Rng::seed_from_u64(4);
+        let mut net = LstmNet::new(6, 3, 2, &mut rng);
+        let seq: Vec<Vec<(u32, f32)>> = vec![vec![], vec![], vec![(1, 1.0), (4, 1.0)], vec![(2, 1.0)]];
+        let run = |net: &LstmNet| -> (f64, Vec<StepCache>, Vec<f32>) {
+            let mut caches: Vec<StepCache> = vec![];
+            for x in &seq {
+                let mut c = StepCache::new(3);
+                if let Some(p) = caches.last() {
+                    c.h_prev.copy_from_slice(&p.h);
+                    c.c_prev.copy_from_slice(&p.c);
+                }
+                net.step(x, &mut c);
+                caches.push(c);
+            }
+            let mut out = vec![0.0; 2];
+            net.output(&caches.last().unwrap().h, &mut out);
+            ((out[0] * 0.7 - out[1] * 1.3) as f64, caches, out)
+        };
+        let (_, caches, _) = run(&net);
+        let douts = vec![None, None, None, Some(vec![0.7, -1.3])];
+        let inputs: Vec<&[(u32, f32)]> = seq.iter().map(|x| x.as_slice()).collect();
+        let mut scratch = vec![];
+        net.backward_sequence(&inputs, &caches, &douts, &mut scratch);
+        let analytic = net.grads.clone();
+        for i in 0..net.params.len() {
+            let keep = net.params[i];
+            net.params[i] = keep + 1e-2;
+            let up = run(&net).0;
+            net.params[i] = keep - 1e-2;
+            let down = run(&net).0;
+            net.params[i] = keep;
+            let numeric = (up - down) / 2e-2;
+            assert!((numeric - analytic[i] as f64).abs() < 1e-3 + 2e-2 * numeric.abs(), "param {i}: {} vs {numeric}", analytic[i]);
+        }
+    }
+
     #[test]
     fn forget_bias_starts_at_one() {
         let lstm = Lstm::new(3, 2, 0);
