@@ -293,7 +293,11 @@ mod tests {
             let down = run(&net).0;
             net.params[i] = keep;
             let numeric = (up - down) / 2e-2;
-            assert!((numeric - analytic[i] as f64).abs() < 1e-3 + 2e-2 * numeric.abs(), "param {i}: {} vs {numeric}", analytic[i]);
+            assert!(
+                (numeric - analytic[i] as f64).abs() < 1e-3 + 2e-2 * numeric.abs(),
+                "param {i}: {} vs {numeric}",
+                analytic[i]
+            );
         }
     }
 
