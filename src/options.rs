@@ -62,6 +62,18 @@ pub struct OptionDef {
     pub termination: Termination,
 }
 
+impl OptionDef {
+    /// An option that learns its policy over every one of `n_actions`
+    /// actions and its termination.
+    pub fn learned(name: &str, n_actions: usize) -> OptionDef {
+        OptionDef {
+            name: name.into(),
+            policy: OptionPolicy::Learned { allowed: vec![true; n_actions] },
+            termination: Termination::Learned,
+        }
+    }
+}
+
 /// I_ω ⊆ Ω × (O ∪ {∅}), stored as a product: the previous options (or ∅)
 /// after which ω may start, and the observations in which it may start.
 #[derive(Clone, Debug, PartialEq)]
@@ -220,13 +232,7 @@ impl OptionSet {
     /// each followed by `n / 2` options drawn from `rng`. Any option may start
     /// an episode.
     pub fn random_oois(n: usize, n_actions: usize, rng: &mut Rng) -> OptionSet {
-        let options: Vec<OptionDef> = (0..n)
-            .map(|i| OptionDef {
-                name: format!("ω{}", i + 1),
-                policy: OptionPolicy::Learned { allowed: vec![true; n_actions] },
-                termination: Termination::Learned,
-            })
-            .collect();
+        let options: Vec<OptionDef> = (0..n).map(|i| OptionDef::learned(&format!("ω{}", i + 1), n_actions)).collect();
         let mut initiation: Vec<InitiationSet> =
             (0..n).map(|_| InitiationSet { at_start: true, after: vec![false; n], observations: None }).collect();
         let mut order: Vec<usize> = (0..n).collect();

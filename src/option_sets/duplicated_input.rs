@@ -7,7 +7,7 @@
 //! Random OOIs for the same task are [`OptionSet::random_oois`], drawn anew
 //! for every run (option set names `random-N`).
 
-use crate::options::{InitiationSet, OptionDef, OptionPolicy, OptionSet, Termination};
+use crate::options::{InitiationSet, OptionDef, OptionSet};
 
 /// Names of the built-in sets.
 pub const NAMES: [&str; 1] = ["duplicated-input-2"];
@@ -19,13 +19,9 @@ pub fn by_name(name: &str, n_actions: usize) -> Option<OptionSet> {
 
 /// The two options with their OOIs.
 pub fn two(n_actions: usize) -> OptionSet {
-    let learned = |name: &str| OptionDef {
-        name: name.into(),
-        policy: OptionPolicy::Learned { allowed: vec![true; n_actions] },
-        termination: Termination::Learned,
-    };
     let init = vec![InitiationSet::after(2, &[0, 1]), InitiationSet::after(2, &[0])];
-    OptionSet::new(n_actions, vec![learned("ω1"), learned("ω2")], init).expect("consistent")
+    OptionSet::new(n_actions, vec![OptionDef::learned("ω1", n_actions), OptionDef::learned("ω2", n_actions)], init)
+        .expect("consistent")
 }
 
 #[cfg(test)]

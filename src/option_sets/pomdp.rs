@@ -6,7 +6,7 @@
 //!   (Theorem 2), where they must learn to emit one letter each and to end
 //!   after it.
 
-use crate::options::{InitiationSet, OptionDef, OptionPolicy, OptionSet, Termination};
+use crate::options::{InitiationSet, OptionDef, OptionSet};
 
 /// Names of the built-in sets.
 pub const NAMES: [&str; 1] = ["alternate-2"];
@@ -18,11 +18,7 @@ pub fn by_name(name: &str, n_actions: usize) -> Option<OptionSet> {
 
 /// Two learned options, each only after the other.
 pub fn alternate(n_actions: usize) -> OptionSet {
-    let learned = |name: &str| OptionDef {
-        name: name.into(),
-        policy: OptionPolicy::Learned { allowed: vec![true; n_actions] },
-        termination: Termination::Learned,
-    };
     let init = vec![InitiationSet::after(2, &[1]), InitiationSet::after(2, &[0])];
-    OptionSet::new(n_actions, vec![learned("ω1"), learned("ω2")], init).expect("consistent")
+    OptionSet::new(n_actions, vec![OptionDef::learned("ω1", n_actions), OptionDef::learned("ω2", n_actions)], init)
+        .expect("consistent")
 }
