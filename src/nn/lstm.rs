@@ -183,6 +183,7 @@ impl Lstm {
 }
 
 #[cfg(test)]
+#[allow(clippy::needless_range_loop)]
 mod tests {
     use super::*;
     use crate::nn::Dense;
