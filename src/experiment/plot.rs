@@ -109,6 +109,7 @@ where
     let mut chart = ChartBuilder::on(&root)
         .caption(format!("{} — mean of {} runs, band ±1 std", m.experiment, m.runs), ("sans-serif", 22))
         .margin(14)
+        .margin_right(44)
         .x_label_area_size(44)
         .y_label_area_size(56)
         .build_cartesian_2d(0.0..x_max, (lo - pad)..(hi + pad))
@@ -153,7 +154,7 @@ where
     }
     chart
         .configure_series_labels()
-        .position(SeriesLabelPosition::UpperLeft)
+        .position(SeriesLabelPosition::LowerRight)
         .background_style(WHITE.mix(0.85))
         .border_style(RGBColor(180, 180, 180))
         .label_font(("sans-serif", 14))
