@@ -63,6 +63,22 @@ pub struct LearnerConfig {
     pub network: Network,
     /// LSTM units (paper: 20).
     pub lstm_units: usize,
+    /// How the LSTM is fed; see [`LstmInput`].
+    pub lstm_input: LstmInput,
+    /// Decisions in the window of `lstm_input = "window"` (published: 30).
+    pub lstm_window: usize,
+}
+
+/// How an LSTM network sees the episode.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LstmInput {
+    /// State carried through the episode, BPTT through the episode (default).
+    #[default]
+    Recurrent,
+    /// The published code's: a stateless LSTM reads the last `lstm_window`
+    /// decisions, zero-padded in front, at every decision.
+    Window,
 }
 
 /// The hidden layer of the policy and value networks.
@@ -110,6 +126,8 @@ impl Default for LearnerConfig {
             normalisation: Normalisation::Batch,
             network: Network::Mlp,
             lstm_units: 20,
+            lstm_input: LstmInput::Recurrent,
+            lstm_window: 30,
         }
     }
 }
@@ -285,6 +303,36 @@ impl Recurrent {
             caches.push(c);
         }
         caches
+    }
+
+    /// The window ending at entry `e`: entries and front padding.
+    fn window(&self, e: usize, window: usize) -> (std::ops::Range<usize>, usize) {
+        let start = self.episode_start.iter().rev().find(|&&s| s <= e).copied().unwrap_or(0);
+        let first = start.max((e + 1).saturating_sub(window));
+        (first..e + 1, window - (e + 1 - first))
+    }
+
+    /// Runs `net` from a zero state over `pad` empty inputs then `range`;
+    /// returns the caches and the inputs.
+    fn run_window<'t>(
+        net: &LstmNet,
+        trace: &'t Trace,
+        range: std::ops::Range<usize>,
+        pad: usize,
+    ) -> (Vec<StepCache>, Vec<&'t SparseInput>) {
+        let empty: &'static [(u32, f32)] = &[];
+        let inputs: Vec<&SparseInput> = std::iter::repeat_n(empty, pad).chain(range.map(|e| trace.input(e))).collect();
+        let mut caches: Vec<StepCache> = Vec::with_capacity(inputs.len());
+        for x in &inputs {
+            let mut c = StepCache::new(net.lstm.units);
+            if let Some(prev) = caches.last() {
+                c.h_prev.copy_from_slice(&prev.h);
+                c.c_prev.copy_from_slice(&prev.c);
+            }
+            net.step(x, &mut c);
+            caches.push(c);
+        }
+        (caches, inputs)
     }
 
     fn episodes(&self, n: usize) -> Vec<std::ops::Range<usize>> {
@@ -652,6 +700,11 @@ impl Learner {
         }
         match &self.recurrent {
             None => self.actor.forward(&self.input, &mut self.hidden, &mut self.out),
+            Some(r) if self.config.lstm_input == LstmInput::Window => {
+                let (range, pad) = r.window(t.len(), self.config.lstm_window);
+                let (caches, _) = Recurrent::run_window(&r.actor, t, range, pad);
+                r.actor.output(&caches[caches.len() - 1].h, &mut self.out);
+            }
             Some(r) => r.actor.output(&r.state.h, &mut self.out),
         }
         let slot = t.yhat.len() / self.out.len();
@@ -739,6 +792,16 @@ impl Learner {
                     self.advantages.push(self.trace.ret[e] - critic_out[0]);
                 }
             }
+            Some(r) if self.config.lstm_input == LstmInput::Window => {
+                for e in 0..n {
+                    if self.trace.slot[e] != NO_SLOT {
+                        let (range, pad) = r.window(e, self.config.lstm_window);
+                        let (caches, _) = Recurrent::run_window(&r.critic, &self.trace, range, pad);
+                        r.critic.output(&caches[caches.len() - 1].h, &mut critic_out);
+                        self.advantages.push(self.trace.ret[e] - critic_out[0]);
+                    }
+                }
+            }
             Some(r) => {
                 for range in r.episodes(n) {
                     let caches = Recurrent::run(&r.critic, &self.trace, range.clone());
@@ -821,11 +884,24 @@ impl Learner {
             stats.mean_abs_advantage += advantage.abs();
             stats.entropy += entropy;
         }
-        if let Some(r) = &mut self.recurrent {
-            for range in r.episodes(n) {
-                let inputs: Vec<&SparseInput> = range.clone().map(|e| self.trace.input(e)).collect();
-                r.actor.backward_sequence(&inputs, &r.caches[range.clone()], &douts[range], &mut r.scratch);
+        match &mut self.recurrent {
+            Some(r) if self.config.lstm_input == LstmInput::Window => {
+                for (e, dout) in douts.iter_mut().enumerate() {
+                    let Some(d) = dout.take() else { continue };
+                    let (range, pad) = r.window(e, self.config.lstm_window);
+                    let (caches, inputs) = Recurrent::run_window(&r.actor, &self.trace, range, pad);
+                    let mut ds: Vec<Option<Vec<f32>>> = vec![None; caches.len()];
+                    ds[caches.len() - 1] = Some(d);
+                    r.actor.backward_sequence(&inputs, &caches, &ds, &mut r.scratch);
+                }
             }
+            Some(r) => {
+                for range in r.episodes(n) {
+                    let inputs: Vec<&SparseInput> = range.clone().map(|e| self.trace.input(e)).collect();
+                    r.actor.backward_sequence(&inputs, &r.caches[range.clone()], &douts[range], &mut r.scratch);
+                }
+            }
+            None => {}
         }
         if stats.learned > 0 {
             let l = stats.learned as f32;
@@ -844,6 +920,27 @@ impl Learner {
     fn train_critic(&mut self, rng: &mut Rng) {
         let n = self.trace.len();
         let mut critic_out = [0.0f32];
+        if let (Some(r), LstmInput::Window) = (&mut self.recurrent, self.config.lstm_input) {
+            // Windows as independent samples in shuffled minibatches, as Keras' fit.
+            self.order.clear();
+            self.order.extend(0..n as u32);
+            for _ in 0..self.config.critic_epochs {
+                self.order.shuffle(rng);
+                for batch in self.order.chunks(self.config.critic_batch) {
+                    let scale = 2.0 / batch.len() as f32;
+                    for &e in batch {
+                        let (range, pad) = r.window(e as usize, self.config.lstm_window);
+                        let (caches, inputs) = Recurrent::run_window(&r.critic, &self.trace, range, pad);
+                        r.critic.output(&caches[caches.len() - 1].h, &mut critic_out);
+                        let mut ds: Vec<Option<Vec<f32>>> = vec![None; caches.len()];
+                        ds[caches.len() - 1] = Some(vec![scale * (critic_out[0] - self.trace.ret[e as usize])]);
+                        r.critic.backward_sequence(&inputs, &caches, &ds, &mut r.scratch);
+                    }
+                    self.critic_adam.step(&mut r.critic.params, &mut r.critic.grads);
+                }
+            }
+            return;
+        }
         if let Some(r) = &mut self.recurrent {
             // Whole episodes, shuffled, one Adam step each, BPTT through each.
             let mut episodes = r.episodes(n);
@@ -1100,12 +1197,20 @@ mod tests {
     /// against central differences of the loss recomputed from scratch.
     #[test]
     fn recurrent_actor_gradient_matches_finite_differences() {
-        for normalisation in [Normalisation::Decision, Normalisation::Batch] {
+        let cases = [
+            (Normalisation::Decision, LstmInput::Recurrent),
+            (Normalisation::Batch, LstmInput::Recurrent),
+            (Normalisation::Decision, LstmInput::Window),
+            (Normalisation::Batch, LstmInput::Window),
+        ];
+        for (normalisation, lstm_input) in cases {
             let mut rng = Rng::seed_from_u64(13);
             let set = OptionSet::random_oois(3, 3, &mut rng);
             let config = LearnerConfig {
                 network: Network::Lstm,
                 lstm_units: 5,
+                lstm_input,
+                lstm_window: 4,
                 normalisation,
                 update_every: 1000,
                 ..Default::default()
@@ -1119,21 +1224,37 @@ mod tests {
             let n = l.trace.len();
             let m = l.options.n_outputs();
             let r = l.recurrent.clone().unwrap();
+            l.actor_gradient();
+            let analytic = l.recurrent.as_ref().unwrap().actor.grads.clone();
             let episodes = r.episodes(n);
             assert_eq!(episodes.len(), 3);
             assert_eq!(r.used, n);
-            // Advantages from the critic run over each episode.
-            let mut values = vec![0.0f64; n];
-            for range in &episodes {
-                let caches = Recurrent::run(&r.critic, &l.trace, range.clone());
-                for (e, c) in range.clone().zip(&caches) {
-                    let mut v = [0.0];
-                    r.critic.output(&c.h, &mut v);
-                    values[e] = v[0] as f64;
+            // The state at each entry: over each episode, or each entry's window.
+            let states = |net: &LstmNet| -> Vec<Vec<f32>> {
+                let mut hs = vec![vec![]; n];
+                for range in &episodes {
+                    let caches = Recurrent::run(net, &l.trace, range.clone());
+                    for (e, c) in range.clone().zip(&caches) {
+                        hs[e] = match lstm_input {
+                            LstmInput::Recurrent => c.h.clone(),
+                            LstmInput::Window => {
+                                let (w, pad) = r.window(e, 4);
+                                let (cs, _) = Recurrent::run_window(net, &l.trace, w, pad);
+                                cs[cs.len() - 1].h.clone()
+                            }
+                        };
+                    }
                 }
-            }
-            l.actor_gradient();
-            let analytic = l.recurrent.as_ref().unwrap().actor.grads.clone();
+                hs
+            };
+            let values: Vec<f64> = states(&r.critic)
+                .iter()
+                .map(|h| {
+                    let mut v = [0.0];
+                    r.critic.output(h, &mut v);
+                    v[0] as f64
+                })
+                .collect();
             let masks: Vec<Vec<f32>> = (0..n)
                 .map(|e| match l.trace.slot[e] {
                     NO_SLOT => vec![],
@@ -1147,19 +1268,16 @@ mod tests {
                 let mut net = r.actor.clone();
                 net.params.copy_from_slice(params);
                 let mut yhats: Vec<(usize, Vec<f64>)> = vec![];
-                for range in &episodes {
-                    let caches = Recurrent::run(&net, &l.trace, range.clone());
-                    for (e, c) in range.clone().zip(&caches) {
-                        if l.trace.slot[e] == NO_SLOT {
-                            continue;
-                        }
-                        let mut z = vec![0.0; m];
-                        net.output(&c.h, &mut z);
-                        yhats.push((
-                            e,
-                            z.iter().zip(&masks[e]).map(|(z, k)| *k as f64 / (1.0 + (-*z as f64).exp())).collect(),
-                        ));
+                for (e, h) in states(&net).iter().enumerate() {
+                    if l.trace.slot[e] == NO_SLOT {
+                        continue;
                     }
+                    let mut z = vec![0.0; m];
+                    net.output(h, &mut z);
+                    yhats.push((
+                        e,
+                        z.iter().zip(&masks[e]).map(|(z, k)| *k as f64 / (1.0 + (-*z as f64).exp())).collect(),
+                    ));
                 }
                 let batch: f64 = yhats.iter().flat_map(|(_, y)| y).sum();
                 let mut total = 0.0;
@@ -1185,7 +1303,7 @@ mod tests {
                 let err = (numeric - analytic[i] as f64).abs();
                 assert!(
                     err < 1e-2 * scale + 2e-2 * numeric.abs(),
-                    "{normalisation:?} param {i}: analytic {}, numeric {numeric}",
+                    "{normalisation:?} {lstm_input:?} param {i}: analytic {}, numeric {numeric}",
                     analytic[i]
                 );
             }

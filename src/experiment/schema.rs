@@ -194,6 +194,10 @@ pub struct AgentSpec {
     /// LSTM units of this agent, overriding `[learner]`.
     #[serde(default)]
     pub lstm_units: Option<usize>,
+    /// `"recurrent"` or `"window"`: how this agent's LSTM is fed, overriding
+    /// `[learner]`.
+    #[serde(default)]
+    pub lstm_input: Option<crate::agent::LstmInput>,
     /// Episodes per run of this agent, overriding the experiment's.
     #[serde(default)]
     pub episodes: Option<usize>,
@@ -492,6 +496,9 @@ fn agent_learner(base: &LearnerConfig, spec: &AgentSpec) -> Result<LearnerConfig
     }
     if let Some(u) = spec.lstm_units {
         config.lstm_units = u;
+    }
+    if let Some(i) = spec.lstm_input {
+        config.lstm_input = i;
     }
     config.check()?;
     Ok(config)
