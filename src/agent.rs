@@ -271,6 +271,17 @@ impl Trace {
 
 const NO_SLOT: u32 = u32::MAX;
 
+/// Whether an agent has any decision to learn: an option's policy or
+/// termination, or the top level's choice when it is not fixed and has more
+/// than one option. A fully fixed agent (the expert) skips its updates.
+fn learns(options: &OptionSet, fixed_top_level: bool) -> bool {
+    let options_learn = options
+        .options()
+        .iter()
+        .any(|o| matches!(o.policy, OptionPolicy::Learned { .. }) || o.termination == Termination::Learned);
+    options_learn || (!fixed_top_level && options.n_options() > 1)
+}
+
 /// The LSTM networks and what acting with them keeps for learning.
 #[derive(Clone, Debug)]
 struct Recurrent {
@@ -286,6 +297,10 @@ struct Recurrent {
     /// The actor's state now.
     state: StepCache,
     scratch: Vec<f32>,
+    /// Two states to roll a window through while acting, so that the
+    /// window feeding allocates nothing per step either.
+    window_state: StepCache,
+    window_next: StepCache,
 }
 
 impl Recurrent {
@@ -392,6 +407,8 @@ impl Learner {
                     episode_start: vec![],
                     state: StepCache::new(config.lstm_units),
                     scratch: vec![],
+                    window_state: StepCache::new(config.lstm_units),
+                    window_next: StepCache::new(config.lstm_units),
                 };
                 // Placeholders, never used: the recurrent networks act instead.
                 let none = Mlp::new(0, 1, 1, rng);
@@ -405,11 +422,7 @@ impl Learner {
         let adam = AdamConfig { learning_rate: config.learning_rate, ..AdamConfig::default() };
         let mut trace = Trace::default();
         trace.input_start.push(0);
-        let learns = options
-            .options()
-            .iter()
-            .any(|o| matches!(o.policy, OptionPolicy::Learned { .. }) || o.termination == Termination::Learned)
-            || options.n_options() > 1;
+        let learns = learns(&options, false);
         Learner {
             top_level: None,
             learns,
@@ -481,11 +494,7 @@ impl Learner {
     /// Replaces the learned top level by a fixed one (the paper's expert).
     pub fn with_fixed_top_level(mut self, top_level: FixedTopLevel) -> Learner {
         self.top_level = Some(top_level);
-        self.learns = self
-            .options
-            .options()
-            .iter()
-            .any(|o| matches!(o.policy, OptionPolicy::Learned { .. }) || o.termination == Termination::Learned);
+        self.learns = learns(&self.options, true);
         self
     }
 
@@ -698,12 +707,21 @@ impl Learner {
             t.slot.push(NO_SLOT);
             return Ok(k);
         }
-        match &self.recurrent {
+        match &mut self.recurrent {
             None => self.actor.forward(&self.input, &mut self.hidden, &mut self.out),
             Some(r) if self.config.lstm_input == LstmInput::Window => {
                 let (range, pad) = r.window(t.len(), self.config.lstm_window);
-                let (caches, _) = Recurrent::run_window(&r.actor, t, range, pad);
-                r.actor.output(&caches[caches.len() - 1].h, &mut self.out);
+                let empty: &[(u32, f32)] = &[];
+                let (state, next) = (&mut r.window_state, &mut r.window_next);
+                state.h.fill(0.0);
+                state.c.fill(0.0);
+                for x in std::iter::repeat_n(empty, pad).chain(range.map(|e| t.input(e))) {
+                    next.h_prev.copy_from_slice(&state.h);
+                    next.c_prev.copy_from_slice(&state.c);
+                    r.actor.step(x, next);
+                    std::mem::swap(state, next);
+                }
+                r.actor.output(&state.h, &mut self.out);
             }
             Some(r) => r.actor.output(&r.state.h, &mut self.out),
         }

@@ -562,7 +562,8 @@ fn lone_index(p: &Parser, ns: usize) -> bool {
     ns > 1 && integer && then_keyword
 }
 
-fn sample(weights: &[f64], rng: &mut Rng) -> usize {
+/// Samples an index with probability proportional to `weights`.
+pub fn sample_index(weights: &[f64], rng: &mut Rng) -> usize {
     let u: f64 = rng.random::<f64>() * weights.iter().sum::<f64>();
     let mut acc = 0.0;
     let mut last = 0;
@@ -576,11 +577,6 @@ fn sample(weights: &[f64], rng: &mut Rng) -> usize {
         }
     }
     last
-}
-
-/// Samples an index from a probability vector (for the simulators here).
-pub fn sample_index(weights: &[f64], rng: &mut Rng) -> usize {
-    sample(weights, rng)
 }
 
 /// A [`Pomdp`] as an environment.
@@ -623,9 +619,9 @@ impl Environment for PomdpEnv {
         self.model.actions.get(action).cloned().unwrap_or_else(|| "?".into())
     }
     fn reset(&mut self, rng: &mut Rng, observation: &mut Observation) {
-        self.state = sample(&self.model.start, rng);
+        self.state = sample_index(&self.model.start, rng);
         self.t = 0;
-        let x = sample(&self.model.o[0][self.state], rng);
+        let x = sample_index(&self.model.o[0][self.state], rng);
         observation.set_one_hot(x);
     }
     fn step(&mut self, action: usize, rng: &mut Rng, observation: &mut Observation) -> Result<Step, EnvError> {
@@ -637,8 +633,8 @@ impl Environment for PomdpEnv {
             return Err(EnvError::EpisodeOver { env: "pomdp" });
         }
         let m = &self.model;
-        let next = sample(&m.t[action][self.state], rng);
-        let x = sample(&m.o[action][next], rng);
+        let next = sample_index(&m.t[action][self.state], rng);
+        let x = sample_index(&m.o[action][next], rng);
         let reward = m.r[action][self.state][next][x] as f32;
         self.state = next;
         self.t += 1;

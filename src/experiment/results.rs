@@ -93,12 +93,11 @@ impl RunRecord {
         Ok(record)
     }
 
-    /// Mean return over the last 10% of episodes (at least one).
+    /// Mean return over the last 10% of episodes (at least one; NaN for
+    /// a run with none).
     pub fn final_mean(&self) -> f64 {
-        let n = self.returns.len();
-        let k = n.div_ceil(10).max(1).min(n.max(1));
-        let tail = &self.returns[n - k.min(n)..];
-        tail.iter().map(|&r| r as f64).sum::<f64>() / tail.len().max(1) as f64
+        let tail = &self.returns[self.returns.len() - self.returns.len().div_ceil(10)..];
+        tail.iter().map(|&r| r as f64).sum::<f64>() / tail.len() as f64
     }
 }
 

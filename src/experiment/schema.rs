@@ -91,9 +91,6 @@ pub struct PomdpSpec {
     pub model: Option<std::sync::Arc<crate::pomdp::Pomdp>>,
 }
 
-/// The kinds of environment, for messages.
-pub const ENVIRONMENT_KINDS: [&str; 4] = ["treemaze", "object-gathering", "duplicated-input", "pomdp"];
-
 impl EnvironmentSpec {
     /// A fresh environment.
     pub fn build(&self) -> Box<dyn Environment> {
@@ -348,16 +345,10 @@ impl Experiment {
     pub fn parse(text: &str, source: &str) -> Result<Experiment, ExperimentError> {
         let err =
             |field: &str, message: String| ExperimentError { source: source.into(), field: field.into(), message };
-        let mut file: ExperimentFile = toml::from_str(text).map_err(|e| {
-            let message = e.to_string();
-            let message =
-                if message.contains("unknown variant") && message.contains("kind") || message.contains("environment") {
-                    format!("{} (environment kinds: {})", message.trim_end(), ENVIRONMENT_KINDS.join(", "))
-                } else {
-                    message.trim_end().to_string()
-                };
-            err("", message)
-        })?;
+        // TOML's messages give the line and column, and serde's list the
+        // allowed fields and kinds.
+        let mut file: ExperimentFile =
+            toml::from_str(text).map_err(|e| err("", e.to_string().trim_end().to_string()))?;
         if file.name.is_empty() || !file.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_') {
             return Err(err(
                 "name",
