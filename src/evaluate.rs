@@ -47,19 +47,9 @@ pub fn fsc_value(m: &Pomdp, fsc: &Fsc) -> Result<f64, String> {
                     continue;
                 }
                 b[i] += pa * m.expected_reward(s, act);
-                for s2 in 0..ns {
-                    let pt = m.t[act][s][s2];
-                    if pt == 0.0 {
-                        continue;
-                    }
-                    for x in 0..no {
-                        let po = m.o[act][s2][x];
-                        if po == 0.0 {
-                            continue;
-                        }
-                        for n2 in 0..nn {
-                            a[(i, idx(s2, n2))] -= gamma * pa * pt * po * fsc.successor[n][x][n2];
-                        }
+                for (s2, x, p) in m.outcomes(s, act) {
+                    for n2 in 0..nn {
+                        a[(i, idx(s2, n2))] -= gamma * pa * p * fsc.successor[n][x][n2];
                     }
                 }
             }
@@ -111,26 +101,16 @@ pub fn options_value(m: &Pomdp, p: &OptionsPolicy) -> Result<f64, String> {
                         continue;
                     }
                     b[i] += pa * m.expected_reward(s, act);
-                    for s2 in 0..ns {
-                        let pt = m.t[act][s][s2];
-                        if pt == 0.0 {
-                            continue;
+                    for (s2, x2, p) in m.outcomes(s, act) {
+                        let q = gamma * pa * p;
+                        if beta < 1.0 {
+                            a[(i, idx(s2, x2, w))] -= q * (1.0 - beta);
                         }
-                        for x2 in 0..no {
-                            let po = m.o[act][s2][x2];
-                            if po == 0.0 {
-                                continue;
-                            }
-                            let q = gamma * pa * pt * po;
-                            if beta < 1.0 {
-                                a[(i, idx(s2, x2, w))] -= q * (1.0 - beta);
-                            }
-                            if beta > 0.0 {
-                                let d = top[x2][w + 1].as_ref().ok_or_else(|| no_option(x2, Some(w)))?;
-                                for (w2, &pw) in d.iter().enumerate() {
-                                    if pw > 0.0 {
-                                        a[(i, idx(s2, x2, w2))] -= q * beta * pw;
-                                    }
+                        if beta > 0.0 {
+                            let d = top[x2][w + 1].as_ref().ok_or_else(|| no_option(x2, Some(w)))?;
+                            for (w2, &pw) in d.iter().enumerate() {
+                                if pw > 0.0 {
+                                    a[(i, idx(s2, x2, w2))] -= q * beta * pw;
                                 }
                             }
                         }

@@ -539,18 +539,16 @@ impl Pomdp {
         Ok(())
     }
 
+    /// The non-zero `(s', x', T(s, a, s') · O(a, s', x'))` after `a` in `s`.
+    pub fn outcomes(&self, s: usize, a: usize) -> impl Iterator<Item = (usize, usize, f64)> + '_ {
+        self.t[a][s].iter().enumerate().filter(|(_, &pt)| pt > 0.0).flat_map(move |(s2, &pt)| {
+            self.o[a][s2].iter().enumerate().filter(|(_, &po)| po > 0.0).map(move |(x, &po)| (s2, x, pt * po))
+        })
+    }
+
     /// Expected immediate reward `R(s, a) = Σ_{s'} T Σ_x O R`.
     pub fn expected_reward(&self, s: usize, a: usize) -> f64 {
-        let mut total = 0.0;
-        for (e, &pt) in self.t[a][s].iter().enumerate() {
-            if pt == 0.0 {
-                continue;
-            }
-            for (x, &po) in self.o[a][e].iter().enumerate() {
-                total += pt * po * self.r[a][s][e][x];
-            }
-        }
-        total
+        self.outcomes(s, a).map(|(s2, x, p)| p * self.r[a][s][s2][x]).sum()
     }
 }
 
