@@ -67,6 +67,30 @@ pub struct LearnerConfig {
     pub lstm_input: LstmInput,
     /// Decisions in the window of `lstm_input = "window"` (published: 30).
     pub lstm_window: usize,
+    /// Whether the fixed steps of options are kept in the batch; see
+    /// [`FixedSteps`].
+    pub fixed_steps: FixedSteps,
+}
+
+/// What becomes of an option's fixed steps (one allowed output: a fixed or
+/// closed-loop policy with a fixed termination) in the batch.
+///
+/// They never train the policy. The published code still fed them to the
+/// value network and counted them in the loss's mean (`Keep`, the default:
+/// it reproduced the published curves). With closed-loop options of a
+/// hundred primitive steps that makes nearly every entry of the batch a
+/// fixed step, so `Skip` folds each one into the decision before it: its
+/// reward is added to that decision's (discounted per primitive step), and
+/// neither the critic nor an LSTM sees it. The LSTM then runs over the
+/// agent's decisions only: over options, as the paper's baseline is named.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FixedSteps {
+    /// In the batch, as the published code (default).
+    #[default]
+    Keep,
+    /// Folded into the previous decision.
+    Skip,
 }
 
 /// How an LSTM network sees the episode.
@@ -128,6 +152,7 @@ impl Default for LearnerConfig {
             lstm_units: 20,
             lstm_input: LstmInput::Recurrent,
             lstm_window: 30,
+            fixed_steps: FixedSteps::Keep,
         }
     }
 }
@@ -238,8 +263,11 @@ struct Trace {
     input_start: Vec<u32>,
     inputs: Vec<(u32, f32)>,
     chosen: Vec<u32>,
+    /// `R_e = reward[e] + discount[e] · R_{e+1}`: a primitive step has its
+    /// reward and γ, a top-level choice 0 and 1; a folded fixed step adds its
+    /// reward to the entry before it and multiplies that entry's discount.
     reward: Vec<f32>,
-    primitive: Vec<bool>,
+    discount: Vec<f32>,
     /// Slot in `hidden`/`yhat` of a sampled decision, `u32::MAX` if fixed.
     slot: Vec<u32>,
     /// Hidden activations and masked sigmoids of sampled decisions, kept
@@ -261,7 +289,7 @@ impl Trace {
         self.inputs.clear();
         self.chosen.clear();
         self.reward.clear();
-        self.primitive.clear();
+        self.discount.clear();
         self.slot.clear();
         self.hidden.clear();
         self.yhat.clear();
@@ -531,7 +559,7 @@ impl Learner {
     ) {
         match option {
             None => self.options.top_mask(observation.index, previous, &mut self.mask),
-            Some(o) => self.options.option_mask(o, observation.index, &mut self.mask),
+            Some(o) => self.options.option_mask_at(o, observation, &mut self.mask),
         };
         self.set_input(observation, option);
         match &self.recurrent {
@@ -574,18 +602,15 @@ impl Learner {
         }
         let mut obs = std::mem::take(&mut self.observation);
         env.reset(rng, &mut obs);
-        let result = self.act_episode(env, rng, &mut obs);
+        let result = self.act_episode(env, rng, &mut obs, first);
         self.observation = obs;
         let episode = result?;
         // Returns, backwards over this episode's entries.
-        let gamma = self.config.gamma;
         let t = &mut self.trace;
         t.ret.resize(t.len(), 0.0);
         let mut g = 0.0f32;
         for e in (first..t.len()).rev() {
-            if t.primitive[e] {
-                g = t.reward[e] + gamma * g;
-            }
+            g = t.reward[e] + t.discount[e] * g;
             t.ret[e] = g;
         }
         if !self.learns {
@@ -606,7 +631,10 @@ impl Learner {
         env: &mut dyn Environment,
         rng: &mut Rng,
         obs: &mut Observation,
+        first: usize,
     ) -> Result<Episode, LearnError> {
+        let gamma = self.config.gamma;
+        let skip = self.config.fixed_steps == FixedSteps::Skip;
         let mut previous: Option<usize> = None;
         let mut current: Option<usize> = None;
         let mut episode = Episode { ret: 0.0, length: 0 };
@@ -639,14 +667,14 @@ impl Learner {
                     };
                     let k = self.decide(obs, None, allowed, forced, rng)?;
                     self.trace.reward.push(0.0);
-                    self.trace.primitive.push(false);
+                    self.trace.discount.push(1.0);
                     match self.options.output(k).choice {
                         Choice::Option(o) => current = Some(o),
                         Choice::Action(_) => unreachable!("the top-level mask only allows options"),
                     }
                 }
                 Some(o) => {
-                    let allowed = self.options.option_mask(o, obs.index, &mut self.mask);
+                    let allowed = self.options.option_mask_at(o, obs, &mut self.mask);
                     if allowed == 0 {
                         return Err(LearnError::Uncovered {
                             episode: self.episodes,
@@ -654,12 +682,25 @@ impl Learner {
                             observation: obs.index,
                         });
                     }
-                    let k = self.decide(obs, Some(o), allowed, None, rng)?;
+                    let t = &self.trace;
+                    let fold = skip && allowed == 1 && t.len() > first;
+                    let k = if fold {
+                        self.mask.iter().position(|&m| m > 0.0).expect("one allowed output")
+                    } else {
+                        self.decide(obs, Some(o), allowed, None, rng)?
+                    };
                     let output = self.options.output(k);
                     let Choice::Action(a) = output.choice else { unreachable!("an option's mask only allows actions") };
                     let step = env.step(a, rng, obs)?;
-                    self.trace.reward.push(step.reward);
-                    self.trace.primitive.push(true);
+                    let t = &mut self.trace;
+                    if fold {
+                        let e = t.len() - 1;
+                        t.reward[e] += t.discount[e] * step.reward;
+                        t.discount[e] *= gamma;
+                    } else {
+                        t.reward.push(step.reward);
+                        t.discount.push(gamma);
+                    }
                     episode.ret += step.reward;
                     episode.length += 1;
                     if output.end {
@@ -1052,11 +1093,81 @@ mod tests {
             l.learns = true; // nothing is learned here, but keep the trace to look at
             let ep = l.run_episode(&mut Chain(0), &mut rng).unwrap();
             assert_eq!(ep, Episode { ret: 6.0, length: 3 });
-            assert_eq!(l.trace.primitive, [false, true, false, true, false, true]);
+            assert_eq!(l.trace.discount, [1.0, gamma, 1.0, gamma, 1.0, gamma]);
             assert_eq!(l.trace.reward, [0.0, 1.0, 0.0, 2.0, 0.0, 3.0]);
             assert_eq!(l.trace.ret, expected, "gamma {gamma}");
             // Every decision here had one allowed output: none is sampled.
             assert!(l.trace.slot.iter().all(|&s| s == NO_SLOT));
+        }
+    }
+
+    /// `fixed_steps = "skip"` keeps only the top-level choices, with the same
+    /// returns there as when every step is kept.
+    #[test]
+    fn skipped_fixed_steps_fold_into_the_decision_before_them() {
+        // A three-step option: a fixed action, ending at the third step.
+        #[derive(Debug)]
+        struct Count;
+        impl crate::options::Controller for Count {
+            fn act(&self, _: &[f32]) -> usize {
+                0
+            }
+            fn ends(&self, f: &[f32]) -> bool {
+                f[0] == 1.0
+            }
+        }
+        struct Steps(usize);
+        impl Environment for Steps {
+            fn name(&self) -> &'static str {
+                "steps"
+            }
+            fn n_features(&self) -> usize {
+                1
+            }
+            fn n_actions(&self) -> usize {
+                1
+            }
+            fn n_observations(&self) -> Option<usize> {
+                None
+            }
+            fn reset(&mut self, _: &mut Rng, o: &mut Observation) {
+                self.0 = 0;
+                o.features[0] = 0.0;
+            }
+            fn step(&mut self, _: usize, _: &mut Rng, o: &mut Observation) -> Result<Step, EnvError> {
+                self.0 += 1;
+                // Ends the option on the third step of each block of three.
+                o.features[0] = if self.0 % 3 == 2 { 1.0 } else { 0.0 };
+                Ok(Step { reward: self.0 as f32, terminated: self.0 == 6, truncated: false })
+            }
+        }
+        let c = crate::options::ControllerRef(std::sync::Arc::new(Count));
+        let o = OptionDef {
+            name: "c".into(),
+            policy: OptionPolicy::Controller(c.clone()),
+            termination: Termination::Controller(c),
+        };
+        let set = OptionSet::new(1, vec![o], vec![InitiationSet::everywhere(1)]).unwrap();
+        for gamma in [1.0f32, 0.5] {
+            let mut ret = [vec![], vec![]];
+            for (i, fixed_steps) in [FixedSteps::Keep, FixedSteps::Skip].into_iter().enumerate() {
+                let mut rng = Rng::seed_from_u64(0);
+                let config = LearnerConfig { gamma, update_every: 1000, fixed_steps, ..Default::default() };
+                let mut l = Learner::new(set.clone(), 1, config, &mut rng);
+                l.episodes = 1;
+                l.learns = true;
+                let ep = l.run_episode(&mut Steps(0), &mut rng).unwrap();
+                assert_eq!(ep, Episode { ret: 21.0, length: 6 });
+                ret[i] = l.trace.ret.clone();
+                if fixed_steps == FixedSteps::Skip {
+                    // Two options of three steps: two choices, three rewards each.
+                    let g2 = gamma * gamma;
+                    assert_eq!(l.trace.reward, [1.0 + gamma * 2.0 + g2 * 3.0, 4.0 + gamma * 5.0 + g2 * 6.0]);
+                    assert_eq!(l.trace.discount, [g2 * gamma, g2 * gamma]);
+                }
+            }
+            assert_eq!(ret[0].len(), 8);
+            assert_eq!([ret[0][0], ret[0][4]], [ret[1][0], ret[1][1]], "gamma {gamma}");
         }
     }
 
@@ -1153,7 +1264,8 @@ mod tests {
         let m = l.options.n_outputs();
         let learned: Vec<usize> = (0..n).filter(|&e| l.trace.slot[e] != NO_SLOT).collect();
         assert!(learned.len() > 5);
-        assert!(learned.iter().any(|&e| l.trace.primitive[e]), "option decisions are learned too");
+        let is_action = |e: usize| matches!(l.options.output(l.trace.chosen[e] as usize).choice, Choice::Action(_));
+        assert!(learned.iter().any(|&e| is_action(e)), "option decisions are learned too");
         // Advantages from the critic, and masks from the stored decisions.
         let advantages: Vec<f64> = learned
             .iter()

@@ -19,9 +19,39 @@
 //! paper's experiments). A fixed policy or a fixed termination narrows the
 //! option's mask to one column or one half; where a single output is left
 //! the decision is fixed and needs no network.
+//!
+//! **Closed-loop options.** A [`Controller`] is a hand-written memoryless
+//! policy over the observation's *features* (not its index), such as "turn
+//! until the red blob is centred, then drive to it"; it may also give the
+//! option's termination ("end when the QR code is readable"). This is how the
+//! robot's options of the paper are written ([`crate::option_sets::khepera`]).
 
+use crate::env::Observation;
 use crate::Rng;
 use rand::seq::SliceRandom;
+use std::sync::Arc;
+
+/// A hand-written closed-loop option: a memoryless map from the observed
+/// features to a primitive action, and a termination condition.
+///
+/// Implementations must be pure functions of `features`, so that runs stay
+/// reproducible and the option stays memoryless, as the paper requires.
+pub trait Controller: Send + Sync + std::fmt::Debug {
+    /// The primitive action to take on seeing `features`.
+    fn act(&self, features: &[f32]) -> usize;
+    /// Whether the option ends after acting on `features`.
+    fn ends(&self, features: &[f32]) -> bool;
+}
+
+/// A shared [`Controller`]; two are equal when they are the same object.
+#[derive(Clone, Debug)]
+pub struct ControllerRef(pub Arc<dyn Controller>);
+
+impl PartialEq for ControllerRef {
+    fn eq(&self, other: &Self) -> bool {
+        Arc::ptr_eq(&self.0, &other.0)
+    }
+}
 
 /// How an option picks its primitive actions.
 #[derive(Clone, Debug, PartialEq)]
@@ -33,6 +63,8 @@ pub enum OptionPolicy {
     },
     /// Hand-written: `table[observation index]` is the action taken there.
     Fixed(Vec<usize>),
+    /// Hand-written over the features: [`Controller::act`].
+    Controller(ControllerRef),
 }
 
 /// When an option ends. The end is decided with the action: "take this
@@ -47,6 +79,8 @@ pub enum Termination {
     Always,
     /// Ends after acting in the observations marked `true`.
     Table(Vec<bool>),
+    /// Ends after acting where [`Controller::ends`] says so.
+    Controller(ControllerRef),
 }
 
 /// One option: a name (for files, errors and plots), a policy and a
@@ -296,8 +330,24 @@ impl OptionSet {
     /// Writes the mask inside option `option` at observation `x`: its allowed
     /// primitive actions, in the "continue" half, the "end" half, or both as
     /// its termination says. Returns how many outputs are allowed; 0 means a
-    /// fixed policy or termination table does not cover `x`.
+    /// fixed policy or termination table does not cover `x`. For an index
+    /// alone: a [`Controller`] needs the features, see [`Self::option_mask_at`].
     pub fn option_mask(&self, option: usize, observation: Option<usize>, mask: &mut [f32]) -> usize {
+        self.mask_inside(option, observation, None, mask)
+    }
+
+    /// [`Self::option_mask`] for a whole observation, which controllers read.
+    pub fn option_mask_at(&self, option: usize, observation: &Observation, mask: &mut [f32]) -> usize {
+        self.mask_inside(option, observation.index, Some(&observation.features), mask)
+    }
+
+    fn mask_inside(
+        &self,
+        option: usize,
+        observation: Option<usize>,
+        features: Option<&[f32]>,
+        mask: &mut [f32],
+    ) -> usize {
         mask.fill(0.0);
         let o = &self.options[option];
         let half = self.options.len() + self.n_actions;
@@ -307,6 +357,13 @@ impl OptionSet {
             Termination::Always => (false, true),
             Termination::Table(t) => match observation.and_then(|x| t.get(x)) {
                 Some(&e) => (!e, e),
+                None => return 0,
+            },
+            Termination::Controller(c) => match features {
+                Some(f) => {
+                    let e = c.0.ends(f);
+                    (!e, e)
+                }
                 None => return 0,
             },
         };
@@ -330,6 +387,15 @@ impl OptionSet {
             }
             OptionPolicy::Fixed(table) => match observation.and_then(|x| table.get(x)) {
                 Some(&a) => allow(a),
+                None => return 0,
+            },
+            OptionPolicy::Controller(c) => match features {
+                // A controller's action outside the environment's is its bug;
+                // it is refused as uncovered rather than indexing past the mask.
+                Some(f) => match c.0.act(f) {
+                    a if a < self.n_actions => allow(a),
+                    _ => return 0,
+                },
                 None => return 0,
             },
         }
@@ -454,6 +520,48 @@ mod tests {
         // A table that does not cover the observation gives an empty mask.
         assert_eq!(set.option_mask(0, Some(5), &mut mask), 0);
         assert_eq!(set.option_mask(0, None, &mut mask), 0);
+    }
+
+    /// Goes right (action 2) while feature 0 is below 0.5, stops (0) and
+    /// ends at or above it.
+    #[derive(Debug)]
+    struct Threshold;
+    impl Controller for Threshold {
+        fn act(&self, f: &[f32]) -> usize {
+            if f[0] < 0.5 {
+                2
+            } else {
+                0
+            }
+        }
+        fn ends(&self, f: &[f32]) -> bool {
+            f[0] >= 0.5
+        }
+    }
+
+    #[test]
+    fn a_controller_narrows_the_mask_from_the_features() {
+        let c = ControllerRef(Arc::new(Threshold));
+        let options = vec![
+            OptionDef {
+                name: "c".into(),
+                policy: OptionPolicy::Controller(c.clone()),
+                termination: Termination::Controller(c.clone()),
+            },
+            OptionDef { name: "l".into(), policy: OptionPolicy::Controller(c), termination: Termination::Learned },
+        ];
+        let set = OptionSet::new(3, options, vec![InitiationSet::everywhere(2); 2]).unwrap();
+        let mut mask = vec![0.0; 10];
+        let mut obs = Observation { features: vec![0.2], index: None };
+        assert_eq!(set.option_mask_at(0, &obs, &mut mask), 1);
+        assert_eq!(mask, [0., 0., 0., 0., 1., 0., 0., 0., 0., 0.]); // right, continue
+        obs.features[0] = 0.7;
+        assert_eq!(set.option_mask_at(0, &obs, &mut mask), 1);
+        assert_eq!(mask, [0., 0., 0., 0., 0., 0., 0., 1., 0., 0.]); // stop, then end
+        assert_eq!(set.option_mask_at(1, &obs, &mut mask), 2);
+        assert_eq!((mask[2], mask[7]), (1.0, 1.0));
+        // Without features a controller cannot decide: uncovered, not a guess.
+        assert_eq!(set.option_mask(0, Some(0), &mut mask), 0);
     }
 
     #[test]
