@@ -26,7 +26,8 @@
 //! from `start` may not begin an episode (all may, if `start` is absent).
 
 use crate::envs::{
-    DuplicatedInput, DuplicatedInputConfig, ObjectGathering, ObjectGatheringConfig, TreeMaze, TreeMazeConfig,
+    DuplicatedInput, DuplicatedInputConfig, Khepera, KheperaConfig, ObjectGathering, ObjectGatheringConfig, TreeMaze,
+    TreeMazeConfig,
 };
 use crate::options::{FixedTopLevel, InitiationSet, OptionSet};
 use crate::{option_sets, Environment, LearnerConfig};
@@ -73,6 +74,8 @@ pub enum EnvironmentSpec {
     ObjectGathering(ObjectGatheringConfig),
     /// [`DuplicatedInput`].
     DuplicatedInput(DuplicatedInputConfig),
+    /// [`Khepera`]: object gathering as a robot simulation.
+    Khepera(KheperaConfig),
     /// An explicit POMDP from a `.pomdp` file ([`crate::pomdp::PomdpEnv`]).
     Pomdp(PomdpSpec),
 }
@@ -98,6 +101,7 @@ impl EnvironmentSpec {
             EnvironmentSpec::Treemaze(c) => Box::new(TreeMaze::new(*c)),
             EnvironmentSpec::ObjectGathering(c) => Box::new(ObjectGathering::new(*c)),
             EnvironmentSpec::DuplicatedInput(c) => Box::new(DuplicatedInput::new(*c)),
+            EnvironmentSpec::Khepera(c) => Box::new(Khepera::new(*c)),
             EnvironmentSpec::Pomdp(p) => {
                 let model = p.model.clone().expect("the POMDP is read when the experiment is validated");
                 Box::new(crate::pomdp::PomdpEnv::new(model, p.max_steps))
@@ -110,6 +114,7 @@ impl EnvironmentSpec {
             EnvironmentSpec::Treemaze(c) => c.check(),
             EnvironmentSpec::ObjectGathering(c) => c.check(),
             EnvironmentSpec::DuplicatedInput(_) => Ok(()),
+            EnvironmentSpec::Khepera(c) => c.check(),
             EnvironmentSpec::Pomdp(p) => {
                 if p.max_steps == 0 {
                     return Err("max_steps must be at least 1".into());
@@ -126,6 +131,7 @@ impl EnvironmentSpec {
             EnvironmentSpec::Treemaze(c) => option_sets::treemaze::by_name(name, c),
             EnvironmentSpec::ObjectGathering(_) => option_sets::object_gathering::by_name(name),
             EnvironmentSpec::DuplicatedInput(_) => option_sets::duplicated_input::by_name(name, 20),
+            EnvironmentSpec::Khepera(_) => option_sets::khepera::by_name(name),
             EnvironmentSpec::Pomdp(p) => option_sets::pomdp::by_name(name, p.model.as_ref()?.actions.len()),
         }
     }
@@ -134,6 +140,7 @@ impl EnvironmentSpec {
     pub fn expert(&self, name: &str) -> Option<(OptionSet, FixedTopLevel)> {
         match self {
             EnvironmentSpec::ObjectGathering(_) => option_sets::object_gathering::expert(name),
+            EnvironmentSpec::Khepera(_) => option_sets::khepera::expert(name),
             _ => None,
         }
     }
@@ -144,6 +151,7 @@ impl EnvironmentSpec {
             EnvironmentSpec::Treemaze(_) => &option_sets::treemaze::NAMES,
             EnvironmentSpec::ObjectGathering(_) => &option_sets::object_gathering::NAMES,
             EnvironmentSpec::DuplicatedInput(_) => &option_sets::duplicated_input::NAMES,
+            EnvironmentSpec::Khepera(_) => &option_sets::khepera::NAMES,
             EnvironmentSpec::Pomdp(_) => &option_sets::pomdp::NAMES,
         }
     }
@@ -153,7 +161,7 @@ impl EnvironmentSpec {
         match self {
             EnvironmentSpec::Treemaze(c) => Some(c.optimal_return()),
             // A better policy than the expert exists; its value is not known.
-            EnvironmentSpec::ObjectGathering(_) => None,
+            EnvironmentSpec::ObjectGathering(_) | EnvironmentSpec::Khepera(_) => None,
             // Depends on the tape; about 20.7 at the full length of 30.
             EnvironmentSpec::DuplicatedInput(_) => None,
             // ABAB earns at most 1 per step.
@@ -314,11 +322,12 @@ impl fmt::Display for ExperimentError {
 impl std::error::Error for ExperimentError {}
 
 /// The built-in experiments: (name, file text).
-pub const BUILT_IN: [(&str, &str); 4] = [
+pub const BUILT_IN: [(&str, &str); 5] = [
     ("treemaze", include_str!("../../experiments/treemaze.toml")),
     ("object-gathering", include_str!("../../experiments/object-gathering.toml")),
     ("duplicated-input", include_str!("../../experiments/duplicated-input.toml")),
     ("abab", include_str!("../../experiments/abab.toml")),
+    ("khepera", include_str!("../../experiments/khepera.toml")),
 ];
 
 impl Experiment {

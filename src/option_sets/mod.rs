@@ -4,6 +4,7 @@
 //! option set is the designer's knowledge of a task, not part of the task.
 
 pub mod duplicated_input;
+pub mod khepera;
 pub mod object_gathering;
 pub mod pomdp;
 pub mod treemaze;

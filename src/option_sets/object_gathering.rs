@@ -33,7 +33,7 @@ pub fn expert(name: &str) -> Option<(OptionSet, FixedTopLevel)> {
         let options =
             set.options().iter().map(|o| OptionDef { termination: Termination::Always, ..o.clone() }).collect();
         let set = OptionSet::new(3, options, set.initiation_sets().to_vec()).expect("consistent");
-        (set, expert_top_level())
+        (set, expert_top_level(2, 1))
     })
 }
 
@@ -43,17 +43,22 @@ const B: [usize; 4] = [8, 9, 10, 11];
 
 /// The 12 options with their OOIs.
 pub fn twelve() -> OptionSet {
-    let option = |name: String, action: usize| OptionDef {
-        name,
-        policy: OptionPolicy::Fixed(vec![action; 2]),
-        termination: Termination::Learned,
-    };
     let mut options = vec![];
     for (prefix, action) in [("R", ROOT), ("G", TERMINAL_A), ("B", TERMINAL_B)] {
         for i in 1..=4 {
-            options.push(option(format!("{prefix}{i}"), action));
+            options.push(OptionDef {
+                name: format!("{prefix}{i}"),
+                policy: OptionPolicy::Fixed(vec![action; 2]),
+                termination: Termination::Learned,
+            });
         }
     }
+    OptionSet::new(3, options, oois()).expect("the 12-option set is consistent")
+}
+
+/// The published OOIs of 12 options in the order R1..R4, G1..G4, B1..B4
+/// (shared with [`crate::option_sets::khepera`]).
+pub fn oois() -> Vec<InitiationSet> {
     let mut initiation: Vec<InitiationSet> = (0..12).map(|_| InitiationSet::after(12, &[])).collect();
     for i in 0..4 {
         initiation[G[i]].after[R[i]] = true;
@@ -63,26 +68,30 @@ pub fn twelve() -> OptionSet {
             initiation[R[i]].after[r_after_green] = true;
         }
     }
-    OptionSet::new(3, options, initiation).expect("the 12-option set is consistent")
+    initiation
 }
 
-/// The expert's μ over (previous option, observation).
-fn expert_top_level() -> FixedTopLevel {
-    let mut table = vec![vec![None; 2]; 13];
+/// The expert's μ over (previous option, observation), for `n_observations`
+/// observations of which `full` is "at a full terminal" (shared with
+/// [`crate::option_sets::khepera`], whose index is its QR reading).
+pub fn expert_top_level(n_observations: usize, full: usize) -> FixedTopLevel {
+    let mut table = vec![vec![None; n_observations]; 13];
     let row = |o: Option<usize>| o.map_or(0, |j| j + 1);
     // Start: go to green.
-    table[row(None)] = vec![Some(G[0]); 2];
+    table[row(None)] = vec![Some(G[0]); n_observations];
     // At a terminal: the R option that says which terminal and whether it
-    // was full (observation 1) or empty (0).
+    // was full or empty.
     for j in 0..4 {
-        table[row(Some(G[j]))] = vec![Some(R[1]), Some(R[0])];
-        table[row(Some(B[j]))] = vec![Some(R[3]), Some(R[2])];
+        table[row(Some(G[j]))] = vec![Some(R[1]); n_observations];
+        table[row(Some(G[j]))][full] = Some(R[0]);
+        table[row(Some(B[j]))] = vec![Some(R[3]); n_observations];
+        table[row(Some(B[j]))][full] = Some(R[2]);
     }
     // At the root: back to a full terminal, to the other one after an empty.
-    table[row(Some(R[0]))] = vec![Some(G[0]); 2];
-    table[row(Some(R[1]))] = vec![Some(B[1]); 2];
-    table[row(Some(R[2]))] = vec![Some(B[2]); 2];
-    table[row(Some(R[3]))] = vec![Some(G[3]); 2];
+    table[row(Some(R[0]))] = vec![Some(G[0]); n_observations];
+    table[row(Some(R[1]))] = vec![Some(B[1]); n_observations];
+    table[row(Some(R[2]))] = vec![Some(B[2]); n_observations];
+    table[row(Some(R[3]))] = vec![Some(G[3]); n_observations];
     FixedTopLevel { table }
 }
 
