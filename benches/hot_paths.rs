@@ -3,11 +3,17 @@
 //! its share of updates. `forward_dense_input` is the baseline of
 //! `forward_one_hot`: the same network multiplying the full input vector, as
 //! a framework would; compare the two in the same run.
+//!
+//! The Khepera simulation: `khepera_step` is one primitive step (motion,
+//! walls, camera over three markers, QR codes, noise) under a fixed action
+//! cycle; its baseline `object_gathering_step` is the one-step abstraction
+//! the published curves used. `khepera_go_to_green_step` adds the closed-loop
+//! option's controller and mask, as training runs it.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
-use ooi::envs::{TreeMaze, TreeMazeConfig};
+use ooi::envs::{Khepera, KheperaConfig, ObjectGathering, ObjectGatheringConfig, TreeMaze, TreeMazeConfig};
 use ooi::nn::{Adam, AdamConfig, LstmNet, Mlp, StepCache};
-use ooi::{option_sets, Environment, Learner, LearnerConfig, Rng};
+use ooi::{option_sets, Environment, Learner, LearnerConfig, Observation, Rng};
 use rand::SeedableRng;
 
 fn benches(c: &mut Criterion) {
@@ -79,6 +85,48 @@ fn benches(c: &mut Criterion) {
     let mut learner =
         Learner::new(option_sets::treemaze::fourteen(&config), env.n_features(), LearnerConfig::default(), &mut rng);
     c.bench_function("treemaze_ooi14_episode", |b| b.iter(|| learner.run_episode(&mut env, &mut rng).unwrap()));
+
+    let mut og = ObjectGathering::new(ObjectGatheringConfig::default());
+    let mut obs = Observation::for_env(&og);
+    og.reset(&mut rng, &mut obs);
+    let mut t = 0usize;
+    c.bench_function("object_gathering_step", |b| {
+        b.iter(|| {
+            t += 1;
+            if og.step(black_box(t % 3), &mut rng, &mut obs).unwrap().done() {
+                og.reset(&mut rng, &mut obs);
+            }
+        })
+    });
+    let mut kh = Khepera::new(KheperaConfig::default());
+    let mut obs = Observation::for_env(&kh);
+    kh.reset(&mut rng, &mut obs);
+    c.bench_function("khepera_step", |b| {
+        b.iter(|| {
+            t += 1;
+            // Mostly forward, a turn every fourth step: it wanders and bumps.
+            let a = [0, 0, 0, 1 + (t / 4) % 2][t % 4];
+            if kh.step(black_box(a), &mut rng, &mut obs).unwrap().done() {
+                kh.reset(&mut rng, &mut obs);
+            }
+        })
+    });
+    let set = option_sets::khepera::twelve();
+    let mut mask = vec![0.0; set.n_outputs()];
+    kh.reset(&mut rng, &mut obs);
+    c.bench_function("khepera_go_to_green_step", |b| {
+        b.iter(|| {
+            // G1 (option 4) until it ends, then R1 (option 0) back, and again.
+            t += 1;
+            let option = if (t / 130) % 2 == 0 { 4 } else { 0 };
+            set.option_mask_at(option, &obs, &mut mask);
+            let k = mask.iter().position(|&m| m > 0.0).unwrap();
+            let ooi::options::Choice::Action(a) = set.output(k).choice else { unreachable!() };
+            if kh.step(a, &mut rng, &mut obs).unwrap().done() {
+                kh.reset(&mut rng, &mut obs);
+            }
+        })
+    });
 }
 
 criterion_group!(hot_paths, benches);

@@ -241,6 +241,14 @@ impl Khepera {
         WALLS.iter().all(|&(a, b)| distance_to_segment((x, y), a, b) >= RADIUS)
     }
 
+    /// Whether marker `m` can be seen from `p` with some heading: in front of
+    /// its panel, with no wall between.
+    pub fn in_sight(p: (f32, f32), m: usize) -> bool {
+        let c = MARKERS[m].centre;
+        let n = MARKERS[m].normal;
+        (p.0 - c.0) * n.0 + (p.1 - c.1) * n.1 > 0.0 && !hidden(p, c)
+    }
+
     /// The digit marker `m` shows now.
     fn digit(&self, m: usize) -> usize {
         match m {

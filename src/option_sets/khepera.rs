@@ -16,15 +16,18 @@
 //! - its QR code readable and its colour large (size > 0.2): stop, and end;
 //! - its colour in view: turn towards it until it is within the middle fifth
 //!   of the image (x in 0.4–0.6), then drive forwards;
-//! - its colour out of view, red centred and no QR code readable: drive
-//!   towards the root; from behind the centre wall the other terminal comes
-//!   into view at the root at the latest;
 //! - otherwise: turn left to search.
 //!
-//! Its fallback only ever turns left: a rule that turns right in one case and
-//! left in a neighbouring one traps a memoryless controller on their border
-//! (the first version, which headed for the root only "while it is far",
-//! turned on the spot for ever at about a metre from it).
+//! Like the robot's, it only knows what it sees: from the other terminal's
+//! bay, behind the centre wall, its marker never comes into view and it turns
+//! on the spot until the episode's step limit. That is what the paper's
+//! options are ("towards the largest … blob in its field of view"), and what
+//! makes the task partially observable: a terminal cannot be reached from
+//! the other one directly, only through the root, where nothing shows where
+//! the robot came from. (A first version headed for the root when its
+//! colour was out of view. Then a memoryless agent without OOIs solved the
+//! task by alternating terminals, choosing "go to blue" at the green terminal:
+//! 9.89 against the expert's 9.95 in 4 runs.)
 
 use crate::envs::khepera::{FORWARD, LEFT, QR, RIGHT, STOP};
 use crate::option_sets::object_gathering;
@@ -82,8 +85,6 @@ impl Controller for GoTo {
             STOP
         } else if size > 0.0 {
             GoTo::steer(x)
-        } else if f[2] > 0.0 && (CENTRED.0..=CENTRED.1).contains(&f[0]) && !qr_readable(f) {
-            FORWARD
         } else {
             LEFT
         }
@@ -140,13 +141,8 @@ mod tests {
         let go = GoTo { colour: 1 };
         let mut f = [0.0f32; 19];
         assert_eq!(go.act(&f), LEFT, "nothing in view: search");
-        f[0..3].copy_from_slice(&[0.7, 0.3, 0.01]);
-        assert_eq!(go.act(&f), LEFT, "the root off-centre: turn left, never right");
-        f[0] = 0.5;
-        assert_eq!(go.act(&f), FORWARD, "the root centred: head for it");
-        f[QR + 1] = 1.0;
-        assert_eq!(go.act(&f), LEFT, "at the root (its QR code): search");
-        f[QR + 1] = 0.0;
+        f[0..3].copy_from_slice(&[0.5, 0.3, 0.01]);
+        assert_eq!(go.act(&f), LEFT, "only red in view: search on");
         f[3..6].copy_from_slice(&[0.5, 0.4, 0.01]);
         assert_eq!(go.act(&f), FORWARD, "green centred");
         f[3] = 0.2;
@@ -201,9 +197,10 @@ mod tests {
         None
     }
 
-    /// The sweep: every option from 300 random free poses (with the
-    /// default noise) reaches its marker and ends, with its QR code readable
-    /// and within range.
+    /// The sweep: every option from 300 random free poses that can
+    /// see its marker (some heading shows it: no wall in the way, in front of
+    /// its panel), with the default noise, reaches it and ends, with its QR
+    /// code readable and within range.
     #[test]
     fn every_option_reaches_its_marker_from_anywhere() {
         let mut rng = Rng::seed_from_u64(7);
@@ -214,7 +211,7 @@ mod tests {
             for _ in 0..300 {
                 let pose = loop {
                     let (x, y) = (rng.random_range(0.0..4.0), rng.random_range(0.0..3.0));
-                    if Khepera::is_free(x, y) {
+                    if Khepera::is_free(x, y) && Khepera::in_sight((x, y), colour) {
                         break Pose { x, y, theta: rng.random_range(-std::f32::consts::PI..std::f32::consts::PI) };
                     }
                 };
