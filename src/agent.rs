@@ -407,6 +407,8 @@ pub struct Learner {
     trace: Trace,
     episodes: usize,
     last_update: UpdateStats,
+    /// The option of every primitive step, while logging (for rendering).
+    option_log: Option<Vec<usize>>,
     // Scratch, reused at every step.
     observation: Observation,
     input: Vec<(u32, f32)>,
@@ -464,6 +466,7 @@ impl Learner {
             trace,
             episodes: 0,
             last_update: UpdateStats::default(),
+            option_log: None,
             observation: Observation { features: vec![0.0; n_features], index: None },
             input: Vec::with_capacity(n_in),
             hidden: vec![0.0; if config.network == Network::Mlp { config.hidden } else { config.lstm_units }],
@@ -545,6 +548,18 @@ impl Learner {
     /// Diagnostics of the last update.
     pub fn last_update(&self) -> UpdateStats {
         self.last_update
+    }
+
+    /// Starts (`true`) or stops logging the option behind every primitive
+    /// step, read with [`Learner::take_option_log`]. Logging changes nothing
+    /// else: same seed, same episodes.
+    pub fn log_options(&mut self, on: bool) {
+        self.option_log = on.then(Vec::new);
+    }
+
+    /// The options logged since the last call, one per primitive step.
+    pub fn take_option_log(&mut self) -> Vec<usize> {
+        self.option_log.as_mut().map(std::mem::take).unwrap_or_default()
     }
 
     /// The policy's distribution over outputs at `observation` in `option`
@@ -692,6 +707,9 @@ impl Learner {
                     let output = self.options.output(k);
                     let Choice::Action(a) = output.choice else { unreachable!("an option's mask only allows actions") };
                     let step = env.step(a, rng, obs)?;
+                    if let Some(log) = &mut self.option_log {
+                        log.push(o);
+                    }
                     let t = &mut self.trace;
                     if fold {
                         let e = t.len() - 1;

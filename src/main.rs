@@ -95,6 +95,32 @@ enum Command {
         #[arg(long, default_value_t = 0)]
         run: usize,
     },
+    /// Draw one Khepera episode from above: the arena, the robot's path
+    /// coloured by option, and every +2 and −2 (SVG and PNG).
+    ///
+    /// The episode is replayed: run K of the agent is trained again from its
+    /// seed up to episode N, which is drawn; with a results directory, its
+    /// return is checked against the run's CSV. Example:
+    /// `ooi render results/khepera --agent ooi --episode 19999`.
+    Render {
+        /// A results directory written by `ooi run`, or a khepera experiment
+        /// (built-in name or TOML file).
+        source: String,
+        /// The agent.
+        #[arg(long)]
+        agent: String,
+        /// Which run.
+        #[arg(long, default_value_t = 0)]
+        run: usize,
+        /// Which episode of the run, counted from 0.
+        #[arg(long)]
+        episode: usize,
+        /// Output path without extension [default:
+        /// <results>/render-<agent>-run<K>-episode<N>, or the same name in
+        /// the current directory].
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Measure training speed (episodes per second per thread).
     ///
     /// Trains TreeMaze `ooi-14`, object-gathering `ooi` and DuplicatedInput
@@ -175,11 +201,41 @@ fn real_main() -> Result<()> {
             println!("reduction: {r}");
             Ok(())
         }
+        Command::Render { source, agent, run, episode, out } => render(&source, &agent, run, episode, out),
         Command::Explain { results: dir, agent, run } => {
             print!("{}", ooi::explain::explain(&dir, &agent, run).map_err(anyhow::Error::msg)?);
             Ok(())
         }
     }
+}
+
+fn render(source: &str, agent: &str, run: usize, episode: usize, out: Option<PathBuf>) -> Result<()> {
+    use ooi::experiment::render;
+    let src = render::Source::open(source).map_err(anyhow::Error::msg)?;
+    let name = format!("render-{agent}-run{run}-episode{episode}");
+    let prefix = out.unwrap_or_else(|| src.results.as_ref().map_or_else(|| PathBuf::from(&name), |d| d.join(&name)));
+    let t = render::replay(&src.experiment, agent, run, src.seed, episode).map_err(anyhow::Error::msg)?;
+    let ret: f32 = t.rewards.iter().sum();
+    if let Some(dir) = &src.results {
+        let csv = results::run_csv(dir, agent, run);
+        if csv.exists() {
+            let record = results::RunRecord::read(&csv).map_err(anyhow::Error::msg)?;
+            match record.returns.get(episode) {
+                Some(&r) if (r - ret).abs() <= 1e-3 * r.abs().max(1.0) => {}
+                Some(&r) => bail!("{}: episode {episode} returned {r}, the replay {ret}: the replay differs from the run (was the binary or the experiment changed?)", csv.display()),
+                None => eprintln!("note: run {run} has {} episodes; episode {episode} is past its end, replayed anyway", record.returns.len()),
+            }
+        }
+    }
+    let title = format!(
+        "{} — {agent}, run {run}, episode {episode}: return {ret:.2}, {} steps",
+        src.experiment.name,
+        t.options.len()
+    );
+    let [svg, png] = render::write(&t, &title, &prefix).map_err(anyhow::Error::msg)?;
+    println!("{title}");
+    println!("wrote {} and {}", svg.display(), png.display());
+    Ok(())
 }
 
 fn print_summary(s: &results::Summary) {

@@ -9,6 +9,7 @@
 //! overwritten ([`results`]); [`plot`] draws the mean curves with a band.
 
 pub mod plot;
+pub mod render;
 pub mod results;
 mod runner;
 pub mod schema;

@@ -70,7 +70,7 @@ pub fn curves(loaded: &Loaded) -> Vec<Curve> {
         .collect()
 }
 
-fn register_font() {
+pub(crate) fn register_font() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
         // The font is a valid TTF shipped by the `dejavu` crate.

@@ -88,6 +88,19 @@ pub fn run_seed(seed: u64, agent: &str, run: usize) -> u64 {
     mix(mix(mix(seed) ^ h) ^ run as u64)
 }
 
+/// The learner of run seed `seed` of agent `agent` and the RNG the run goes
+/// on with: the start of [`train_run`], shared with replays (`ooi render`).
+pub fn new_learner(exp: &Experiment, agent: usize, env: &dyn crate::Environment, seed: u64) -> (Learner, Rng) {
+    let mut rng = Rng::seed_from_u64(seed);
+    let a = &exp.agents[agent];
+    let options = a.options.build(&mut rng);
+    let mut learner = Learner::new(options, env.n_features(), a.learner, &mut rng);
+    if let Some(mu) = &a.top_level {
+        learner = learner.with_fixed_top_level(mu.clone());
+    }
+    (learner, rng)
+}
+
 /// Trains one run: `episodes` episodes of a fresh learner.
 pub fn train_run(
     exp: &Experiment,
@@ -98,14 +111,8 @@ pub fn train_run(
 ) -> Result<(RunRecord, f64, Learner), LearnError> {
     crate::nn::flush_subnormals();
     let start = Instant::now();
-    let mut rng = Rng::seed_from_u64(seed);
     let mut env = exp.environment.build();
-    let a = &exp.agents[agent];
-    let options = a.options.build(&mut rng);
-    let mut learner = Learner::new(options, env.n_features(), a.learner, &mut rng);
-    if let Some(mu) = &a.top_level {
-        learner = learner.with_fixed_top_level(mu.clone());
-    }
+    let (mut learner, mut rng) = new_learner(exp, agent, env.as_ref(), seed);
     let mut record = RunRecord { returns: Vec::with_capacity(episodes), lengths: Vec::with_capacity(episodes) };
     const TICK: usize = 256;
     for e in 0..episodes {

@@ -1,0 +1,270 @@
+//! `ooi render`: a top-down picture of one Khepera episode, the robot's
+//! path coloured by the option that drove it.
+//!
+//! The episode is *replayed*, not stored: run `k` of an agent is trained
+//! again from its seed ([`super::run_seed`]) up to episode `N`, which is
+//! recorded. Training is deterministic, so this is exactly the episode `N` of
+//! that run in the results directory (its return is checked against the
+//! run's CSV when there is one). From an experiment without results, the
+//! same replay shows what `ooi run` would do.
+
+use super::plot::register_font;
+use super::results::{self, write_atomic};
+use super::runner::{new_learner, run_seed};
+use super::schema::{EnvironmentSpec, Experiment};
+use crate::env::{EnvError, Environment, Observation, Step};
+use crate::envs::khepera::{Khepera, Pose, ARENA, MARKERS, WALLS};
+use crate::Rng;
+use plotters::prelude::*;
+use std::path::{Path, PathBuf};
+
+/// One recorded episode.
+#[derive(Clone, Debug)]
+pub struct Trajectory {
+    /// The robot's pose at the start and after every step.
+    pub poses: Vec<Pose>,
+    /// The option of every step.
+    pub options: Vec<usize>,
+    /// The reward of every step.
+    pub rewards: Vec<f32>,
+    /// Names of the agent's options.
+    pub option_names: Vec<String>,
+}
+
+/// Records the robot's poses and rewards while the learner acts.
+struct Recorder<'a> {
+    env: &'a mut Khepera,
+    poses: Vec<Pose>,
+    rewards: Vec<f32>,
+}
+
+impl Environment for Recorder<'_> {
+    fn name(&self) -> &'static str {
+        self.env.name()
+    }
+    fn n_features(&self) -> usize {
+        self.env.n_features()
+    }
+    fn n_actions(&self) -> usize {
+        self.env.n_actions()
+    }
+    fn n_observations(&self) -> Option<usize> {
+        self.env.n_observations()
+    }
+    fn reset(&mut self, rng: &mut Rng, observation: &mut Observation) {
+        self.env.reset(rng, observation);
+        self.poses.push(self.env.pose());
+    }
+    fn step(&mut self, action: usize, rng: &mut Rng, observation: &mut Observation) -> Result<Step, EnvError> {
+        let step = self.env.step(action, rng, observation)?;
+        self.poses.push(self.env.pose());
+        self.rewards.push(step.reward);
+        Ok(step)
+    }
+}
+
+/// Replays run `run` of agent `agent` (experiment seed `seed`) and records
+/// its episode `episode` (counted from 0).
+pub fn replay(exp: &Experiment, agent: &str, run: usize, seed: u64, episode: usize) -> Result<Trajectory, String> {
+    let EnvironmentSpec::Khepera(config) = &exp.environment else {
+        return Err(format!("`{}` is not a khepera experiment: only the robot's arena can be rendered", exp.name));
+    };
+    let names: Vec<&str> = exp.agents.iter().map(|a| a.name.as_str()).collect();
+    let a = names
+        .iter()
+        .position(|&n| n == agent)
+        .ok_or_else(|| format!("unknown agent `{agent}`; the experiment has: {}", names.join(", ")))?;
+    crate::nn::flush_subnormals();
+    let mut env = Khepera::new(*config);
+    let (mut learner, mut rng) = new_learner(exp, a, &env, run_seed(seed, agent, run));
+    let fail = |e: crate::LearnError| format!("agent `{agent}`, run {run}: {e}");
+    for _ in 0..episode {
+        learner.run_episode(&mut env, &mut rng).map_err(fail)?;
+    }
+    learner.log_options(true);
+    let mut recorder = Recorder { env: &mut env, poses: vec![], rewards: vec![] };
+    learner.run_episode(&mut recorder, &mut rng).map_err(fail)?;
+    let (poses, rewards) = (recorder.poses, recorder.rewards);
+    Ok(Trajectory {
+        poses,
+        rewards,
+        options: learner.take_option_log(),
+        option_names: learner.options().options().iter().map(|o| o.name.clone()).collect(),
+    })
+}
+
+/// Where `ooi render` reads its experiment from and writes its pictures.
+pub struct Source {
+    /// The experiment.
+    pub experiment: Experiment,
+    /// Its seed (the results' when rendering results).
+    pub seed: u64,
+    /// The results directory, if rendering results.
+    pub results: Option<PathBuf>,
+}
+
+impl Source {
+    /// A results directory written by `ooi run`, or an experiment.
+    pub fn open(what: &str) -> Result<Source, String> {
+        let dir = Path::new(what);
+        if dir.join("manifest.json").is_file() {
+            let loaded = results::load(dir)?;
+            let path = dir.join("experiment.toml");
+            let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+            let experiment = Experiment::parse(&text, &path.display().to_string()).map_err(|e| e.to_string())?;
+            return Ok(Source { experiment, seed: loaded.manifest.seed, results: Some(dir.to_path_buf()) });
+        }
+        let experiment = Experiment::load(what).map_err(|e| e.to_string())?;
+        Ok(Source { seed: experiment.seed, experiment, results: None })
+    }
+}
+
+/// Options coloured in groups: reds for the root's, greens and blues for the
+/// terminals', greys for anything else.
+fn option_colour(name: &str, index: usize) -> RGBColor {
+    let shade = |base: [u8; 3], i: usize| {
+        let k = [1.0, 0.75, 0.55, 0.4][i % 4];
+        RGBColor((base[0] as f32 * k) as u8, (base[1] as f32 * k) as u8, (base[2] as f32 * k) as u8)
+    };
+    let i = name[1..].parse::<usize>().map_or(index, |n| n.saturating_sub(1));
+    match name.chars().next() {
+        Some('R') => shade([230, 40, 40], i),
+        Some('G') => shade([40, 190, 60], i),
+        Some('B') => shade([50, 90, 230], i),
+        _ => shade([160, 160, 160], index),
+    }
+}
+
+fn draw<DB: DrawingBackend>(
+    root: DrawingArea<DB, plotters::coord::Shift>,
+    t: &Trajectory,
+    title: &str,
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| format!("drawing the arena: {x:?}");
+    root.fill(&WHITE).map_err(e)?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 18))
+        .margin(12)
+        .x_label_area_size(34)
+        .y_label_area_size(40)
+        .build_cartesian_2d(-0.05f32..ARENA.0 + 0.05, -0.05f32..ARENA.1 + 0.05)
+        .map_err(e)?;
+    chart
+        .configure_mesh()
+        .x_desc("x (m)")
+        .y_desc("y (m)")
+        .label_style(("sans-serif", 12))
+        .light_line_style(RGBColor(240, 240, 240))
+        .draw()
+        .map_err(e)?;
+    for &(a, b) in &WALLS {
+        chart.draw_series(std::iter::once(PathElement::new(vec![a, b], BLACK.stroke_width(4)))).map_err(e)?;
+    }
+    let marker_colours = [RGBColor(220, 30, 30), RGBColor(30, 170, 50), RGBColor(40, 80, 220)];
+    for (m, c) in MARKERS.iter().zip(marker_colours) {
+        let tangent = (-m.normal.1 * 0.15, m.normal.0 * 0.15);
+        let (p, q) =
+            ((m.centre.0 - tangent.0, m.centre.1 - tangent.1), (m.centre.0 + tangent.0, m.centre.1 + tangent.1));
+        chart.draw_series(std::iter::once(PathElement::new(vec![p, q], c.stroke_width(10)))).map_err(e)?;
+    }
+    // The path, one polyline per stretch of one option.
+    let mut start = 0;
+    let mut labelled = vec![false; t.option_names.len()];
+    while start < t.options.len() {
+        let o = t.options[start];
+        let mut end = start;
+        while end < t.options.len() && t.options[end] == o {
+            end += 1;
+        }
+        let name = &t.option_names[o];
+        let colour = option_colour(name, o);
+        let points: Vec<(f32, f32)> = t.poses[start..=end].iter().map(|p| (p.x, p.y)).collect();
+        let series = chart.draw_series(std::iter::once(PathElement::new(points, colour.stroke_width(2)))).map_err(e)?;
+        if !labelled[o] {
+            labelled[o] = true;
+            series
+                .label(name.clone())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], colour.stroke_width(3)));
+        }
+        start = end;
+    }
+    // Arrivals: +2 at a full terminal, −2 at an empty one.
+    for (sign, colour, label) in [(1.0f32, RGBColor(0, 120, 0), "+2 (full)"), (-1.0, RGBColor(200, 0, 0), "−2 (empty)")]
+    {
+        let points: Vec<(f32, f32)> = t
+            .rewards
+            .iter()
+            .enumerate()
+            .filter(|(_, &r)| r * sign > 1.0)
+            .map(|(i, _)| (t.poses[i + 1].x, t.poses[i + 1].y))
+            .collect();
+        if !points.is_empty() {
+            chart
+                .draw_series(points.into_iter().map(|p| Circle::new(p, 6, colour.stroke_width(2))))
+                .map_err(e)?
+                .label(label)
+                .legend(move |(x, y)| Circle::new((x + 8, y), 5, colour.stroke_width(2)));
+        }
+    }
+    let start_pose = t.poses[0];
+    chart.draw_series(std::iter::once(Circle::new((start_pose.x, start_pose.y), 7, BLACK.filled()))).map_err(e)?;
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::LowerMiddle)
+        .background_style(WHITE.mix(0.85))
+        .border_style(RGBColor(180, 180, 180))
+        .label_font(("sans-serif", 12))
+        .draw()
+        .map_err(e)?;
+    root.present().map_err(e)?;
+    Ok(())
+}
+
+/// Writes `<prefix>.svg` and `<prefix>.png`, never over an existing file.
+pub fn write(t: &Trajectory, title: &str, prefix: &Path) -> Result<[PathBuf; 2], String> {
+    register_font();
+    let svg_path = prefix.with_extension("svg");
+    let png_path = prefix.with_extension("png");
+    for p in [&svg_path, &png_path] {
+        if p.exists() {
+            return Err(format!("{} exists; finished files are never overwritten (pass another --out)", p.display()));
+        }
+    }
+    let size = (900, 720);
+    let mut svg = String::new();
+    draw(SVGBackend::with_string(&mut svg, size).into_drawing_area(), t, title)?;
+    write_atomic(&svg_path, svg.as_bytes()).map_err(|e| e.to_string())?;
+    let tmp = prefix.with_extension("tmp.png");
+    draw(BitMapBackend::new(&tmp, size).into_drawing_area(), t, title)?;
+    std::fs::rename(&tmp, &png_path)
+        .map_err(|e| format!("{}: could not rename into place: {e}", png_path.display()))?;
+    Ok([svg_path, png_path])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The expert's replayed episode is a real one: rewards from arrivals,
+    /// options in the order the expert picks them, a path that stays in the
+    /// arena; and the replay is the same twice.
+    #[test]
+    fn an_expert_episode_replays_identically() {
+        let exp = Experiment::load("khepera").unwrap();
+        let t = replay(&exp, "expert", 0, 1, 2).unwrap();
+        assert_eq!(t.poses.len(), t.options.len() + 1);
+        assert_eq!(t.rewards.len(), t.options.len());
+        assert_eq!(t.option_names[t.options[0]], "G1", "the expert starts with G1");
+        let ret: f32 = t.rewards.iter().sum();
+        let arrivals = t.rewards.iter().filter(|r| r.abs() > 1.0).count();
+        assert!(arrivals >= 3 && ret > 0.0, "{arrivals} arrivals, return {ret}");
+        assert!(t.poses.iter().all(|p| p.x > 0.0 && p.x < ARENA.0 && p.y > 0.0 && p.y < ARENA.1));
+        let again = replay(&exp, "expert", 0, 1, 2).unwrap();
+        assert_eq!(again.poses, t.poses);
+        assert!(replay(&exp, "nobody", 0, 1, 0).unwrap_err().contains("unknown agent"));
+        assert!(replay(&Experiment::load("treemaze").unwrap(), "ooi-14", 0, 1, 0).unwrap_err().contains("khepera"));
+    }
+}
