@@ -27,8 +27,9 @@
 //! of the image), all 0 when no part of it is visible. A panel is sampled at
 //! 5 points across its width; a point is visible if it is in the field of
 //! view, in front of the panel, and the centre wall does not hide it. A QR
-//! code is readable only within 0.3 m of its marker, within 20° of the
-//! camera's axis and at most 60° off the panel's normal. The root shows `1`;
+//! code is readable only within 0.3 m of its marker, with the marker's
+//! centre in the field of view (within 30° of the camera's axis), seen at
+//! most 60° off the panel's normal and not hidden. The root shows `1`;
 //! a terminal shows `1` when full and `2` when empty. Noise: the blob
 //! positions get `observation_noise · N(0, 1)`, the sizes are scaled by
 //! `1 + observation_noise · N(0, 1)` (default 0.01; the QR digit is exact).
@@ -44,11 +45,12 @@
 //! whole visit, which ends when the robot is 0.6 m away. Arriving at a full
 //! terminal gives +2 and takes an object; at an empty one −2, counts an
 //! emptying and refills the other terminal with 2–4 objects. The root gives
-//! 0. Start: at the root, facing it (±5 cm, ±0.2 rad), 2–4 objects (the same
+//! 0. Start: at the root, 0.25 m from it and facing it (±3 cm, ±0.15 rad:
+//! its QR code is readable), 2–4 objects (the same
 //! count in both terminals with `fill = "same"`, the default, as in
 //! [`crate::envs::ObjectGathering`]), 2 or 3 emptyings to go. Terminated at
 //! the last emptying; truncated after `max_steps` primitive steps (default
-//! 10,000; the expert needs about 2,300).
+//! 5,000; the expert needs 2,300 on average and at most about 3,500).
 
 use crate::env::{EnvError, Environment, Observation, Step};
 pub use crate::envs::object_gathering::Fill;
@@ -75,7 +77,7 @@ impl Default for KheperaConfig {
     fn default() -> Self {
         KheperaConfig {
             fill: Fill::Same,
-            max_steps: 10_000,
+            max_steps: 5_000,
             observation_noise: 0.01,
             motion_noise: 0.02,
             collision_reward: -0.01,
@@ -113,7 +115,11 @@ pub const TURN_STEP: f32 = 0.1;
 pub const FOV: (f32, f32) = (60.0 * std::f32::consts::PI / 180.0, 45.0 * std::f32::consts::PI / 180.0);
 /// Distance within which a QR code can be read (m).
 pub const QR_RANGE: f32 = 0.3;
-const QR_ANGLE: f32 = 20.0 * std::f32::consts::PI / 180.0;
+/// cos 30°: a QR code is read when its marker's centre is in the field of
+/// view (30° either side of the camera's axis).
+const QR_COS_ANGLE: f32 = 0.866_025_4;
+/// tan 30°: half the horizontal field of view.
+const TAN_HALF_FOV: f32 = 0.577_350_3;
 const QR_COS_INCIDENCE: f32 = 0.5; // cos 60°
 const VISIT_EXIT: f32 = 0.6;
 const CAMERA_HEIGHT: f32 = 0.08;
@@ -233,7 +239,7 @@ impl Khepera {
         self.collided = false;
         self.t = 0;
         self.done = false;
-        self.observe(None, observation);
+        self.observe(None, self.visit.map(|v| v.0), observation);
     }
 
     /// Whether a disc of the robot's radius at (x, y) is clear of walls.
@@ -271,17 +277,19 @@ impl Khepera {
             }
             let (ux, uy) = (d.0 / dist, d.1 / dist);
             // Off the camera's axis, or seen too obliquely.
-            (ux * hx + uy * hy) >= QR_ANGLE.cos()
+            (ux * hx + uy * hy) >= QR_COS_ANGLE
                 && -(ux * m.normal.0 + uy * m.normal.1) >= QR_COS_INCIDENCE
                 && !hidden(p, m.centre)
         })
     }
 
     /// Writes the camera's features; `noise` is the RNG when noise applies.
-    fn observe(&self, rng: Option<&mut Rng>, observation: &mut Observation) {
+    /// `readable` is [`Self::readable`] at the current pose.
+    fn observe(&self, rng: Option<&mut Rng>, readable: Option<usize>, observation: &mut Observation) {
         let f = &mut observation.features;
         f.fill(0.0);
         let p = (self.pose.x, self.pose.y);
+        let (hy, hx) = self.pose.theta.sin_cos();
         for (c, m) in MARKERS.iter().enumerate() {
             let tangent = (-m.normal.1, m.normal.0);
             let mut visible = 0;
@@ -293,12 +301,15 @@ impl Khepera {
                 if d.0 * m.normal.0 + d.1 * m.normal.1 >= 0.0 {
                     continue; // behind the panel
                 }
-                let bearing = wrap(d.1.atan2(d.0) - self.pose.theta);
-                if bearing.abs() > FOV.0 / 2.0 || hidden(p, q) {
+                // In the field of view by the tangent of the half angle: an
+                // arctangent only for the points that are in view.
+                let along = hx * d.0 + hy * d.1;
+                let across = hx * d.1 - hy * d.0;
+                if along <= 0.0 || across.abs() > TAN_HALF_FOV * along || hidden(p, q) {
                     continue;
                 }
                 visible += 1;
-                bearing_sum += bearing;
+                bearing_sum += across.atan2(along);
             }
             if visible == 0 {
                 continue;
@@ -316,16 +327,17 @@ impl Khepera {
         if let Some(rng) = rng {
             let sigma = self.config.observation_noise;
             if sigma > 0.0 {
+                let mut normal = Normals::default();
                 for c in 0..3 {
                     if f[3 * c + 2] > 0.0 {
-                        f[3 * c] = (f[3 * c] + sigma * normal(rng)).clamp(0.0, 1.0);
-                        f[3 * c + 1] = (f[3 * c + 1] + sigma * normal(rng)).clamp(0.0, 1.0);
-                        f[3 * c + 2] = (f[3 * c + 2] * (1.0 + sigma * normal(rng))).clamp(1e-6, 1.0);
+                        f[3 * c] = (f[3 * c] + sigma * normal.next(rng)).clamp(0.0, 1.0);
+                        f[3 * c + 1] = (f[3 * c + 1] + sigma * normal.next(rng)).clamp(0.0, 1.0);
+                        f[3 * c + 2] = (f[3 * c + 2] * (1.0 + sigma * normal.next(rng))).clamp(1e-6, 1.0);
                     }
                 }
             }
         }
-        let readable = self.readable().and_then(|m| self.visit.filter(|v| v.0 == m)).map(|(_, digit)| digit);
+        let readable = readable.and_then(|m| self.visit.filter(|v| v.0 == m)).map(|(_, digit)| digit);
         if let Some(digit) = readable {
             f[QR + digit] = 1.0;
         }
@@ -338,7 +350,8 @@ impl Khepera {
         let (scale, drift) = if action == STOP || sigma == 0.0 {
             (1.0, 0.0)
         } else {
-            (1.0 + sigma * normal(rng), sigma * TURN_STEP * normal(rng))
+            let mut normal = Normals::default();
+            (1.0 + sigma * normal.next(rng), sigma * TURN_STEP * normal.next(rng))
         };
         let pose = &mut self.pose;
         match action {
@@ -369,11 +382,24 @@ impl Khepera {
     }
 }
 
-/// A standard normal sample (Box–Muller).
-fn normal(rng: &mut Rng) -> f32 {
-    let u1 = rng.random::<f32>().max(f32::MIN_POSITIVE);
-    let u2 = rng.random::<f32>();
-    (-2.0 * u1.ln()).sqrt() * (std::f32::consts::TAU * u2).cos()
+/// Standard normal samples, two per Box–Muller draw.
+#[derive(Default)]
+struct Normals {
+    spare: Option<f32>,
+}
+
+impl Normals {
+    fn next(&mut self, rng: &mut Rng) -> f32 {
+        if let Some(z) = self.spare.take() {
+            return z;
+        }
+        let u1 = rng.random::<f32>().max(f32::MIN_POSITIVE);
+        let u2 = rng.random::<f32>();
+        let r = (-2.0 * u1.ln()).sqrt();
+        let (s, c) = (std::f32::consts::TAU * u2).sin_cos();
+        self.spare = Some(r * s);
+        r * c
+    }
 }
 
 /// An angle in (−π, π].
@@ -444,12 +470,12 @@ impl Environment for Khepera {
         };
         let root = MARKERS[0];
         let pose = Pose {
-            x: root.centre.0 + 0.22 + rng.random_range(-0.05..=0.05),
-            y: root.centre.1 + rng.random_range(-0.05..=0.05),
-            theta: wrap(std::f32::consts::PI + rng.random_range(-0.2..=0.2)),
+            x: root.centre.0 + 0.25 + rng.random_range(-0.03..=0.03),
+            y: root.centre.1 + rng.random_range(-0.03..=0.03),
+            theta: wrap(std::f32::consts::PI + rng.random_range(-0.15..=0.15)),
         };
         self.set_state(pose, [a, b], rng.random_range(2..=3), observation);
-        self.observe(Some(rng), observation);
+        self.observe(Some(rng), self.readable(), observation);
     }
 
     fn step(&mut self, action: usize, rng: &mut Rng, observation: &mut Observation) -> Result<Step, EnvError> {
@@ -469,8 +495,9 @@ impl Environment for Khepera {
                 self.visit = None;
             }
         }
+        let readable = self.readable();
         if self.visit.is_none() {
-            if let Some(m) = self.readable() {
+            if let Some(m) = readable {
                 // Arrival: the digit is the state on arrival, kept for the visit.
                 self.visit = Some((m, self.digit(m)));
                 if m > 0 {
@@ -489,7 +516,7 @@ impl Environment for Khepera {
         }
         let truncated = !terminated && self.t >= self.config.max_steps;
         self.done = terminated || truncated;
-        self.observe(Some(rng), observation);
+        self.observe(Some(rng), readable, observation);
         Ok(Step { reward, terminated, truncated })
     }
 }
@@ -533,6 +560,12 @@ mod tests {
         let obs = at(&mut env, 2.0, 1.5, 0.6);
         assert_eq!(obs.features[5], 0.0);
         assert!(obs.features[8] > 0.0);
+    }
+
+    #[test]
+    fn constants_are_the_angles_they_name() {
+        assert!((QR_COS_ANGLE - (FOV.0 / 2.0).cos()).abs() < 1e-7);
+        assert!((TAN_HALF_FOV - (FOV.0 / 2.0).tan()).abs() < 1e-6);
     }
 
     #[test]
@@ -660,6 +693,11 @@ mod tests {
         let mut obs = Observation::for_env(&env);
         env.reset(&mut rng, &mut obs);
         assert_eq!(obs.index, Some(2), "the episode starts reading the root's 1");
+        for _ in 0..1000 {
+            env.reset(&mut rng, &mut obs);
+            assert_eq!(obs.index, Some(2), "every start reads the root's QR code: {:?}", env.pose());
+        }
+        env.reset(&mut rng, &mut obs);
         for i in 0..3 {
             let s = env.step(STOP, &mut rng, &mut obs).unwrap();
             assert_eq!((s.truncated, s.terminated), (i == 2, false));
