@@ -245,3 +245,48 @@ options = "random-4"
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("unknown agent `nobody`"));
 }
+
+/// `ooi render` replays a Khepera run from its results directory: the
+/// episode it draws has the return the run's CSV recorded; it refuses to
+/// overwrite its pictures and to render another environment.
+#[test]
+fn render_replays_the_recorded_episode() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = r#"
+name = "kh"
+runs = 1
+episodes = 4
+seed = 5
+[environment]
+kind = "khepera"
+[learner]
+hidden = 8
+fixed_steps = "skip"
+[[agents]]
+name = "ooi"
+options = "khepera-12"
+"#;
+    let file = write(dir.path(), "kh.toml", text);
+    let out = dir.path().join("r");
+    let o = ooi(&["run", &file, "-q", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(out.join("runs/ooi/run-0.csv")).unwrap();
+    let ret: f32 = csv.lines().nth(4).unwrap().split(',').nth(1).unwrap().parse().unwrap();
+    let o = ooi(&["render", out.to_str().unwrap(), "--agent", "ooi", "--episode", "3"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = String::from_utf8_lossy(&o.stdout);
+    assert!(s.contains(&format!("return {ret:.2}")), "the CSV says {ret}: {s}");
+    let svg = std::fs::read_to_string(out.join("render-ooi-run0-episode3.svg")).unwrap();
+    assert!(svg.contains("<svg") && svg.contains("episode 3"), "titled with its episode");
+    assert!(out.join("render-ooi-run0-episode3.png").exists());
+    let o = ooi(&["render", out.to_str().unwrap(), "--agent", "ooi", "--episode", "3"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("never overwritten"), "{}", stderr(&o));
+    let o = ooi(&["render", "treemaze", "--agent", "ooi-14", "--episode", "0"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("not a khepera experiment"), "{}", stderr(&o));
+    let bad = write(dir.path(), "bad.toml", &text.replace("[learner]", "observation_noise = -1\n[learner]"));
+    let o = ooi(&["run", &bad, "-q", "--out", dir.path().join("b").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("observation_noise must be in [0, 1]"), "{}", stderr(&o));
+}
