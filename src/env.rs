@@ -21,7 +21,10 @@ use crate::Rng;
 pub struct Observation {
     /// Features given to the networks, of length [`Environment::n_features`].
     pub features: Vec<f32>,
-    /// Index of the observation, for environments with finitely many.
+    /// Index of the observation, for environments with finitely many; a
+    /// continuous environment may give a coarse label instead (Khepera: its
+    /// QR reading), which initiation sets and hand-written top levels can
+    /// name, while its `n_observations` stays `None`.
     pub index: Option<usize>,
 }
 

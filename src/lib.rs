@@ -9,9 +9,11 @@
 //! The pieces, each one concept, each arrow one way:
 //!
 //! - [`Environment`] (module [`env`]): a Gymnasium-shaped POMDP;
-//!   [`envs`] holds the paper's.
+//!   [`envs`] holds the paper's, and the robot task as a simulation with a
+//!   camera ([`envs::Khepera`]).
 //! - [`OptionDef`], [`InitiationSet`], [`OptionSet`] (module [`options`]): the
-//!   options ⟨π, I, β⟩ and the masks their initiation sets imply;
+//!   options ⟨π, I, β⟩ and the masks their initiation sets imply; an option's
+//!   policy may be a table, learned, or a closed-loop [`options::Controller`];
 //!   [`option_sets`] holds the paper's designs.
 //! - [`Learner`] (module [`agent`]): the paper's policy-gradient learner, one
 //!   network for the top level and all options, with a value baseline.

@@ -123,10 +123,10 @@ enum Command {
     },
     /// Measure training speed (episodes per second per thread).
     ///
-    /// Trains TreeMaze `ooi-14`, object-gathering `ooi` and DuplicatedInput
-    /// `ooi` from scratch on
-    /// one thread, then on every thread at once (one run per thread), and
-    /// prints episodes (and primitive steps) per second per thread.
+    /// Trains TreeMaze `ooi-14`, object-gathering `ooi`, DuplicatedInput
+    /// `ooi` and Khepera `ooi` from scratch on one thread, then on every
+    /// thread at once (one run per thread), and prints episodes (and
+    /// primitive steps) per second per thread.
     Bench {
         /// Episodes per measured run.
         #[arg(long, default_value_t = 20000)]
@@ -247,8 +247,8 @@ fn print_summary(s: &results::Summary) {
 }
 
 /// The experiments and agents `ooi bench` measures.
-const BENCHMARKS: [(&str, &str); 3] =
-    [("treemaze", "ooi-14"), ("object-gathering", "ooi"), ("duplicated-input", "ooi")];
+const BENCHMARKS: [(&str, &str); 4] =
+    [("treemaze", "ooi-14"), ("object-gathering", "ooi"), ("duplicated-input", "ooi"), ("khepera", "ooi")];
 
 fn bench(episodes: usize) -> Result<()> {
     use rayon::prelude::*;

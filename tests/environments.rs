@@ -3,7 +3,7 @@
 //! and index range, and out-of-range actions are refused.
 
 use ooi::envs::object_gathering::Fill;
-use ooi::envs::{ObjectGathering, ObjectGatheringConfig, TreeMaze, TreeMazeConfig};
+use ooi::envs::{Khepera, KheperaConfig, ObjectGathering, ObjectGatheringConfig, TreeMaze, TreeMazeConfig};
 use ooi::{Environment, Observation, Rng};
 use rand::{Rng as _, SeedableRng};
 
@@ -41,7 +41,8 @@ fn check(make: &dyn Fn() -> Box<dyn Environment>) {
             assert!(reward.is_finite());
             match (env.n_observations(), index) {
                 (Some(n), Some(i)) => assert!(*i < n, "{name}: observation index {i} ≥ {n}"),
-                (None, None) => {}
+                // A continuous environment may label its observations coarsely.
+                (None, _) => {}
                 other => panic!("{name}: discrete-ness and index disagree: {other:?}"),
             }
         }
@@ -64,4 +65,11 @@ fn object_gathering_passes_the_checker() {
     check(&|| Box::new(ObjectGathering::new(ObjectGatheringConfig::default())));
     let independent = ObjectGatheringConfig { fill: Fill::Independent, max_steps: 30 };
     check(&|| Box::new(ObjectGathering::new(independent)));
+}
+
+#[test]
+fn khepera_passes_the_checker() {
+    check(&|| Box::new(Khepera::new(KheperaConfig { max_steps: 300, ..Default::default() })));
+    let quiet = KheperaConfig { max_steps: 200, observation_noise: 0.0, motion_noise: 0.0, ..Default::default() };
+    check(&|| Box::new(Khepera::new(quiet)));
 }
