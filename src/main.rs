@@ -96,7 +96,8 @@ enum Command {
         run: usize,
     },
     /// Draw one Khepera episode from above: the arena, the robot's path
-    /// coloured by option, and every +2 and −2 (SVG and PNG).
+    /// coloured by option, and every +2 and −2 (SVG and PNG; `--gif` also
+    /// animates it).
     ///
     /// The episode is replayed: run K of the agent is trained again from its
     /// seed up to episode N, which is drawn; with a results directory, its
@@ -115,6 +116,9 @@ enum Command {
         /// Which episode of the run, counted from 0.
         #[arg(long)]
         episode: usize,
+        /// Also write an animated GIF of the episode.
+        #[arg(long)]
+        gif: bool,
         /// Output path without extension [default:
         /// <results>/render-<agent>-run<K>-episode<N>, or the same name in
         /// the current directory].
@@ -201,7 +205,7 @@ fn real_main() -> Result<()> {
             println!("reduction: {r}");
             Ok(())
         }
-        Command::Render { source, agent, run, episode, out } => render(&source, &agent, run, episode, out),
+        Command::Render { source, agent, run, episode, gif, out } => render(&source, &agent, run, episode, gif, out),
         Command::Explain { results: dir, agent, run } => {
             print!("{}", ooi::explain::explain(&dir, &agent, run).map_err(anyhow::Error::msg)?);
             Ok(())
@@ -209,7 +213,7 @@ fn real_main() -> Result<()> {
     }
 }
 
-fn render(source: &str, agent: &str, run: usize, episode: usize, out: Option<PathBuf>) -> Result<()> {
+fn render(source: &str, agent: &str, run: usize, episode: usize, gif: bool, out: Option<PathBuf>) -> Result<()> {
     use ooi::experiment::render;
     let src = render::Source::open(source).map_err(anyhow::Error::msg)?;
     let name = format!("render-{agent}-run{run}-episode{episode}");
@@ -235,6 +239,10 @@ fn render(source: &str, agent: &str, run: usize, episode: usize, out: Option<Pat
     let [svg, png] = render::write(&t, &title, &prefix).map_err(anyhow::Error::msg)?;
     println!("{title}");
     println!("wrote {} and {}", svg.display(), png.display());
+    if gif {
+        let path = render::write_gif(&t, &title, &prefix).map_err(anyhow::Error::msg)?;
+        println!("wrote {}", path.display());
+    }
     Ok(())
 }
 

@@ -272,8 +272,10 @@ options = "khepera-12"
     assert!(o.status.success(), "{}", stderr(&o));
     let csv = std::fs::read_to_string(out.join("runs/ooi/run-0.csv")).unwrap();
     let ret: f32 = csv.lines().nth(4).unwrap().split(',').nth(1).unwrap().parse().unwrap();
-    let o = ooi(&["render", out.to_str().unwrap(), "--agent", "ooi", "--episode", "3"]);
+    let o = ooi(&["render", out.to_str().unwrap(), "--agent", "ooi", "--episode", "3", "--gif"]);
     assert!(o.status.success(), "{}", stderr(&o));
+    let gif = std::fs::read(out.join("render-ooi-run0-episode3.gif")).unwrap();
+    assert!(gif.starts_with(b"GIF89a"), "an animated GIF");
     let s = String::from_utf8_lossy(&o.stdout);
     assert!(s.contains(&format!("return {ret:.2}")), "the CSV says {ret}: {s}");
     let svg = std::fs::read_to_string(out.join("render-ooi-run0-episode3.svg")).unwrap();

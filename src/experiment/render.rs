@@ -13,7 +13,7 @@ use super::results::{self, write_atomic};
 use super::runner::{new_learner, run_seed};
 use super::schema::{EnvironmentSpec, Experiment};
 use crate::env::{EnvError, Environment, Observation, Step};
-use crate::envs::khepera::{Khepera, Pose, ARENA, MARKERS, WALLS};
+use crate::envs::khepera::{Khepera, Pose, ARENA, MARKERS, RADIUS, WALLS};
 use crate::Rng;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
@@ -135,9 +135,11 @@ fn option_colour(name: &str, index: usize) -> RGBColor {
     }
 }
 
+/// Draws the first `upto` steps of `t`, with the robot where they leave it.
 fn draw<DB: DrawingBackend>(
-    root: DrawingArea<DB, plotters::coord::Shift>,
+    root: &DrawingArea<DB, plotters::coord::Shift>,
     t: &Trajectory,
+    upto: usize,
     title: &str,
 ) -> Result<(), String>
 where
@@ -145,7 +147,7 @@ where
 {
     let e = |x: DrawingAreaErrorKind<DB::ErrorType>| format!("drawing the arena: {x:?}");
     root.fill(&WHITE).map_err(e)?;
-    let mut chart = ChartBuilder::on(&root)
+    let mut chart = ChartBuilder::on(root)
         .caption(title, ("sans-serif", 18))
         .margin(12)
         .x_label_area_size(34)
@@ -173,10 +175,10 @@ where
     // The path, one polyline per stretch of one option.
     let mut start = 0;
     let mut labelled = vec![false; t.option_names.len()];
-    while start < t.options.len() {
+    while start < upto {
         let o = t.options[start];
         let mut end = start;
-        while end < t.options.len() && t.options[end] == o {
+        while end < upto && t.options[end] == o {
             end += 1;
         }
         let name = &t.option_names[o];
@@ -194,8 +196,7 @@ where
     // Arrivals: +2 at a full terminal, −2 at an empty one.
     for (sign, colour, label) in [(1.0f32, RGBColor(0, 120, 0), "+2 (full)"), (-1.0, RGBColor(200, 0, 0), "−2 (empty)")]
     {
-        let points: Vec<(f32, f32)> = t
-            .rewards
+        let points: Vec<(f32, f32)> = t.rewards[..upto]
             .iter()
             .enumerate()
             .filter(|(_, &r)| r * sign > 1.0)
@@ -210,7 +211,18 @@ where
         }
     }
     let start_pose = t.poses[0];
-    chart.draw_series(std::iter::once(Circle::new((start_pose.x, start_pose.y), 7, BLACK.filled()))).map_err(e)?;
+    chart.draw_series(std::iter::once(Circle::new((start_pose.x, start_pose.y), 4, BLACK.filled()))).map_err(e)?;
+    // The robot: its disc to scale and its heading.
+    let p = t.poses[upto];
+    let disc: Vec<(f32, f32)> = (0..=24)
+        .map(|i| {
+            let a = i as f32 * std::f32::consts::TAU / 24.0;
+            (p.x + RADIUS * a.cos(), p.y + RADIUS * a.sin())
+        })
+        .collect();
+    let nose = (p.x + 1.8 * RADIUS * p.theta.cos(), p.y + 1.8 * RADIUS * p.theta.sin());
+    chart.draw_series(std::iter::once(Polygon::new(disc, RGBColor(60, 60, 60).mix(0.8)))).map_err(e)?;
+    chart.draw_series(std::iter::once(PathElement::new(vec![(p.x, p.y), nose], BLACK.stroke_width(2)))).map_err(e)?;
     chart
         .configure_series_labels()
         .position(SeriesLabelPosition::LowerMiddle)
@@ -235,13 +247,42 @@ pub fn write(t: &Trajectory, title: &str, prefix: &Path) -> Result<[PathBuf; 2],
     }
     let size = (900, 720);
     let mut svg = String::new();
-    draw(SVGBackend::with_string(&mut svg, size).into_drawing_area(), t, title)?;
+    let all = t.options.len();
+    draw(&SVGBackend::with_string(&mut svg, size).into_drawing_area(), t, all, title)?;
     write_atomic(&svg_path, svg.as_bytes()).map_err(|e| e.to_string())?;
     let tmp = prefix.with_extension("tmp.png");
-    draw(BitMapBackend::new(&tmp, size).into_drawing_area(), t, title)?;
+    draw(&BitMapBackend::new(&tmp, size).into_drawing_area(), t, all, title)?;
     std::fs::rename(&tmp, &png_path)
         .map_err(|e| format!("{}: could not rename into place: {e}", png_path.display()))?;
     Ok([svg_path, png_path])
+}
+
+/// Writes `<prefix>.gif`: the episode as an animation of at most 100 frames
+/// at 25 frames a second, never over an existing file.
+pub fn write_gif(t: &Trajectory, title: &str, prefix: &Path) -> Result<PathBuf, String> {
+    register_font();
+    let path = prefix.with_extension("gif");
+    if path.exists() {
+        return Err(format!("{} exists; finished files are never overwritten (pass another --out)", path.display()));
+    }
+    let tmp = prefix.with_extension("tmp.gif");
+    let all = t.options.len();
+    let every = all.div_ceil(100).max(1);
+    {
+        let root = BitMapBackend::gif(&tmp, (480, 384), 40)
+            .map_err(|e| format!("{}: {e:?}", tmp.display()))?
+            .into_drawing_area();
+        let mut upto = 0;
+        loop {
+            draw(&root, t, upto, &format!("{title} — step {upto}"))?;
+            if upto == all {
+                break;
+            }
+            upto = (upto + every).min(all);
+        }
+    }
+    std::fs::rename(&tmp, &path).map_err(|e| format!("{}: could not rename into place: {e}", path.display()))?;
+    Ok(path)
 }
 
 #[cfg(test)]
