@@ -507,7 +507,7 @@ impl Environment for Khepera {
                         reward += 2.0;
                     } else {
                         self.objects[1 - here] = rng.random_range(2..=4);
-                        self.emptyings_left -= 1;
+                        self.emptyings_left = self.emptyings_left.saturating_sub(1);
                         reward -= 2.0;
                         terminated = self.emptyings_left == 0;
                     }

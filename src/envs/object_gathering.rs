@@ -155,7 +155,7 @@ impl Environment for ObjectGathering {
                 (2.0, 1, false)
             } else {
                 self.objects[1 - here] = rng.random_range(2..=4);
-                self.emptyings_left -= 1;
+                self.emptyings_left = self.emptyings_left.saturating_sub(1);
                 (-2.0, 0, self.emptyings_left == 0)
             }
         };
