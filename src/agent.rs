@@ -83,6 +83,10 @@ pub struct LearnerConfig {
 /// reward is added to that decision's (discounted per primitive step), and
 /// neither the critic nor an LSTM sees it. The LSTM then runs over the
 /// agent's decisions only: over options, as the paper's baseline is named.
+/// Since it no longer steps through an option (whose input carries the
+/// option's one-hot), its top-level input carries the one-hot of the option
+/// that just ended instead. A memoryless network's top-level input stays
+/// without it, as in the paper.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum FixedSteps {
@@ -680,7 +684,10 @@ impl Learner {
                             }
                         },
                     };
-                    let k = self.decide(obs, None, allowed, forced, rng)?;
+                    // An LSTM that skips the fixed steps would never see which
+                    // option ran: it reads the one that just ended instead.
+                    let seen = if skip && self.recurrent.is_some() { previous } else { None };
+                    let k = self.decide(obs, seen, allowed, forced, rng)?;
                     self.trace.reward.push(0.0);
                     self.trace.discount.push(1.0);
                     match self.options.output(k).choice {
@@ -1186,6 +1193,20 @@ mod tests {
             }
             assert_eq!(ret[0].len(), 8);
             assert_eq!([ret[0][0], ret[0][4]], [ret[1][0], ret[1][1]], "gamma {gamma}");
+        }
+        // What the top level reads after the first option ended (feature 0
+        // is 0 there): an LSTM that skips reads the option's one-hot (input
+        // 1), a memoryless network nothing.
+        for (network, expected) in [(Network::Lstm, vec![(1, 1.0)]), (Network::Mlp, vec![])] {
+            let mut rng = Rng::seed_from_u64(0);
+            let config =
+                LearnerConfig { update_every: 1000, fixed_steps: FixedSteps::Skip, network, ..Default::default() };
+            let mut l = Learner::new(set.clone(), 1, config, &mut rng);
+            l.episodes = 1;
+            l.learns = true;
+            l.run_episode(&mut Steps(0), &mut rng).unwrap();
+            assert_eq!(l.trace.input(0), &[], "{network:?}: nothing ended before the first choice");
+            assert_eq!(l.trace.input(1), expected.as_slice(), "{network:?}");
         }
     }
 
