@@ -218,7 +218,14 @@ fn render(source: &str, agent: &str, run: usize, episode: usize, gif: bool, out:
     let src = render::Source::open(source).map_err(anyhow::Error::msg)?;
     let name = format!("render-{agent}-run{run}-episode{episode}");
     let prefix = out.unwrap_or_else(|| src.results.as_ref().map_or_else(|| PathBuf::from(&name), |d| d.join(&name)));
-    let t = render::replay(&src.experiment, agent, run, src.seed, episode).map_err(anyhow::Error::msg)?;
+    let bar = indicatif::ProgressBar::new(episode as u64 + 1);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("replaying {wide_bar} {pos}/{len} episodes  ETA {eta}")
+            .expect("valid template"),
+    );
+    let t = render::replay(&src.experiment, agent, run, src.seed, episode, &bar);
+    bar.finish_and_clear();
+    let t = t.map_err(anyhow::Error::msg)?;
     let ret: f32 = t.rewards.iter().sum();
     if let Some(dir) = &src.results {
         let csv = results::run_csv(dir, agent, run);

@@ -64,8 +64,15 @@ impl Environment for Recorder<'_> {
 }
 
 /// Replays run `run` of agent `agent` (experiment seed `seed`) and records
-/// its episode `episode` (counted from 0).
-pub fn replay(exp: &Experiment, agent: &str, run: usize, seed: u64, episode: usize) -> Result<Trajectory, String> {
+/// its episode `episode` (counted from 0); `progress` counts the episodes.
+pub fn replay(
+    exp: &Experiment,
+    agent: &str,
+    run: usize,
+    seed: u64,
+    episode: usize,
+    progress: &indicatif::ProgressBar,
+) -> Result<Trajectory, String> {
     let EnvironmentSpec::Khepera(config) = &exp.environment else {
         return Err(format!("`{}` is not a khepera experiment: only the robot's arena can be rendered", exp.name));
     };
@@ -78,8 +85,10 @@ pub fn replay(exp: &Experiment, agent: &str, run: usize, seed: u64, episode: usi
     let mut env = Khepera::new(*config);
     let (mut learner, mut rng) = new_learner(exp, a, &env, run_seed(seed, agent, run));
     let fail = |e: crate::LearnError| format!("agent `{agent}`, run {run}: {e}");
+    progress.set_length(episode as u64 + 1);
     for _ in 0..episode {
         learner.run_episode(&mut env, &mut rng).map_err(fail)?;
+        progress.inc(1);
     }
     learner.log_options(true);
     let mut recorder = Recorder { env: &mut env, poses: vec![], rewards: vec![] };
@@ -289,13 +298,17 @@ pub fn write_gif(t: &Trajectory, title: &str, prefix: &Path) -> Result<PathBuf, 
 mod tests {
     use super::*;
 
+    fn hidden() -> indicatif::ProgressBar {
+        indicatif::ProgressBar::hidden()
+    }
+
     /// The expert's replayed episode is a real one: rewards from arrivals,
     /// options in the order the expert picks them, a path that stays in the
     /// arena; and the replay is the same twice.
     #[test]
     fn an_expert_episode_replays_identically() {
         let exp = Experiment::load("khepera").unwrap();
-        let t = replay(&exp, "expert", 0, 1, 2).unwrap();
+        let t = replay(&exp, "expert", 0, 1, 2, &hidden()).unwrap();
         assert_eq!(t.poses.len(), t.options.len() + 1);
         assert_eq!(t.rewards.len(), t.options.len());
         assert_eq!(t.option_names[t.options[0]], "G1", "the expert starts with G1");
@@ -303,9 +316,11 @@ mod tests {
         let arrivals = t.rewards.iter().filter(|r| r.abs() > 1.0).count();
         assert!(arrivals >= 3 && ret > 0.0, "{arrivals} arrivals, return {ret}");
         assert!(t.poses.iter().all(|p| p.x > 0.0 && p.x < ARENA.0 && p.y > 0.0 && p.y < ARENA.1));
-        let again = replay(&exp, "expert", 0, 1, 2).unwrap();
+        let again = replay(&exp, "expert", 0, 1, 2, &hidden()).unwrap();
         assert_eq!(again.poses, t.poses);
-        assert!(replay(&exp, "nobody", 0, 1, 0).unwrap_err().contains("unknown agent"));
-        assert!(replay(&Experiment::load("treemaze").unwrap(), "ooi-14", 0, 1, 0).unwrap_err().contains("khepera"));
+        assert!(replay(&exp, "nobody", 0, 1, 0, &hidden()).unwrap_err().contains("unknown agent"));
+        assert!(replay(&Experiment::load("treemaze").unwrap(), "ooi-14", 0, 1, 0, &hidden())
+            .unwrap_err()
+            .contains("khepera"));
     }
 }
