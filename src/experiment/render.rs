@@ -135,8 +135,10 @@ fn option_colour(name: &str, index: usize) -> RGBColor {
         let k = [1.0, 0.75, 0.55, 0.4][i % 4];
         RGBColor((base[0] as f32 * k) as u8, (base[1] as f32 * k) as u8, (base[2] as f32 * k) as u8)
     };
-    let i = name[1..].parse::<usize>().map_or(index, |n| n.saturating_sub(1));
-    match name.chars().next() {
+    let mut chars = name.chars();
+    let first = chars.next();
+    let i = chars.as_str().parse::<usize>().map_or(index, |n| n.saturating_sub(1));
+    match first {
         Some('R') => shade([230, 40, 40], i),
         Some('G') => shade([40, 190, 60], i),
         Some('B') => shade([50, 90, 230], i),
@@ -297,6 +299,14 @@ pub fn write_gif(t: &Trajectory, title: &str, prefix: &Path) -> Result<PathBuf, 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn option_colours_follow_the_names() {
+        assert_eq!(option_colour("R1", 0), RGBColor(230, 40, 40));
+        assert_eq!(option_colour("G2", 5).1, (190.0 * 0.75) as u8);
+        // Any other name, even a non-ASCII one, gets a grey by its index.
+        assert_eq!(option_colour("ω3", 2), option_colour("forward", 2));
+    }
 
     fn hidden() -> indicatif::ProgressBar {
         indicatif::ProgressBar::hidden()
