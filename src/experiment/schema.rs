@@ -160,7 +160,9 @@ impl EnvironmentSpec {
     pub fn optimum(&self) -> Option<f32> {
         match self {
             EnvironmentSpec::Treemaze(c) => Some(c.optimal_return()),
-            // A better policy than the expert exists; its value is not known.
+            // A better policy than the expert exists (with `fill = "same"`:
+            // alternate until the first emptying, then stay until empty; 16
+            // in expectation against the expert's 10), so none is drawn.
             EnvironmentSpec::ObjectGathering(_) | EnvironmentSpec::Khepera(_) => None,
             // Depends on the tape; about 20.7 at the full length of 30.
             EnvironmentSpec::DuplicatedInput(_) => None,
