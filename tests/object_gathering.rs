@@ -79,3 +79,37 @@ fn ooi_learns_near_the_expert_and_no_ooi_does_not() {
     assert!(without <= 7.8, "no-ooi: {without}");
     assert!(without < with);
 }
+
+/// A better policy than the expert exists (with both terminals filled alike):
+/// alternate the terminals until one is found empty, then stay at the
+/// refilled one until it is empty, and so on. By hand: 2n + m objects and
+/// two −2 with two emptyings, 2n + m + m′ and three with three, so
+/// E = ½ (2·9 − 4) + ½ (2·12 − 6) = 16. This is why no optimum is drawn on
+/// the object-gathering and Khepera plots.
+#[test]
+fn alternating_first_beats_the_expert() {
+    use ooi::envs::object_gathering::{TERMINAL_A, TERMINAL_B};
+    let mut env = ObjectGathering::new(ObjectGatheringConfig::default());
+    let mut rng = Rng::seed_from_u64(4);
+    let mut obs = ooi::Observation::for_env(&env);
+    let episodes = 20_000;
+    let mut total = 0.0f64;
+    for _ in 0..episodes {
+        env.reset(&mut rng, &mut obs);
+        let (mut here, mut alternating) = (TERMINAL_A, true);
+        loop {
+            let s = env.step(here, &mut rng, &mut obs).unwrap();
+            total += s.reward as f64;
+            if s.done() {
+                break;
+            }
+            let empty = s.reward < 0.0;
+            alternating &= !empty;
+            if alternating || empty {
+                here = if here == TERMINAL_A { TERMINAL_B } else { TERMINAL_A };
+            }
+        }
+    }
+    let mean = total / episodes as f64;
+    assert!((mean - 16.0).abs() < 0.1, "mean {mean}");
+}
