@@ -46,11 +46,11 @@
 //! terminal gives +2 and takes an object; at an empty one −2, counts an
 //! emptying and refills the other terminal with 2–4 objects. The root gives
 //! 0. Start: at the root, 0.25 m from it and facing it (±3 cm, ±0.15 rad:
-//! its QR code is readable), 2–4 objects (the same
-//! count in both terminals with `fill = "same"`, the default, as in
-//! [`crate::envs::ObjectGathering`]), 2 or 3 emptyings to go. Terminated at
-//! the last emptying; truncated after `max_steps` primitive steps (default
-//! 5,000; the expert needs 2,300 on average and at most about 3,500).
+//! its QR code is readable), 2–4 objects (the same count in both terminals
+//! with `fill = "same"`, the default, as in [`crate::envs::ObjectGathering`]),
+//! 2 or 3 emptyings to go. Terminated at the last emptying; truncated after
+//! `max_steps` primitive steps (default 5,000; the expert needs 2,300 on
+//! average and at most about 3,500).
 
 use crate::env::{EnvError, Environment, Observation, Step};
 pub use crate::envs::object_gathering::Fill;
