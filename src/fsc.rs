@@ -34,11 +34,11 @@ use std::fmt::Write;
 pub struct Fsc {
     /// |N|.
     pub nodes: usize,
-    /// ψ[node][action].
+    /// `ψ[node][action]`.
     pub action: Vec<Vec<f64>>,
-    /// η⁰[observation][node].
+    /// `η⁰[observation][node]`.
     pub initial: Vec<Vec<f64>>,
-    /// η[previous node][observation][node].
+    /// `η[previous node][observation][node]`.
     pub successor: Vec<Vec<Vec<f64>>>,
 }
 
@@ -223,11 +223,11 @@ pub struct OptionsPolicy {
     pub names: Vec<String>,
     /// I_ω.
     pub initiation: Vec<InitiationSet>,
-    /// μ[x][ω] (weights, normalised over the allowed options).
+    /// `μ[x][ω]` (weights, normalised over the allowed options).
     pub mu: Vec<Vec<f64>>,
-    /// π[ω][x][a].
+    /// `π[ω][x][a]`.
     pub policy: Vec<Vec<Vec<f64>>>,
-    /// β[ω][x].
+    /// `β[ω][x]`.
     pub termination: Vec<Vec<f64>>,
 }
 

@@ -8,7 +8,7 @@
 //!
 //! The pieces, each one concept, each arrow one way:
 //!
-//! - [`Environment`] (module [`env`]): a Gymnasium-shaped POMDP;
+//! - [`Environment`] (module [`env`](mod@env)): a Gymnasium-shaped POMDP;
 //!   [`envs`] holds the paper's, and the robot task as a simulation with a
 //!   camera ([`envs::Khepera`]).
 //! - [`OptionDef`], [`InitiationSet`], [`OptionSet`] (module [`options`]): the
