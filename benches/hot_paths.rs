@@ -63,16 +63,7 @@ fn benches(c: &mut Criterion) {
         b.iter(|| {
             // Forward through the episode, output gradients at every step,
             // backpropagation through time, one Adam step.
-            let mut caches: Vec<StepCache> = Vec::with_capacity(50);
-            for x in &inputs {
-                let mut c = StepCache::new(20);
-                if let Some(p) = caches.last() {
-                    c.h_prev.copy_from_slice(&p.h);
-                    c.c_prev.copy_from_slice(&p.c);
-                }
-                lstm.step(x, &mut c);
-                caches.push(c);
-            }
+            let caches = lstm.run(inputs.iter().map(|x| x.as_slice()));
             let douts: Vec<Option<Vec<f32>>> = (0..50).map(|t| Some(vec![0.01 * (t % 3) as f32; 34])).collect();
             let refs: Vec<&[(u32, f32)]> = inputs.iter().map(|x| x.as_slice()).collect();
             lstm.backward_sequence(&refs, &caches, &douts, &mut scratch);

@@ -336,22 +336,6 @@ struct Recurrent {
 }
 
 impl Recurrent {
-    /// Runs `net` over the entries `range` of `trace` from a zero state.
-    fn run(net: &LstmNet, trace: &Trace, range: std::ops::Range<usize>) -> Vec<StepCache> {
-        let units = net.lstm.units;
-        let mut caches: Vec<StepCache> = Vec::with_capacity(range.len());
-        for e in range {
-            let mut c = StepCache::new(units);
-            if let Some(prev) = caches.last() {
-                c.h_prev.copy_from_slice(&prev.h);
-                c.c_prev.copy_from_slice(&prev.c);
-            }
-            net.step(trace.input(e), &mut c);
-            caches.push(c);
-        }
-        caches
-    }
-
     /// The window ending at entry `e`: entries and front padding.
     fn window(&self, e: usize, window: usize) -> (std::ops::Range<usize>, usize) {
         let start = self.episode_start.iter().rev().find(|&&s| s <= e).copied().unwrap_or(0);
@@ -369,17 +353,7 @@ impl Recurrent {
     ) -> (Vec<StepCache>, Vec<&'t SparseInput>) {
         let empty: &'static [(u32, f32)] = &[];
         let inputs: Vec<&SparseInput> = std::iter::repeat_n(empty, pad).chain(range.map(|e| trace.input(e))).collect();
-        let mut caches: Vec<StepCache> = Vec::with_capacity(inputs.len());
-        for x in &inputs {
-            let mut c = StepCache::new(net.lstm.units);
-            if let Some(prev) = caches.last() {
-                c.h_prev.copy_from_slice(&prev.h);
-                c.c_prev.copy_from_slice(&prev.c);
-            }
-            net.step(x, &mut c);
-            caches.push(c);
-        }
-        (caches, inputs)
+        (net.run(inputs.iter().copied()), inputs)
     }
 
     fn episodes(&self, n: usize) -> Vec<std::ops::Range<usize>> {
@@ -888,7 +862,7 @@ impl Learner {
             }
             Some(r) => {
                 for range in r.episodes(n) {
-                    let caches = Recurrent::run(&r.critic, &self.trace, range.clone());
+                    let caches = r.critic.run(range.clone().map(|e| self.trace.input(e)));
                     for (e, c) in range.zip(&caches) {
                         if self.trace.slot[e] != NO_SLOT {
                             r.critic.output(&c.h, &mut critic_out);
@@ -1031,7 +1005,7 @@ impl Learner {
             for _ in 0..self.config.critic_epochs {
                 episodes.shuffle(rng);
                 for range in &episodes {
-                    let caches = Recurrent::run(&r.critic, &self.trace, range.clone());
+                    let caches = r.critic.run(range.clone().map(|e| self.trace.input(e)));
                     let scale = 2.0 / range.len() as f32;
                     let douts: Vec<Option<Vec<f32>>> = range
                         .clone()
@@ -1402,7 +1376,7 @@ mod tests {
             let states = |net: &LstmNet| -> Vec<Vec<f32>> {
                 let mut hs = vec![vec![]; n];
                 for range in &episodes {
-                    let caches = Recurrent::run(net, &l.trace, range.clone());
+                    let caches = net.run(range.clone().map(|e| l.trace.input(e)));
                     for (e, c) in range.clone().zip(&caches) {
                         hs[e] = match lstm_input {
                             LstmInput::Recurrent => c.h.clone(),

@@ -266,16 +266,7 @@ mod tests {
         let mut net = LstmNet::new(6, 3, 2, &mut rng);
         let seq: Vec<Vec<(u32, f32)>> = vec![vec![], vec![], vec![(1, 1.0), (4, 1.0)], vec![(2, 1.0)]];
         let run = |net: &LstmNet| -> (f64, Vec<StepCache>, Vec<f32>) {
-            let mut caches: Vec<StepCache> = vec![];
-            for x in &seq {
-                let mut c = StepCache::new(3);
-                if let Some(p) = caches.last() {
-                    c.h_prev.copy_from_slice(&p.h);
-                    c.c_prev.copy_from_slice(&p.c);
-                }
-                net.step(x, &mut c);
-                caches.push(c);
-            }
+            let caches = net.run(seq.iter().map(|x| x.as_slice()));
             let mut out = vec![0.0; 2];
             net.output(&caches.last().unwrap().h, &mut out);
             ((out[0] * 0.7 - out[1] * 1.3) as f64, caches, out)
@@ -340,6 +331,22 @@ impl LstmNet {
     /// One step from the state in `cache.h_prev`/`cache.c_prev`.
     pub fn step(&self, x: &SparseInput, cache: &mut StepCache) {
         self.lstm.step(&self.params, x, cache);
+    }
+
+    /// Runs the network from a zero state over `inputs`, one cache per step
+    /// (what [`LstmNet::backward_sequence`] takes).
+    pub fn run<'x>(&self, inputs: impl IntoIterator<Item = &'x SparseInput>) -> Vec<StepCache> {
+        let mut caches: Vec<StepCache> = Vec::new();
+        for x in inputs {
+            let mut c = StepCache::new(self.lstm.units);
+            if let Some(prev) = caches.last() {
+                c.h_prev.copy_from_slice(&prev.h);
+                c.c_prev.copy_from_slice(&prev.c);
+            }
+            self.step(x, &mut c);
+            caches.push(c);
+        }
+        caches
     }
 
     /// The head's output for state `h`.
