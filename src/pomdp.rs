@@ -178,6 +178,77 @@ impl<'a> Parser<'a> {
 }
 
 /// Which indices a name, an index or `*` stands for.
+/// The two indices after the action of a `T` or `O` entry: (names, kind,
+/// what the error says is expected) for rows and columns.
+struct TableIndex<'a> {
+    rows: (&'a [String], &'a str, &'a str),
+    columns: (&'a [String], &'a str, &'a str),
+    value: &'a str,
+    /// `identity` is allowed for a whole matrix (square tables: `T`).
+    identity: bool,
+}
+
+/// `T: a [: s [: s′ p]]` and `O: a [: s′ [: x p]]` share one grammar: after
+/// the action, a whole matrix (or `uniform`, or `identity` for `T`), a row
+/// (or `uniform`) for one row index, or one entry for both indices; every
+/// index may be `*` or a list.
+fn parse_table(
+    p: &mut Parser,
+    actions: &[String],
+    index: TableIndex,
+    table: &mut [Vec<Vec<f64>>],
+) -> Result<(), PomdpError> {
+    let (rows, row_kind, row_what) = index.rows;
+    let (columns, column_kind, column_what) = index.columns;
+    let (nr, nc) = (rows.len(), columns.len());
+    let a = resolve(&p.next("an action")?, actions, "action")?;
+    if !p.at_colon() {
+        let m: Vec<Vec<f64>> = match p.peek().map(|t| t.text) {
+            Some("identity") if index.identity => {
+                p.next("identity")?;
+                (0..nr).map(|i| (0..nc).map(|j| (i == j) as u8 as f64).collect()).collect()
+            }
+            Some("uniform") => {
+                p.next("uniform")?;
+                vec![vec![1.0 / nc as f64; nc]; nr]
+            }
+            _ => (0..nr).map(|_| p.numbers(nc, index.value)).collect::<Result<_, _>>()?,
+        };
+        for &ai in &a {
+            table[ai] = m.clone();
+        }
+        return Ok(());
+    }
+    p.colon()?;
+    let r = resolve(&p.next(row_what)?, rows, row_kind)?;
+    if !p.at_colon() {
+        let row = match p.peek().map(|t| t.text) {
+            Some("uniform") => {
+                p.next("uniform")?;
+                vec![1.0 / nc as f64; nc]
+            }
+            _ => p.numbers(nc, index.value)?,
+        };
+        for &ai in &a {
+            for &ri in &r {
+                table[ai][ri] = row.clone();
+            }
+        }
+        return Ok(());
+    }
+    p.colon()?;
+    let c = resolve(&p.next(column_what)?, columns, column_kind)?;
+    let v = p.number(index.value)?;
+    for &ai in &a {
+        for &ri in &r {
+            for &ci in &c {
+                table[ai][ri][ci] = v;
+            }
+        }
+    }
+    Ok(())
+}
+
 fn resolve(token: &Token, names: &[String], what: &str) -> Result<Vec<usize>, PomdpError> {
     if token.text == "*" {
         return Ok((0..names.len()).collect());
@@ -362,100 +433,23 @@ impl Pomdp {
     }
 
     fn parse_t(&mut self, p: &mut Parser) -> Result<(), PomdpError> {
-        let ns = self.states.len();
-        let a = resolve(&p.next("an action")?, &self.actions, "action")?;
-        if !p.at_colon() {
-            // A whole matrix, `identity` or `uniform`.
-            let m: Vec<Vec<f64>> = match p.peek().map(|t| t.text) {
-                Some("identity") => {
-                    p.next("identity")?;
-                    (0..ns).map(|i| (0..ns).map(|j| (i == j) as u8 as f64).collect()).collect()
-                }
-                Some("uniform") => {
-                    p.next("uniform")?;
-                    vec![vec![1.0 / ns as f64; ns]; ns]
-                }
-                _ => (0..ns).map(|_| p.numbers(ns, "a transition probability")).collect::<Result<_, _>>()?,
-            };
-            for &ai in &a {
-                self.t[ai] = m.clone();
-            }
-            return Ok(());
-        }
-        p.colon()?;
-        let s = resolve(&p.next("a start state")?, &self.states, "state")?;
-        if !p.at_colon() {
-            let row = match p.peek().map(|t| t.text) {
-                Some("uniform") => {
-                    p.next("uniform")?;
-                    vec![1.0 / ns as f64; ns]
-                }
-                _ => p.numbers(ns, "a transition probability")?,
-            };
-            for &ai in &a {
-                for &si in &s {
-                    self.t[ai][si] = row.clone();
-                }
-            }
-            return Ok(());
-        }
-        p.colon()?;
-        let e = resolve(&p.next("an end state")?, &self.states, "state")?;
-        let v = p.number("a transition probability")?;
-        for &ai in &a {
-            for &si in &s {
-                for &ei in &e {
-                    self.t[ai][si][ei] = v;
-                }
-            }
-        }
-        Ok(())
+        let index = TableIndex {
+            rows: (&self.states, "state", "a start state"),
+            columns: (&self.states, "state", "an end state"),
+            value: "a transition probability",
+            identity: true,
+        };
+        parse_table(p, &self.actions, index, &mut self.t)
     }
 
     fn parse_o(&mut self, p: &mut Parser) -> Result<(), PomdpError> {
-        let (ns, no) = (self.states.len(), self.observations.len());
-        let a = resolve(&p.next("an action")?, &self.actions, "action")?;
-        if !p.at_colon() {
-            let m: Vec<Vec<f64>> = match p.peek().map(|t| t.text) {
-                Some("uniform") => {
-                    p.next("uniform")?;
-                    vec![vec![1.0 / no as f64; no]; ns]
-                }
-                _ => (0..ns).map(|_| p.numbers(no, "an observation probability")).collect::<Result<_, _>>()?,
-            };
-            for &ai in &a {
-                self.o[ai] = m.clone();
-            }
-            return Ok(());
-        }
-        p.colon()?;
-        let e = resolve(&p.next("an end state")?, &self.states, "state")?;
-        if !p.at_colon() {
-            let row = match p.peek().map(|t| t.text) {
-                Some("uniform") => {
-                    p.next("uniform")?;
-                    vec![1.0 / no as f64; no]
-                }
-                _ => p.numbers(no, "an observation probability")?,
-            };
-            for &ai in &a {
-                for &ei in &e {
-                    self.o[ai][ei] = row.clone();
-                }
-            }
-            return Ok(());
-        }
-        p.colon()?;
-        let x = resolve(&p.next("an observation")?, &self.observations, "observation")?;
-        let v = p.number("an observation probability")?;
-        for &ai in &a {
-            for &ei in &e {
-                for &xi in &x {
-                    self.o[ai][ei][xi] = v;
-                }
-            }
-        }
-        Ok(())
+        let index = TableIndex {
+            rows: (&self.states, "state", "an end state"),
+            columns: (&self.observations, "observation", "an observation"),
+            value: "an observation probability",
+            identity: false,
+        };
+        parse_table(p, &self.actions, index, &mut self.o)
     }
 
     fn parse_r(&mut self, p: &mut Parser, cost: bool) -> Result<(), PomdpError> {
@@ -749,6 +743,9 @@ R: 1 : s2
             ("T: * identity\nT: a : 0 0.5 0.4\nO: * uniform\n", 0, "sum to 0.9"),
             ("Q: a\n", 5, "expected `T:`"),
             ("T: a : 5 uniform\n", 5, "an index below 2"),
+            // `identity` is a transition matrix only.
+            ("T: * identity\nO: * identity\n", 6, "expected an observation probability, found `identity`"),
+            ("T: * identity\nO: a : 0 : 9 1.0\n", 6, "an index below 2"),
         ];
         for (body, line, expected) in cases {
             let e = Pomdp::parse(&format!("{base}{body}")).unwrap_err();
