@@ -235,11 +235,12 @@ impl Khepera {
         self.pose = pose;
         self.objects = objects;
         self.emptyings_left = emptyings_left;
-        self.visit = self.readable().map(|m| (m, self.digit(m)));
+        let heading = self.heading();
+        self.visit = self.readable(heading).map(|m| (m, self.digit(m)));
         self.collided = false;
         self.t = 0;
         self.done = false;
-        self.observe(None, self.visit.map(|v| v.0), observation);
+        self.observe(None, heading, self.visit.map(|v| v.0), observation);
     }
 
     /// Whether a disc of the robot's radius at (x, y) is clear of walls.
@@ -265,10 +266,8 @@ impl Khepera {
     }
 
     /// The marker whose QR code is readable from the current pose, if any.
-    fn readable(&self) -> Option<usize> {
+    fn readable(&self, (hx, hy): (f32, f32)) -> Option<usize> {
         let p = (self.pose.x, self.pose.y);
-        let (hx, hy) = self.pose.theta.sin_cos();
-        let (hx, hy) = (hy, hx);
         MARKERS.iter().position(|m| {
             let d = (m.centre.0 - p.0, m.centre.1 - p.1);
             let dist = (d.0 * d.0 + d.1 * d.1).sqrt();
@@ -284,12 +283,25 @@ impl Khepera {
     }
 
     /// Writes the camera's features; `noise` is the RNG when noise applies.
-    /// `readable` is [`Self::readable`] at the current pose.
-    fn observe(&self, rng: Option<&mut Rng>, readable: Option<usize>, observation: &mut Observation) {
+    /// The unit vector of the heading: computed once a step, for the camera
+    /// and the QR codes.
+    fn heading(&self) -> (f32, f32) {
+        let (s, c) = self.pose.theta.sin_cos();
+        (c, s)
+    }
+
+    /// `heading` is [`Self::heading`] and `readable` [`Self::readable`] at
+    /// the current pose.
+    fn observe(
+        &self,
+        rng: Option<&mut Rng>,
+        (hx, hy): (f32, f32),
+        readable: Option<usize>,
+        observation: &mut Observation,
+    ) {
         let f = &mut observation.features;
         f.fill(0.0);
         let p = (self.pose.x, self.pose.y);
-        let (hy, hx) = self.pose.theta.sin_cos();
         for (c, m) in MARKERS.iter().enumerate() {
             let tangent = (-m.normal.1, m.normal.0);
             let mut visible = 0;
@@ -475,7 +487,8 @@ impl Environment for Khepera {
             theta: wrap(std::f32::consts::PI + rng.random_range(-0.15..=0.15)),
         };
         self.set_state(pose, [a, b], rng.random_range(2..=3), observation);
-        self.observe(Some(rng), self.readable(), observation);
+        let heading = self.heading();
+        self.observe(Some(rng), heading, self.readable(heading), observation);
     }
 
     fn step(&mut self, action: usize, rng: &mut Rng, observation: &mut Observation) -> Result<Step, EnvError> {
@@ -495,7 +508,8 @@ impl Environment for Khepera {
                 self.visit = None;
             }
         }
-        let readable = self.readable();
+        let heading = self.heading();
+        let readable = self.readable(heading);
         if self.visit.is_none() {
             if let Some(m) = readable {
                 // Arrival: the digit is the state on arrival, kept for the visit.
@@ -516,7 +530,7 @@ impl Environment for Khepera {
         }
         let truncated = !terminated && self.t >= self.config.max_steps;
         self.done = terminated || truncated;
-        self.observe(Some(rng), readable, observation);
+        self.observe(Some(rng), heading, readable, observation);
         Ok(Step { reward, terminated, truncated })
     }
 }
