@@ -241,6 +241,33 @@ pub struct Episode {
     pub length: usize,
 }
 
+/// One decision of the hierarchy, as [`Learner::log_decisions`] records it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Decision {
+    /// The top level started `option` in `observation` after `previous`
+    /// (`None`: ∅, the start of the episode).
+    Top {
+        /// The observation's index, where it has one.
+        observation: Option<usize>,
+        /// The option that just ended.
+        previous: Option<usize>,
+        /// The option started.
+        option: usize,
+    },
+    /// Inside `option`, primitive `action` in `observation`, then ending the
+    /// option (`end`) or not.
+    Step {
+        /// The running option.
+        option: usize,
+        /// The observation's index, where it has one.
+        observation: Option<usize>,
+        /// The primitive action.
+        action: usize,
+        /// The option ends after this step.
+        end: bool,
+    },
+}
+
 /// Diagnostics of the last update, for profiling learning.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct UpdateStats {
@@ -387,6 +414,8 @@ pub struct Learner {
     last_update: UpdateStats,
     /// The option of every primitive step, while logging (for rendering).
     option_log: Option<Vec<usize>>,
+    /// Every decision, while logging (for `ooi explain` by behaviour).
+    decision_log: Option<Vec<Decision>>,
     // Scratch, reused at every step.
     observation: Observation,
     input: Vec<(u32, f32)>,
@@ -445,6 +474,7 @@ impl Learner {
             episodes: 0,
             last_update: UpdateStats::default(),
             option_log: None,
+            decision_log: None,
             observation: Observation { features: vec![0.0; n_features], index: None },
             input: Vec::with_capacity(n_in),
             hidden: vec![0.0; if config.network == Network::Mlp { config.hidden } else { config.lstm_units }],
@@ -538,6 +568,31 @@ impl Learner {
     /// The options logged since the last call, one per primitive step.
     pub fn take_option_log(&mut self) -> Vec<usize> {
         self.option_log.as_mut().map(std::mem::take).unwrap_or_default()
+    }
+
+    /// Starts (`true`) or stops logging every decision, read with
+    /// [`Learner::take_decision_log`]. Logging changes nothing else.
+    pub fn log_decisions(&mut self, on: bool) {
+        self.decision_log = on.then(Vec::new);
+    }
+
+    /// The decisions logged since the last call, in the order they were made.
+    pub fn take_decision_log(&mut self) -> Vec<Decision> {
+        self.decision_log.as_mut().map(std::mem::take).unwrap_or_default()
+    }
+
+    /// A copy that acts with the current policy and learns nothing: its
+    /// episodes leave its networks as they are (for evaluation and
+    /// `ooi explain`).
+    pub fn frozen(&self) -> Learner {
+        let mut copy = self.clone();
+        copy.learns = false;
+        copy.trace.clear();
+        if let Some(r) = &mut copy.recurrent {
+            r.used = 0;
+            r.episode_start.clear();
+        }
+        copy
     }
 
     /// The policy's distribution over outputs at `observation` in `option`
@@ -668,6 +723,9 @@ impl Learner {
                         Choice::Option(o) => current = Some(o),
                         Choice::Action(_) => unreachable!("the top-level mask only allows options"),
                     }
+                    if let (Some(log), Some(option)) = (&mut self.decision_log, current) {
+                        log.push(Decision::Top { observation: obs.index, previous, option });
+                    }
                 }
                 Some(o) => {
                     let allowed = self.options.option_mask_at(o, obs, &mut self.mask);
@@ -687,6 +745,9 @@ impl Learner {
                     };
                     let output = self.options.output(k);
                     let Choice::Action(a) = output.choice else { unreachable!("an option's mask only allows actions") };
+                    if let Some(log) = &mut self.decision_log {
+                        log.push(Decision::Step { option: o, observation: obs.index, action: a, end: output.end });
+                    }
                     let step = env.step(a, rng, obs)?;
                     if let Some(log) = &mut self.option_log {
                         log.push(o);

@@ -13,7 +13,10 @@
 //! discrete environment, its index, which initiation sets and fixed option
 //! policies may name.
 
-use crate::Rng;
+/// The random number generator of every run, which environments draw from:
+/// PCG 64 (MCG variant), small, fast and reproducible across platforms and
+/// `rand_pcg` versions.
+pub type Rng = rand_pcg::Pcg64Mcg;
 
 /// What the agent sees: a feature vector and, where the environment is
 /// discrete, the observation's index in `0..n_observations`.
@@ -107,4 +110,146 @@ pub trait Environment: Send {
     }
     /// Applies `action` and writes the next observation.
     fn step(&mut self, action: usize, rng: &mut Rng, observation: &mut Observation) -> Result<Step, EnvError>;
+}
+
+/// What [`check`] found wrong with an environment.
+#[derive(Debug, thiserror::Error, PartialEq)]
+#[error("{env}: {problem}")]
+pub struct CheckError {
+    /// The environment's name.
+    pub env: String,
+    /// What is wrong, and where (seed, step).
+    pub problem: String,
+}
+
+/// What [`check`] ran.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct CheckReport {
+    /// Episodes played (each twice, for determinism).
+    pub episodes: usize,
+    /// Primitive steps in one play of them.
+    pub steps: usize,
+}
+
+/// Episodes [`check`] plays, and the steps after which an episode that has
+/// not ended is reported.
+pub const CHECK_EPISODES: usize = 10;
+/// See [`CHECK_EPISODES`].
+pub const CHECK_MAX_STEPS: usize = 100_000;
+
+/// One step's outcome as [`check`] compares them.
+type Trace = Vec<(Vec<f32>, Option<usize>, f32, bool, bool)>;
+
+/// Checks that `env` keeps the [`Environment`] contract, as Gymnasium's env
+/// checker does, over [`CHECK_EPISODES`] episodes of uniformly random
+/// actions from seeds `seed`, `seed + 1`, …:
+///
+/// - the same seed gives the same episode (each is played twice on `env`
+///   itself, so `reset` must forget the previous episode);
+/// - observations have [`Environment::n_features`] finite features, and an
+///   index below [`Environment::n_observations`] when the environment is
+///   discrete (a continuous one may give a coarse index);
+/// - rewards are finite; every episode ends, `terminated` or `truncated`,
+///   within [`CHECK_MAX_STEPS`] steps;
+/// - `step` is refused after the end and for an action out of range;
+/// - the labels that experiment files name options by are usable: every
+///   action's, and every observation's of a discrete environment (each
+///   index met, otherwise), non-empty and distinct.
+pub fn check(env: &mut dyn Environment, seed: u64) -> Result<CheckReport, CheckError> {
+    use rand::{Rng as _, SeedableRng};
+    let name = env.name().to_string();
+    let error = |problem: String| CheckError { env: name.clone(), problem };
+    let fail = |problem: String| Err(error(problem));
+    let n_actions = env.n_actions();
+    if n_actions == 0 {
+        return fail("n_actions() is 0".into());
+    }
+    let play = |env: &mut dyn Environment, seed: u64| -> Result<Trace, CheckError> {
+        let fail = |problem: String| Err(CheckError { env: name.clone(), problem });
+        let mut rng = Rng::seed_from_u64(seed);
+        let mut actions = Rng::seed_from_u64(seed ^ 0x636865636b);
+        let mut obs = Observation::for_env(env);
+        env.reset(&mut rng, &mut obs);
+        let mut trace = vec![(obs.features.clone(), obs.index, 0.0, false, false)];
+        for t in 0..CHECK_MAX_STEPS {
+            let at = format!("seed {seed}, step {t}");
+            if obs.features.len() != env.n_features() {
+                return fail(format!("{at}: {} features, n_features() says {}", obs.features.len(), env.n_features()));
+            }
+            if let Some(i) = obs.features.iter().position(|v| !v.is_finite()) {
+                return fail(format!("{at}: feature {i} is {}", obs.features[i]));
+            }
+            match (env.n_observations(), obs.index) {
+                (Some(n), Some(x)) if x >= n => {
+                    return fail(format!("{at}: observation index {x} ≥ n_observations() = {n}"))
+                }
+                (Some(_), None) => {
+                    return fail(format!("{at}: a discrete environment gave an observation without index"))
+                }
+                _ => {}
+            }
+            let a = actions.random_range(0..n_actions);
+            let step = match env.step(a, &mut rng, &mut obs) {
+                Ok(s) => s,
+                Err(e) => return fail(format!("{at}: action {a} was refused: {e}")),
+            };
+            if !step.reward.is_finite() {
+                return fail(format!("{at}: reward {}", step.reward));
+            }
+            trace.push((obs.features.clone(), obs.index, step.reward, step.terminated, step.truncated));
+            if step.done() {
+                let mut after = obs.clone();
+                if env.step(0, &mut rng, &mut after).is_ok() {
+                    return fail(format!("{at}: step was accepted after the episode ended"));
+                }
+                return Ok(trace);
+            }
+        }
+        fail(format!("seed {seed}: the episode did not end within {CHECK_MAX_STEPS} random steps; give it a time limit (truncated)"))
+    };
+    let mut steps = 0;
+    let mut seen = std::collections::BTreeSet::new();
+    for k in 0..CHECK_EPISODES as u64 {
+        let s = seed.wrapping_add(k);
+        let first = play(env, s)?;
+        let second = play(env, s)?;
+        if let Some(t) = first.iter().zip(&second).position(|(a, b)| a != b) {
+            return fail(format!("seed {s}: two plays of the same seed differ at step {t}: is all randomness drawn from the rng, and does reset forget the last episode?"));
+        }
+        if first.len() != second.len() {
+            return fail(format!(
+                "seed {s}: two plays of the same seed have {} and {} steps",
+                first.len() - 1,
+                second.len() - 1
+            ));
+        }
+        steps += first.len() - 1;
+        seen.extend(first.iter().filter_map(|o| o.1));
+    }
+    let mut rng = Rng::seed_from_u64(seed);
+    let mut obs = Observation::for_env(env);
+    env.reset(&mut rng, &mut obs);
+    if env.step(n_actions, &mut rng, &mut obs).is_ok() {
+        return fail(format!("action {n_actions} was accepted, but n_actions() is {n_actions}"));
+    }
+    let distinct = |what: &str, labels: Vec<(usize, String)>| -> Result<(), CheckError> {
+        for (i, (x, label)) in labels.iter().enumerate() {
+            if label.trim().is_empty() {
+                return Err(error(format!("{what} {x} has an empty label")));
+            }
+            if let Some((y, _)) = labels[..i].iter().find(|(_, l)| l == label) {
+                return Err(error(format!(
+                    "{what}s {y} and {x} share the label `{label}`: experiment files could not tell them apart"
+                )));
+            }
+        }
+        Ok(())
+    };
+    distinct("action", (0..n_actions).map(|a| (a, env.action_label(a))).collect())?;
+    let observations: Vec<usize> = match env.n_observations() {
+        Some(n) => (0..n).collect(),
+        None => seen.into_iter().collect(),
+    };
+    distinct("observation", observations.into_iter().map(|x| (x, env.observation_label(x))).collect())?;
+    Ok(CheckReport { episodes: CHECK_EPISODES, steps })
 }

@@ -1,48 +1,170 @@
 //! `ooi explain`: what a trained agent does, as tables a reader can check.
 //!
-//! For the top level: in each observation, after each previous option (or ∅
-//! at the start), the option it most likely starts, with its probability.
-//! For each option: in each observation, its most likely output (action,
-//! then continue or end), with its probability. Only discrete environments
-//! can be explained this way. Everything is rebuilt from the results
-//! directory: the experiment file, the run's seed (which also redraws random
-//! OOIs) and its saved weights.
+//! Everything is rebuilt from the results directory: the experiment file,
+//! the run's seed (which also redraws random OOIs), its saved weights, and
+//! the agent's learner built by the runner's own [`new_learner`], so that
+//! explaining cannot drift from training.
+//!
+//! - **By policy**, for a memoryless (MLP) agent in a discrete environment:
+//!   for the top level, in each observation after each previous option (or ∅
+//!   at the start), the option it most likely starts and its probability;
+//!   for each option, in each observation, its most likely action and the
+//!   probability of ending after it.
+//! - **By behaviour**, for a recurrent (LSTM) agent, whose choice depends on
+//!   the whole history and not on (observation, previous option) alone, for
+//!   a continuous environment, and for an environment kind this program does
+//!   not know (a user's own, trained by their binary): [`BEHAVIOUR_EPISODES`]
+//!   episodes of the trained, frozen policy, and the same tables give how
+//!   often each choice was made in each situation met. `ooi run` records
+//!   this [`Behaviour`] at the end of every run
+//!   (`runs/<agent>/run-<k>.behaviour.json`), where the environment is at
+//!   hand, so any reader of the directory can show it.
 
 use crate::experiment::results::{self, RunMeta, Weights, WEIGHTS_FORMAT};
-use crate::experiment::Experiment;
+use crate::experiment::{new_learner, Experiment, ExperimentError};
 use crate::options::Choice;
-use crate::{Learner, Observation, Rng};
+use crate::{Decision, Environment, LearnError, Learner, Observation, Rng, TaskKinds};
 use rand::SeedableRng;
 use std::fmt::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-fn read<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))
+/// Episodes replayed to explain an agent by its behaviour.
+pub const BEHAVIOUR_EPISODES: usize = 200;
+
+/// Why an agent could not be explained.
+#[derive(Debug, thiserror::Error)]
+pub enum ExplainError {
+    /// A file of the results directory could not be read.
+    #[error("{}: {message}", path.display())]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// What went wrong.
+        message: String,
+    },
+    /// The stored experiment file is not valid (or names a kind this program
+    /// does not know).
+    #[error(transparent)]
+    Experiment(#[from] ExperimentError),
+    /// No agent of that name.
+    #[error("unknown agent `{agent}`; the experiment has: {known}")]
+    UnknownAgent {
+        /// The name asked for.
+        agent: String,
+        /// The experiment's agents.
+        known: String,
+    },
+    /// The weights do not fit the agent.
+    #[error("{}: {message}", path.display())]
+    Weights {
+        /// The weights file.
+        path: PathBuf,
+        /// What does not fit.
+        message: String,
+    },
+    /// Replaying the agent failed.
+    #[error("replaying agent `{agent}`, run {run}: {source}")]
+    Replay {
+        /// Agent.
+        agent: String,
+        /// Run.
+        run: usize,
+        /// The cause.
+        source: LearnError,
+    },
+}
+
+fn read<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, ExplainError> {
+    let fail = |message: String| ExplainError::Read { path: path.to_path_buf(), message };
+    let text = std::fs::read_to_string(path).map_err(|e| fail(e.to_string()))?;
+    serde_json::from_str(&text).map_err(|e| fail(e.to_string()))
 }
 
 /// The explanation of run `run` of `agent` in the results directory `dir`.
-pub fn explain(dir: &Path, agent: &str, run: usize) -> Result<String, String> {
+pub fn explain(dir: &Path, agent: &str, run: usize) -> Result<String, ExplainError> {
+    explain_with(dir, agent, run, &TaskKinds::built_in())
+}
+
+/// [`explain`] for results of the environment kinds `kinds`.
+pub fn explain_with(dir: &Path, agent: &str, run: usize, kinds: &TaskKinds) -> Result<String, ExplainError> {
     let file = dir.join("experiment.toml");
-    let text = std::fs::read_to_string(&file)
-        .map_err(|e| format!("{}: {e} (is this a results directory of `ooi run`?)", file.display()))?;
-    let exp = Experiment::parse(&text, &file.display().to_string()).map_err(|e| e.to_string())?;
-    let a = exp.agents.iter().position(|x| x.name == agent).ok_or_else(|| {
-        let names: Vec<&str> = exp.agents.iter().map(|x| x.name.as_str()).collect();
-        format!("unknown agent `{agent}`; the experiment has: {}", names.join(", "))
+    let text = std::fs::read_to_string(&file).map_err(|e| ExplainError::Read {
+        path: file.clone(),
+        message: format!("{e} (is this a results directory of `ooi run`?)"),
+    })?;
+    let recorded = results::run_behaviour(dir, agent, run);
+    let exp = match Experiment::parse_with(&text, &file.display().to_string(), kinds) {
+        Ok(exp) => exp,
+        // A kind this program does not know (a user's own, trained by their
+        // binary): what the run recorded can still be shown.
+        Err(e) if e.field == "environment" && e.message.starts_with("unknown kind") && recorded.exists() => {
+            let meta: RunMeta = read(&results::run_meta(dir, agent, run))?;
+            let behaviour: Behaviour = read(&recorded)?;
+            let name = toml::from_str::<toml::Table>(&text)
+                .ok()
+                .and_then(|t| t.get("name").and_then(|n| n.as_str().map(String::from)))
+                .unwrap_or_default();
+            return Ok(format!(
+                "{name} / {agent} / run {run} ({} episodes)\n\nby behaviour over {} episodes, as recorded by the run \
+                 (its environment kind is not built into this program)\n{}",
+                meta.episodes,
+                behaviour.episodes,
+                behaviour.tables()
+            ));
+        }
+        Err(e) => return Err(e.into()),
+    };
+    let a = exp.agents.iter().position(|x| x.name == agent).ok_or_else(|| ExplainError::UnknownAgent {
+        agent: agent.into(),
+        known: exp.agents.iter().map(|x| x.name.as_str()).collect::<Vec<_>>().join(", "),
     })?;
     let meta: RunMeta = read(&results::run_meta(dir, agent, run))?;
-    let weights: Weights = read(&results::run_weights(dir, agent, run))?;
+    let weights_path = results::run_weights(dir, agent, run);
+    let weights: Weights = read(&weights_path)?;
+    let bad_weights = |message: String| ExplainError::Weights { path: weights_path.clone(), message };
     if weights.format != WEIGHTS_FORMAT {
-        return Err(format!("weights of format `{}`; this version reads `{WEIGHTS_FORMAT}`", weights.format));
+        return Err(bad_weights(format!(
+            "weights of format `{}`; this version reads `{WEIGHTS_FORMAT}`",
+            weights.format
+        )));
     }
-    // The same first draws as training: random OOIs come from the run's seed.
-    let mut rng = Rng::seed_from_u64(meta.seed);
-    let options = exp.agents[a].options.build(&mut rng);
-    let env = exp.environment.build();
-    let n_obs = env.n_observations().ok_or("only environments with discrete observations can be explained")?;
-    let mut learner = Learner::new(options.clone(), env.n_features(), exp.learner, &mut rng);
-    learner.load_weights(&weights.actor, &weights.critic)?;
+    let mut env = exp.task.environment();
+    let (mut learner, _) = new_learner(&exp, a, env.as_ref(), meta.seed);
+    learner.load_weights(&weights.actor, &weights.critic).map_err(bad_weights)?;
+    let mut s = String::new();
+    let _ = writeln!(s, "{} / {agent} / run {run} ({} episodes)", exp.name, meta.episodes);
+    let memoryless = exp.agents[a].learner.network == crate::agent::Network::Mlp;
+    match env.n_observations() {
+        Some(n_obs) if memoryless => by_policy(&mut s, &mut learner, env.as_ref(), n_obs),
+        _ => {
+            let why = if memoryless {
+                "the observations are continuous: shown by the coarse label the environment gives"
+            } else {
+                "a recurrent policy depends on the whole history, not on (observation, previous option) alone"
+            };
+            // The run's record where there is one; the same replay otherwise.
+            let behaviour = if recorded.exists() {
+                read(&recorded)?
+            } else {
+                Behaviour::record(&learner, env.as_mut(), meta.seed).map_err(|source| ExplainError::Replay {
+                    agent: agent.into(),
+                    run,
+                    source,
+                })?
+            };
+            let _ = writeln!(s, "\nby behaviour over {} episodes of the trained policy ({why})", behaviour.episodes);
+            s.push_str(&behaviour.tables());
+        }
+    }
+    Ok(s)
+}
+
+fn label_width(env: &dyn Environment, n_obs: usize) -> usize {
+    (0..n_obs).map(|x| env.observation_label(x).chars().count()).max().unwrap_or(1).max(11)
+}
+
+fn by_policy(s: &mut String, learner: &mut Learner, env: &dyn Environment, n_obs: usize) {
+    let options = learner.options().clone();
     // Observation x as the environment shows it: its one-hot features.
     let observation = |x: usize| {
         let mut o = Observation { features: vec![0.0; env.n_features()], index: Some(x) };
@@ -55,20 +177,18 @@ pub fn explain(dir: &Path, agent: &str, run: usize) -> Result<String, String> {
     };
     let names: Vec<&str> = options.options().iter().map(|o| o.name.as_str()).collect();
     let mut p = vec![0.0; options.n_outputs()];
-    let mut s = String::new();
-    let _ = writeln!(s, "{} / {agent} / run {run} ({} episodes)", exp.name, meta.episodes);
     let _ = writeln!(s, "\ntop level: the option most likely started, by observation, after each previous option");
-    let label_width = (0..n_obs).map(|x| env.observation_label(x).len()).max().unwrap_or(1).max(11);
+    let label_width = label_width(env, n_obs);
     let _ = write!(s, "{:<label_width$}", "observation");
     let previous: Vec<Option<usize>> = std::iter::once(None).chain((0..names.len()).map(Some)).collect();
     for p in &previous {
         let _ = write!(s, " | after {:<9}", p.map_or("∅", |j| names[j]));
     }
     let _ = writeln!(s);
+    let mut mask = vec![0.0; options.n_outputs()];
     for x in 0..n_obs {
         let _ = write!(s, "{:<label_width$}", env.observation_label(x));
         for &prev in &previous {
-            let mut mask = vec![0.0; options.n_outputs()];
             if options.top_mask(Some(x), prev, &mut mask) == 0 {
                 let _ = write!(s, " | {:<15}", "(none allowed)");
                 continue;
@@ -87,7 +207,6 @@ pub fn explain(dir: &Path, agent: &str, run: usize) -> Result<String, String> {
     for (o, name) in names.iter().enumerate() {
         let _ = writeln!(s, "{name}:");
         for x in 0..n_obs {
-            let mut mask = vec![0.0; options.n_outputs()];
             if options.option_mask(o, Some(x), &mut mask) == 0 {
                 continue;
             }
@@ -108,5 +227,142 @@ pub fn explain(dir: &Path, agent: &str, run: usize) -> Result<String, String> {
             );
         }
     }
-    Ok(s)
+}
+
+/// What a trained agent did over [`BEHAVIOUR_EPISODES`] episodes of its
+/// frozen policy: counts by situation, with the labels to show them.
+///
+/// Observation rows are `observation index + 1`, and row 0 holds
+/// observations without an index.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Behaviour {
+    /// `"ooi-behaviour-1"`.
+    pub format: String,
+    /// Episodes replayed.
+    pub episodes: usize,
+    /// The options' names.
+    pub options: Vec<String>,
+    /// The actions' labels.
+    pub actions: Vec<String>,
+    /// `observations[row]`: the label of an observation row.
+    pub observations: Vec<String>,
+    /// (row, previous option + 1 or 0 for ∅, option started, count).
+    pub top: Vec<(usize, usize, usize, u64)>,
+    /// (option, row, action, count, of which then ended).
+    pub steps: Vec<(usize, usize, usize, u64, u64)>,
+}
+
+/// The format tag of [`Behaviour`] files.
+pub const BEHAVIOUR_FORMAT: &str = "ooi-behaviour-1";
+
+impl Behaviour {
+    /// Replays [`BEHAVIOUR_EPISODES`] episodes of `learner`'s frozen policy
+    /// on `env` from `seed` (the run's own), and counts its decisions.
+    pub fn record(learner: &Learner, env: &mut dyn Environment, seed: u64) -> Result<Behaviour, LearnError> {
+        // The replay's own stream, apart from training's.
+        let mut rng = Rng::seed_from_u64(seed ^ 0x0065_7870_6c61_696e);
+        let mut frozen = learner.frozen();
+        frozen.log_decisions(true);
+        for _ in 0..BEHAVIOUR_EPISODES {
+            frozen.run_episode(env, &mut rng)?;
+        }
+        let log = frozen.take_decision_log();
+        let row = |x: Option<usize>| x.map_or(0, |x| x + 1);
+        let mut top = std::collections::BTreeMap::new();
+        let mut steps = std::collections::BTreeMap::<_, (u64, u64)>::new();
+        let mut rows = 1;
+        for d in &log {
+            match *d {
+                Decision::Top { observation, previous, option } => {
+                    *top.entry((row(observation), previous.map_or(0, |p| p + 1), option)).or_insert(0) += 1;
+                    rows = rows.max(row(observation) + 1);
+                }
+                Decision::Step { option, observation, action, end } => {
+                    let c = steps.entry((option, row(observation), action)).or_default();
+                    c.0 += 1;
+                    c.1 += end as u64;
+                    rows = rows.max(row(observation) + 1);
+                }
+            }
+        }
+        let options = learner.options();
+        Ok(Behaviour {
+            format: BEHAVIOUR_FORMAT.into(),
+            episodes: BEHAVIOUR_EPISODES,
+            options: options.options().iter().map(|o| o.name.clone()).collect(),
+            actions: (0..options.n_actions()).map(|a| env.action_label(a)).collect(),
+            observations: (0..rows).map(|r| if r == 0 { "–".into() } else { env.observation_label(r - 1) }).collect(),
+            top: top.into_iter().map(|((r, p, o), c)| (r, p, o, c)).collect(),
+            steps: steps.into_iter().map(|((o, r, a), (c, e))| (o, r, a, c, e)).collect(),
+        })
+    }
+
+    /// The tables, as `ooi explain` prints them.
+    pub fn tables(&self) -> String {
+        let mut s = String::new();
+        let n = self.options.len();
+        let rows = self.observations.len();
+        let width = self.observations.iter().map(|l| l.chars().count()).max().unwrap_or(1).max(11);
+        // top[row][previous][option], steps[option][row][action], ends[option][row].
+        let mut top = vec![vec![vec![0u64; n]; n + 1]; rows];
+        let mut steps = vec![vec![vec![0u64; self.actions.len()]; rows]; n];
+        let mut ends = vec![vec![0u64; rows]; n];
+        for &(r, p, o, c) in &self.top {
+            top[r][p][o] += c;
+        }
+        for &(o, r, a, c, e) in &self.steps {
+            steps[o][r][a] += c;
+            ends[o][r] += e;
+        }
+        let _ = writeln!(
+            s,
+            "\ntop level: the option started most often, by observation, after each previous option (its share of n)"
+        );
+        let _ = write!(s, "{:<width$}", "observation");
+        for p in 0..=n {
+            let _ = write!(s, " | after {:<16}", if p == 0 { "∅" } else { self.options[p - 1].as_str() });
+        }
+        let _ = writeln!(s);
+        for (r, by_previous) in top.iter().enumerate() {
+            if by_previous.iter().all(|c| c.iter().all(|&c| c == 0)) {
+                continue;
+            }
+            let _ = write!(s, "{:<width$}", self.observations[r]);
+            for counts in by_previous {
+                match most(counts) {
+                    Some((o, share, total)) => {
+                        let _ = write!(s, " | {:<9} {share:.2} n={total:<5}", self.options[o]);
+                    }
+                    None => {
+                        let _ = write!(s, " | {:<22}", "–");
+                    }
+                }
+            }
+            let _ = writeln!(s);
+        }
+        let _ = writeln!(
+            s,
+            "\noptions: the action taken most often, and how often the option ended after it, by observation"
+        );
+        for (o, name) in self.options.iter().enumerate() {
+            let _ = writeln!(s, "{name}:");
+            for r in 0..rows {
+                let Some((a, share, total)) = most(&steps[o][r]) else { continue };
+                let end = ends[o][r] as f64 / total as f64;
+                let _ = writeln!(
+                    s,
+                    "  {:<width$}  {:<22} {share:.2}   then ended {end:.2}   (n = {total})",
+                    self.observations[r], self.actions[a],
+                );
+            }
+        }
+        s
+    }
+}
+
+/// The most frequent of `counts`: its index, its share and the total.
+fn most(counts: &[u64]) -> Option<(usize, f64, u64)> {
+    let total: u64 = counts.iter().sum();
+    let (k, &c) = counts.iter().enumerate().max_by_key(|&(k, &c)| (c, std::cmp::Reverse(k)))?;
+    (total > 0).then(|| (k, c as f64 / total as f64, total))
 }

@@ -38,6 +38,7 @@
 #![deny(missing_docs)]
 
 pub mod agent;
+pub mod cli;
 pub mod env;
 pub mod envs;
 pub mod evaluate;
@@ -48,11 +49,10 @@ pub mod nn;
 pub mod option_sets;
 pub mod options;
 pub mod pomdp;
+pub mod task;
 
-pub use agent::{Episode, LearnError, Learner, LearnerConfig};
-pub use env::{Environment, Observation, Step};
+pub use agent::{Decision, Episode, LearnError, Learner, LearnerConfig};
+pub use env::{Environment, Observation, Rng, Step};
+pub use experiment::Experiment;
 pub use options::{InitiationSet, OptionDef, OptionPolicy, OptionSet, Termination};
-
-/// The random number generator of every run: PCG 64 (MCG variant), small,
-/// fast and reproducible across platforms and `rand_pcg` versions.
-pub type Rng = rand_pcg::Pcg64Mcg;
+pub use task::{Task, TaskKinds};

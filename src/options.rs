@@ -167,6 +167,9 @@ pub enum OptionSetError {
         /// What disagrees.
         what: String,
     },
+    /// The set does not fit the environment's sizes.
+    #[error("{0}")]
+    Size(String),
     /// After some previous option (or at the start) no option may start.
     #[error("no option may start {after}{observation}: every initiation set excludes it; add an option to the OOIs of {after_short}")]
     NoSuccessor {
@@ -400,6 +403,43 @@ impl OptionSet {
             },
         }
         count
+    }
+
+    /// Checks that the set fits an environment of `n_actions` actions and,
+    /// if it is discrete, `n_observations` observations: the action count,
+    /// and the length of every table over observations (fixed policies,
+    /// termination tables, observation filters), so that a mismatch is an
+    /// error before training rather than a wrong mask at some step.
+    pub fn check_sizes(&self, n_actions: usize, n_observations: Option<usize>) -> Result<(), OptionSetError> {
+        if self.n_actions != n_actions {
+            return Err(OptionSetError::Size(format!(
+                "the option set is over {} actions, the environment has {n_actions}",
+                self.n_actions
+            )));
+        }
+        let tables = self.options.iter().zip(&self.initiation).flat_map(|(o, i)| {
+            let policy = match &o.policy {
+                OptionPolicy::Fixed(t) => Some(("fixed policy", t.len())),
+                _ => None,
+            };
+            let termination = match &o.termination {
+                Termination::Table(t) => Some(("termination table", t.len())),
+                _ => None,
+            };
+            let filter = i.observations.as_ref().map(|t| ("initiation set's observation filter", t.len()));
+            [policy, termination, filter].into_iter().flatten().map(move |(what, len)| (&o.name, what, len))
+        });
+        // A continuous environment's coarse labels (Khepera's QR digit) have
+        // no count to check against.
+        let Some(n) = n_observations else { return Ok(()) };
+        for (name, what, len) in tables {
+            if len != n {
+                return Err(OptionSetError::Size(format!(
+                    "option `{name}`: its {what} covers {len} observations, the environment has {n}"
+                )));
+            }
+        }
+        Ok(())
     }
 
     /// Checks that some option may start at the start of an episode and after

@@ -1,75 +1,147 @@
-//! One checker over every built-in environment (as Gymnasium's env checker):
-//! the same seed gives the same episode, observations have the declared size
-//! and index range, and out-of-range actions are refused.
+//! The environment checker (`ooi::env::check`, as Gymnasium's) over every
+//! kind of environment the crate has, and against environments broken on
+//! purpose, so that each of its checks is seen to fail when it should.
 
+use ooi::env::{check, EnvError};
 use ooi::envs::object_gathering::Fill;
-use ooi::envs::{Khepera, KheperaConfig, ObjectGathering, ObjectGatheringConfig, TreeMaze, TreeMazeConfig};
-use ooi::{Environment, Observation, Rng};
-use rand::{Rng as _, SeedableRng};
+use ooi::envs::{
+    DuplicatedInput, DuplicatedInputConfig, Khepera, KheperaConfig, ObjectGathering, ObjectGatheringConfig, TreeMaze,
+    TreeMazeConfig,
+};
+use ooi::pomdp::PomdpEnv;
+use ooi::{Environment, Observation, Rng, Step};
+use rand::Rng as _;
+use std::sync::Arc;
 
-/// (features, index, reward, terminated, truncated) after each step.
-type Trace = Vec<(Vec<f32>, Option<usize>, f32, bool, bool)>;
-
-fn episode(env: &mut dyn Environment, seed: u64) -> Trace {
-    let mut rng = Rng::seed_from_u64(seed);
-    let mut actions = Rng::seed_from_u64(seed ^ 0xa5a5);
-    let mut obs = Observation::for_env(env);
-    env.reset(&mut rng, &mut obs);
-    let mut trace = vec![(obs.features.clone(), obs.index, 0.0, false, false)];
-    for _ in 0..2000 {
-        let a = actions.random_range(0..env.n_actions());
-        let s = env.step(a, &mut rng, &mut obs).expect("an in-range action");
-        trace.push((obs.features.clone(), obs.index, s.reward, s.terminated, s.truncated));
-        if s.done() {
-            break;
-        }
-    }
-    trace
-}
-
-fn check(make: &dyn Fn() -> Box<dyn Environment>) {
-    let mut env = make();
-    let name = env.name();
-    for seed in 0..20 {
-        let a = episode(env.as_mut(), seed);
-        let b = episode(make().as_mut(), seed);
-        assert_eq!(a, b, "{name}: seed {seed} gave two different episodes");
-        let last = a.last().unwrap();
-        assert!(last.3 || last.4, "{name}: episode did not end");
-        for (features, index, reward, ..) in &a {
-            assert_eq!(features.len(), env.n_features(), "{name}: feature vector size");
-            assert!(reward.is_finite());
-            match (env.n_observations(), index) {
-                (Some(n), Some(i)) => assert!(*i < n, "{name}: observation index {i} ≥ {n}"),
-                // A continuous environment may label its observations coarsely.
-                (None, _) => {}
-                other => panic!("{name}: discrete-ness and index disagree: {other:?}"),
-            }
-        }
-    }
-    let mut rng = Rng::seed_from_u64(0);
-    let mut obs = Observation::for_env(env.as_ref());
-    env.reset(&mut rng, &mut obs);
-    let n = env.n_actions();
-    assert!(env.step(n, &mut rng, &mut obs).is_err(), "{name}: action {n} accepted");
+fn passes(env: &mut dyn Environment) {
+    let report = check(env, 7).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(report.episodes, ooi::env::CHECK_EPISODES);
+    assert!(report.steps >= report.episodes, "{report:?}");
 }
 
 #[test]
 fn treemaze_passes_the_checker() {
-    check(&|| Box::new(TreeMaze::new(TreeMazeConfig::default())));
-    check(&|| Box::new(TreeMaze::new(TreeMazeConfig { corridor: 2, height: 4, max_steps: 50 })));
+    passes(&mut TreeMaze::new(TreeMazeConfig::default()));
+    passes(&mut TreeMaze::new(TreeMazeConfig { corridor: 2, height: 4, max_steps: 50 }));
 }
 
 #[test]
 fn object_gathering_passes_the_checker() {
-    check(&|| Box::new(ObjectGathering::new(ObjectGatheringConfig::default())));
-    let independent = ObjectGatheringConfig { fill: Fill::Independent, max_steps: 30 };
-    check(&|| Box::new(ObjectGathering::new(independent)));
+    passes(&mut ObjectGathering::new(ObjectGatheringConfig::default()));
+    passes(&mut ObjectGathering::new(ObjectGatheringConfig { fill: Fill::Independent, max_steps: 30 }));
+}
+
+#[test]
+fn duplicated_input_passes_the_checker() {
+    passes(&mut DuplicatedInput::new(DuplicatedInputConfig::default()));
 }
 
 #[test]
 fn khepera_passes_the_checker() {
-    check(&|| Box::new(Khepera::new(KheperaConfig { max_steps: 300, ..Default::default() })));
+    // Its coarse labels (the QR digit) are checked over the indices met.
+    passes(&mut Khepera::new(KheperaConfig { max_steps: 300, ..Default::default() }));
     let quiet = KheperaConfig { max_steps: 200, observation_noise: 0.0, motion_noise: 0.0, ..Default::default() };
-    check(&|| Box::new(Khepera::new(quiet)));
+    passes(&mut Khepera::new(quiet));
+}
+
+#[test]
+fn every_shipped_pomdp_passes_the_checker() {
+    for (name, _) in ooi::pomdp::BUILT_IN {
+        let model = ooi::pomdp::load(name).unwrap();
+        passes(&mut PomdpEnv::new(Arc::new(model), 25));
+    }
+}
+
+/// A two-observation walk to the right, with one bug switched on at a time
+/// (`calls` counts resets: the nondeterministic one moves by their parity).
+#[derive(Clone, Copy, PartialEq, Debug)]
+enum Bug {
+    None,
+    Nondeterministic,
+    ForgetsNothingOnReset,
+    WrongFeatureSize,
+    IndexOutOfRange,
+    StepsAfterTheEnd,
+    AcceptsAnyAction,
+    NeverEnds,
+    NanReward,
+    SharedLabel,
+}
+
+struct Walk {
+    bug: Bug,
+    position: usize,
+    calls: u64,
+}
+
+impl Environment for Walk {
+    fn name(&self) -> &'static str {
+        "walk"
+    }
+    fn n_features(&self) -> usize {
+        2
+    }
+    fn n_actions(&self) -> usize {
+        2
+    }
+    fn n_observations(&self) -> Option<usize> {
+        Some(2)
+    }
+    fn observation_label(&self, index: usize) -> String {
+        if self.bug == Bug::SharedLabel {
+            "cell".into()
+        } else {
+            ["start", "cell"][index].into()
+        }
+    }
+    fn reset(&mut self, _rng: &mut Rng, observation: &mut Observation) {
+        self.calls += 1;
+        if self.bug != Bug::ForgetsNothingOnReset {
+            self.position = 0;
+        }
+        observation.set_one_hot(0);
+        if self.bug == Bug::WrongFeatureSize {
+            observation.features.push(0.0);
+        }
+    }
+    fn step(&mut self, action: usize, rng: &mut Rng, observation: &mut Observation) -> Result<Step, EnvError> {
+        if action >= 2 && self.bug != Bug::AcceptsAnyAction {
+            return Err(EnvError::ActionOutOfRange { env: "walk", action, n_actions: 2 });
+        }
+        if self.position >= 10 && self.bug != Bug::StepsAfterTheEnd {
+            return Err(EnvError::EpisodeOver { env: "walk" });
+        }
+        let slip = rng.random_bool(0.1) as usize;
+        let moved = if self.bug == Bug::Nondeterministic { (self.calls % 2) as usize } else { action ^ slip };
+        if self.bug != Bug::NeverEnds {
+            self.position += 1 + moved;
+        }
+        observation.set_one_hot(1);
+        if self.bug == Bug::IndexOutOfRange {
+            observation.index = Some(2);
+        }
+        let reward = if self.bug == Bug::NanReward { f32::NAN } else { -0.1 };
+        Ok(Step { reward, terminated: self.position >= 10, truncated: false })
+    }
+}
+
+#[test]
+fn the_checker_catches_each_broken_contract() {
+    let mut walk = Walk { bug: Bug::None, position: 0, calls: 0 };
+    check(&mut walk, 0).unwrap();
+    for (bug, expected) in [
+        (Bug::Nondeterministic, "two plays of the same seed differ"),
+        (Bug::ForgetsNothingOnReset, "was refused: walk: step called on a finished episode"),
+        (Bug::WrongFeatureSize, "3 features, n_features() says 2"),
+        (Bug::IndexOutOfRange, "observation index 2 ≥ n_observations() = 2"),
+        (Bug::StepsAfterTheEnd, "step was accepted after the episode ended"),
+        (Bug::AcceptsAnyAction, "action 2 was accepted"),
+        (Bug::NeverEnds, "did not end within 100000 random steps"),
+        (Bug::NanReward, "reward NaN"),
+        (Bug::SharedLabel, "observations 0 and 1 share the label `cell`"),
+    ] {
+        let e = check(&mut Walk { bug, position: 0, calls: 0 }, 0).unwrap_err();
+        assert!(e.to_string().starts_with("walk: "), "{e}");
+        assert!(e.problem.contains(expected), "{bug:?}: {e}");
+    }
 }

@@ -215,10 +215,13 @@ impl Environment for DuplicatedInput {
     fn action_label(&self, a: usize) -> String {
         let (right, write, symbol) = decode_action(a);
         let dir = if right { "right" } else { "left" };
+        // The symbol of a non-writing action changes nothing, but it is a
+        // distinct action (an output of the network), so its label says it:
+        // experiment files name actions by label.
         if write {
             format!("write {}, {dir}", self.observation_label(symbol))
         } else {
-            format!("no write, {dir}")
+            format!("no write ({}), {dir}", self.observation_label(symbol))
         }
     }
 

@@ -8,11 +8,14 @@
 //! the number of threads. Results are written as they finish and never
 //! overwritten ([`results`]); [`plot`] draws the mean curves with a band.
 
+pub mod options_file;
 pub mod plot;
 pub mod render;
 pub mod results;
 mod runner;
 pub mod schema;
 
-pub use runner::{run, run_seed, train_run as train_run_for_bench, RunError, RunOptions};
-pub use schema::{Agent, AgentOptions, EnvironmentSpec, Experiment, ExperimentError};
+/// The old name of [`train_run`], kept for callers of 0.1.
+pub use runner::train_run as train_run_for_bench;
+pub use runner::{new_learner, run, run_seed, train_run, RunError, RunOptions};
+pub use schema::{Agent, AgentOptions, Experiment, ExperimentError};

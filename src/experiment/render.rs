@@ -11,7 +11,7 @@
 use super::plot::register_font;
 use super::results::{self, write_atomic};
 use super::runner::{new_learner, run_seed};
-use super::schema::{EnvironmentSpec, Experiment};
+use super::schema::Experiment;
 use crate::env::{EnvError, Environment, Observation, Step};
 use crate::envs::khepera::{Khepera, Pose, ARENA, MARKERS, RADIUS, WALLS};
 use crate::Rng;
@@ -73,16 +73,19 @@ pub fn replay(
     episode: usize,
     progress: &indicatif::ProgressBar,
 ) -> Result<Trajectory, String> {
-    let EnvironmentSpec::Khepera(config) = &exp.environment else {
+    if exp.kind() != "khepera" {
         return Err(format!("`{}` is not a khepera experiment: only the robot's arena can be rendered", exp.name));
-    };
+    }
+    let mut params = exp.environment.clone();
+    params.remove("kind");
+    let config: crate::envs::KheperaConfig = crate::task::parse_params(params)?;
     let names: Vec<&str> = exp.agents.iter().map(|a| a.name.as_str()).collect();
     let a = names
         .iter()
         .position(|&n| n == agent)
         .ok_or_else(|| format!("unknown agent `{agent}`; the experiment has: {}", names.join(", ")))?;
     crate::nn::flush_subnormals();
-    let mut env = Khepera::new(*config);
+    let mut env = Khepera::new(config);
     let (mut learner, mut rng) = new_learner(exp, a, &env, run_seed(seed, agent, run));
     let fail = |e: crate::LearnError| format!("agent `{agent}`, run {run}: {e}");
     progress.set_length(episode as u64 + 1);

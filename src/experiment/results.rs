@@ -127,6 +127,11 @@ pub fn run_weights(out: &Path, agent: &str, run: usize) -> PathBuf {
     out.join("runs").join(agent).join(format!("run-{run}.weights.json"))
 }
 
+/// Path of what a run's trained policy did ([`crate::explain::Behaviour`]).
+pub fn run_behaviour(out: &Path, agent: &str, run: usize) -> PathBuf {
+    out.join("runs").join(agent).join(format!("run-{run}.behaviour.json"))
+}
+
 /// A run's trained networks, `runs/<agent>/run-<k>.weights.json`.
 ///
 /// Both networks are [`crate::nn::Mlp`]s: `actor` and `critic` are their flat

@@ -89,7 +89,9 @@ pub fn run_seed(seed: u64, agent: &str, run: usize) -> u64 {
 }
 
 /// The learner of run seed `seed` of agent `agent` and the RNG the run goes
-/// on with: the start of [`train_run`], shared with replays (`ooi render`).
+/// on with: the one place an agent's learner is built, so that training
+/// ([`train_run`]), replays (`ooi render`), `ooi explain` and `ooi bench`
+/// cannot drift apart.
 pub fn new_learner(exp: &Experiment, agent: usize, env: &dyn crate::Environment, seed: u64) -> (Learner, Rng) {
     let mut rng = Rng::seed_from_u64(seed);
     let a = &exp.agents[agent];
@@ -111,7 +113,7 @@ pub fn train_run(
 ) -> Result<(RunRecord, f64, Learner), LearnError> {
     crate::nn::flush_subnormals();
     let start = Instant::now();
-    let mut env = exp.environment.build();
+    let mut env = exp.task.environment();
     let (mut learner, mut rng) = new_learner(exp, agent, env.as_ref(), seed);
     let mut record = RunRecord { returns: Vec::with_capacity(episodes), lengths: Vec::with_capacity(episodes) };
     const TICK: usize = 256;
@@ -155,7 +157,7 @@ pub fn run(exp: &Experiment, options: &RunOptions) -> Result<Summary, RunError> 
         seed,
         agents: chosen.iter().map(|&i| all[i].clone()).collect(),
         agent_episodes: chosen.iter().map(|&i| episodes_of(i)).collect(),
-        optimum: exp.environment.optimum(),
+        optimum: exp.task.optimum(),
     };
     let out = &options.out;
     prepare(out, &manifest, exp, options.resume)?;
@@ -199,6 +201,11 @@ pub fn run(exp: &Experiment, options: &RunOptions) -> Result<Summary, RunError> 
             };
             let json = serde_json::to_string(&weights).expect("serialisable");
             write_atomic(&results::run_weights(out, name, k), json.as_bytes())?;
+            // What the trained policy does, for `ooi explain` by any reader.
+            let behaviour = crate::explain::Behaviour::record(&learner, exp.task.environment().as_mut(), s)
+                .map_err(|source| RunError::Learn { agent: name.clone(), run: k, source })?;
+            let json = serde_json::to_string(&behaviour).expect("serialisable");
+            write_atomic(&results::run_behaviour(out, name, k), json.as_bytes())?;
             let meta = RunMeta { seed: s, episodes, seconds };
             write_atomic(
                 &results::run_meta(out, name, k),

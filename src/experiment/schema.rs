@@ -24,15 +24,36 @@
 //!
 //! With `after`, every option of the set must be listed, and options missing
 //! from `start` may not begin an episode (all may, if `start` is absent).
+//! `[agents.in]` restricts where an option may start: `up = ["corridor"]`.
+//!
+//! Options may also be written in the file, for any discrete environment
+//! (see [`super::options_file`]), and agents list them by name:
+//!
+//! ```toml
+//! [[options]]
+//! name = "up"
+//! policy = { "*" = "east", junction = "north" }
+//! ends = ["junction"]
+//!
+//! [[agents]]
+//! name = "ooi"
+//! options = ["up", "explore"]    # the file's options (a string names a built-in set)
+//! start = ["explore"]
+//! [agents.after]
+//! up = ["explore"]
+//! explore = ["up", "explore"]
+//! ```
+//!
+//! `[environment] kind` is looked up in a [`TaskKinds`]: the built-in
+//! environments, and a user's own with [`Experiment::parse_with`].
 
-use crate::envs::{
-    DuplicatedInput, DuplicatedInputConfig, Khepera, KheperaConfig, ObjectGathering, ObjectGatheringConfig, TreeMaze,
-    TreeMazeConfig,
-};
+use super::options_file::{Labels, OptionSpec};
 use crate::options::{FixedTopLevel, InitiationSet, OptionSet};
-use crate::{option_sets, Environment, LearnerConfig};
+use crate::task::{Task, TaskKinds};
+use crate::LearnerConfig;
 use std::collections::BTreeMap;
 use std::fmt;
+use std::sync::Arc;
 
 /// The file as written, before validation.
 #[derive(Clone, Debug, serde::Deserialize)]
@@ -51,11 +72,14 @@ pub struct ExperimentFile {
     /// Experiment seed.
     #[serde(default)]
     pub seed: u64,
-    /// The environment and its parameters.
-    pub environment: EnvironmentSpec,
+    /// The environment: its `kind` (see [`TaskKinds`]) and its parameters.
+    pub environment: toml::Table,
     /// Hyperparameters shared by every agent.
     #[serde(default)]
     pub learner: LearnerConfig,
+    /// Options defined in the file, for agents to list by name.
+    #[serde(default)]
+    pub options: Vec<OptionSpec>,
     /// The agents to compare.
     pub agents: Vec<AgentSpec>,
 }
@@ -64,123 +88,15 @@ fn default_runs() -> usize {
     20
 }
 
-/// An environment with its parameters, tagged by `kind`.
-#[derive(Clone, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
-#[serde(tag = "kind", rename_all = "kebab-case")]
-pub enum EnvironmentSpec {
-    /// [`TreeMaze`].
-    Treemaze(TreeMazeConfig),
-    /// [`ObjectGathering`].
-    ObjectGathering(ObjectGatheringConfig),
-    /// [`DuplicatedInput`].
-    DuplicatedInput(DuplicatedInputConfig),
-    /// [`Khepera`]: object gathering as a robot simulation.
-    Khepera(KheperaConfig),
-    /// An explicit POMDP from a `.pomdp` file ([`crate::pomdp::PomdpEnv`]).
-    Pomdp(PomdpSpec),
-}
-
-/// A `.pomdp` file as an environment.
-#[derive(Clone, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct PomdpSpec {
-    /// A shipped POMDP (`tiger`, `load-unload`, `abab`) or a path (relative
-    /// to the working directory).
-    pub file: String,
-    /// Steps per episode (episodes of an explicit POMDP never terminate).
-    pub max_steps: usize,
-    /// The model, read when the experiment is validated.
-    #[serde(skip)]
-    pub model: Option<std::sync::Arc<crate::pomdp::Pomdp>>,
-}
-
-impl EnvironmentSpec {
-    /// A fresh environment.
-    pub fn build(&self) -> Box<dyn Environment> {
-        match self {
-            EnvironmentSpec::Treemaze(c) => Box::new(TreeMaze::new(*c)),
-            EnvironmentSpec::ObjectGathering(c) => Box::new(ObjectGathering::new(*c)),
-            EnvironmentSpec::DuplicatedInput(c) => Box::new(DuplicatedInput::new(*c)),
-            EnvironmentSpec::Khepera(c) => Box::new(Khepera::new(*c)),
-            EnvironmentSpec::Pomdp(p) => {
-                let model = p.model.clone().expect("the POMDP is read when the experiment is validated");
-                Box::new(crate::pomdp::PomdpEnv::new(model, p.max_steps))
-            }
-        }
-    }
-
-    fn check(&mut self) -> Result<(), String> {
-        match self {
-            EnvironmentSpec::Treemaze(c) => c.check(),
-            EnvironmentSpec::ObjectGathering(c) => c.check(),
-            EnvironmentSpec::DuplicatedInput(_) => Ok(()),
-            EnvironmentSpec::Khepera(c) => c.check(),
-            EnvironmentSpec::Pomdp(p) => {
-                if p.max_steps == 0 {
-                    return Err("max_steps must be at least 1".into());
-                }
-                p.model = Some(std::sync::Arc::new(crate::pomdp::load(&p.file)?));
-                Ok(())
-            }
-        }
-    }
-
-    /// The built-in option set `name` for this environment.
-    pub fn option_set(&self, name: &str) -> Option<OptionSet> {
-        match self {
-            EnvironmentSpec::Treemaze(c) => option_sets::treemaze::by_name(name, c),
-            EnvironmentSpec::ObjectGathering(_) => option_sets::object_gathering::by_name(name),
-            EnvironmentSpec::DuplicatedInput(_) => option_sets::duplicated_input::by_name(name, 20),
-            EnvironmentSpec::Khepera(_) => option_sets::khepera::by_name(name),
-            EnvironmentSpec::Pomdp(p) => option_sets::pomdp::by_name(name, p.model.as_ref()?.actions.len()),
-        }
-    }
-
-    /// The hand-written expert for option set `name`, where the paper has one.
-    pub fn expert(&self, name: &str) -> Option<(OptionSet, FixedTopLevel)> {
-        match self {
-            EnvironmentSpec::ObjectGathering(_) => option_sets::object_gathering::expert(name),
-            EnvironmentSpec::Khepera(_) => option_sets::khepera::expert(name),
-            _ => None,
-        }
-    }
-
-    /// Names of the built-in option sets for this environment.
-    pub fn option_set_names(&self) -> &'static [&'static str] {
-        match self {
-            EnvironmentSpec::Treemaze(_) => &option_sets::treemaze::NAMES,
-            EnvironmentSpec::ObjectGathering(_) => &option_sets::object_gathering::NAMES,
-            EnvironmentSpec::DuplicatedInput(_) => &option_sets::duplicated_input::NAMES,
-            EnvironmentSpec::Khepera(_) => &option_sets::khepera::NAMES,
-            EnvironmentSpec::Pomdp(_) => &option_sets::pomdp::NAMES,
-        }
-    }
-
-    /// The best expected return, where known (drawn on plots).
-    pub fn optimum(&self) -> Option<f32> {
-        match self {
-            EnvironmentSpec::Treemaze(c) => Some(c.optimal_return()),
-            // A better policy than the expert exists (with `fill = "same"`:
-            // alternate until the first emptying, then stay until empty; 16
-            // in expectation against the expert's 10), so none is drawn.
-            EnvironmentSpec::ObjectGathering(_) | EnvironmentSpec::Khepera(_) => None,
-            // Depends on the tape; about 20.7 at the full length of 30.
-            EnvironmentSpec::DuplicatedInput(_) => None,
-            // ABAB earns at most 1 per step.
-            EnvironmentSpec::Pomdp(p) if p.file == "abab" => Some(p.max_steps as f32),
-            EnvironmentSpec::Pomdp(_) => None,
-        }
-    }
-}
-
 /// One agent as written.
 #[derive(Clone, Debug, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct AgentSpec {
     /// Name, unique in the file (a column of the results).
     pub name: String,
-    /// A built-in option set of the environment.
-    pub options: String,
+    /// A built-in option set of the environment (a string, or `random-N`),
+    /// or a list of the file's `[[options]]` by name.
+    pub options: toml::Value,
     /// `"designed"` or `"none"`.
     #[serde(default = "default_oois")]
     pub oois: String,
@@ -190,6 +106,10 @@ pub struct AgentSpec {
     /// With `after`: the options that may start an episode.
     #[serde(default)]
     pub start: Option<Vec<String>>,
+    /// Observation filters of initiation sets: for an option, the
+    /// observations in which it may start (all, if it is not listed).
+    #[serde(default, rename = "in")]
+    pub in_observations: Option<BTreeMap<String, Vec<String>>>,
     /// `"learned"` or `"expert"` (the paper's hand-written top level, where
     /// the environment has one).
     #[serde(default = "default_top_level")]
@@ -235,12 +155,16 @@ pub struct Experiment {
     pub episodes: usize,
     /// Experiment seed.
     pub seed: u64,
-    /// The environment.
-    pub environment: EnvironmentSpec,
+    /// The task `[environment]` names.
+    pub task: Arc<dyn Task>,
+    /// `[environment]` as written, `kind` included.
+    pub environment: toml::Table,
     /// Shared hyperparameters.
     pub learner: LearnerConfig,
     /// The agents, in file order.
     pub agents: Vec<Agent>,
+    /// What is allowed but probably not meant (an option no agent uses).
+    pub warnings: Vec<String>,
 }
 
 /// A validated agent.
@@ -335,12 +259,18 @@ pub const BUILT_IN: [(&str, &str); 5] = [
 impl Experiment {
     /// A built-in experiment by name, or a TOML file by path.
     pub fn load(name_or_path: &str) -> Result<Experiment, ExperimentError> {
+        Experiment::load_with(name_or_path, &TaskKinds::built_in())
+    }
+
+    /// [`Experiment::load`] with the environment kinds `kinds` (a user's own
+    /// beside the built-in ones).
+    pub fn load_with(name_or_path: &str, kinds: &TaskKinds) -> Result<Experiment, ExperimentError> {
         if let Some((name, text)) = BUILT_IN.iter().find(|(n, _)| *n == name_or_path) {
-            return Experiment::parse(text, &format!("built-in {name}"));
+            return Experiment::parse_with(text, &format!("built-in {name}"), kinds);
         }
         let path = std::path::Path::new(name_or_path);
         match std::fs::read_to_string(path) {
-            Ok(text) => Experiment::parse(&text, name_or_path),
+            Ok(text) => Experiment::parse_with(&text, name_or_path, kinds),
             Err(e) => {
                 let names: Vec<&str> = BUILT_IN.iter().map(|(n, _)| *n).collect();
                 Err(ExperimentError {
@@ -354,12 +284,16 @@ impl Experiment {
 
     /// Parses and validates the text of an experiment file.
     pub fn parse(text: &str, source: &str) -> Result<Experiment, ExperimentError> {
+        Experiment::parse_with(text, source, &TaskKinds::built_in())
+    }
+
+    /// [`Experiment::parse`] with the environment kinds `kinds`.
+    pub fn parse_with(text: &str, source: &str, kinds: &TaskKinds) -> Result<Experiment, ExperimentError> {
         let err =
             |field: &str, message: String| ExperimentError { source: source.into(), field: field.into(), message };
         // TOML's messages give the line and column, and serde's list the
         // allowed fields and kinds.
-        let mut file: ExperimentFile =
-            toml::from_str(text).map_err(|e| err("", e.to_string().trim_end().to_string()))?;
+        let file: ExperimentFile = toml::from_str(text).map_err(|e| err("", e.to_string().trim_end().to_string()))?;
         if file.name.is_empty() || !file.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_') {
             return Err(err(
                 "name",
@@ -372,12 +306,22 @@ impl Experiment {
         if file.episodes == 0 {
             return Err(err("episodes", "must be at least 1".into()));
         }
-        file.environment.check().map_err(|m| err("environment", m))?;
+        let task = kinds.build(file.environment.clone()).map_err(|m| err("environment", m))?;
         file.learner.check().map_err(|m| err("learner", m))?;
         if file.agents.is_empty() {
             return Err(err("agents", "no agent; add an [[agents]] table".into()));
         }
-        let env = file.environment.build();
+        let env = task.environment();
+        let labels = Labels::of(env.as_ref());
+        let mut defined: Vec<crate::OptionDef> = Vec::new();
+        for (i, spec) in file.options.iter().enumerate() {
+            if defined.iter().any(|o| o.name == spec.name) {
+                return Err(err(&format!("options[{i}].name"), format!("`{}` names two options", spec.name)));
+            }
+            let option = spec.build(&labels).map_err(|(f, m)| err(&format!("options[{i}].{f}"), m))?;
+            defined.push(option);
+        }
+        let mut used = vec![false; defined.len()];
         let mut agents = Vec::new();
         for (i, spec) in file.agents.iter().enumerate() {
             let at = |f: &str| format!("agents[{i}].{f}");
@@ -390,13 +334,32 @@ impl Experiment {
             if agents.iter().any(|a: &Agent| a.name == spec.name) {
                 return Err(err(&at("name"), format!("`{}` names two agents", spec.name)));
             }
-            if let Some(n) = spec.options.strip_prefix("random-") {
-                let n: usize =
-                    n.parse().ok().filter(|&n| n >= 2).ok_or_else(|| {
-                        err(&at("options"), format!("`{}`: random-N needs a whole N ≥ 2", spec.options))
-                    })?;
-                if spec.after.is_some() || spec.start.is_some() || spec.top_level != "learned" {
-                    let m = "random OOIs take no `after`, `start` or expert top level";
+            if spec.episodes == Some(0) {
+                return Err(err(&at("episodes"), "must be at least 1".into()));
+            }
+            let learner = agent_learner(&file.learner, spec).map_err(|m| err(&at("lstm_units"), m))?;
+            let set_name = match &spec.options {
+                toml::Value::String(name) => Some(name.as_str()),
+                toml::Value::Array(_) => None,
+                other => {
+                    let m = format!(
+                        "expected a built-in option set (a string) or a list of [[options]] names, found {other}"
+                    );
+                    return Err(err(&at("options"), m));
+                }
+            };
+            if let Some(n) = set_name.and_then(|s| s.strip_prefix("random-")) {
+                let n: usize = n
+                    .parse()
+                    .ok()
+                    .filter(|&n| n >= 2)
+                    .ok_or_else(|| err(&at("options"), format!("`random-{n}`: random-N needs a whole N ≥ 2")))?;
+                if spec.after.is_some()
+                    || spec.start.is_some()
+                    || spec.in_observations.is_some()
+                    || spec.top_level != "learned"
+                {
+                    let m = "random OOIs take no `after`, `start`, `in` or expert top level";
                     return Err(err(&at("options"), m.into()));
                 }
                 let with_oois = match spec.oois.as_str() {
@@ -408,7 +371,6 @@ impl Experiment {
                     }
                 };
                 let options = AgentOptions::Random { n, n_actions: env.n_actions(), with_oois };
-                let learner = agent_learner(&file.learner, spec).map_err(|m| err(&at("lstm_units"), m))?;
                 agents.push(Agent {
                     name: spec.name.clone(),
                     options,
@@ -418,16 +380,22 @@ impl Experiment {
                 });
                 continue;
             }
-            let designed = file.environment.option_set(&spec.options).ok_or_else(|| {
-                err(
-                    &at("options"),
-                    format!(
-                        "unknown option set `{}`; this environment has: {}",
-                        spec.options,
-                        file.environment.option_set_names().join(", ")
-                    ),
-                )
-            })?;
+            let designed = match set_name {
+                Some(name) => task.option_set(name).ok_or_else(|| {
+                    let known = task.option_set_names();
+                    let m = if known.is_empty() {
+                        format!("unknown option set `{name}`; this environment has no built-in set: define [[options]] and list them, options = [\"…\"]")
+                    } else {
+                        format!("unknown option set `{name}`; this environment has: {}", known.join(", "))
+                    };
+                    err(&at("options"), m)
+                })?,
+                None => {
+                    let names = labels_list(&spec.options).map_err(|m| err(&at("options"), m))?;
+                    file_options(&names, &defined, &mut used, task.as_ref(), env.n_actions())
+                        .map_err(|m| err(&at("options"), m))?
+                }
+            };
             let options = match (spec.oois.as_str(), &spec.after) {
                 ("designed", None) => designed,
                 ("none", None) => designed.without_oois(),
@@ -444,15 +412,23 @@ impl Experiment {
             if spec.start.is_some() && spec.after.is_none() {
                 return Err(err(&at("start"), "only goes with `after`".into()));
             }
+            let options = match &spec.in_observations {
+                None => options,
+                Some(filters) => observation_filters(&options, filters, &labels).map_err(|(f, m)| err(&at(&f), m))?,
+            };
             let (options, top_level) = match spec.top_level.as_str() {
                 "learned" => (options, None),
                 "expert" => {
-                    if spec.oois != "designed" || spec.after.is_some() {
-                        let m = "the expert runs on the designed OOIs; remove `oois` and `after`";
+                    if spec.oois != "designed" || spec.after.is_some() || spec.in_observations.is_some() {
+                        let m = "the expert runs on the designed OOIs; remove `oois`, `after` and `in`";
                         return Err(err(&at("top_level"), m.into()));
                     }
-                    let (set, mu) = file.environment.expert(&spec.options).ok_or_else(|| {
-                        let m = format!("option set `{}` has no built-in expert", spec.options);
+                    let Some(name) = set_name else {
+                        let m = "the expert runs on a built-in option set; this agent lists [[options]]";
+                        return Err(err(&at("top_level"), m.into()));
+                    };
+                    let (set, mu) = task.expert(name).ok_or_else(|| {
+                        let m = format!("option set `{name}` has no built-in expert");
                         err(&at("top_level"), m)
                     })?;
                     (set, Some(mu))
@@ -462,11 +438,10 @@ impl Experiment {
                     return Err(err(&at("top_level"), m));
                 }
             };
+            options
+                .check_sizes(env.n_actions(), env.n_observations())
+                .map_err(|e| err(&at("options"), format!("{e} (does the option set fit this environment?)")))?;
             options.check_successors(env.n_observations()).map_err(|e| err(&at("after"), e.to_string()))?;
-            let learner = agent_learner(&file.learner, spec).map_err(|m| err(&at("lstm_units"), m))?;
-            if spec.episodes == Some(0) {
-                return Err(err(&at("episodes"), "must be at least 1".into()));
-            }
             agents.push(Agent {
                 name: spec.name.clone(),
                 options: AgentOptions::Set(options),
@@ -475,6 +450,12 @@ impl Experiment {
                 episodes: spec.episodes,
             });
         }
+        let warnings = defined
+            .iter()
+            .zip(&used)
+            .filter(|(_, &u)| !u)
+            .map(|(o, _)| format!("{source}: option `{}` is defined in [[options]] but no agent uses it", o.name))
+            .collect();
         Ok(Experiment {
             source: source.into(),
             text: text.into(),
@@ -483,11 +464,87 @@ impl Experiment {
             runs: file.runs,
             episodes: file.episodes,
             seed: file.seed,
+            task,
             environment: file.environment,
             learner: file.learner,
             agents,
+            warnings,
         })
     }
+
+    /// The environment's kind, as `[environment] kind` names it.
+    pub fn kind(&self) -> &str {
+        self.environment.get("kind").and_then(|k| k.as_str()).unwrap_or("")
+    }
+}
+
+fn labels_list(value: &toml::Value) -> Result<Vec<String>, String> {
+    let toml::Value::Array(items) = value else { unreachable!("checked by the caller") };
+    items
+        .iter()
+        .map(|v| v.as_str().map(String::from).ok_or_else(|| format!("expected option names (strings), found {v}")))
+        .collect()
+}
+
+/// The set of the file's options `names`, every option starting anywhere
+/// (OOIs come from `after`); marks them used.
+fn file_options(
+    names: &[String],
+    defined: &[crate::OptionDef],
+    used: &mut [bool],
+    task: &dyn Task,
+    n_actions: usize,
+) -> Result<OptionSet, String> {
+    if names.is_empty() {
+        return Err("lists no option".into());
+    }
+    let mut options = Vec::new();
+    for name in names {
+        let Some(j) = defined.iter().position(|o| &o.name == name) else {
+            if task.option_set(name).is_some() || name.starts_with("random-") {
+                return Err(format!(
+                    "`{name}` is a built-in option set: an agent takes either a built-in set (options = \"{name}\") or options of this file (options = [\"…\"]), not both"
+                ));
+            }
+            let known: Vec<&str> = defined.iter().map(|o| o.name.as_str()).collect();
+            return Err(if known.is_empty() {
+                format!("no option is named `{name}`: the file defines no [[options]]")
+            } else {
+                format!("no option is named `{name}`; the file's [[options]] are: {}", known.join(", "))
+            });
+        };
+        if options.iter().any(|o: &crate::OptionDef| &o.name == name) {
+            return Err(format!("`{name}` is listed twice"));
+        }
+        used[j] = true;
+        options.push(defined[j].clone());
+    }
+    let n = options.len();
+    OptionSet::new(n_actions, options, (0..n).map(|_| InitiationSet::everywhere(n)).collect())
+        .map_err(|e| e.to_string())
+}
+
+/// `options` with the observation filters of `[agents.in]`.
+fn observation_filters(
+    options: &OptionSet,
+    filters: &BTreeMap<String, Vec<String>>,
+    labels: &Labels,
+) -> Result<OptionSet, (String, String)> {
+    let mut initiation = options.initiation_sets().to_vec();
+    for (name, observations) in filters {
+        let field = format!("in.{name}");
+        let j = options.find(name).ok_or_else(|| {
+            let names: Vec<&str> = options.options().iter().map(|o| o.name.as_str()).collect();
+            (field.clone(), format!("no option is named `{name}`; the options are: {}", names.join(", ")))
+        })?;
+        let mut allowed = vec![false; labels.observations.len()];
+        for label in observations {
+            allowed[labels.observation(label).map_err(|m| (field.clone(), m))?] = true;
+        }
+        initiation[j].observations = Some(allowed);
+    }
+    OptionSet::new(options.n_actions(), options.options().to_vec(), initiation)
+        .map_err(|e| ("in".into(), e.to_string()))
 }
 
 /// The experiment's hyperparameters with an agent's overrides.
@@ -593,11 +650,107 @@ mod tests {
         let e = parse("[[agents]]\nname = \"a\"\noptions = \"treemaze-4\"\noois = \"some\"\n").unwrap_err();
         assert_eq!(e.field, "agents[0].oois");
         let e =
-            Experiment::parse("name = \"t\"\nepisodes = 10\n[environment]\nkind = \"maze\"\n", "x.toml").unwrap_err();
+            Experiment::parse("name = \"t\"\nepisodes = 10\n[environment]\nkind = \"maze\"\n[[agents]]\nname=\"a\"\noptions=\"treemaze-4\"\n", "x.toml").unwrap_err();
         assert!(e.message.contains("treemaze"), "{e}");
         let e = Experiment::parse("name = \"t\"\nepisodes = 0\n[environment]\nkind = \"treemaze\"\n[[agents]]\nname=\"a\"\noptions=\"treemaze-4\"\n", "x.toml").unwrap_err();
         assert_eq!(e.field, "episodes");
         let e = Experiment::parse("name = \"t\"\nepisodes = 3\n[environment]\nkind = \"treemaze\"\nheight = 0\n[[agents]]\nname=\"a\"\noptions=\"treemaze-4\"\n", "x.toml").unwrap_err();
         assert_eq!(e.field, "environment");
+    }
+
+    /// A POMDP file's names label the options: tiger's observations are
+    /// `hear-left` and `hear-right`, its actions `listen`, `open-left`,
+    /// `open-right`.
+    const TIGER: &str = "name = \"t\"\nepisodes = 10\n[environment]\nkind = \"pomdp\"\nfile = \"tiger\"\nmax_steps = 10\n\
+        [[options]]\nname = \"listen\"\npolicy = { \"*\" = \"listen\" }\nends = \"always\"\n\
+        [[options]]\nname = \"open\"\npolicy = { hear-left = \"open-right\", hear-right = \"open-left\" }\nends = [\"hear-left\", 1]\n\
+        [[options]]\nname = \"free\"\npolicy = { learned = [\"open-left\", \"open-right\"] }\n";
+
+    fn tiger(agents: &str) -> Result<Experiment, ExperimentError> {
+        Experiment::parse(&format!("{TIGER}{agents}"), "t.toml")
+    }
+
+    #[test]
+    fn file_options_are_built_from_labels_with_their_oois() {
+        let e = tiger("[[agents]]\nname = \"a\"\noptions = [\"listen\", \"open\"]\nstart = [\"listen\"]\n[agents.after]\nlisten = [\"listen\", \"open\"]\nopen = [\"listen\"]\n[agents.in]\nopen = [\"hear-left\"]\n").unwrap();
+        let set = e.agents[0].options.fixed().unwrap();
+        assert_eq!(set.n_options(), 2);
+        assert_eq!(set.options()[0].policy, crate::OptionPolicy::Fixed(vec![0, 0]));
+        assert_eq!(set.options()[1].policy, crate::OptionPolicy::Fixed(vec![2, 1]));
+        assert_eq!(set.options()[1].termination, crate::Termination::Table(vec![true, true]));
+        let mut mask = vec![0.0; set.n_outputs()];
+        // At the start only `listen`; after `listen`, `open` only where it hears left.
+        assert_eq!(set.top_mask(Some(0), None, &mut mask), 1);
+        assert_eq!(mask[0], 1.0);
+        assert_eq!(set.top_mask(Some(0), Some(0), &mut mask), 2);
+        assert_eq!(set.top_mask(Some(1), Some(0), &mut mask), 1);
+        assert_eq!(set.top_mask(Some(1), Some(1), &mut mask), 1);
+        assert_eq!(mask[0], 1.0);
+        assert_eq!(e.warnings, ["t.toml: option `free` is defined in [[options]] but no agent uses it"]);
+    }
+
+    #[test]
+    fn file_options_without_after_start_anywhere_and_oois_none_works() {
+        for oois in ["designed", "none"] {
+            let e = tiger(&format!("[[agents]]\nname = \"a\"\noptions = [\"free\", \"listen\"]\noois = \"{oois}\"\n"))
+                .unwrap();
+            let set = e.agents[0].options.fixed().unwrap();
+            let mut mask = vec![0.0; set.n_outputs()];
+            assert_eq!(set.top_mask(Some(1), Some(0), &mut mask), 2, "{oois}");
+            assert_eq!(set.options()[0].policy, crate::OptionPolicy::Learned { allowed: vec![false, true, true] });
+        }
+        let e = tiger("[[agents]]\nname = \"r\"\noptions = \"random-4\"\n").unwrap();
+        assert!(e.agents[0].options.fixed().is_none());
+        let e = tiger("[[agents]]\nname = \"b\"\noptions = \"alternate-2\"\noois = \"none\"\n[agents.in]\n\"ω1\" = [\"hear-left\"]\n").unwrap();
+        let set = e.agents[0].options.fixed().unwrap();
+        assert_eq!(set.initiation_sets()[0].observations, Some(vec![true, false]));
+    }
+
+    #[test]
+    fn bad_file_options_name_the_field() {
+        const TIGER: &str = concat!("name = \"t\"\nepisodes = 10\n[[agents]]\nname = \"z\"\noptions = \"alternate-2\"\n", "[environment]\nkind = \"pomdp\"\nfile = \"tiger\"\nmax_steps = 10\n\
+        [[options]]\nname = \"listen\"\npolicy = { \"*\" = \"listen\" }\nends = \"always\"\n\
+        [[options]]\nname = \"open\"\npolicy = { hear-left = \"open-right\", hear-right = \"open-left\" }\nends = [\"hear-left\", 1]\n");
+        let e = Experiment::parse(&TIGER.replace("\"*\" = \"listen\"", "\"*\" = \"shout\""), "t.toml").unwrap_err();
+        assert_eq!(e.field, "options[0].policy");
+        assert!(e.message.contains("unknown action `shout`; the actions are: listen, open-left, open-right"), "{e}");
+        let e = Experiment::parse(&TIGER.replace("hear-left = \"open-right\", ", ""), "t.toml").unwrap_err();
+        assert_eq!(e.field, "options[1].policy");
+        assert!(e.message.contains("misses observation `hear-left`"), "{e}");
+        let e = Experiment::parse(&TIGER.replace("[\"hear-left\", 1]", "[\"hear-up\"]"), "t.toml").unwrap_err();
+        assert_eq!(e.field, "options[1].ends");
+        assert!(e.message.contains("the observations are: hear-left, hear-right"), "{e}");
+        let e = tiger("[[agents]]\nname = \"a\"\noptions = [\"listen\", \"alternate-2\"]\n").unwrap_err();
+        assert_eq!(e.field, "agents[0].options");
+        assert!(e.message.contains("`alternate-2` is a built-in option set") && e.message.contains("not both"), "{e}");
+        let e = tiger("[[agents]]\nname = \"a\"\noptions = [\"lisen\"]\n").unwrap_err();
+        assert!(
+            e.message.contains("no option is named `lisen`; the file's [[options]] are: listen, open, free"),
+            "{e}"
+        );
+        let e = tiger("[[agents]]\nname = \"a\"\noptions = [\"listen\", \"open\"]\n[agents.after]\nlisten = [\"open\"]\nopen = [\"open\"]\n[agents.in]\nopen = [\"hear-left\"]\n").unwrap_err();
+        assert_eq!(e.field, "agents[0].after");
+        assert!(e.message.contains("no option may start"), "{e}");
+        let e = tiger("[[agents]]\nname = \"a\"\noptions = [\"listen\"]\n[agents.in]\nlisten = [\"hear-nothing\"]\n")
+            .unwrap_err();
+        assert_eq!(e.field, "agents[0].in.listen");
+        let e = Experiment::parse(
+            &format!("{TIGER}[[options]]\nname = \"listen\"\n[[agents]]\nname = \"a\"\noptions = [\"listen\"]\n"),
+            "t.toml",
+        )
+        .unwrap_err();
+        assert_eq!(e.field, "options[2].name");
+    }
+
+    #[test]
+    fn option_sets_must_fit_the_environment() {
+        // Object gathering's options are tables over its 2 observations and
+        // its 3 actions; TreeMaze has 3 actions but 40 observations.
+        let set = crate::option_sets::object_gathering::by_name("object-gathering-12").unwrap();
+        let e = set.check_sizes(3, Some(40)).unwrap_err();
+        assert!(e.to_string().contains("covers 2 observations, the environment has 40"), "{e}");
+        let e = set.check_sizes(4, Some(2)).unwrap_err();
+        assert!(e.to_string().contains("over 3 actions, the environment has 4"), "{e}");
+        assert!(set.check_sizes(3, Some(2)).is_ok());
     }
 }

@@ -1,0 +1,316 @@
+//! The `ooi` command line, as a library function: the `ooi` binary is
+//! [`main`], and a user's own binary calls [`main_with`] with its own
+//! environment kinds beside the built-in ones, to get `run`, `plot`,
+//! `explain` and the rest over its own tasks:
+//!
+//! ```no_run
+//! fn main() -> std::process::ExitCode {
+//!     let kinds = ooi::TaskKinds::built_in(); // .with("my-kind", |params| …)
+//!     ooi::cli::main_with(kinds)
+//! }
+//! ```
+//!
+//! A thin shell: every command is a library call, errors are one line on
+//! stderr and exit status 2.
+
+use crate as ooi;
+use crate::experiment::{self, results, schema::BUILT_IN, Experiment, RunOptions};
+use crate::TaskKinds;
+use anyhow::{bail, Context, Result};
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Options with Option-Observation Initiation Sets (Steckelmacher et al.,
+/// AAAI 2018): train the paper's agents and reproduce its experiments.
+///
+/// Start with `ooi run treemaze`: 20 runs of each TreeMaze agent, then the
+/// plot in results/treemaze/plot.png. `ooi list` shows every experiment.
+#[derive(Parser)]
+#[command(version, about, long_about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Train every agent of an experiment and write results and plots.
+    ///
+    /// Each (agent, run) pair trains on its own thread with a seed derived
+    /// from the experiment seed, the agent's name and the run index, so the
+    /// results are the same whatever --jobs is. Finished runs are saved as
+    /// they end; an interrupted experiment continues with --resume.
+    ///
+    /// Writes to the results directory: runs/<agent>/run-<k>.csv (episode,
+    /// return, length), curves.csv (agent, episode, mean, std, sem),
+    /// summary.json, plot.svg and plot.png.
+    Run {
+        /// A built-in experiment (see `ooi list`) or the path of a TOML file.
+        experiment: String,
+        /// Runs per agent [default: the file's; the paper's 20].
+        #[arg(long)]
+        runs: Option<usize>,
+        /// Episodes per run [default: the file's; the paper's counts].
+        #[arg(long)]
+        episodes: Option<usize>,
+        /// Experiment seed [default: the file's].
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Threads; 0 uses every core.
+        #[arg(long, short, default_value_t = 0)]
+        jobs: usize,
+        /// Results directory [default: results/<experiment name>].
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Only these agents, comma-separated.
+        #[arg(long, value_delimiter = ',')]
+        agents: Option<Vec<String>>,
+        /// Continue the experiment already in the results directory,
+        /// skipping its finished runs.
+        #[arg(long)]
+        resume: bool,
+        /// No progress bar.
+        #[arg(long, short)]
+        quiet: bool,
+    },
+    /// Redraw curves.csv, summary.json and the plots of a results directory.
+    Plot {
+        /// A directory written by `ooi run`.
+        results: PathBuf,
+    },
+    /// List the built-in experiments, their agents and option sets.
+    List,
+    /// Finite state controllers: `ooi fsc reduce <fsc.toml>` prints the
+    /// option set with OOIs of the paper's Theorem 1 reduction.
+    Fsc {
+        #[command(subcommand)]
+        command: FscCommand,
+    },
+    /// Exact expected discounted return of an FSC and of its Theorem 1
+    /// reduction on an explicit POMDP (two lines, `fsc:` and `reduction:`).
+    Evaluate {
+        /// A `.pomdp` file, or a shipped one: tiger, load-unload, abab.
+        #[arg(long)]
+        pomdp: String,
+        /// An FSC file (TOML: nodes, action, initial, successor).
+        #[arg(long)]
+        fsc: String,
+    },
+    /// Show what a trained agent does: the top level's choice in each
+    /// observation after each previous option, and each option's action and
+    /// termination in each observation (discrete environments).
+    Explain {
+        /// A directory written by `ooi run`.
+        results: PathBuf,
+        /// The agent to explain.
+        #[arg(long)]
+        agent: String,
+        /// Which run.
+        #[arg(long, default_value_t = 0)]
+        run: usize,
+    },
+    /// Draw one Khepera episode from above: the arena, the robot's path
+    /// coloured by option, and every +2 and −2 (SVG and PNG; `--gif` also
+    /// animates it).
+    ///
+    /// The episode is replayed: run K of the agent is trained again from its
+    /// seed up to episode N, which is drawn; with a results directory, its
+    /// return is checked against the run's CSV. Example:
+    /// `ooi render results/khepera --agent ooi --episode 19999`.
+    Render {
+        /// A results directory written by `ooi run`, or a khepera experiment
+        /// (built-in name or TOML file).
+        source: String,
+        /// The agent.
+        #[arg(long)]
+        agent: String,
+        /// Which run.
+        #[arg(long, default_value_t = 0)]
+        run: usize,
+        /// Which episode of the run, counted from 0.
+        #[arg(long)]
+        episode: usize,
+        /// Also write an animated GIF of the episode.
+        #[arg(long)]
+        gif: bool,
+        /// Output path without extension [default:
+        /// <results>/render-<agent>-run<K>-episode<N>, or the same name in
+        /// the current directory].
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Measure training speed (episodes per second per thread).
+    ///
+    /// Trains TreeMaze `ooi-14`, object-gathering `ooi`, DuplicatedInput
+    /// `ooi` and Khepera `ooi` from scratch on one thread, then on every
+    /// thread at once (one run per thread), and prints episodes (and
+    /// primitive steps) per second per thread.
+    Bench {
+        /// Episodes per measured run.
+        #[arg(long, default_value_t = 20000)]
+        episodes: usize,
+    },
+}
+
+#[derive(Subcommand)]
+enum FscCommand {
+    /// Print the options, their OOIs and the top level μ that represent the FSC.
+    Reduce {
+        /// An FSC file (TOML: nodes, action, initial, successor).
+        fsc: String,
+    },
+}
+
+/// The `ooi` command over the built-in environments.
+pub fn main() -> ExitCode {
+    main_with(TaskKinds::built_in())
+}
+
+/// The `ooi` command over the environment kinds `kinds`: experiment files
+/// may name any of them in `[environment] kind`.
+pub fn main_with(kinds: TaskKinds) -> ExitCode {
+    match real_main(&kinds) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn real_main(kinds: &TaskKinds) -> Result<()> {
+    match Cli::parse().command {
+        Command::Run { experiment, runs, episodes, seed, jobs, out, agents, resume, quiet } => {
+            let exp = Experiment::load_with(&experiment, kinds)?;
+            for w in &exp.warnings {
+                eprintln!("warning: {w}");
+            }
+            let out = out.unwrap_or_else(|| PathBuf::from("results").join(&exp.name));
+            let options = RunOptions { runs, episodes, seed, jobs, out: out.clone(), agents, resume, progress: !quiet };
+            let summary = experiment::run(&exp, &options)?;
+            print_summary(&summary);
+            println!("results in {}: summary.json, curves.csv, plot.png, plot.svg", out.display());
+            Ok(())
+        }
+        Command::Plot { results: dir } => {
+            let loaded = results::load(&dir).map_err(anyhow::Error::msg)?;
+            if loaded.runs.iter().all(|r| r.is_empty()) {
+                bail!("{}: no finished run to plot yet", dir.display());
+            }
+            let summary = loaded.write_all(&dir).map_err(anyhow::Error::msg)?;
+            print_summary(&summary);
+            println!("wrote {}", dir.join("plot.png").display());
+            Ok(())
+        }
+        Command::List => {
+            for (name, _) in BUILT_IN {
+                let e = Experiment::load(name)?;
+                println!("{name}: {}", e.description);
+                println!("  {} runs × {} episodes, seed {}", e.runs, e.episodes, e.seed);
+                let agents: Vec<&str> = e.agents.iter().map(|a| a.name.as_str()).collect();
+                println!("  agents: {}", agents.join(", "));
+                println!("  option sets: {}", e.task.option_set_names().join(", "));
+            }
+            println!("environment kinds for experiment files: {}", kinds.names().join(", "));
+            Ok(())
+        }
+        Command::Bench { episodes } => bench(episodes),
+        Command::Fsc { command: FscCommand::Reduce { fsc } } => {
+            let fsc = ooi::fsc::Fsc::load(&fsc).map_err(anyhow::Error::msg)?;
+            print!("{}", fsc.reduce().describe(&|x| format!("observation {x}")));
+            Ok(())
+        }
+        Command::Evaluate { pomdp, fsc } => {
+            let model = ooi::pomdp::load(&pomdp).map_err(anyhow::Error::msg)?;
+            let controller = ooi::fsc::Fsc::load(&fsc).map_err(anyhow::Error::msg)?;
+            let v =
+                ooi::evaluate::fsc_value(&model, &controller).map_err(|e| anyhow::anyhow!("{fsc} on {pomdp}: {e}"))?;
+            let r = ooi::evaluate::options_value(&model, &controller.reduce()).map_err(anyhow::Error::msg)?;
+            println!("fsc: {v}");
+            println!("reduction: {r}");
+            Ok(())
+        }
+        Command::Render { source, agent, run, episode, gif, out } => render(&source, &agent, run, episode, gif, out),
+        Command::Explain { results: dir, agent, run } => {
+            print!("{}", ooi::explain::explain_with(&dir, &agent, run, kinds)?);
+            Ok(())
+        }
+    }
+}
+
+fn render(source: &str, agent: &str, run: usize, episode: usize, gif: bool, out: Option<PathBuf>) -> Result<()> {
+    use ooi::experiment::render;
+    let src = render::Source::open(source).map_err(anyhow::Error::msg)?;
+    let name = format!("render-{agent}-run{run}-episode{episode}");
+    let prefix = out.unwrap_or_else(|| src.results.as_ref().map_or_else(|| PathBuf::from(&name), |d| d.join(&name)));
+    let bar = indicatif::ProgressBar::new(episode as u64 + 1);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("replaying {wide_bar} {pos}/{len} episodes  ETA {eta}")
+            .expect("valid template"),
+    );
+    let t = render::replay(&src.experiment, agent, run, src.seed, episode, &bar);
+    bar.finish_and_clear();
+    let t = t.map_err(anyhow::Error::msg)?;
+    let ret: f32 = t.rewards.iter().sum();
+    if let Some(dir) = &src.results {
+        let csv = results::run_csv(dir, agent, run);
+        if csv.exists() {
+            let record = results::RunRecord::read(&csv).map_err(anyhow::Error::msg)?;
+            match record.returns.get(episode) {
+                Some(&r) if (r - ret).abs() <= 1e-3 * r.abs().max(1.0) => {}
+                Some(&r) => bail!("{}: episode {episode} returned {r}, the replay {ret}: the replay differs from the run (was the binary or the experiment changed?)", csv.display()),
+                None => eprintln!("note: run {run} has {} episodes; episode {episode} is past its end, replayed anyway", record.returns.len()),
+            }
+        }
+    }
+    let title = format!(
+        "{} — {agent}, run {run}, episode {episode}: return {ret:.2}, {} steps",
+        src.experiment.name,
+        t.options.len()
+    );
+    let [svg, png] = render::write(&t, &title, &prefix).map_err(anyhow::Error::msg)?;
+    println!("{title}");
+    println!("wrote {} and {}", svg.display(), png.display());
+    if gif {
+        let path = render::write_gif(&t, &title, &prefix).map_err(anyhow::Error::msg)?;
+        println!("wrote {}", path.display());
+    }
+    Ok(())
+}
+
+fn print_summary(s: &results::Summary) {
+    println!("{}: {} runs × {} episodes, seed {}", s.experiment, s.runs, s.episodes, s.seed);
+    println!("{:<16} {:>10} {:>10} {:>14}", "agent", "final_mean", "final_std", "episodes/s");
+    for a in &s.agents {
+        println!("{:<16} {:>10.3} {:>10.3} {:>14.0}", a.name, a.final_mean, a.final_std, a.episodes_per_second);
+    }
+}
+
+/// The experiments and agents `ooi bench` measures.
+const BENCHMARKS: [(&str, &str); 4] =
+    [("treemaze", "ooi-14"), ("object-gathering", "ooi"), ("duplicated-input", "ooi"), ("khepera", "ooi")];
+
+fn bench(episodes: usize) -> Result<()> {
+    use rayon::prelude::*;
+    let hidden = indicatif::ProgressBar::hidden();
+    let threads = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
+    println!("training from scratch, {episodes} episodes per run, {threads} cores");
+    for (name, agent) in BENCHMARKS {
+        let exp = Experiment::load(name)?;
+        let a = exp.agents.iter().position(|x| x.name == agent).context("benchmark agent exists")?;
+        let run = |seed: u64| {
+            experiment::train_run(&exp, a, episodes, seed, &hidden)
+                .map(|(r, s, _)| (episodes as f64 / s, r.lengths.iter().map(|&l| l as f64).sum::<f64>() / s))
+        };
+        let (single, steps) = run(1)?;
+        let all: Vec<(f64, f64)> = (0..threads).into_par_iter().map(|k| run(k as u64 + 1)).collect::<Result<_, _>>()?;
+        let per_thread = all.iter().map(|x| x.0).sum::<f64>() / all.len() as f64;
+        println!(
+            "{name} {agent}: one thread {single:.0} episodes/s ({steps:.0} steps/s); \
+             {threads} threads at once {per_thread:.0} episodes/s per thread ({:.2} of one thread alone)",
+            per_thread / single
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,258 @@
+//! Options written in an experiment file (`[[options]]`), by the labels of a
+//! discrete environment's observations and actions.
+//!
+//! ```toml
+//! [[options]]
+//! name = "up"
+//! policy = { "*" = "east", junction = "north" }  # observation -> action; "*": every other one
+//! ends = ["junction"]                            # ends after acting there; or "always", "never", "learned"
+//!
+//! [[options]]
+//! name = "explore"
+//! policy = "learned"                 # or { learned = ["east", "west"] }: learned over these only
+//! ends = "learned"
+//! ```
+//!
+//! A label is what the environment's `observation_label` / `action_label`
+//! give (a `.pomdp` file's names), or a decimal index. Both `policy` and
+//! `ends` default to `"learned"`.
+
+use crate::options::{OptionDef, OptionPolicy, Termination};
+use crate::Environment;
+
+/// One `[[options]]` table as written.
+#[derive(Clone, Debug, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OptionSpec {
+    /// Name, unique among the file's options; agents list options by it.
+    pub name: String,
+    /// `"learned"`, `{ learned = [actions] }`, or a table observation → action.
+    #[serde(default = "learned")]
+    pub policy: toml::Value,
+    /// `"learned"`, `"always"`, `"never"`, or the observations after acting
+    /// in which the option ends.
+    #[serde(default = "learned")]
+    pub ends: toml::Value,
+}
+
+fn learned() -> toml::Value {
+    toml::Value::String("learned".into())
+}
+
+/// The names of an environment's observations (empty if it is not discrete)
+/// and actions.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Labels {
+    /// `observations[x]` labels observation `x`.
+    pub observations: Vec<String>,
+    /// `actions[a]` labels action `a`.
+    pub actions: Vec<String>,
+}
+
+impl Labels {
+    /// The labels `env` gives.
+    pub fn of(env: &dyn Environment) -> Labels {
+        Labels {
+            observations: (0..env.n_observations().unwrap_or(0)).map(|x| env.observation_label(x)).collect(),
+            actions: (0..env.n_actions()).map(|a| env.action_label(a)).collect(),
+        }
+    }
+
+    /// The observation labelled `label`, or of index `label`.
+    pub fn observation(&self, label: &str) -> Result<usize, String> {
+        if self.observations.is_empty() {
+            return Err(format!(
+                "observation `{label}`: this environment's observations are not discrete, so options cannot name them"
+            ));
+        }
+        resolve(label, &self.observations, "observation")
+    }
+
+    /// The action labelled `label`, or of index `label`.
+    pub fn action(&self, label: &str) -> Result<usize, String> {
+        resolve(label, &self.actions, "action")
+    }
+}
+
+fn resolve(label: &str, labels: &[String], what: &str) -> Result<usize, String> {
+    if let Some(i) = labels.iter().position(|l| l == label) {
+        return Ok(i);
+    }
+    if let Ok(i) = label.parse::<usize>() {
+        if i < labels.len() {
+            return Ok(i);
+        }
+    }
+    const SHOWN: usize = 40;
+    let shown: Vec<&str> = labels.iter().take(SHOWN).map(|s| s.as_str()).collect();
+    let more = if labels.len() > SHOWN { format!(", … ({} in all)", labels.len()) } else { String::new() };
+    Err(format!(
+        "unknown {what} `{label}`; the {what}s are: {}{more} (or an index 0–{})",
+        shown.join(", "),
+        labels.len().saturating_sub(1)
+    ))
+}
+
+/// A label written as a string, or an index written as an integer.
+fn label_of(value: &toml::Value, what: &str) -> Result<String, String> {
+    match value {
+        toml::Value::String(s) => Ok(s.clone()),
+        toml::Value::Integer(i) if *i >= 0 => Ok(i.to_string()),
+        other => Err(format!("expected an {what} label (a string) or index, found {other}")),
+    }
+}
+
+fn labels_in(value: &toml::Value, what: &str) -> Result<Vec<String>, String> {
+    match value {
+        toml::Value::Array(items) => items.iter().map(|v| label_of(v, what)).collect(),
+        other => Err(format!("expected a list of {what} labels, found {other}")),
+    }
+}
+
+/// A problem with one option: the sub-field (`policy`, `ends`) and what.
+pub type OptionError = (&'static str, String);
+
+impl OptionSpec {
+    /// The option, its labels resolved against `labels`.
+    pub fn build(&self, labels: &Labels) -> Result<OptionDef, OptionError> {
+        let n_actions = labels.actions.len();
+        let policy = match &self.policy {
+            toml::Value::String(s) if s == "learned" => OptionPolicy::Learned { allowed: vec![true; n_actions] },
+            toml::Value::Table(t) if t.len() == 1 && t.contains_key("learned") => {
+                let mut allowed = vec![false; n_actions];
+                for label in labels_in(&t["learned"], "action").map_err(|m| ("policy", m))? {
+                    allowed[labels.action(&label).map_err(|m| ("policy", m))?] = true;
+                }
+                if !allowed.contains(&true) {
+                    return Err(("policy", "`learned = []` allows no action; list at least one".into()));
+                }
+                OptionPolicy::Learned { allowed }
+            }
+            toml::Value::Table(t) => OptionPolicy::Fixed(self.table(t, labels).map_err(|m| ("policy", m))?),
+            other => {
+                let m = format!(
+                    "expected \"learned\", {{ learned = [actions] }} or a table observation = action, found {other}"
+                );
+                return Err(("policy", m));
+            }
+        };
+        let termination = match &self.ends {
+            toml::Value::String(s) => match s.as_str() {
+                "learned" => Termination::Learned,
+                "always" => Termination::Always,
+                "never" => Termination::Never,
+                other => {
+                    let m = format!(
+                        "unknown value `{other}`; use \"learned\", \"always\", \"never\" or a list of observations"
+                    );
+                    return Err(("ends", m));
+                }
+            },
+            value @ toml::Value::Array(_) => {
+                let mut ends = vec![false; labels.observations.len()];
+                for label in labels_in(value, "observation").map_err(|m| ("ends", m))? {
+                    ends[labels.observation(&label).map_err(|m| ("ends", m))?] = true;
+                }
+                Termination::Table(ends)
+            }
+            other => {
+                let m = format!("expected \"learned\", \"always\", \"never\" or a list of observations, found {other}");
+                return Err(("ends", m));
+            }
+        };
+        Ok(OptionDef { name: self.name.clone(), policy, termination })
+    }
+
+    /// A fixed policy's table over every observation.
+    fn table(&self, t: &toml::Table, labels: &Labels) -> Result<Vec<usize>, String> {
+        let n = labels.observations.len();
+        if n == 0 {
+            return Err("a table policy needs an environment with discrete observations".into());
+        }
+        let mut table: Vec<Option<usize>> = vec![None; n];
+        let mut default = None;
+        for (key, value) in t {
+            let action = labels.action(&label_of(value, "action")?)?;
+            if key == "*" {
+                default = Some(action);
+                continue;
+            }
+            let x = labels.observation(key)?;
+            if table[x].replace(action).is_some() {
+                return Err(format!("observation `{}` is given twice", labels.observations[x]));
+            }
+        }
+        let missing: Vec<&str> =
+            (0..n).filter(|&x| table[x].is_none()).map(|x| labels.observations[x].as_str()).collect();
+        match default {
+            Some(a) => Ok(table.into_iter().map(|t| t.unwrap_or(a)).collect()),
+            None if missing.is_empty() => Ok(table.into_iter().map(|t| t.expect("all given")).collect()),
+            None => Err(format!(
+                "the table misses observation{} {}; give each an action or add \"*\" = action for every other one",
+                if missing.len() > 1 { "s" } else { "" },
+                missing.iter().map(|m| format!("`{m}`")).collect::<Vec<_>>().join(", ")
+            )),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn labels() -> Labels {
+        Labels {
+            observations: vec!["corridor".into(), "junction".into(), "goal".into()],
+            actions: vec!["east".into(), "west".into(), "north".into()],
+        }
+    }
+
+    fn spec(text: &str) -> OptionSpec {
+        toml::from_str(&format!("name = \"o\"\n{text}")).unwrap()
+    }
+
+    #[test]
+    fn tables_resolve_labels_indices_and_the_default() {
+        let o = spec("policy = { \"*\" = \"east\", junction = \"north\", \"2\" = 1 }\nends = [\"junction\", \"0\"]")
+            .build(&labels())
+            .unwrap();
+        assert_eq!(o.policy, OptionPolicy::Fixed(vec![0, 2, 1]));
+        assert_eq!(o.termination, Termination::Table(vec![true, true, false]));
+    }
+
+    #[test]
+    fn learned_over_a_subset() {
+        let o = spec("policy = { learned = [\"west\", 2] }").build(&labels()).unwrap();
+        assert_eq!(o.policy, OptionPolicy::Learned { allowed: vec![false, true, true] });
+        assert_eq!(o.termination, Termination::Learned);
+        let o = spec("ends = \"always\"").build(&labels()).unwrap();
+        assert_eq!(o.policy, OptionPolicy::Learned { allowed: vec![true; 3] });
+        assert_eq!(o.termination, Termination::Always);
+        assert_eq!(spec("ends = \"never\"").build(&labels()).unwrap().termination, Termination::Never);
+    }
+
+    #[test]
+    fn errors_name_the_sub_field_and_the_valid_labels() {
+        let (f, m) = spec("policy = { corridor = \"up\" }").build(&labels()).unwrap_err();
+        assert_eq!(f, "policy");
+        assert!(m.contains("unknown action `up`; the actions are: east, west, north (or an index 0–2)"), "{m}");
+        let (f, m) = spec("policy = { corridor = \"east\" }").build(&labels()).unwrap_err();
+        assert_eq!(f, "policy");
+        assert!(m.contains("misses observations `junction`, `goal`") && m.contains("\"*\""), "{m}");
+        let (f, m) = spec("ends = [\"hall\"]").build(&labels()).unwrap_err();
+        assert_eq!(f, "ends");
+        assert!(m.contains("unknown observation `hall`; the observations are: corridor, junction, goal"), "{m}");
+        let (_, m) = spec("ends = \"sometimes\"").build(&labels()).unwrap_err();
+        assert!(m.contains("unknown value `sometimes`"), "{m}");
+        let (_, m) = spec("policy = { learned = [] }").build(&labels()).unwrap_err();
+        assert!(m.contains("allows no action"), "{m}");
+        let (_, m) = spec("policy = { \"3\" = \"east\" }").build(&labels()).unwrap_err();
+        assert!(m.contains("unknown observation `3`"), "{m}");
+        let (_, m) =
+            spec("policy = { junction = \"east\", \"1\" = \"west\", \"*\" = 0 }").build(&labels()).unwrap_err();
+        assert!(m.contains("`junction` is given twice"), "{m}");
+        let continuous = Labels { observations: vec![], actions: labels().actions };
+        let (_, m) = spec("policy = { \"*\" = \"east\" }").build(&continuous).unwrap_err();
+        assert!(m.contains("discrete"), "{m}");
+    }
+}

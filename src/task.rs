@@ -1,0 +1,315 @@
+//! The unit the runner works on: a [`Task`] is an environment factory with
+//! the designer's knowledge of it (named option sets, an expert, the
+//! optimum), and [`TaskKinds`] maps an experiment file's
+//! `[environment] kind = "…"` to a task.
+//!
+//! Every built-in environment is a task here, and a user's crate provides its
+//! own the same way: implement [`Task`], register it with
+//! [`TaskKinds::with`], and the same runner, results directory, `--resume`,
+//! plots and `explain` serve it (see `examples/corridor.rs`, and
+//! [`crate::cli::main_with`] for the whole command line over a user's kinds).
+//!
+//! ```
+//! use ooi::task::{Task, TaskKinds};
+//! use ooi::{Environment, OptionSet};
+//! use std::sync::Arc;
+//!
+//! #[derive(Debug)]
+//! struct Tiger;
+//! impl Task for Tiger {
+//!     fn environment(&self) -> Box<dyn Environment> {
+//!         let model = ooi::pomdp::load("tiger").unwrap();
+//!         Box::new(ooi::pomdp::PomdpEnv::new(Arc::new(model), 10))
+//!     }
+//! }
+//! let kinds = TaskKinds::built_in().with("my-tiger", |_params| Ok(Arc::new(Tiger) as Arc<dyn Task>));
+//! let text = "name = \"t\"\nepisodes = 5\n[environment]\nkind = \"my-tiger\"\n\
+//!             [[options]]\nname = \"listen\"\npolicy = { \"*\" = \"listen\" }\nends = \"always\"\n\
+//!             [[agents]]\nname = \"a\"\noptions = [\"listen\"]\n";
+//! let exp = ooi::Experiment::parse_with(text, "t.toml", &kinds).unwrap();
+//! assert_eq!(exp.agents[0].options.fixed().unwrap().n_options(), 1);
+//! ```
+
+use crate::envs::{
+    DuplicatedInput, DuplicatedInputConfig, Khepera, KheperaConfig, ObjectGathering, ObjectGatheringConfig, TreeMaze,
+    TreeMazeConfig,
+};
+use crate::options::{FixedTopLevel, OptionSet};
+use crate::pomdp::{Pomdp, PomdpEnv};
+use crate::{option_sets, Environment};
+use std::fmt;
+use std::sync::Arc;
+
+/// An environment factory and what its designer knows of it.
+///
+/// Only [`Task::environment`] is required: a task without named option sets
+/// takes its options from the experiment file's `[[options]]` (for a
+/// discrete environment, by the observation and action labels its
+/// environment gives) or `random-N`.
+pub trait Task: Send + Sync + fmt::Debug {
+    /// A fresh environment; every run builds its own.
+    fn environment(&self) -> Box<dyn Environment>;
+    /// Names of the built-in option sets, for messages and `ooi list`.
+    fn option_set_names(&self) -> Vec<String> {
+        Vec::new()
+    }
+    /// The built-in option set `name`, with its designed OOIs.
+    fn option_set(&self, name: &str) -> Option<OptionSet> {
+        let _ = name;
+        None
+    }
+    /// A hand-written top level over option set `name` (`top_level =
+    /// "expert"`), with the options it runs on.
+    fn expert(&self, option_set: &str) -> Option<(OptionSet, FixedTopLevel)> {
+        let _ = option_set;
+        None
+    }
+    /// The best expected return, where known (drawn on plots).
+    fn optimum(&self) -> Option<f32> {
+        None
+    }
+}
+
+/// Builds a task from the parameters of `[environment]` (without `kind`);
+/// the error names what is wrong, and is reported under `environment`.
+pub type TaskBuilder = dyn Fn(toml::Table) -> Result<Arc<dyn Task>, String> + Send + Sync;
+
+/// The environment kinds an experiment file may name.
+#[derive(Clone)]
+pub struct TaskKinds {
+    kinds: Vec<(String, Arc<TaskBuilder>)>,
+}
+
+impl fmt::Debug for TaskKinds {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_list().entries(self.kinds.iter().map(|(k, _)| k)).finish()
+    }
+}
+
+impl Default for TaskKinds {
+    fn default() -> TaskKinds {
+        TaskKinds::built_in()
+    }
+}
+
+/// Reads `params` as the configuration `C`, with serde's messages (unknown
+/// fields, wrong types) as the error.
+pub fn parse_params<C: serde::de::DeserializeOwned>(params: toml::Table) -> Result<C, String> {
+    C::deserialize(toml::Value::Table(params)).map_err(|e| e.to_string().trim_end().to_string())
+}
+
+impl TaskKinds {
+    /// No kinds at all.
+    pub fn empty() -> TaskKinds {
+        TaskKinds { kinds: Vec::new() }
+    }
+
+    /// The crate's environments: `treemaze`, `object-gathering`,
+    /// `duplicated-input`, `khepera` and `pomdp`.
+    pub fn built_in() -> TaskKinds {
+        TaskKinds::empty()
+            .with("treemaze", |p| {
+                let c: TreeMazeConfig = parse_params(p)?;
+                c.check()?;
+                Ok(Arc::new(c))
+            })
+            .with("object-gathering", |p| {
+                let c: ObjectGatheringConfig = parse_params(p)?;
+                c.check()?;
+                Ok(Arc::new(c))
+            })
+            .with("duplicated-input", |p| Ok(Arc::new(parse_params::<DuplicatedInputConfig>(p)?)))
+            .with("khepera", |p| {
+                let c: KheperaConfig = parse_params(p)?;
+                c.check()?;
+                Ok(Arc::new(c))
+            })
+            .with("pomdp", |p| Ok(Arc::new(PomdpTask::from_spec(parse_params(p)?)?)))
+    }
+
+    /// These kinds and `kind`, built by `build` (a kind already present is
+    /// replaced).
+    pub fn with(
+        mut self,
+        kind: &str,
+        build: impl Fn(toml::Table) -> Result<Arc<dyn Task>, String> + Send + Sync + 'static,
+    ) -> TaskKinds {
+        self.kinds.retain(|(k, _)| k != kind);
+        self.kinds.push((kind.to_string(), Arc::new(build)));
+        self
+    }
+
+    /// The kinds' names, in registration order.
+    pub fn names(&self) -> Vec<&str> {
+        self.kinds.iter().map(|(k, _)| k.as_str()).collect()
+    }
+
+    /// The task of `[environment]`: its `kind` and its parameters.
+    pub fn build(&self, mut environment: toml::Table) -> Result<Arc<dyn Task>, String> {
+        let names = self.names().join(", ");
+        let kind = match environment.remove("kind") {
+            Some(toml::Value::String(k)) => k,
+            Some(other) => return Err(format!("`kind` must be a string, found {other}; the kinds are: {names}")),
+            None => return Err(format!("missing `kind`; the kinds are: {names}")),
+        };
+        let (_, build) = self
+            .kinds
+            .iter()
+            .find(|(k, _)| *k == kind)
+            .ok_or_else(|| format!("unknown kind `{kind}`; the kinds are: {names}"))?;
+        build(environment)
+    }
+}
+
+impl Task for TreeMazeConfig {
+    fn environment(&self) -> Box<dyn Environment> {
+        Box::new(TreeMaze::new(*self))
+    }
+    fn option_set_names(&self) -> Vec<String> {
+        names(&option_sets::treemaze::NAMES)
+    }
+    fn option_set(&self, name: &str) -> Option<OptionSet> {
+        option_sets::treemaze::by_name(name, self)
+    }
+    fn optimum(&self) -> Option<f32> {
+        Some(self.optimal_return())
+    }
+}
+
+impl Task for ObjectGatheringConfig {
+    fn environment(&self) -> Box<dyn Environment> {
+        Box::new(ObjectGathering::new(*self))
+    }
+    fn option_set_names(&self) -> Vec<String> {
+        names(&option_sets::object_gathering::NAMES)
+    }
+    fn option_set(&self, name: &str) -> Option<OptionSet> {
+        option_sets::object_gathering::by_name(name)
+    }
+    fn expert(&self, name: &str) -> Option<(OptionSet, FixedTopLevel)> {
+        option_sets::object_gathering::expert(name)
+    }
+    // No optimum is drawn: a better policy than the expert exists (with
+    // `fill = "same"`: alternate until the first emptying, then stay until
+    // empty; 16 in expectation against the expert's 10).
+}
+
+impl Task for DuplicatedInputConfig {
+    fn environment(&self) -> Box<dyn Environment> {
+        Box::new(DuplicatedInput::new(*self))
+    }
+    fn option_set_names(&self) -> Vec<String> {
+        names(&option_sets::duplicated_input::NAMES)
+    }
+    fn option_set(&self, name: &str) -> Option<OptionSet> {
+        option_sets::duplicated_input::by_name(name, DuplicatedInput::new(*self).n_actions())
+    }
+    // The optimum depends on the tape: about 20.7 at the full length of 30.
+}
+
+impl Task for KheperaConfig {
+    fn environment(&self) -> Box<dyn Environment> {
+        Box::new(Khepera::new(*self))
+    }
+    fn option_set_names(&self) -> Vec<String> {
+        names(&option_sets::khepera::NAMES)
+    }
+    fn option_set(&self, name: &str) -> Option<OptionSet> {
+        option_sets::khepera::by_name(name)
+    }
+    fn expert(&self, name: &str) -> Option<(OptionSet, FixedTopLevel)> {
+        option_sets::khepera::expert(name)
+    }
+    // As object gathering: a better policy than the expert exists.
+}
+
+/// `[environment] kind = "pomdp"` as written.
+#[derive(Clone, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct PomdpSpec {
+    /// A shipped POMDP (`tiger`, `load-unload`, `abab`) or a path (relative
+    /// to the working directory).
+    pub file: String,
+    /// Steps per episode (episodes of an explicit POMDP never terminate).
+    pub max_steps: usize,
+}
+
+/// A `.pomdp` file as a task: its model is read once, shared by every run.
+#[derive(Clone, Debug)]
+pub struct PomdpTask {
+    /// As written.
+    pub spec: PomdpSpec,
+    /// The model.
+    pub model: Arc<Pomdp>,
+}
+
+impl PomdpTask {
+    /// Reads the model of `spec`.
+    pub fn from_spec(spec: PomdpSpec) -> Result<PomdpTask, String> {
+        if spec.max_steps == 0 {
+            return Err("max_steps must be at least 1".into());
+        }
+        let model = Arc::new(crate::pomdp::load(&spec.file).map_err(|e| e.to_string())?);
+        Ok(PomdpTask { spec, model })
+    }
+}
+
+impl Task for PomdpTask {
+    fn environment(&self) -> Box<dyn Environment> {
+        Box::new(PomdpEnv::new(self.model.clone(), self.spec.max_steps))
+    }
+    fn option_set_names(&self) -> Vec<String> {
+        names(&option_sets::pomdp::NAMES)
+    }
+    fn option_set(&self, name: &str) -> Option<OptionSet> {
+        option_sets::pomdp::by_name(name, self.model.actions.len())
+    }
+    fn optimum(&self) -> Option<f32> {
+        // ABAB earns at most 1 per step.
+        (self.spec.file == "abab").then_some(self.spec.max_steps as f32)
+    }
+}
+
+fn names(names: &[&str]) -> Vec<String> {
+    names.iter().map(|s| s.to_string()).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn table(text: &str) -> toml::Table {
+        text.parse().unwrap()
+    }
+
+    #[test]
+    fn kinds_are_found_and_unknown_ones_listed() {
+        let kinds = TaskKinds::built_in();
+        assert_eq!(kinds.names(), ["treemaze", "object-gathering", "duplicated-input", "khepera", "pomdp"]);
+        let task = kinds.build(table("kind = \"treemaze\"\ncorridor = 2")).unwrap();
+        assert_eq!(task.environment().n_actions(), 3);
+        assert_eq!(task.optimum(), Some(TreeMazeConfig { corridor: 2, ..Default::default() }.optimal_return()));
+        let e = kinds.build(table("kind = \"maze\"")).unwrap_err();
+        assert!(e.contains("unknown kind `maze`") && e.contains("treemaze, object-gathering"), "{e}");
+        let e = kinds.build(table("corridor = 2")).unwrap_err();
+        assert!(e.contains("missing `kind`"), "{e}");
+        let e = kinds.build(table("kind = \"treemaze\"\ncoridor = 2")).unwrap_err();
+        assert!(e.contains("unknown field `coridor`"), "{e}");
+        let e = kinds.build(table("kind = \"pomdp\"\nfile = \"tiger\"\nmax_steps = 0")).unwrap_err();
+        assert!(e.contains("max_steps"), "{e}");
+    }
+
+    #[test]
+    fn duplicated_input_sets_take_the_environments_action_count() {
+        let task = TaskKinds::built_in().build(table("kind = \"duplicated-input\"")).unwrap();
+        let set = task.option_set("duplicated-input-2").unwrap();
+        assert_eq!(set.n_actions(), task.environment().n_actions());
+    }
+
+    #[test]
+    fn a_kind_can_be_replaced() {
+        let kinds = TaskKinds::built_in().with("treemaze", |_| Err("mine".into()));
+        assert_eq!(kinds.names().len(), 5);
+        assert_eq!(kinds.build(table("kind = \"treemaze\"")).unwrap_err(), "mine");
+    }
+}
