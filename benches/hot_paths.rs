@@ -9,6 +9,12 @@
 //! cycle; its baseline `object_gathering_step` is the one-step abstraction
 //! the published curves used. `khepera_go_to_green_step` adds the closed-loop
 //! option's controller and mask, as training runs it.
+//!
+//! Explicit POMDPs: `pomdp_read_tiger` and `pomdp_read_tag` parse the text
+//! of Tiger and of Pineau's Tag (870 states, `tests/data/pomdp/tag.pomdp`,
+//! from `scripts/tag.py`); `pomdp_tiger_step` and `pomdp_tag_step` are one
+//! environment step (sample s′, sample x, look R up) under a cycle of
+//! actions.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use ooi::envs::{Khepera, KheperaConfig, ObjectGathering, ObjectGatheringConfig, TreeMaze, TreeMazeConfig};
@@ -120,5 +126,35 @@ fn benches(c: &mut Criterion) {
     });
 }
 
-criterion_group!(hot_paths, benches);
+fn pomdp_benches(c: &mut Criterion) {
+    let tiger = ooi::pomdp::BUILT_IN[0].1;
+    let tag = include_str!("../tests/data/pomdp/tag.pomdp");
+    c.bench_function("pomdp_read_tiger", |b| b.iter(|| ooi::pomdp::Pomdp::parse(black_box(tiger)).unwrap()));
+    for (name, text) in [("tiger", tiger), ("tag", tag)] {
+        let model = match ooi::pomdp::Pomdp::parse(text) {
+            Ok(m) => std::sync::Arc::new(m),
+            Err(e) => {
+                println!("pomdp {name}: not read ({e}); no read or step bench");
+                continue;
+            }
+        };
+        if name == "tag" {
+            c.bench_function("pomdp_read_tag", |b| b.iter(|| ooi::pomdp::Pomdp::parse(black_box(text)).unwrap()));
+        }
+        let mut env = ooi::pomdp::PomdpEnv::new(model.clone(), usize::MAX);
+        let mut rng = Rng::seed_from_u64(3);
+        let mut obs = Observation::for_env(&env);
+        env.reset(&mut rng, &mut obs);
+        let n = model.actions.len();
+        let mut t = 0usize;
+        c.bench_function(&format!("pomdp_{name}_step"), |b| {
+            b.iter(|| {
+                t += 1;
+                env.step(black_box(t % n), &mut rng, &mut obs).unwrap()
+            })
+        });
+    }
+}
+
+criterion_group!(hot_paths, benches, pomdp_benches);
 criterion_main!(hot_paths);
