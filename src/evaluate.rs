@@ -12,15 +12,170 @@
 //!
 //! The value of the start is averaged over `s₀ ~ b₀` and the first
 //! observation `x₀ ~ O(a₀, s₀, ·)`, a₀ the first action, as
-//! [`crate::pomdp::PomdpEnv`] draws them. Both systems are solved by LU
-//! decomposition (nalgebra); γ must be below 1.
+//! [`crate::pomdp::PomdpEnv`] draws them. γ must be below 1.
+//!
+//! **Solvers.** Both systems are `V = b + P V` with P sub-stochastic times
+//! γ, built sparse. Up to [`DENSE_MAX_UNKNOWNS`] unknowns they are solved by
+//! dense LU (nalgebra), as exact as f64 allows; above, dense LU needs
+//! n² numbers (Tag's reduction has 52,200 unknowns: 22 GB), so they are
+//! solved by value iteration on the sparse chain, `V ← b + P V` from 0,
+//! until the residual `‖b + P V − V‖∞` is at most [`ITERATIVE_RESIDUAL`];
+//! the value is then within residual/(1 − γ) of the exact one, since
+//! `V* − V = (I − P)⁻¹ r` and P's rows sum to γ. Value
+//! iteration needs no new dependency and its error bound is elementary; a
+//! sparse direct solver would be faster on slowly discounted problems.
+//! [`Evaluation`] says which ran and the residual reached.
 
 use crate::fsc::{Fsc, OptionsPolicy};
 use crate::pomdp::Pomdp;
 use nalgebra::{DMatrix, DVector};
+use std::fmt;
 
-fn solve(a: DMatrix<f64>, b: DVector<f64>) -> Result<DVector<f64>, String> {
-    a.lu().solve(&b).ok_or_else(|| "the joint chain's linear system is singular".to_string())
+/// The largest system solved by dense LU under [`Solver::Auto`]: 2,000
+/// unknowns are 32 MB and about a second.
+pub const DENSE_MAX_UNKNOWNS: usize = 2000;
+
+/// The residual ‖b + P V − V‖∞ value iteration stops at.
+pub const ITERATIVE_RESIDUAL: f64 = 1e-10;
+
+/// Value iteration gives up after this many sweeps (γ = 0.999 needs about
+/// 30,000 from a value of 100).
+pub const MAX_SWEEPS: usize = 200_000;
+
+/// How to solve the joint chain's linear system.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Solver {
+    /// Dense LU up to [`DENSE_MAX_UNKNOWNS`] unknowns, value iteration above.
+    #[default]
+    Auto,
+    /// Dense LU whatever the size.
+    DenseLu,
+    /// Value iteration whatever the size.
+    ValueIteration,
+}
+
+/// The method that ran.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Method {
+    /// Dense LU decomposition.
+    DenseLu,
+    /// Value iteration, with the number of sweeps.
+    ValueIteration {
+        /// Sweeps over the chain.
+        sweeps: usize,
+    },
+}
+
+/// A value and how it was obtained.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Evaluation {
+    /// The expected discounted return from the start.
+    pub value: f64,
+    /// The solver that ran.
+    pub method: Method,
+    /// ‖b + P V − V‖∞ of the solution.
+    pub residual: f64,
+    /// Size of the linear system.
+    pub unknowns: usize,
+    /// Stored entries of P.
+    pub entries: usize,
+}
+
+impl fmt::Display for Evaluation {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.method {
+            Method::DenseLu => write!(f, "dense LU")?,
+            Method::ValueIteration { sweeps } => write!(f, "value iteration ({sweeps} sweeps)")?,
+        }
+        write!(f, " on {} unknowns, {} entries, residual {:.1e}", self.unknowns, self.entries, self.residual)
+    }
+}
+
+/// `V = b + P V`, P stored row by row (rows in order; a column may repeat
+/// within a row, the entries then add up).
+struct Chain {
+    b: Vec<f64>,
+    offsets: Vec<usize>,
+    columns: Vec<u32>,
+    coefficients: Vec<f64>,
+}
+
+impl Chain {
+    fn new(n: usize) -> Chain {
+        Chain { b: vec![0.0; n], offsets: vec![0], columns: vec![], coefficients: vec![] }
+    }
+    /// Adds `c · V[j]` to the row being built.
+    fn push(&mut self, j: usize, c: f64) {
+        // Zero coefficients change no sum, dense or sparse.
+        if c != 0.0 {
+            self.columns.push(j as u32);
+            self.coefficients.push(c);
+        }
+    }
+    fn end_row(&mut self) {
+        self.offsets.push(self.columns.len());
+    }
+    fn n(&self) -> usize {
+        self.b.len()
+    }
+    /// `b + P v` at row i.
+    fn apply(&self, i: usize, v: &[f64]) -> f64 {
+        let r = self.offsets[i]..self.offsets[i + 1];
+        let mut acc = self.b[i];
+        for (&j, &c) in self.columns[r.clone()].iter().zip(&self.coefficients[r]) {
+            acc += c * v[j as usize];
+        }
+        acc
+    }
+    fn residual(&self, v: &[f64]) -> f64 {
+        (0..self.n()).map(|i| (self.apply(i, v) - v[i]).abs()).fold(0.0, f64::max)
+    }
+
+    fn solve(&self, solver: Solver, gamma: f64) -> Result<(Vec<f64>, Method, f64), String> {
+        let n = self.n();
+        let dense = match solver {
+            Solver::Auto => n <= DENSE_MAX_UNKNOWNS,
+            Solver::DenseLu => true,
+            Solver::ValueIteration => false,
+        };
+        if dense {
+            // I − P, subtracting in the order the entries were built: the
+            // same arithmetic as when the matrix was filled directly.
+            let mut a = DMatrix::<f64>::identity(n, n);
+            for i in 0..n {
+                for k in self.offsets[i]..self.offsets[i + 1] {
+                    a[(i, self.columns[k] as usize)] -= self.coefficients[k];
+                }
+            }
+            let b = DVector::from_column_slice(&self.b);
+            let v = a.lu().solve(&b).ok_or_else(|| "the joint chain's linear system is singular".to_string())?;
+            let v: Vec<f64> = v.iter().copied().collect();
+            let r = self.residual(&v);
+            return Ok((v, Method::DenseLu, r));
+        }
+        let mut v = vec![0.0; n];
+        let mut next = vec![0.0; n];
+        for sweep in 1..=MAX_SWEEPS {
+            let mut change = 0.0f64;
+            for (i, x) in next.iter_mut().enumerate() {
+                *x = self.apply(i, &v);
+                change = change.max((*x - v[i]).abs());
+            }
+            std::mem::swap(&mut v, &mut next);
+            // The change of this sweep is the residual of the previous
+            // iterate; the new one's is at most γ times it: check it.
+            if change * gamma <= ITERATIVE_RESIDUAL {
+                let r = self.residual(&v);
+                if r <= ITERATIVE_RESIDUAL {
+                    return Ok((v, Method::ValueIteration { sweeps: sweep }, r));
+                }
+            }
+        }
+        Err(format!(
+            "value iteration did not reach the residual {ITERATIVE_RESIDUAL:e} in {MAX_SWEEPS} sweeps \
+             (γ = {gamma}); try the dense solver if the system has few unknowns"
+        ))
+    }
 }
 
 fn check_discount(m: &Pomdp) -> Result<f64, String> {
@@ -30,14 +185,18 @@ fn check_discount(m: &Pomdp) -> Result<f64, String> {
     Ok(m.discount)
 }
 
-/// The exact value of `fsc` on `m`.
+/// The exact value of `fsc` on `m` ([`Solver::Auto`]).
 pub fn fsc_value(m: &Pomdp, fsc: &Fsc) -> Result<f64, String> {
+    evaluate_fsc(m, fsc, Solver::Auto).map(|e| e.value)
+}
+
+/// The value of `fsc` on `m`, and how it was solved.
+pub fn evaluate_fsc(m: &Pomdp, fsc: &Fsc, solver: Solver) -> Result<Evaluation, String> {
     fsc.check_fits(m.actions.len(), m.observations.len())?;
     let gamma = check_discount(m)?;
-    let (ns, nn, no, na) = (m.states.len(), fsc.nodes, m.observations.len(), m.actions.len());
+    let (ns, nn, na) = (m.states.len(), fsc.nodes, m.actions.len());
     let idx = |s: usize, n: usize| s * nn + n;
-    let mut a = DMatrix::<f64>::identity(ns * nn, ns * nn);
-    let mut b = DVector::<f64>::zeros(ns * nn);
+    let mut chain = Chain::new(ns * nn);
     for s in 0..ns {
         for n in 0..nn {
             let i = idx(s, n);
@@ -46,29 +205,37 @@ pub fn fsc_value(m: &Pomdp, fsc: &Fsc) -> Result<f64, String> {
                 if pa == 0.0 {
                     continue;
                 }
-                b[i] += pa * m.expected_reward(s, act);
+                chain.b[i] += pa * m.expected_reward(s, act);
                 for (s2, x, p) in m.outcomes(s, act) {
                     for n2 in 0..nn {
-                        a[(i, idx(s2, n2))] -= gamma * pa * p * fsc.successor[n][x][n2];
+                        chain.push(idx(s2, n2), gamma * pa * p * fsc.successor[n][x][n2]);
                     }
                 }
             }
+            chain.end_row();
         }
     }
-    let v = solve(a, b)?;
+    let (v, method, residual) = chain.solve(solver, gamma)?;
     let mut total = 0.0;
-    for s in 0..ns {
-        for x in 0..no {
+    for (s, &b0) in m.start.iter().enumerate() {
+        for (x, po) in m.observation_probabilities(0, s) {
             for n in 0..nn {
-                total += m.start[s] * m.o[0][s][x] * fsc.initial[x][n] * v[idx(s, n)];
+                total += b0 * po * fsc.initial[x][n] * v[idx(s, n)];
             }
         }
     }
-    Ok(total)
+    Ok(Evaluation { value: total, method, residual, unknowns: chain.n(), entries: chain.coefficients.len() })
 }
 
-/// The exact value of a memoryless top level over options with OOIs on `m`.
+/// The exact value of a memoryless top level over options with OOIs on `m`
+/// ([`Solver::Auto`]).
 pub fn options_value(m: &Pomdp, p: &OptionsPolicy) -> Result<f64, String> {
+    evaluate_options(m, p, Solver::Auto).map(|e| e.value)
+}
+
+/// The value of a memoryless top level over options with OOIs on `m`, and
+/// how it was solved.
+pub fn evaluate_options(m: &Pomdp, p: &OptionsPolicy, solver: Solver) -> Result<Evaluation, String> {
     let gamma = check_discount(m)?;
     let (ns, no, na, nw) = (m.states.len(), m.observations.len(), m.actions.len(), p.names.len());
     if p.mu.len() != no || p.policy.iter().any(|rows| rows.len() != no || rows.iter().any(|r| r.len() != na)) {
@@ -88,8 +255,7 @@ pub fn options_value(m: &Pomdp, p: &OptionsPolicy) -> Result<f64, String> {
             row[w + 1] = p.top_level(x, Some(w));
         }
     }
-    let mut a = DMatrix::<f64>::identity(n, n);
-    let mut b = DVector::<f64>::zeros(n);
+    let mut chain = Chain::new(n);
     for s in 0..ns {
         for x in 0..no {
             for w in 0..nw {
@@ -100,30 +266,31 @@ pub fn options_value(m: &Pomdp, p: &OptionsPolicy) -> Result<f64, String> {
                     if pa == 0.0 {
                         continue;
                     }
-                    b[i] += pa * m.expected_reward(s, act);
+                    chain.b[i] += pa * m.expected_reward(s, act);
                     for (s2, x2, p) in m.outcomes(s, act) {
                         let q = gamma * pa * p;
                         if beta < 1.0 {
-                            a[(i, idx(s2, x2, w))] -= q * (1.0 - beta);
+                            chain.push(idx(s2, x2, w), q * (1.0 - beta));
                         }
                         if beta > 0.0 {
                             let d = top[x2][w + 1].as_ref().ok_or_else(|| no_option(x2, Some(w)))?;
                             for (w2, &pw) in d.iter().enumerate() {
                                 if pw > 0.0 {
-                                    a[(i, idx(s2, x2, w2))] -= q * beta * pw;
+                                    chain.push(idx(s2, x2, w2), q * beta * pw);
                                 }
                             }
                         }
                     }
                 }
+                chain.end_row();
             }
         }
     }
-    let v = solve(a, b)?;
+    let (v, method, residual) = chain.solve(solver, gamma)?;
     let mut total = 0.0;
-    for s in 0..ns {
-        for x in 0..no {
-            let px = m.start[s] * m.o[0][s][x];
+    for (s, &b0) in m.start.iter().enumerate() {
+        for (x, po) in m.observation_probabilities(0, s) {
+            let px = b0 * po;
             if px == 0.0 {
                 continue;
             }
@@ -133,7 +300,7 @@ pub fn options_value(m: &Pomdp, p: &OptionsPolicy) -> Result<f64, String> {
             }
         }
     }
-    Ok(total)
+    Ok(Evaluation { value: total, method, residual, unknowns: n, entries: chain.coefficients.len() })
 }
 
 /// The best value of a deterministic memoryless top level over one-step
@@ -216,26 +383,34 @@ mod tests {
         w.iter().map(|v| v / s).collect()
     }
 
+    /// A random POMDP, written as a `.pomdp` file in the full-matrix forms
+    /// (`T: a` and `O: a` then a matrix, `R: a : s` then |S| × |Ω| values)
+    /// and read back: Rust prints f64 so that it reads back exactly.
     fn random_pomdp(rng: &mut Rng) -> Pomdp {
         let ns = rng.random_range(1..=4);
         let na = rng.random_range(1..=3);
         let no = rng.random_range(1..=3);
-        Pomdp {
-            states: (0..ns).map(|i| i.to_string()).collect(),
-            actions: (0..na).map(|i| i.to_string()).collect(),
-            observations: (0..no).map(|i| i.to_string()).collect(),
-            discount: rng.random_range(0.5..0.95),
-            t: (0..na).map(|_| (0..ns).map(|_| random_distribution(ns, rng)).collect()).collect(),
-            o: (0..na).map(|_| (0..ns).map(|_| random_distribution(no, rng)).collect()).collect(),
-            r: (0..na)
-                .map(|_| {
-                    (0..ns)
-                        .map(|_| (0..ns).map(|_| (0..no).map(|_| rng.random_range(-2.0..2.0)).collect()).collect())
-                        .collect()
-                })
-                .collect(),
-            start: random_distribution(ns, rng),
+        let mut text =
+            format!("discount: {}\nstates: {ns}\nactions: {na}\nobservations: {no}\n", rng.random_range(0.5..0.95));
+        let row = |v: &[f64]| v.iter().map(|p| p.to_string()).collect::<Vec<_>>().join(" ") + "\n";
+        for a in 0..na {
+            text += &format!("T: {a}\n");
+            for _ in 0..ns {
+                text += &row(&random_distribution(ns, rng));
+            }
+            text += &format!("O: {a}\n");
+            for _ in 0..ns {
+                text += &row(&random_distribution(no, rng));
+            }
+            for s in 0..ns {
+                text += &format!("R: {a} : {s}\n");
+                for _ in 0..ns {
+                    text += &row(&(0..no).map(|_| rng.random_range(-2.0..2.0)).collect::<Vec<_>>());
+                }
+            }
         }
+        text += &format!("start: {}", row(&random_distribution(ns, rng)));
+        Pomdp::parse(&text).unwrap_or_else(|e| panic!("{e}\n{text}"))
     }
 
     fn random_fsc(m: &Pomdp, rng: &mut Rng) -> Fsc {
@@ -249,12 +424,15 @@ mod tests {
         }
     }
 
-    /// Theorem 1 as a property: for random POMDPs and random stochastic
+    /// Theorem 1 as a property: for 40 random POMDPs and random stochastic
     /// FSCs, the FSC and its reduction have the same exact value (to 1e-9),
-    /// and both agree with Monte-Carlo estimates within 4.5 standard errors.
+    /// value iteration agrees with dense LU on both systems, and both
+    /// values agree with Monte-Carlo estimates (2,000 episodes each, all 40
+    /// cases) within 4.5 standard errors.
     #[test]
     fn reduction_has_the_fscs_value_on_random_pomdps() {
         let mut rng = Rng::seed_from_u64(2018);
+        let mut checked = 0;
         for case in 0..40 {
             let m = random_pomdp(&mut rng);
             let fsc = random_fsc(&m, &mut rng);
@@ -262,27 +440,34 @@ mod tests {
             let reduction = fsc.reduce();
             let r = options_value(&m, &reduction).unwrap();
             assert!((v - r).abs() < 1e-9, "case {case}: FSC {v}, reduction {r}");
-            if case % 4 == 0 {
-                let model = std::sync::Arc::new(m.clone());
-                let steps = ((1e-6f64).ln() / m.discount.ln()).ceil() as usize;
-                for which in 0..2 {
-                    let mut env = PomdpEnv::new(model.clone(), steps);
-                    let samples: Vec<f64> = (0..4000)
-                        .map(|_| match which {
-                            0 => fsc.run_episode(&mut env, m.discount, steps, &mut rng).unwrap(),
-                            _ => reduction.run_episode(&mut env, m.discount, steps, &mut rng).unwrap(),
-                        })
-                        .collect();
-                    let mean = samples.iter().sum::<f64>() / samples.len() as f64;
-                    let var = samples.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (samples.len() - 1) as f64;
-                    let se = (var / samples.len() as f64).sqrt();
-                    assert!(
-                        (mean - v).abs() <= 4.5 * se + 1e-4,
-                        "case {case} ({which}): Monte Carlo {mean} ± {se}, exact {v}"
-                    );
-                }
+            let vi = evaluate_fsc(&m, &fsc, Solver::ValueIteration).unwrap();
+            let ri = evaluate_options(&m, &reduction, Solver::ValueIteration).unwrap();
+            assert!(matches!(vi.method, Method::ValueIteration { .. }) && vi.residual <= ITERATIVE_RESIDUAL);
+            // The error bound of a residual: ‖V − V*‖∞ ≤ ‖r‖∞ / (1 − γ).
+            let bound = ITERATIVE_RESIDUAL / (1.0 - m.discount) + 1e-12;
+            assert!((vi.value - v).abs() <= bound, "case {case}: iterative {} vs dense {v}", vi.value);
+            assert!((ri.value - r).abs() <= bound, "case {case}: iterative {} vs dense {r}", ri.value);
+            let model = std::sync::Arc::new(m.clone());
+            let steps = ((1e-6f64).ln() / m.discount.ln()).ceil() as usize;
+            for which in 0..2 {
+                let mut env = PomdpEnv::new(model.clone(), steps);
+                let samples: Vec<f64> = (0..2000)
+                    .map(|_| match which {
+                        0 => fsc.run_episode(&mut env, m.discount, steps, &mut rng).unwrap(),
+                        _ => reduction.run_episode(&mut env, m.discount, steps, &mut rng).unwrap(),
+                    })
+                    .collect();
+                let mean = samples.iter().sum::<f64>() / samples.len() as f64;
+                let var = samples.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (samples.len() - 1) as f64;
+                let se = (var / samples.len() as f64).sqrt();
+                assert!(
+                    (mean - v).abs() <= 4.5 * se + 1e-4,
+                    "case {case} ({which}): Monte Carlo {mean} ± {se}, exact {v}"
+                );
+                checked += 1;
             }
         }
+        assert_eq!(checked, 80, "every case, the FSC and its reduction");
     }
 
     /// Theorem 2: on ABAB no deterministic memoryless policy over one-step

@@ -198,11 +198,15 @@ fn real_main() -> Result<()> {
         Command::Evaluate { pomdp, fsc } => {
             let model = ooi::pomdp::load(&pomdp).map_err(anyhow::Error::msg)?;
             let controller = ooi::fsc::Fsc::load(&fsc).map_err(anyhow::Error::msg)?;
-            let v =
-                ooi::evaluate::fsc_value(&model, &controller).map_err(|e| anyhow::anyhow!("{fsc} on {pomdp}: {e}"))?;
-            let r = ooi::evaluate::options_value(&model, &controller.reduce()).map_err(anyhow::Error::msg)?;
-            println!("fsc: {v}");
-            println!("reduction: {r}");
+            let auto = ooi::evaluate::Solver::Auto;
+            let v = ooi::evaluate::evaluate_fsc(&model, &controller, auto)
+                .map_err(|e| anyhow::anyhow!("{fsc} on {pomdp}: {e}"))?;
+            let r = ooi::evaluate::evaluate_options(&model, &controller.reduce(), auto).map_err(anyhow::Error::msg)?;
+            println!("fsc: {}", v.value);
+            println!("reduction: {}", r.value);
+            // The method and residual on stderr: stdout stays two values.
+            eprintln!("fsc: {v}");
+            eprintln!("reduction: {r}");
             Ok(())
         }
         Command::Render { source, agent, run, episode, gif, out } => render(&source, &agent, run, episode, gif, out),

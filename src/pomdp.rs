@@ -8,6 +8,21 @@
 //! or `uniform`, with `*` wildcards; `#` starts a comment. Later entries
 //! overwrite earlier ones. Errors name the line and what was expected.
 //!
+//! Beyond the format's page, it accepts what the classic files contain
+//! (docs/pomdp-format.md lists it): `values: rewards`/`costs`; a colon
+//! before the value of a single entry (`T: a : s : s' : 0.5`); and rows of
+//! T and O, and b₀, that sum to 1 within [`SUM_TOLERANCE`] (files printed
+//! with 6 decimals sum to 0.999999 or 1.000008), which are divided by their
+//! sum. Rows within [`EXACT_SUM`] of 1, the rounding of exact decimals in
+//! f64, are kept as written, so such files read bit for bit as before.
+//!
+//! **Storage.** T and O are sparse rows ([`SparseRows`]) and R is stored at
+//! the level the file gives it ([`Rewards`]: by (a, s), (a, s, s′) or
+//! (a, s, s′, x)), so memory follows the entries the file sets, not
+//! |A|·|S|²·|Ω|: Pineau's Tag (870 states) takes a few hundred kilobytes. The
+//! remaining limits ([`MAX_ENTRIES`], [`MAX_ROWS`]) are on what the file
+//! sets, and their messages say so.
+//!
 //! **As an environment.** The state starts from b₀; the first observation is
 //! drawn from `O(· | s₀, a₀)` with a₀ the first action (the format has no
 //! separate initial observation; for the many files whose observations do not
@@ -18,9 +33,35 @@
 use crate::env::{EnvError, Environment, Observation, Step};
 use crate::Rng;
 use rand::Rng as _;
+use std::collections::HashMap;
 use std::fmt;
+use std::ops::Range;
 
-/// An explicit finite POMDP.
+/// How far from 1 a row of T or O, or b₀, may sum: the classic files print
+/// 6 decimals, and the worst row seen in 70 of them sums to 1.000008. Within
+/// it a row is divided by its sum; beyond it the file is refused.
+pub const SUM_TOLERANCE: f64 = 1e-5;
+
+/// Rows within this of 1 are kept as written: their sum differs from 1 only
+/// by f64 rounding of exact decimals (0.1 + 0.2 + 0.7), and dividing would
+/// change results that earlier versions produced bit for bit.
+pub const EXACT_SUM: f64 = 1e-9;
+
+/// The most entries of T, O and R a file may set, wildcards expanded and
+/// overwrites counted (8 to 16 bytes each once stored): `T: * : * : * 0.1`
+/// on 1,000 states sets 10⁶ per action.
+pub const MAX_ENTRIES: u64 = 1 << 25;
+
+/// The most (action, state) pairs: each needs its own row of T and of O, so
+/// the file implies at least that many entries.
+pub const MAX_ROWS: u64 = 1 << 21;
+
+/// An explicit POMDP.
+///
+/// T is stored as the rows `a·|S| + s` of a [`SparseRows`] over s′, O as the
+/// rows `a·|S| + s′` over x; every row is a distribution. Read them with
+/// [`Pomdp::transitions`], [`Pomdp::observation_probabilities`] and
+/// [`Pomdp::reward`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct Pomdp {
     /// State names.
@@ -31,14 +72,11 @@ pub struct Pomdp {
     pub observations: Vec<String>,
     /// γ.
     pub discount: f64,
-    /// `t[a][s][s']`.
-    pub t: Vec<Vec<Vec<f64>>>,
-    /// `o[a][s'][x]`.
-    pub o: Vec<Vec<Vec<f64>>>,
-    /// `r[a][s][s'][x]` (rewards; costs are negated when read).
-    pub r: Vec<Vec<Vec<Vec<f64>>>>,
-    /// b₀.
+    /// b₀, a distribution over states.
     pub start: Vec<f64>,
+    t: SparseRows,
+    o: SparseRows,
+    r: Rewards,
 }
 
 /// A problem in a `.pomdp` file: the line, and what was expected.
@@ -61,6 +99,304 @@ impl fmt::Display for PomdpError {
 }
 
 impl std::error::Error for PomdpError {}
+
+/// Why [`load`] gave no model. The parse error is a field, not the
+/// `source()`, because the message already contains it: a caller printing
+/// the chain would show it twice.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum LoadError {
+    /// A shipped file does not parse (a bug of the crate).
+    #[error("built-in {name}: {error}")]
+    BuiltIn {
+        /// The shipped name.
+        name: String,
+        /// Where and what.
+        error: PomdpError,
+    },
+    /// Neither a shipped name nor a file that can be read.
+    #[error("{path}: not a shipped POMDP ({shipped}) and not a readable file: {error}")]
+    Unreadable {
+        /// What was asked for.
+        path: String,
+        /// The shipped names, comma-separated.
+        shipped: String,
+        /// The file system's reason.
+        error: std::io::Error,
+    },
+    /// The file was read and is not a valid `.pomdp` file.
+    #[error("{path}: {error}")]
+    Parse {
+        /// The file.
+        path: String,
+        /// Where and what.
+        error: PomdpError,
+    },
+}
+
+impl LoadError {
+    /// The file's line the error is about, if it is about one.
+    pub fn line(&self) -> Option<usize> {
+        match self {
+            LoadError::BuiltIn { error, .. } | LoadError::Parse { error, .. } => Some(error.line).filter(|&l| l > 0),
+            LoadError::Unreadable { .. } => None,
+        }
+    }
+}
+
+/// For callers whose errors are still strings (the experiment reader).
+impl From<LoadError> for String {
+    fn from(e: LoadError) -> String {
+        e.to_string()
+    }
+}
+
+/// Rows of probabilities in compressed form (CSR): row `i` holds the
+/// non-zero entries `index[offsets[i]..offsets[i + 1]]`, sorted, with their
+/// values, and `sums[i]` is their sum in that order.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SparseRows {
+    offsets: Vec<usize>,
+    index: Vec<u32>,
+    value: Vec<f64>,
+    sums: Vec<f64>,
+}
+
+impl SparseRows {
+    /// Compresses rows of (column, value) pairs sorted by column; zeros are
+    /// dropped.
+    fn from_rows(rows: &[Vec<(u32, f64)>]) -> SparseRows {
+        let n: usize = rows.iter().map(|r| r.iter().filter(|e| e.1 != 0.0).count()).sum();
+        let mut m = SparseRows {
+            offsets: Vec::with_capacity(rows.len() + 1),
+            index: Vec::with_capacity(n),
+            value: Vec::with_capacity(n),
+            sums: Vec::with_capacity(rows.len()),
+        };
+        m.offsets.push(0);
+        for row in rows {
+            for &(j, v) in row.iter().filter(|e| e.1 != 0.0) {
+                m.index.push(j);
+                m.value.push(v);
+            }
+            m.offsets.push(m.index.len());
+            m.sums.push(m.value[m.offsets[m.offsets.len() - 2]..].iter().sum());
+        }
+        m
+    }
+
+    /// Number of rows.
+    pub fn n_rows(&self) -> usize {
+        self.sums.len()
+    }
+
+    /// Number of stored (non-zero) entries.
+    pub fn n_entries(&self) -> usize {
+        self.value.len()
+    }
+
+    /// The non-zero `(column, value)` of row `i`, by column.
+    pub fn row(&self, i: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
+        let r = self.offsets[i]..self.offsets[i + 1];
+        self.index[r.clone()].iter().map(|&j| j as usize).zip(self.value[r].iter().copied())
+    }
+
+    /// Entry (i, j), 0 when not stored.
+    pub fn get(&self, i: usize, j: usize) -> f64 {
+        let r = self.offsets[i]..self.offsets[i + 1];
+        match self.index[r.clone()].binary_search(&(j as u32)) {
+            Ok(k) => self.value[r.start + k],
+            Err(_) => 0.0,
+        }
+    }
+
+    /// Samples a column of row `i` with probability proportional to its
+    /// value: the arithmetic of [`sample_index`] on the dense row (zeros add
+    /// nothing to the sum or the running total), so a seed gives the same
+    /// draws as with dense rows, in time proportional to the non-zeros.
+    #[inline]
+    pub fn sample(&self, i: usize, rng: &mut Rng) -> usize {
+        let (a, b) = (self.offsets[i], self.offsets[i + 1]);
+        let u: f64 = rng.random::<f64>() * self.sums[i];
+        let mut acc = 0.0;
+        for k in a..b {
+            acc += self.value[k];
+            if u < acc {
+                return self.index[k] as usize;
+            }
+        }
+        // Rounding left u at the total: the last non-zero, as sample_index.
+        if b > a {
+            self.index[b - 1] as usize
+        } else {
+            0
+        }
+    }
+}
+
+/// R(a, s, s′, x), stored at the level the file gives it. For each (a, s) a
+/// value for every (s′, x), overridden for the end states listed in
+/// `ends[a·|S| + s]` (sorted by s′), each of which may override single
+/// observations. A file that writes `R: a : s : * : * v` stores one number
+/// for (a, s); `R: a : s : s' : x v` one override. Later entries overwrite
+/// earlier ones as in the format: a wider entry clears the narrower
+/// overrides it covers.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Rewards {
+    n_states: usize,
+    base: Vec<f64>,
+    ends: Vec<Vec<EndReward>>,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+struct EndReward {
+    end: u32,
+    /// For every observation not in `by_observation`.
+    value: f64,
+    /// Sorted by observation.
+    by_observation: Vec<(u32, f64)>,
+}
+
+impl Rewards {
+    fn new(n_actions: usize, n_states: usize) -> Rewards {
+        Rewards { n_states, base: vec![0.0; n_actions * n_states], ends: vec![vec![]; n_actions * n_states] }
+    }
+
+    /// R(a, s, s′, x).
+    #[inline]
+    pub fn get(&self, a: usize, s: usize, s2: usize, x: usize) -> f64 {
+        let i = a * self.n_states + s;
+        let ends = &self.ends[i];
+        if ends.is_empty() {
+            return self.base[i];
+        }
+        match ends.binary_search_by_key(&(s2 as u32), |e| e.end) {
+            Ok(k) => {
+                let e = &ends[k];
+                match e.by_observation.binary_search_by_key(&(x as u32), |o| o.0) {
+                    Ok(j) => e.by_observation[j].1,
+                    Err(_) => e.value,
+                }
+            }
+            Err(_) => self.base[i],
+        }
+    }
+
+    /// Numbers stored: one per (a, s), per override of an end state, and per
+    /// override of an observation.
+    pub fn n_entries(&self) -> usize {
+        self.base.len() + self.ends.iter().flatten().map(|e| 1 + e.by_observation.len()).sum::<usize>()
+    }
+
+    /// `R: a : s : * : * v`.
+    fn set_all(&mut self, i: usize, v: f64) {
+        self.base[i] = v;
+        self.ends[i].clear();
+    }
+
+    /// The entry for end state `s2`, created with the (a, s) value.
+    fn end(&mut self, i: usize, s2: usize) -> &mut EndReward {
+        let ends = &mut self.ends[i];
+        let k = match ends.binary_search_by_key(&(s2 as u32), |e| e.end) {
+            Ok(k) => k,
+            Err(k) => {
+                ends.insert(k, EndReward { end: s2 as u32, value: self.base[i], by_observation: vec![] });
+                k
+            }
+        };
+        &mut ends[k]
+    }
+
+    /// `R: a : s : s' : * v`.
+    fn set_end(&mut self, i: usize, s2: usize, v: f64) {
+        let e = self.end(i, s2);
+        e.value = v;
+        e.by_observation.clear();
+    }
+
+    /// `R: a : s : s' : x v`.
+    fn set_entry(&mut self, i: usize, s2: usize, x: usize, v: f64) {
+        let e = self.end(i, s2);
+        match e.by_observation.binary_search_by_key(&(x as u32), |o| o.0) {
+            Ok(j) => e.by_observation[j].1 = v,
+            Err(j) => e.by_observation.insert(j, (x as u32, v)),
+        }
+    }
+
+    /// `R: a : s : s'` followed by one value per observation.
+    fn set_end_row(&mut self, i: usize, s2: usize, row: &[f64]) {
+        // A row of equal values is an (a, s, s′) entry: store it as one.
+        if row.iter().all(|&v| v == row[0]) {
+            return self.set_end(i, s2, row[0]);
+        }
+        let e = self.end(i, s2);
+        e.by_observation = row.iter().enumerate().map(|(x, &v)| (x as u32, v)).collect();
+    }
+}
+
+/// Rows of T or O while the file is read: sorted (column, value) pairs, and
+/// the last line that wrote each row, for the distribution check's message.
+struct Table {
+    rows: Vec<Vec<(u32, f64)>>,
+    lines: Vec<usize>,
+}
+
+impl Table {
+    fn new(n_rows: usize) -> Table {
+        Table { rows: vec![vec![]; n_rows], lines: vec![0; n_rows] }
+    }
+    fn set(&mut self, i: usize, j: usize, v: f64, line: usize) {
+        let row = &mut self.rows[i];
+        match row.binary_search_by_key(&(j as u32), |e| e.0) {
+            Ok(k) => row[k].1 = v,
+            Err(k) => row.insert(k, (j as u32, v)),
+        }
+        self.lines[i] = line;
+    }
+    fn set_row(&mut self, i: usize, dense: &[f64], line: usize) {
+        let row = &mut self.rows[i];
+        row.clear();
+        row.extend(dense.iter().enumerate().filter(|e| *e.1 != 0.0).map(|(j, &v)| (j as u32, v)));
+        self.lines[i] = line;
+    }
+
+    /// Checks every row against [`SUM_TOLERANCE`], renormalises those
+    /// beyond [`EXACT_SUM`], and compresses. `what(i)` names row i.
+    fn finish(mut self, what: &dyn Fn(usize) -> String) -> Result<SparseRows, PomdpError> {
+        for (i, row) in self.rows.iter_mut().enumerate() {
+            // `+ 0.0`: an empty row sums to −0, which would print as such.
+            let sum: f64 = row.iter().map(|e| e.1).sum::<f64>() + 0.0;
+            match renormalise(sum) {
+                Some(1.0) => {}
+                Some(s) => row.iter_mut().for_each(|e| e.1 /= s),
+                None => {
+                    let hint = if self.lines[i] == 0 { "no entry gives this row" } else { "is an entry missing?" };
+                    return Err(PomdpError {
+                        line: self.lines[i],
+                        message: format!(
+                            "{}: the probabilities sum to {sum}, not 1 (within {SUM_TOLERANCE:e}; {hint})",
+                            what(i)
+                        ),
+                    });
+                }
+            }
+        }
+        Ok(SparseRows::from_rows(&self.rows))
+    }
+}
+
+/// What to divide a row summing to `sum` by: 1 (keep it) within
+/// [`EXACT_SUM`], the sum itself within [`SUM_TOLERANCE`], else `None`.
+fn renormalise(sum: f64) -> Option<f64> {
+    let off = (sum - 1.0).abs();
+    if off <= EXACT_SUM {
+        Some(1.0)
+    } else if off <= SUM_TOLERANCE {
+        Some(sum)
+    } else {
+        None
+    }
+}
 
 #[derive(Clone, Debug)]
 struct Token<'a> {
@@ -95,10 +431,9 @@ struct Parser<'a> {
     tokens: Vec<Token<'a>>,
     at: usize,
     last_line: usize,
+    /// Entries of T, O and R set so far, wildcards expanded.
+    entries: u64,
 }
-
-/// The largest |A|·|S|²·|Ω| the reader accepts (dense tables, 8 bytes each).
-pub const MAX_ENTRIES: u128 = 1 << 25;
 
 const KEYWORDS: [&str; 10] = ["discount", "values", "states", "actions", "observations", "start", "T", "O", "R", "E"];
 
@@ -132,6 +467,13 @@ impl<'a> Parser<'a> {
     fn at_colon(&self) -> bool {
         self.peek().is_some_and(|t| t.text == ":")
     }
+    /// The colon some files put before an entry's value
+    /// (`T: a : s : s' : 0.5`): skipped.
+    fn optional_colon(&mut self) {
+        if self.at_colon() {
+            self.at += 1;
+        }
+    }
     fn number(&mut self, what: &str) -> Result<f64, PomdpError> {
         let t = self.next(what)?;
         match t.text.parse::<f64>() {
@@ -139,11 +481,36 @@ impl<'a> Parser<'a> {
             _ => Err(PomdpError { line: t.line, message: format!("expected {what}, found `{}`", t.text) }),
         }
     }
+    /// A number that must be a probability's: finite and ≥ 0 (sums are
+    /// checked once the file is read).
+    fn probability(&mut self, what: &str) -> Result<f64, PomdpError> {
+        let v = self.number(what)?;
+        if v < 0.0 {
+            return Err(PomdpError { line: self.last_line, message: format!("{what} must be ≥ 0, found {v}") });
+        }
+        Ok(v)
+    }
     fn numbers(&mut self, n: usize, what: &str) -> Result<Vec<f64>, PomdpError> {
         (0..n).map(|_| self.number(what)).collect()
     }
+    fn probabilities(&mut self, n: usize, what: &str) -> Result<Vec<f64>, PomdpError> {
+        (0..n).map(|_| self.probability(what)).collect()
+    }
     fn is_number(&self) -> bool {
         self.peek().is_some_and(|t| t.text.parse::<f64>().is_ok())
+    }
+    /// Counts `n` entries about to be set, refusing past [`MAX_ENTRIES`]
+    /// before anything is allocated.
+    fn charge(&mut self, n: u64) -> Result<(), PomdpError> {
+        self.entries = self.entries.saturating_add(n);
+        if self.entries > MAX_ENTRIES {
+            return self.err(format!(
+                "with this entry the file sets {} entries of T, O and R (wildcards expanded, overwrites counted); \
+                 at most {MAX_ENTRIES} are supported",
+                self.entries
+            ));
+        }
+        Ok(())
     }
     /// A count or a list of names, until the next keyword.
     fn names(&mut self, what: &str) -> Result<Vec<String>, PomdpError> {
@@ -168,8 +535,12 @@ impl<'a> Parser<'a> {
             names.push(t.text.to_string());
             self.at += 1;
         }
-        for (i, n) in names.iter().enumerate() {
-            if names[..i].contains(n) {
+        if names.len() > 1 << 20 {
+            return self.err(format!("{} {what}s are more than this reader supports", names.len()));
+        }
+        let mut seen = std::collections::HashSet::new();
+        for n in &names {
+            if !seen.insert(n.as_str()) {
                 return self.err(format!("{what}: `{n}` is named twice"));
             }
         }
@@ -177,107 +548,219 @@ impl<'a> Parser<'a> {
     }
 }
 
-/// Which indices a name, an index or `*` stands for.
-/// The two indices after the action of a `T` or `O` entry: (names, kind,
-/// what the error says is expected) for rows and columns.
+/// States, actions or observations, looked up by name (a hash map: Tag's
+/// 870 states would make a linear search the reader's main cost).
+struct Names<'a> {
+    list: &'a [String],
+    by_name: HashMap<&'a str, usize>,
+    kind: &'a str,
+}
+
+impl<'a> Names<'a> {
+    fn new(list: &'a [String], kind: &'a str) -> Names<'a> {
+        Names { list, by_name: list.iter().enumerate().map(|(i, n)| (n.as_str(), i)).collect(), kind }
+    }
+    fn len(&self) -> usize {
+        self.list.len()
+    }
+
+    /// The indices a name, an index or `*` stands for.
+    fn resolve(&self, token: &Token) -> Result<Range<usize>, PomdpError> {
+        if token.text == "*" {
+            return Ok(0..self.len());
+        }
+        if let Some(&i) = self.by_name.get(token.text) {
+            return Ok(i..i + 1);
+        }
+        if let Ok(i) = token.text.parse::<usize>() {
+            if i < self.len() {
+                return Ok(i..i + 1);
+            }
+        }
+        let shown: Vec<&str> = self.list.iter().take(8).map(|s| s.as_str()).collect();
+        let what = self.kind;
+        Err(PomdpError {
+            line: token.line,
+            message: format!(
+                "expected {what} (a name, an index below {}, or `*`), found `{}`; {what}s: {}{}",
+                self.len(),
+                token.text,
+                shown.join(", "),
+                if self.len() > 8 { ", …" } else { "" }
+            ),
+        })
+    }
+}
+
+fn count(r: &Range<usize>) -> u64 {
+    r.len() as u64
+}
+
+/// The two indices after the action of a `T` or `O` entry, and what an
+/// error says is expected for each and for the value.
 struct TableIndex<'a> {
-    rows: (&'a [String], &'a str, &'a str),
-    columns: (&'a [String], &'a str, &'a str),
+    rows: (&'a Names<'a>, &'a str),
+    columns: (&'a Names<'a>, &'a str),
     value: &'a str,
     /// `identity` is allowed for a whole matrix (square tables: `T`).
     identity: bool,
 }
 
-/// `T: a [: s [: s′ p]]` and `O: a [: s′ [: x p]]` share one grammar: after
-/// the action, a whole matrix (or `uniform`, or `identity` for `T`), a row
-/// (or `uniform`) for one row index, or one entry for both indices; every
-/// index may be `*` or a list.
-fn parse_table(
-    p: &mut Parser,
-    actions: &[String],
-    index: TableIndex,
-    table: &mut [Vec<Vec<f64>>],
-) -> Result<(), PomdpError> {
-    let (rows, row_kind, row_what) = index.rows;
-    let (columns, column_kind, column_what) = index.columns;
+/// `T: a [: s [: s′ [:] p]]` and `O: a [: s′ [: x [:] p]]` share one
+/// grammar: after the action, a whole matrix (or `uniform`, or `identity`
+/// for `T`), a row (or `uniform`) for one row index, or one entry for both
+/// indices; every index may be `*`. Row `r` of action `a` is `a·rows + r`.
+fn parse_table(p: &mut Parser, actions: &Names, index: TableIndex, table: &mut Table) -> Result<(), PomdpError> {
+    let (rows, row_what) = index.rows;
+    let (columns, column_what) = index.columns;
     let (nr, nc) = (rows.len(), columns.len());
-    let a = resolve(&p.next("an action")?, actions, "action")?;
+    let a = actions.resolve(&p.next("an action")?)?;
     if !p.at_colon() {
-        let m: Vec<Vec<f64>> = match p.peek().map(|t| t.text) {
+        let line = p.line();
+        match p.peek().map(|t| t.text) {
             Some("identity") if index.identity => {
                 p.next("identity")?;
-                (0..nr).map(|i| (0..nc).map(|j| (i == j) as u8 as f64).collect()).collect()
+                p.charge(count(&a) * nr as u64)?;
+                for ai in a {
+                    for r in 0..nr {
+                        table.set_row(ai * nr + r, &[], line);
+                        table.set(ai * nr + r, r, 1.0, line);
+                    }
+                }
             }
             Some("uniform") => {
                 p.next("uniform")?;
-                vec![vec![1.0 / nc as f64; nc]; nr]
+                p.charge(count(&a) * (nr * nc) as u64)?;
+                let row = vec![1.0 / nc as f64; nc];
+                for ai in a {
+                    for r in 0..nr {
+                        table.set_row(ai * nr + r, &row, line);
+                    }
+                }
             }
-            _ => (0..nr).map(|_| p.numbers(nc, index.value)).collect::<Result<_, _>>()?,
-        };
-        for &ai in &a {
-            table[ai] = m.clone();
+            _ => {
+                // The numbers are in the file, so reading them first costs
+                // memory in proportion to its size.
+                let m = (0..nr).map(|_| p.probabilities(nc, index.value)).collect::<Result<Vec<_>, _>>()?;
+                p.charge(count(&a) * (nr * nc) as u64)?;
+                for ai in a {
+                    for (r, row) in m.iter().enumerate() {
+                        table.set_row(ai * nr + r, row, line);
+                    }
+                }
+            }
         }
         return Ok(());
     }
     p.colon()?;
-    let r = resolve(&p.next(row_what)?, rows, row_kind)?;
+    let r = rows.resolve(&p.next(row_what)?)?;
     if !p.at_colon() {
+        let line = p.line();
         let row = match p.peek().map(|t| t.text) {
             Some("uniform") => {
                 p.next("uniform")?;
+                p.charge(count(&a) * count(&r) * nc as u64)?;
                 vec![1.0 / nc as f64; nc]
             }
-            _ => p.numbers(nc, index.value)?,
+            _ => {
+                let row = p.probabilities(nc, index.value)?;
+                p.charge(count(&a) * count(&r) * nc as u64)?;
+                row
+            }
         };
-        for &ai in &a {
-            for &ri in &r {
-                table[ai][ri] = row.clone();
+        for ai in a {
+            for ri in r.clone() {
+                table.set_row(ai * nr + ri, &row, line);
             }
         }
         return Ok(());
     }
     p.colon()?;
-    let c = resolve(&p.next(column_what)?, columns, column_kind)?;
-    let v = p.number(index.value)?;
-    for &ai in &a {
-        for &ri in &r {
-            for &ci in &c {
-                table[ai][ri][ci] = v;
+    let c = columns.resolve(&p.next(column_what)?)?;
+    p.optional_colon();
+    let v = p.probability(index.value)?;
+    p.charge(count(&a) * count(&r) * count(&c))?;
+    let line = p.last_line;
+    for ai in a {
+        for ri in r.clone() {
+            for ci in c.clone() {
+                table.set(ai * nr + ri, ci, v, line);
             }
         }
     }
     Ok(())
 }
 
-fn resolve(token: &Token, names: &[String], what: &str) -> Result<Vec<usize>, PomdpError> {
-    if token.text == "*" {
-        return Ok((0..names.len()).collect());
+/// `R: a : s [: s′ [: x [:] v]]`: after the start state, an |S| × |Ω|
+/// matrix, after the end state a row over observations, or one value.
+fn parse_r(p: &mut Parser, names: (&Names, &Names, &Names), sign: f64, r: &mut Rewards) -> Result<(), PomdpError> {
+    let (actions, states, observations) = names;
+    let (ns, no) = (states.len(), observations.len());
+    let a = actions.resolve(&p.next("an action")?)?;
+    p.colon()?;
+    let s = states.resolve(&p.next("a start state")?)?;
+    if !p.at_colon() {
+        let m: Vec<Vec<f64>> = (0..ns).map(|_| p.numbers(no, "a reward")).collect::<Result<_, _>>()?;
+        p.charge(count(&a) * count(&s) * (ns * no) as u64)?;
+        for ai in a {
+            for si in s.clone() {
+                for (ei, row) in m.iter().enumerate() {
+                    let row: Vec<f64> = row.iter().map(|v| sign * v).collect();
+                    r.set_end_row(ai * ns + si, ei, &row);
+                }
+            }
+        }
+        return Ok(());
     }
-    if let Some(i) = names.iter().position(|n| n == token.text) {
-        return Ok(vec![i]);
+    p.colon()?;
+    let e = states.resolve(&p.next("an end state")?)?;
+    if !p.at_colon() {
+        let row: Vec<f64> = p.numbers(no, "a reward")?.iter().map(|v| sign * v).collect();
+        p.charge(count(&a) * count(&s) * count(&e) * no as u64)?;
+        for ai in a {
+            for si in s.clone() {
+                for ei in e.clone() {
+                    r.set_end_row(ai * ns + si, ei, &row);
+                }
+            }
+        }
+        return Ok(());
     }
-    if let Ok(i) = token.text.parse::<usize>() {
-        if i < names.len() {
-            return Ok(vec![i]);
+    p.colon()?;
+    let x = observations.resolve(&p.next("an observation")?)?;
+    p.optional_colon();
+    let v = sign * p.number("a reward")?;
+    let (all_ends, all_observations) = (e.len() == ns, x.len() == no);
+    // Wildcards store one number at the widest level they cover.
+    let per_pair = match (all_ends, all_observations) {
+        (true, true) => 1,
+        (false, true) => count(&e),
+        _ => count(&e) * count(&x),
+    };
+    p.charge(count(&a) * count(&s) * per_pair)?;
+    for ai in a {
+        for si in s.clone() {
+            let i = ai * ns + si;
+            match (all_ends, all_observations) {
+                (true, true) => r.set_all(i, v),
+                (false, true) => e.clone().for_each(|ei| r.set_end(i, ei, v)),
+                _ => {
+                    for ei in e.clone() {
+                        for xi in x.clone() {
+                            r.set_entry(i, ei, xi, v);
+                        }
+                    }
+                }
+            }
         }
     }
-    let shown: Vec<&str> = names.iter().take(8).map(|s| s.as_str()).collect();
-    Err(PomdpError {
-        line: token.line,
-        message: format!(
-            "expected {what} (a name, an index below {}, or `*`), found `{}`; {what}s: {}{}",
-            names.len(),
-            token.text,
-            shown.join(", "),
-            if names.len() > 8 { ", …" } else { "" }
-        ),
-    })
+    Ok(())
 }
 
 impl Pomdp {
     /// Reads a `.pomdp` file's text.
     pub fn parse(text: &str) -> Result<Pomdp, PomdpError> {
-        let mut p = Parser { tokens: tokenize(text), at: 0, last_line: 1 };
+        let mut p = Parser { tokens: tokenize(text), at: 0, last_line: 1, entries: 0 };
         let mut discount = None;
         let mut cost = false;
         let mut states = None;
@@ -306,9 +789,11 @@ impl Pomdp {
                 }
                 "values" => {
                     let v = p.next("`reward` or `cost`")?;
+                    // The plurals are not on the format's page but are in
+                    // classic files.
                     cost = match v.text {
-                        "reward" => false,
-                        "cost" => true,
+                        "reward" | "rewards" => false,
+                        "cost" | "costs" => true,
                         other => {
                             return Err(PomdpError {
                                 line: v.line,
@@ -327,222 +812,180 @@ impl Pomdp {
         let actions = actions.ok_or_else(|| missing("actions"))?;
         let observations = observations.ok_or_else(|| missing("observations"))?;
         let discount = discount.ok_or_else(|| missing("discount"))?;
-        let (ns, na, no) = (states.len(), actions.len(), observations.len());
-        // R is stored dense over (a, s, s', x): refuse what would not fit.
-        let entries = (na as u128) * (ns as u128) * (ns as u128) * (no as u128);
-        if entries > MAX_ENTRIES {
+        let (ns, na) = (states.len(), actions.len());
+        let pairs = (na as u64) * (ns as u64);
+        if pairs > MAX_ROWS {
             return Err(PomdpError {
                 line: 0,
                 message: format!(
-                    "{ns} states, {na} actions and {no} observations make {entries} reward entries; \
-                     at most {MAX_ENTRIES} are supported"
+                    "{na} actions and {ns} states make {pairs} (action, state) pairs, each of which needs \
+                     its own rows of T and O, so at least as many entries; at most {MAX_ROWS} are supported"
                 ),
             });
         }
-        let mut m = Pomdp {
-            t: vec![vec![vec![0.0; ns]; ns]; na],
-            o: vec![vec![vec![0.0; no]; ns]; na],
-            r: vec![vec![vec![vec![0.0; no]; ns]; ns]; na],
-            start: vec![1.0 / ns as f64; ns],
-            states,
-            actions,
-            observations,
-            discount,
-        };
-        while let Some(t) = p.peek() {
-            let t = t.clone();
-            match t.text {
+        let names =
+            (Names::new(&actions, "action"), Names::new(&states, "state"), Names::new(&observations, "observation"));
+        let mut t = Table::new(na * ns);
+        let mut o = Table::new(na * ns);
+        let mut r = Rewards::new(na, ns);
+        let mut start = (vec![1.0 / ns as f64; ns], 0);
+        let sign = if cost { -1.0 } else { 1.0 };
+        while let Some(tok) = p.peek() {
+            let tok = tok.clone();
+            match tok.text {
                 "start" => {
                     p.next("start")?;
-                    m.parse_start(&mut p)?;
+                    start = (parse_start(&mut p, &names.1)?, tok.line);
                 }
                 "T" => {
                     p.next("T")?;
                     p.colon()?;
-                    m.parse_t(&mut p)?;
+                    let index = TableIndex {
+                        rows: (&names.1, "a start state"),
+                        columns: (&names.1, "an end state"),
+                        value: "a transition probability",
+                        identity: true,
+                    };
+                    parse_table(&mut p, &names.0, index, &mut t)?;
                 }
                 "O" => {
                     p.next("O")?;
                     p.colon()?;
-                    m.parse_o(&mut p)?;
+                    let index = TableIndex {
+                        rows: (&names.1, "an end state"),
+                        columns: (&names.2, "an observation"),
+                        value: "an observation probability",
+                        identity: false,
+                    };
+                    parse_table(&mut p, &names.0, index, &mut o)?;
                 }
                 "R" => {
                     p.next("R")?;
                     p.colon()?;
-                    m.parse_r(&mut p, cost)?;
+                    parse_r(&mut p, (&names.0, &names.1, &names.2), sign, &mut r)?;
                 }
                 other => {
                     return Err(PomdpError {
-                        line: t.line,
+                        line: tok.line,
                         message: format!("expected `T:`, `O:`, `R:` or `start:`, found `{other}`"),
                     })
                 }
             }
         }
-        m.check()?;
-        Ok(m)
+        drop(names);
+        let (mut start, start_line) = start;
+        let sum: f64 = start.iter().sum();
+        match renormalise(sum) {
+            Some(1.0) => {}
+            Some(s) => start.iter_mut().for_each(|p| *p /= s),
+            None => {
+                return Err(PomdpError {
+                    line: start_line,
+                    message: format!("start: the distribution sums to {sum}, not 1 (within {SUM_TOLERANCE:e})"),
+                })
+            }
+        }
+        let t = t.finish(&|i| format!("T: action `{}`, state `{}`", actions[i / ns], states[i % ns]))?;
+        let o = o.finish(&|i| format!("O: action `{}`, end state `{}`", actions[i / ns], states[i % ns]))?;
+        Ok(Pomdp { states, actions, observations, discount, start, t, o, r })
     }
 
-    fn parse_start(&mut self, p: &mut Parser) -> Result<(), PomdpError> {
-        let ns = self.states.len();
-        let word = p.peek().map(|t| t.text.to_string());
-        match word.as_deref() {
-            Some("include") | Some("exclude") => {
-                let include = word.as_deref() == Some("include");
-                p.next("include")?;
-                p.colon()?;
-                let mut chosen = vec![!include; ns];
-                let mut any = false;
-                while let Some(t) = p.peek() {
-                    if KEYWORDS.contains(&t.text) {
-                        break;
-                    }
-                    let t = p.next("a state")?;
-                    for s in resolve(&t, &self.states, "state")? {
-                        chosen[s] = include;
-                    }
-                    any = true;
-                }
-                if !any {
-                    return p.err("expected at least one state after `start include:`/`exclude:`".into());
-                }
-                let n = chosen.iter().filter(|&&c| c).count();
-                if n == 0 {
-                    return p.err("`start exclude:` excludes every state".into());
-                }
-                self.start = chosen.iter().map(|&c| if c { 1.0 / n as f64 } else { 0.0 }).collect();
-            }
-            _ => {
-                p.colon()?;
-                if p.peek().is_some_and(|t| t.text == "uniform") {
-                    p.next("uniform")?;
-                    self.start = vec![1.0 / ns as f64; ns];
-                } else if p.is_number() && !lone_index(p, ns) {
-                    self.start = p.numbers(ns, "a start probability")?;
-                } else {
-                    let t = p.next("a start distribution or state")?;
-                    let s = resolve(&t, &self.states, "state")?;
-                    self.start = vec![0.0; ns];
-                    for i in &s {
-                        self.start[*i] = 1.0 / s.len() as f64;
-                    }
-                }
-            }
-        }
-        Ok(())
+    /// T(s, a, ·): the non-zero `(s′, probability)`, by s′.
+    pub fn transitions(&self, s: usize, a: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
+        self.t.row(a * self.states.len() + s)
     }
 
-    fn parse_t(&mut self, p: &mut Parser) -> Result<(), PomdpError> {
-        let index = TableIndex {
-            rows: (&self.states, "state", "a start state"),
-            columns: (&self.states, "state", "an end state"),
-            value: "a transition probability",
-            identity: true,
-        };
-        parse_table(p, &self.actions, index, &mut self.t)
+    /// O(a, s′, ·): the non-zero `(x, probability)`, by x.
+    pub fn observation_probabilities(&self, a: usize, s2: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
+        self.o.row(a * self.states.len() + s2)
     }
 
-    fn parse_o(&mut self, p: &mut Parser) -> Result<(), PomdpError> {
-        let index = TableIndex {
-            rows: (&self.states, "state", "an end state"),
-            columns: (&self.observations, "observation", "an observation"),
-            value: "an observation probability",
-            identity: false,
-        };
-        parse_table(p, &self.actions, index, &mut self.o)
+    /// T(s, a, s′).
+    pub fn transition(&self, s: usize, a: usize, s2: usize) -> f64 {
+        self.t.get(a * self.states.len() + s, s2)
     }
 
-    fn parse_r(&mut self, p: &mut Parser, cost: bool) -> Result<(), PomdpError> {
-        let (ns, no) = (self.states.len(), self.observations.len());
-        let sign = if cost { -1.0 } else { 1.0 };
-        let a = resolve(&p.next("an action")?, &self.actions, "action")?;
-        p.colon()?;
-        let s = resolve(&p.next("a start state")?, &self.states, "state")?;
-        if !p.at_colon() {
-            // R: a : s  followed by an |S| × |O| matrix.
-            let m: Vec<Vec<f64>> = (0..ns).map(|_| p.numbers(no, "a reward")).collect::<Result<_, _>>()?;
-            for &ai in &a {
-                for &si in &s {
-                    for (ei, row) in m.iter().enumerate() {
-                        self.r[ai][si][ei] = row.iter().map(|v| sign * v).collect();
-                    }
-                }
-            }
-            return Ok(());
-        }
-        p.colon()?;
-        let e = resolve(&p.next("an end state")?, &self.states, "state")?;
-        if !p.at_colon() {
-            let row = p.numbers(no, "a reward")?;
-            for &ai in &a {
-                for &si in &s {
-                    for &ei in &e {
-                        self.r[ai][si][ei] = row.iter().map(|v| sign * v).collect();
-                    }
-                }
-            }
-            return Ok(());
-        }
-        p.colon()?;
-        let x = resolve(&p.next("an observation")?, &self.observations, "observation")?;
-        let v = p.number("a reward")?;
-        for &ai in &a {
-            for &si in &s {
-                for &ei in &e {
-                    for &xi in &x {
-                        self.r[ai][si][ei][xi] = sign * v;
-                    }
-                }
-            }
-        }
-        Ok(())
+    /// O(a, s′, x).
+    pub fn observation(&self, a: usize, s2: usize, x: usize) -> f64 {
+        self.o.get(a * self.states.len() + s2, x)
     }
 
-    /// Checks that every row of T, O and b₀ is a probability distribution.
-    fn check(&self) -> Result<(), PomdpError> {
-        let bad = |message: String| Err(PomdpError { line: 0, message });
-        let is_distribution =
-            |row: &[f64]| row.iter().all(|&p| p >= 0.0) && (row.iter().sum::<f64>() - 1.0).abs() < 1e-6;
-        if !is_distribution(&self.start) {
-            return bad(format!("start: the distribution sums to {}, not 1", self.start.iter().sum::<f64>()));
-        }
-        for (a, rows) in self.t.iter().enumerate() {
-            for (s, row) in rows.iter().enumerate() {
-                if !is_distribution(row) {
-                    return bad(format!(
-                        "T: action `{}`, state `{}`: the probabilities sum to {}, not 1 (is an entry missing?)",
-                        self.actions[a],
-                        self.states[s],
-                        row.iter().sum::<f64>()
-                    ));
-                }
-            }
-        }
-        for (a, rows) in self.o.iter().enumerate() {
-            for (s, row) in rows.iter().enumerate() {
-                if !is_distribution(row) {
-                    return bad(format!(
-                        "O: action `{}`, end state `{}`: the probabilities sum to {}, not 1 (is an entry missing?)",
-                        self.actions[a],
-                        self.states[s],
-                        row.iter().sum::<f64>()
-                    ));
-                }
-            }
-        }
-        Ok(())
+    /// R(a, s, s′, x) (costs negated).
+    #[inline]
+    pub fn reward(&self, a: usize, s: usize, s2: usize, x: usize) -> f64 {
+        self.r.get(a, s, s2, x)
+    }
+
+    /// The stored tables: T's rows `a·|S| + s`, O's rows `a·|S| + s′`, R.
+    pub fn tables(&self) -> (&SparseRows, &SparseRows, &Rewards) {
+        (&self.t, &self.o, &self.r)
+    }
+
+    /// Numbers stored for T, O and R, the model's size in memory over 8 to
+    /// 12 bytes.
+    pub fn n_entries(&self) -> usize {
+        self.t.n_entries() + self.o.n_entries() + self.r.n_entries()
     }
 
     /// The non-zero `(s', x', T(s, a, s') · O(a, s', x'))` after `a` in `s`.
     pub fn outcomes(&self, s: usize, a: usize) -> impl Iterator<Item = (usize, usize, f64)> + '_ {
-        self.t[a][s].iter().enumerate().filter(|(_, &pt)| pt > 0.0).flat_map(move |(s2, &pt)| {
-            self.o[a][s2].iter().enumerate().filter(|(_, &po)| po > 0.0).map(move |(x, &po)| (s2, x, pt * po))
-        })
+        self.transitions(s, a)
+            .flat_map(move |(s2, pt)| self.observation_probabilities(a, s2).map(move |(x, po)| (s2, x, pt * po)))
     }
 
     /// Expected immediate reward `R(s, a) = Σ_{s'} T Σ_x O R`.
     pub fn expected_reward(&self, s: usize, a: usize) -> f64 {
-        self.outcomes(s, a).map(|(s2, x, p)| p * self.r[a][s][s2][x]).sum()
+        self.outcomes(s, a).map(|(s2, x, p)| p * self.reward(a, s, s2, x)).sum()
+    }
+}
+
+fn parse_start(p: &mut Parser, states: &Names) -> Result<Vec<f64>, PomdpError> {
+    let ns = states.len();
+    let word = p.peek().map(|t| t.text.to_string());
+    match word.as_deref() {
+        Some("include") | Some("exclude") => {
+            let include = word.as_deref() == Some("include");
+            p.next("include")?;
+            p.colon()?;
+            let mut chosen = vec![!include; ns];
+            let mut any = false;
+            while let Some(t) = p.peek() {
+                if KEYWORDS.contains(&t.text) {
+                    break;
+                }
+                let t = p.next("a state")?;
+                for s in states.resolve(&t)? {
+                    chosen[s] = include;
+                }
+                any = true;
+            }
+            if !any {
+                return p.err("expected at least one state after `start include:`/`exclude:`".into());
+            }
+            let n = chosen.iter().filter(|&&c| c).count();
+            if n == 0 {
+                return p.err("`start exclude:` excludes every state".into());
+            }
+            Ok(chosen.iter().map(|&c| if c { 1.0 / n as f64 } else { 0.0 }).collect())
+        }
+        _ => {
+            p.colon()?;
+            if p.peek().is_some_and(|t| t.text == "uniform") {
+                p.next("uniform")?;
+                Ok(vec![1.0 / ns as f64; ns])
+            } else if p.is_number() && !lone_index(p, ns) {
+                p.probabilities(ns, "a start probability")
+            } else {
+                let t = p.next("a start distribution or state")?;
+                let s = states.resolve(&t)?;
+                let mut start = vec![0.0; ns];
+                let n = s.len();
+                for i in s {
+                    start[i] = 1.0 / n as f64;
+                }
+                Ok(start)
+            }
+        }
     }
 }
 
@@ -613,7 +1056,7 @@ impl Environment for PomdpEnv {
     fn reset(&mut self, rng: &mut Rng, observation: &mut Observation) {
         self.state = sample_index(&self.model.start, rng);
         self.t = 0;
-        let x = sample_index(&self.model.o[0][self.state], rng);
+        let x = self.model.o.sample(self.state, rng);
         observation.set_one_hot(x);
     }
     fn step(&mut self, action: usize, rng: &mut Rng, observation: &mut Observation) -> Result<Step, EnvError> {
@@ -625,9 +1068,10 @@ impl Environment for PomdpEnv {
             return Err(EnvError::EpisodeOver { env: "pomdp" });
         }
         let m = &self.model;
-        let next = sample_index(&m.t[action][self.state], rng);
-        let x = sample_index(&m.o[action][next], rng);
-        let reward = m.r[action][self.state][next][x] as f32;
+        let ns = m.states.len();
+        let next = m.t.sample(action * ns + self.state, rng);
+        let x = m.o.sample(action * ns + next, rng);
+        let reward = m.r.get(action, self.state, next, x) as f32;
         self.state = next;
         self.t += 1;
         observation.set_one_hot(x);
@@ -642,21 +1086,41 @@ pub const BUILT_IN: [(&str, &str); 3] = [
     ("abab", include_str!("../pomdps/abab.pomdp")),
 ];
 
-/// A shipped POMDP by name, or a `.pomdp` file by path; errors name the file.
-pub fn load(name_or_path: &str) -> Result<Pomdp, String> {
+/// A shipped POMDP by name, or a `.pomdp` file by path; errors name the file
+/// and keep the line.
+pub fn load(name_or_path: &str) -> Result<Pomdp, LoadError> {
     if let Some((_, text)) = BUILT_IN.iter().find(|(n, _)| *n == name_or_path) {
-        return Pomdp::parse(text).map_err(|e| format!("built-in {name_or_path}: {e}"));
+        return Pomdp::parse(text).map_err(|error| LoadError::BuiltIn { name: name_or_path.into(), error });
     }
-    let text = std::fs::read_to_string(name_or_path).map_err(|e| {
-        let names: Vec<&str> = BUILT_IN.iter().map(|(n, _)| *n).collect();
-        format!("{name_or_path}: not a shipped POMDP ({}) and not a readable file: {e}", names.join(", "))
+    let text = std::fs::read_to_string(name_or_path).map_err(|error| LoadError::Unreadable {
+        path: name_or_path.into(),
+        shipped: BUILT_IN.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", "),
+        error,
     })?;
-    Pomdp::parse(&text).map_err(|e| format!("{name_or_path}: {e}"))
+    Pomdp::parse(&text).map_err(|error| LoadError::Parse { path: name_or_path.into(), error })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rand::SeedableRng;
+
+    /// Row `T(s, a, ·)` written out densely.
+    fn t_row(m: &Pomdp, a: usize, s: usize) -> Vec<f64> {
+        (0..m.states.len()).map(|s2| m.transition(s, a, s2)).collect()
+    }
+
+    /// Row `O(a, s′, ·)` written out densely.
+    fn o_row(m: &Pomdp, a: usize, s2: usize) -> Vec<f64> {
+        (0..m.observations.len()).map(|x| m.observation(a, s2, x)).collect()
+    }
+
+    /// `R(a, s, s′, ·)` written out densely.
+    fn r_row(m: &Pomdp, a: usize, s: usize, s2: usize) -> Vec<f64> {
+        (0..m.observations.len()).map(|x| m.reward(a, s, s2, x)).collect()
+    }
+
+    const BASE: &str = "discount: 0.9\nstates: 3\nactions: a b\nobservations: 2\n";
 
     #[test]
     fn shipped_files_parse() {
@@ -667,11 +1131,13 @@ mod tests {
         let tiger = load("tiger").unwrap();
         assert_eq!(tiger.states, ["tiger-left", "tiger-right"]);
         assert_eq!(tiger.actions, ["listen", "open-left", "open-right"]);
-        assert_eq!(tiger.o[0][0], [0.85, 0.15]);
-        assert_eq!(tiger.t[1][0], [0.5, 0.5]);
+        assert_eq!(o_row(&tiger, 0, 0), [0.85, 0.15]);
+        assert_eq!(t_row(&tiger, 1, 0), [0.5, 0.5]);
         assert_eq!(tiger.expected_reward(0, 0), -1.0);
         assert_eq!(tiger.expected_reward(0, 1), -100.0);
         assert_eq!(tiger.expected_reward(1, 1), 10.0);
+        // Tiger's R is given by (a, s): one number per pair, no overrides.
+        assert_eq!(tiger.tables().2.n_entries(), 6);
     }
 
     /// Every form of the format, checked entry by entry.
@@ -706,18 +1172,25 @@ R: 1 : s2
 ";
         let m = Pomdp::parse(text).unwrap();
         assert_eq!(m.start, [0.5, 0.0, 0.5]);
-        assert_eq!(m.t[0][1], [0.0, 1.0, 0.0]);
-        assert!((m.t[1][0][2] - 1.0 / 3.0).abs() < 1e-12);
-        assert_eq!(m.t[1][1], [0.2, 0.3, 0.5]);
-        assert_eq!(m.t[1][2], [1.0, 0.0, 0.0]);
-        assert_eq!(m.o[0][0], [0.5, 0.5]);
-        assert_eq!(m.o[0][1], [1.0, 0.0]);
-        assert_eq!(m.o[1][1], [0.5, 0.5]);
-        assert_eq!(m.o[1][2], [0.0, 1.0]);
+        assert_eq!(t_row(&m, 0, 1), [0.0, 1.0, 0.0]);
+        assert!((m.transition(0, 1, 2) - 1.0 / 3.0).abs() < 1e-12);
+        assert_eq!(t_row(&m, 1, 1), [0.2, 0.3, 0.5]);
+        assert_eq!(t_row(&m, 1, 2), [1.0, 0.0, 0.0]);
+        assert_eq!(o_row(&m, 0, 0), [0.5, 0.5]);
+        assert_eq!(o_row(&m, 0, 1), [1.0, 0.0]);
+        assert_eq!(o_row(&m, 1, 1), [0.5, 0.5]);
+        assert_eq!(o_row(&m, 1, 2), [0.0, 1.0]);
         // Costs are negated.
-        assert_eq!(m.r[0][0][0][0], -1.0);
-        assert_eq!(m.r[0][1][2], [-3.0, -4.0]);
-        assert_eq!(m.r[1][2][1], [-3.0, -4.0]);
+        assert_eq!(m.reward(0, 0, 0, 0), -1.0);
+        assert_eq!(r_row(&m, 0, 1, 2), [-3.0, -4.0]);
+        assert_eq!(r_row(&m, 0, 1, 1), [-1.0, -1.0]);
+        assert_eq!(r_row(&m, 1, 2, 0), [-1.0, -2.0]);
+        assert_eq!(r_row(&m, 1, 2, 1), [-3.0, -4.0]);
+        assert_eq!(r_row(&m, 1, 2, 2), [-5.0, -6.0]);
+        assert_eq!(r_row(&m, 1, 1, 2), [-1.0, -1.0]);
+        // Zeros are not stored: action 0 keeps its 3 identity entries,
+        // action 1 has 3 (uniform) + 3 + 1 (s2 → s0; s2 → s2 was zeroed).
+        assert_eq!(m.tables().0.n_entries(), 10);
         let m = Pomdp::parse(
             "discount: 0.5\nstates: 2\nactions: a\nobservations: 1\nstart: 1\nT: a identity\nO: a uniform\n",
         )
@@ -732,20 +1205,170 @@ R: 1 : s2
         assert_eq!(m.start, [0.0, 1.0]);
     }
 
+    /// The full-matrix form of T (`T: a` then |S| rows) and the row form of
+    /// O (`O: a : s'` then |Ω| values), entry by entry.
+    #[test]
+    fn full_t_matrix_and_o_rows_are_read() {
+        let text = format!(
+            "{BASE}T: a\n0.1 0.2 0.7\n0 1 0\n0.5 0 0.5\nT: b\n1 0 0\n1 0 0\n0.25 0.25 0.5\n\
+             O: * : 0 0.3 0.7\nO: * : 1 1 0\nO: a : 2 0.6 0.4\nO: b : 2 0 1\n"
+        );
+        let m = Pomdp::parse(&text).unwrap();
+        assert_eq!(t_row(&m, 0, 0), [0.1, 0.2, 0.7]);
+        assert_eq!(t_row(&m, 0, 1), [0.0, 1.0, 0.0]);
+        assert_eq!(t_row(&m, 0, 2), [0.5, 0.0, 0.5]);
+        assert_eq!(t_row(&m, 1, 1), [1.0, 0.0, 0.0]);
+        assert_eq!(t_row(&m, 1, 2), [0.25, 0.25, 0.5]);
+        assert_eq!(o_row(&m, 0, 0), [0.3, 0.7]);
+        assert_eq!(o_row(&m, 1, 0), [0.3, 0.7]);
+        assert_eq!(o_row(&m, 1, 1), [1.0, 0.0]);
+        assert_eq!(o_row(&m, 0, 2), [0.6, 0.4]);
+        assert_eq!(o_row(&m, 1, 2), [0.0, 1.0]);
+        // A short matrix is an error at the token that is not a number.
+        let e = Pomdp::parse(&format!("{BASE}T: a\n0.1 0.2 0.7\n0 1 0\nO: * uniform\n")).unwrap_err();
+        assert_eq!(e.line, 8);
+        assert!(e.message.contains("expected a transition probability, found `O`"), "{e}");
+    }
+
+    /// Rows that sum to 1 within 1e-5 are divided by their sum; within
+    /// 1e-9 they are kept bit for bit; beyond 1e-5 refused with the
+    /// tolerance named, for T, O and start.
+    #[test]
+    fn rounding_is_tolerated_and_renormalised() {
+        let text = format!(
+            "{BASE}start: 0.333333 0.333333 0.333333\nT: a : 0 0.200002 0.300003 0.500003\n\
+             T: a : 1 0.1 0.2 0.7\nT: a : 2 identity\nT: b identity\nO: * uniform\nO: b : 1 0.499999 0.5\n"
+        );
+        // `T: a : 2 identity` is not a row form; use a plain entry instead.
+        let text = text.replace("T: a : 2 identity", "T: a : 2 : 2 1.0");
+        let m = Pomdp::parse(&text).unwrap();
+        let s: f64 = m.start.iter().sum();
+        assert!((s - 1.0).abs() < 1e-15 && m.start[0] == m.start[2], "{:?}", m.start);
+        let row = t_row(&m, 0, 0);
+        let sum = 0.200002 + 0.300003 + 0.500003;
+        assert_eq!(row, [0.200002 / sum, 0.300003 / sum, 0.500003 / sum]);
+        // 0.1 + 0.2 + 0.7 is 0.9999999999999999 in f64: kept as written.
+        assert_eq!(t_row(&m, 0, 1), [0.1, 0.2, 0.7]);
+        let o = o_row(&m, 1, 1);
+        let sum = 0.499999 + 0.5;
+        assert_eq!(o, [0.499999 / sum, 0.5 / sum]);
+        // Beyond the tolerance: today's message, the tolerance, the line.
+        let bad = text.replace("0.500003", "0.50003");
+        let e = Pomdp::parse(&bad).unwrap_err();
+        assert_eq!(e.line, 6, "{e}");
+        assert!(e.message.contains("T: action `a`, state `0`: the probabilities sum to 1.000035"), "{e}");
+        assert!(e.message.contains("not 1 (within 1e-5; is an entry missing?)"), "{e}");
+        let e = Pomdp::parse(&text.replace("0.499999", "0.49")).unwrap_err();
+        assert_eq!(e.line, 11);
+        assert!(e.message.contains("O: action `b`, end state `1`: the probabilities sum to 0.99"), "{e}");
+        let e = Pomdp::parse(&text.replace("start: 0.333333", "start: 0.3333")).unwrap_err();
+        assert_eq!(e.line, 5);
+        assert!(e.message.contains("start: the distribution sums to 0.99996"), "{e}");
+        assert!(e.message.contains("within 1e-5"), "{e}");
+    }
+
+    #[test]
+    fn plural_values_and_colons_before_values_are_read() {
+        let body = "T: a : 0 : 1 : 1.0\nT: a : 1 : 1 : 1.0\nT: a : 2 : 2 :1.0\nT: b identity\n\
+                    O: * : * : 0 : 0.25\nO: * : * : 1: 0.75\nR: a : 0 : 1 : 1 : 5\nR: b : * : * : * :-2\n";
+        let m =
+            Pomdp::parse(&format!("{}{body}", BASE.replace("observations", "values: rewards\nobservations"))).unwrap();
+        assert_eq!(t_row(&m, 0, 0), [0.0, 1.0, 0.0]);
+        assert_eq!(t_row(&m, 0, 2), [0.0, 0.0, 1.0]);
+        assert_eq!(o_row(&m, 1, 2), [0.25, 0.75]);
+        assert_eq!(r_row(&m, 0, 0, 1), [0.0, 5.0]);
+        assert_eq!(r_row(&m, 1, 2, 0), [-2.0, -2.0]);
+        let m =
+            Pomdp::parse(&format!("{}{body}", BASE.replace("observations", "values: costs\nobservations"))).unwrap();
+        assert_eq!(r_row(&m, 0, 0, 1), [0.0, -5.0]);
+        let e = Pomdp::parse(&BASE.replace("observations", "values: reword\nobservations")).unwrap_err();
+        assert_eq!((e.line, e.message.as_str()), (4, "expected `reward` or `cost`, found `reword`"));
+        // Two colons are still an error, at the second.
+        let e = Pomdp::parse(&format!("{BASE}T: a : 0 : 1 : : 1.0\n")).unwrap_err();
+        assert_eq!(e.line, 5);
+        assert!(e.message.contains("expected a transition probability, found `:`"), "{e}");
+    }
+
+    /// R by (a, s), (a, s, s′) and (a, s, s′, x), and what a later, wider
+    /// entry does to the narrower ones before it: overwrites them.
+    #[test]
+    fn reward_forms_and_their_overwrites() {
+        let t = "T: * identity\nO: * uniform\n";
+        let r = "R: a : 0 : * : * 1\nR: a : 0 : 2 : * 2\nR: a : 0 : 2 : 1 3\nR: a : 1 : * : 1 4\n\
+                 R: b : * : * : * 5\nR: b : 1 : * : * 6\nR: b : 2 : 0 : 0 7\nR: b : 2 : * : * 8\n";
+        let m = Pomdp::parse(&format!("{BASE}{t}{r}")).unwrap();
+        assert_eq!(r_row(&m, 0, 0, 0), [1.0, 1.0]);
+        assert_eq!(r_row(&m, 0, 0, 2), [2.0, 3.0]);
+        for s2 in 0..3 {
+            assert_eq!(r_row(&m, 0, 1, s2), [0.0, 4.0]);
+            assert_eq!(r_row(&m, 0, 2, s2), [0.0, 0.0]);
+            assert_eq!(r_row(&m, 1, 0, s2), [5.0, 5.0]);
+            assert_eq!(r_row(&m, 1, 1, s2), [6.0, 6.0]);
+            // The (a, s) entry on line 12 overwrote line 11's (a, s, s′, x).
+            assert_eq!(r_row(&m, 1, 2, s2), [8.0, 8.0]);
+        }
+        // One number per (a, s) pair (6), an override for s′ = 2 with one
+        // for x = 1 (2), three end states with one observation each (6).
+        assert_eq!(m.tables().2.n_entries(), 14);
+        // The row form over observations after a narrower entry.
+        let m = Pomdp::parse(&format!("{BASE}{t}R: a : 0 : 1 : 0 9\nR: a : 0 : 1 3 4\n")).unwrap();
+        assert_eq!(r_row(&m, 0, 0, 1), [3.0, 4.0]);
+        assert_eq!(r_row(&m, 0, 0, 0), [0.0, 0.0]);
+    }
+
+    /// A sparse model far beyond the old dense limit loads in memory that
+    /// follows its entries.
+    #[test]
+    fn large_sparse_models_load() {
+        let text = "discount: 0.9\nstates: 3000\nactions: 3\nobservations: 3000\nstart: 0\n\
+                    T: * : * : 0 1.0\nT: 1 : 5 : 6 1.0\nT: 1 : 5 : 0 0\nO: * : * : 7 1.0\n\
+                    R: * : * : * : * -1\nR: 2 : 0 : 0 : 7 10\n";
+        let m = Pomdp::parse(text).unwrap();
+        assert_eq!(m.transition(5, 1, 6), 1.0);
+        assert_eq!(m.transition(5, 1, 0), 0.0);
+        assert_eq!(m.transition(4, 1, 0), 1.0);
+        assert_eq!(m.observation(0, 2999, 7), 1.0);
+        assert_eq!(m.reward(2, 0, 0, 7), 10.0);
+        assert_eq!(m.reward(2, 0, 0, 6), -1.0);
+        assert_eq!(m.reward(2, 1, 0, 7), -1.0);
+        // 9,000 T and 9,000 O entries, 9,000 (a, s) rewards and 2 overrides,
+        // where dense R would need 8.1·10¹⁰.
+        assert_eq!(m.n_entries(), 9000 + 9000 + 9000 + 2);
+    }
+
+    /// Same seed, same episode; and the sparse sampler draws what the dense
+    /// `sample_index` draws on the same rows.
+    #[test]
+    fn sampling_is_the_dense_samplers() {
+        let m =
+            Pomdp::parse(&format!("{BASE}T: a\n0.1 0 0.9\n0 0.5 0.5\n0.3 0.3 0.4\nT: b uniform\nO: * : * 0.6 0.4\n"))
+                .unwrap();
+        let (t, _, _) = m.tables();
+        let mut r1 = Rng::seed_from_u64(7);
+        let mut r2 = Rng::seed_from_u64(7);
+        for k in 0..3000 {
+            let (a, s) = (k % 2, k % 3);
+            assert_eq!(t.sample(a * 3 + s, &mut r1), sample_index(&t_row(&m, a, s), &mut r2));
+        }
+    }
+
     #[test]
     fn errors_name_the_line_and_what_was_expected() {
         let base = "discount: 0.9\nstates: 2\nactions: a b\nobservations: 2\n";
         let cases = [
             ("T: c : 0 : 1 1.0\n", 5, "expected action"),
             ("T: a : 0 : 1 x\n", 5, "expected a transition probability, found `x`"),
+            ("T: a : 0 : 1 -0.5\n", 5, "a transition probability must be ≥ 0, found -0.5"),
             ("T: a identity\nO: a uniform\nT: b\n1 0\n0\n", 9, "found the end of the file"),
-            ("T: * identity\nO: a uniform\n", 0, "O: action `b`"),
-            ("T: * identity\nT: a : 0 0.5 0.4\nO: * uniform\n", 0, "sum to 0.9"),
+            // A row no entry sets: named, as a whole-file problem.
+            ("T: * identity\nO: a uniform\n", 0, "O: action `b`, end state `0`: the probabilities sum to 0"),
+            ("T: * identity\nT: a : 0 0.5 0.4\nO: * uniform\n", 6, "sum to 0.9"),
             ("Q: a\n", 5, "expected `T:`"),
             ("T: a : 5 uniform\n", 5, "an index below 2"),
             // `identity` is a transition matrix only.
             ("T: * identity\nO: * identity\n", 6, "expected an observation probability, found `identity`"),
             ("T: * identity\nO: a : 0 : 9 1.0\n", 6, "an index below 2"),
+            ("T: * identity\nO: * uniform\nR: a : 0 : 1 : 0 : x\n", 7, "expected a reward, found `x`"),
         ];
         for (body, line, expected) in cases {
             let e = Pomdp::parse(&format!("{base}{body}")).unwrap_err();
@@ -757,7 +1380,38 @@ R: 1 : s2
         // Found by the fuzzer: a huge count must be refused, not allocated.
         let huge = "discount: 0.5\nstates: 99999999999999\nactions: 2\nobservations: 2\n";
         assert!(Pomdp::parse(huge).unwrap_err().to_string().contains("more than this reader supports"));
-        let big = "discount: 0.5\nstates: 100000\nactions: 2\nobservations: 2\n";
-        assert!(Pomdp::parse(big).unwrap_err().to_string().contains("at most"));
+        let big = "discount: 0.5\nstates: 1000000\nactions: 5\nobservations: 2\n";
+        let e = Pomdp::parse(big).unwrap_err().to_string();
+        assert!(e.contains("5000000 (action, state) pairs") && e.contains("at most 2097152"), "{e}");
+        // The limit is on entries the file sets: this wildcard sets
+        // 9 × 2,000² = 3.6·10⁷ of them.
+        let dense = "discount: 0.5\nstates: 2000\nactions: 9\nobservations: 2\nT: * : * : * 0.0005\n";
+        let e = Pomdp::parse(dense).unwrap_err();
+        assert_eq!(e.line, 5);
+        assert!(e.message.contains("the file sets 36000000 entries of T, O and R (wildcards expanded"), "{e}");
+    }
+
+    /// `load` keeps the parse error's line in a typed error.
+    #[test]
+    fn load_errors_are_typed_and_keep_the_line() {
+        let dir = std::env::temp_dir().join(format!("ooi-pomdp-load-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("bad.pomdp");
+        std::fs::write(&path, "discount: 0.9\nstates: 2\nactions: 2\nobservations: 2\nT: 0 : 0 : 7 1.0\n").unwrap();
+        let e = load(path.to_str().unwrap()).unwrap_err();
+        assert_eq!(e.line(), Some(5));
+        assert!(matches!(&e, LoadError::Parse { error, .. } if error.line == 5));
+        assert!(
+            e.to_string().ends_with(
+                "bad.pomdp: line 5: expected state (a name, an index below 2, or `*`), found `7`; states: 0, 1"
+            ),
+            "{e}"
+        );
+        let e = load(dir.join("missing.pomdp").to_str().unwrap()).unwrap_err();
+        assert!(matches!(e, LoadError::Unreadable { .. }) && e.line().is_none());
+        assert!(e.to_string().contains("not a shipped POMDP (tiger, load-unload, abab)"), "{e}");
+        let s: String = e.into();
+        assert!(s.contains("missing.pomdp"));
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }
