@@ -232,6 +232,22 @@ pub enum LearnError {
     },
 }
 
+/// Weights of another shape than the learner's networks.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "the weights have {actor} actor and {critic} critic parameters, this agent needs {needs_actor} and {needs_critic}"
+)]
+pub struct WeightsMismatch {
+    /// Actor parameters given.
+    pub actor: usize,
+    /// Critic parameters given.
+    pub critic: usize,
+    /// Actor parameters of this learner.
+    pub needs_actor: usize,
+    /// Critic parameters of this learner.
+    pub needs_critic: usize,
+}
+
 /// One finished episode.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Episode {
@@ -508,14 +524,15 @@ impl Learner {
 
     /// Replaces the networks' parameters (saved by a run, see
     /// `experiment::results::Weights`); the sizes must match.
-    pub fn load_weights(&mut self, actor: &[f32], critic: &[f32]) -> Result<(), String> {
+    pub fn load_weights(&mut self, actor: &[f32], critic: &[f32]) -> Result<(), WeightsMismatch> {
         let (na, nc) = (self.actor_params().len(), self.critic_params().len());
         if actor.len() != na || critic.len() != nc {
-            return Err(format!(
-                "the weights have {} actor and {} critic parameters, this agent needs {na} and {nc}",
-                actor.len(),
-                critic.len(),
-            ));
+            return Err(WeightsMismatch {
+                actor: actor.len(),
+                critic: critic.len(),
+                needs_actor: na,
+                needs_critic: nc,
+            });
         }
         match &mut self.recurrent {
             None => {

@@ -131,7 +131,7 @@ impl Chain {
         (0..self.n()).map(|i| (self.apply(i, v) - v[i]).abs()).fold(0.0, f64::max)
     }
 
-    fn solve(&self, solver: Solver, gamma: f64) -> Result<(Vec<f64>, Method, f64), String> {
+    fn solve(&self, solver: Solver, gamma: f64) -> Result<(Vec<f64>, Method, f64), EvaluateError> {
         let n = self.n();
         let dense = match solver {
             Solver::Auto => n <= DENSE_MAX_UNKNOWNS,
@@ -148,7 +148,7 @@ impl Chain {
                 }
             }
             let b = DVector::from_column_slice(&self.b);
-            let v = a.lu().solve(&b).ok_or_else(|| "the joint chain's linear system is singular".to_string())?;
+            let v = a.lu().solve(&b).ok_or(EvaluateError::Singular)?;
             let v: Vec<f64> = v.iter().copied().collect();
             let r = self.residual(&v);
             return Ok((v, Method::DenseLu, r));
@@ -171,27 +171,61 @@ impl Chain {
                 }
             }
         }
-        Err(format!(
-            "value iteration did not reach the residual {ITERATIVE_RESIDUAL:e} in {MAX_SWEEPS} sweeps \
-             (γ = {gamma}); try the dense solver if the system has few unknowns"
-        ))
+        Err(EvaluateError::NotConverged { residual: ITERATIVE_RESIDUAL, sweeps: MAX_SWEEPS, gamma })
     }
 }
 
-fn check_discount(m: &Pomdp) -> Result<f64, String> {
+/// Why a value could not be computed.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum EvaluateError {
+    /// The controller or the options do not fit the POMDP.
+    #[error("{0}")]
+    DoesNotFit(String),
+    /// γ = 1: the discounted value is not finite in general.
+    #[error("exact evaluation needs a discount below 1, the POMDP has {0}")]
+    Discount(f64),
+    /// The joint chain's system has no unique solution.
+    #[error("the joint chain's linear system is singular")]
+    Singular,
+    /// The options leave a reachable situation where none may start.
+    #[error("{0}")]
+    NoOption(String),
+    /// Exhaustive search over memoryless policies is too large.
+    #[error("{0}")]
+    TooLarge(String),
+    /// Value iteration stopped before its residual.
+    #[error("value iteration did not reach the residual {residual:e} in {sweeps} sweeps (γ = {gamma}); try the dense solver if the system has few unknowns")]
+    NotConverged {
+        /// The residual asked for.
+        residual: f64,
+        /// Sweeps made.
+        sweeps: usize,
+        /// The discount.
+        gamma: f64,
+    },
+}
+
+impl From<crate::fsc::FscError> for EvaluateError {
+    fn from(e: crate::fsc::FscError) -> EvaluateError {
+        EvaluateError::DoesNotFit(e.to_string())
+    }
+}
+
+fn check_discount(m: &Pomdp) -> Result<f64, EvaluateError> {
     if m.discount >= 1.0 {
-        return Err(format!("exact evaluation needs a discount below 1, the POMDP has {}", m.discount));
+        return Err(EvaluateError::Discount(m.discount));
     }
     Ok(m.discount)
 }
 
 /// The exact value of `fsc` on `m` ([`Solver::Auto`]).
-pub fn fsc_value(m: &Pomdp, fsc: &Fsc) -> Result<f64, String> {
+pub fn fsc_value(m: &Pomdp, fsc: &Fsc) -> Result<f64, EvaluateError> {
     evaluate_fsc(m, fsc, Solver::Auto).map(|e| e.value)
 }
 
 /// The value of `fsc` on `m`, and how it was solved.
-pub fn evaluate_fsc(m: &Pomdp, fsc: &Fsc, solver: Solver) -> Result<Evaluation, String> {
+pub fn evaluate_fsc(m: &Pomdp, fsc: &Fsc, solver: Solver) -> Result<Evaluation, EvaluateError> {
     fsc.check_fits(m.actions.len(), m.observations.len())?;
     let gamma = check_discount(m)?;
     let (ns, nn, na) = (m.states.len(), fsc.nodes, m.actions.len());
@@ -229,23 +263,25 @@ pub fn evaluate_fsc(m: &Pomdp, fsc: &Fsc, solver: Solver) -> Result<Evaluation, 
 
 /// The exact value of a memoryless top level over options with OOIs on `m`
 /// ([`Solver::Auto`]).
-pub fn options_value(m: &Pomdp, p: &OptionsPolicy) -> Result<f64, String> {
+pub fn options_value(m: &Pomdp, p: &OptionsPolicy) -> Result<f64, EvaluateError> {
     evaluate_options(m, p, Solver::Auto).map(|e| e.value)
 }
 
 /// The value of a memoryless top level over options with OOIs on `m`, and
 /// how it was solved.
-pub fn evaluate_options(m: &Pomdp, p: &OptionsPolicy, solver: Solver) -> Result<Evaluation, String> {
+pub fn evaluate_options(m: &Pomdp, p: &OptionsPolicy, solver: Solver) -> Result<Evaluation, EvaluateError> {
     let gamma = check_discount(m)?;
     let (ns, no, na, nw) = (m.states.len(), m.observations.len(), m.actions.len(), p.names.len());
     if p.mu.len() != no || p.policy.iter().any(|rows| rows.len() != no || rows.iter().any(|r| r.len() != na)) {
-        return Err(format!("the options do not fit the POMDP's {no} observations and {na} actions"));
+        return Err(EvaluateError::DoesNotFit(format!(
+            "the options do not fit the POMDP's {no} observations and {na} actions"
+        )));
     }
     let idx = |s: usize, x: usize, w: usize| (s * no + x) * nw + w;
     let n = ns * no * nw;
     let no_option = |x: usize, prev: Option<usize>| {
         let after = prev.map_or("at the start".to_string(), |o| format!("after {}", p.names[o]));
-        format!("no option may start {after} in observation {}", m.observations[x])
+        EvaluateError::NoOption(format!("no option may start {after} in observation {}", m.observations[x]))
     };
     // The top level's distributions, computed once.
     let mut top: Vec<Vec<Option<Vec<f64>>>> = vec![vec![None; nw + 1]; no];
@@ -309,9 +345,12 @@ pub fn evaluate_options(m: &Pomdp, p: &OptionsPolicy, solver: Solver) -> Result<
 /// action distribution, whenever it sees the same observation, so it is a
 /// deterministic map from observations to actions; all |A|^|Ω| of them are
 /// evaluated exactly. Returns (value, the map).
-pub fn best_without_oois(m: &Pomdp) -> Result<(f64, Vec<usize>), String> {
+pub fn best_without_oois(m: &Pomdp) -> Result<(f64, Vec<usize>), EvaluateError> {
     let (no, na) = (m.observations.len(), m.actions.len());
-    let count = (na as u64).checked_pow(no as u32).filter(|&c| c <= 1 << 20).ok_or("too many policies to enumerate")?;
+    let count = (na as u64)
+        .checked_pow(no as u32)
+        .filter(|&c| c <= 1 << 20)
+        .ok_or_else(|| EvaluateError::TooLarge("too many policies to enumerate".into()))?;
     let mut best: Option<(f64, Vec<usize>)> = None;
     for code in 0..count {
         let mut c = code;
@@ -335,7 +374,7 @@ pub fn best_without_oois(m: &Pomdp) -> Result<(f64, Vec<usize>), String> {
             best = Some((v, map));
         }
     }
-    best.ok_or_else(|| "no policy".into())
+    best.ok_or_else(|| EvaluateError::TooLarge("no policy".into()))
 }
 
 #[cfg(test)]

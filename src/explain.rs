@@ -130,7 +130,7 @@ pub fn explain_with(dir: &Path, agent: &str, run: usize, kinds: &TaskKinds) -> R
     }
     let mut env = exp.task.environment();
     let (mut learner, _) = new_learner(&exp, a, env.as_ref(), meta.seed);
-    learner.load_weights(&weights.actor, &weights.critic).map_err(bad_weights)?;
+    learner.load_weights(&weights.actor, &weights.critic).map_err(|e| bad_weights(e.to_string()))?;
     let mut s = String::new();
     let _ = writeln!(s, "{} / {agent} / run {run} ({} episodes)", exp.name, meta.episodes);
     let memoryless = exp.agents[a].learner.network == crate::agent::Network::Mlp;

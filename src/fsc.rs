@@ -42,32 +42,65 @@ pub struct Fsc {
     pub successor: Vec<Vec<Vec<f64>>>,
 }
 
-fn check_row(row: &[f64], len: usize, what: &str) -> Result<(), String> {
+/// A problem with an FSC: where, and what to change.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum FscError {
+    /// The file could not be read.
+    #[error("{path}: {source}")]
+    Unreadable {
+        /// The path.
+        path: String,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// Not TOML, or not the FSC's keys (the message gives line and column).
+    #[error("{0}")]
+    Syntax(String),
+    /// A key's shape, or a row that is not a distribution (the message names
+    /// the key and row, as `successor[1][0]`).
+    #[error("{0}")]
+    Invalid(String),
+    /// The FSC does not fit the POMDP's actions or observations.
+    #[error("{0}")]
+    DoesNotFit(String),
+    /// One of the above, in the file `path`.
+    #[error("{path}: {error}")]
+    InFile {
+        /// The path.
+        path: String,
+        /// What is wrong in it.
+        error: Box<FscError>,
+    },
+}
+
+fn check_row(row: &[f64], len: usize, what: &str) -> Result<(), FscError> {
     if row.len() != len {
-        return Err(format!("{what} has {} entries, expected {len}", row.len()));
+        return Err(FscError::Invalid(format!("{what} has {} entries, expected {len}", row.len())));
     }
     if let Some(p) = row.iter().find(|p| !(p.is_finite() && **p >= 0.0)) {
-        return Err(format!("{what} has the entry {p}; probabilities are finite and ≥ 0"));
+        return Err(FscError::Invalid(format!("{what} has the entry {p}; probabilities are finite and ≥ 0")));
     }
     let sum: f64 = row.iter().sum();
     if (sum - 1.0).abs() > 1e-9 {
-        return Err(format!("{what} sums to {sum}, not 1"));
+        return Err(FscError::Invalid(format!("{what} sums to {sum}, not 1")));
     }
     Ok(())
 }
 
 impl Fsc {
     /// Reads and checks an FSC file's text; errors name the key and row.
-    pub fn parse(text: &str) -> Result<Fsc, String> {
-        let fsc: Fsc = toml::from_str(text).map_err(|e| e.to_string().trim_end().to_string())?;
+    pub fn parse(text: &str) -> Result<Fsc, FscError> {
+        let fsc: Fsc = toml::from_str(text).map_err(|e| FscError::Syntax(e.to_string().trim_end().to_string()))?;
         fsc.check()?;
         Ok(fsc)
     }
 
     /// Reads an FSC file.
-    pub fn load(path: &str) -> Result<Fsc, String> {
-        let text = std::fs::read_to_string(path).map_err(|e| format!("{path}: {e}"))?;
-        Fsc::parse(&text).map_err(|e| format!("{path}: {e}"))
+    pub fn load(path: &str) -> Result<Fsc, FscError> {
+        let text =
+            std::fs::read_to_string(path).map_err(|source| FscError::Unreadable { path: path.into(), source })?;
+        Fsc::parse(&text).map_err(|e| FscError::InFile { path: path.into(), error: Box::new(e) })
     }
 
     /// Number of actions ψ ranges over.
@@ -81,34 +114,38 @@ impl Fsc {
     }
 
     /// Checks shapes and that every row is a distribution.
-    pub fn check(&self) -> Result<(), String> {
+    pub fn check(&self) -> Result<(), FscError> {
+        let invalid = |m: String| Err(FscError::Invalid(m));
         let n = self.nodes;
         if n == 0 {
-            return Err("`nodes` must be at least 1".into());
+            return invalid("`nodes` must be at least 1".into());
         }
         if self.action.len() != n {
-            return Err(format!("`action` has {} rows, expected one per node ({n})", self.action.len()));
+            return invalid(format!("`action` has {} rows, expected one per node ({n})", self.action.len()));
         }
         let na = self.n_actions();
         if na == 0 {
-            return Err("`action` rows are empty".into());
+            return invalid("`action` rows are empty".into());
         }
         for (i, row) in self.action.iter().enumerate() {
             check_row(row, na, &format!("`action[{i}]`"))?;
         }
         let no = self.n_observations();
         if no == 0 {
-            return Err("`initial` needs one row per observation".into());
+            return invalid("`initial` needs one row per observation".into());
         }
         for (x, row) in self.initial.iter().enumerate() {
             check_row(row, n, &format!("`initial[{x}]`"))?;
         }
         if self.successor.len() != n {
-            return Err(format!("`successor` has {} blocks, expected one per node ({n})", self.successor.len()));
+            return invalid(format!("`successor` has {} blocks, expected one per node ({n})", self.successor.len()));
         }
         for (i, block) in self.successor.iter().enumerate() {
             if block.len() != no {
-                return Err(format!("`successor[{i}]` has {} rows, expected one per observation ({no})", block.len()));
+                return invalid(format!(
+                    "`successor[{i}]` has {} rows, expected one per observation ({no})",
+                    block.len()
+                ));
             }
             for (x, row) in block.iter().enumerate() {
                 check_row(row, n, &format!("`successor[{i}][{x}]`"))?;
@@ -118,15 +155,18 @@ impl Fsc {
     }
 
     /// Checks that the FSC fits an environment's actions and observations.
-    pub fn check_fits(&self, n_actions: usize, n_observations: usize) -> Result<(), String> {
+    pub fn check_fits(&self, n_actions: usize, n_observations: usize) -> Result<(), FscError> {
         if self.n_actions() != n_actions {
-            return Err(format!("the FSC's ψ ranges over {} actions, the POMDP has {n_actions}", self.n_actions()));
+            return Err(FscError::DoesNotFit(format!(
+                "the FSC's ψ ranges over {} actions, the POMDP has {n_actions}",
+                self.n_actions()
+            )));
         }
         if self.n_observations() != n_observations {
-            return Err(format!(
+            return Err(FscError::DoesNotFit(format!(
                 "the FSC's η⁰ and η range over {} observations, the POMDP has {n_observations}",
                 self.n_observations()
-            ));
+            )));
         }
         Ok(())
     }
@@ -316,15 +356,17 @@ mod tests {
         let text = "nodes = 2\naction = [[1.0, 0.0], [0.0, 1.0]]\ninitial = [[0.5, 0.5]]\nsuccessor = [[[0.0, 1.0]], [[1.0, 0.0]]]\n";
         let f = Fsc::parse(text).unwrap();
         assert_eq!((f.nodes, f.n_actions(), f.n_observations()), (2, 2, 1));
-        let e = Fsc::parse(&text.replace("[[0.5, 0.5]]", "[[0.5, 0.4]]")).unwrap_err();
+        let e = Fsc::parse(&text.replace("[[0.5, 0.5]]", "[[0.5, 0.4]]")).unwrap_err().to_string();
         assert!(e.contains("`initial[0]` sums to 0.9"), "{e}");
-        let e = Fsc::parse(&text.replace("[[[0.0, 1.0]], [[1.0, 0.0]]]", "[[[0.0, 1.0]]]")).unwrap_err();
+        let e = Fsc::parse(&text.replace("[[[0.0, 1.0]], [[1.0, 0.0]]]", "[[[0.0, 1.0]]]")).unwrap_err().to_string();
         assert!(e.contains("`successor` has 1 blocks"), "{e}");
-        let e = Fsc::parse(&text.replace("nodes = 2", "nodes = 2\nedges = 3")).unwrap_err();
+        let e = Fsc::parse(&text.replace("nodes = 2", "nodes = 2\nedges = 3")).unwrap_err().to_string();
         assert!(e.contains("unknown field `edges`"), "{e}");
-        let e = Fsc::parse(&text.replace("[0.0, 1.0]]\n", "[-0.5, 1.5]]\n")).unwrap_err();
+        let e = Fsc::parse(&text.replace("[0.0, 1.0]]\n", "[-0.5, 1.5]]\n")).unwrap_err().to_string();
         assert!(e.contains("≥ 0"), "{e}");
-        assert!(f.check_fits(3, 1).unwrap_err().contains("the POMDP has 3"));
+        assert!(matches!(f.check_fits(3, 1), Err(FscError::DoesNotFit(m)) if m.contains("the POMDP has 3")));
+        assert!(matches!(Fsc::parse("nodes = "), Err(FscError::Syntax(_))));
+        assert!(matches!(Fsc::load("/nonexistent/f.toml"), Err(FscError::Unreadable { .. })));
     }
 
     /// The reduction's OOIs and μ are the proof's, entry by entry.
