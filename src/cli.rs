@@ -74,6 +74,41 @@ enum Command {
         #[arg(long, short)]
         quiet: bool,
     },
+    /// Reproduce the paper: every experiment at its published settings, then
+    /// a report against the published levels.
+    ///
+    /// Runs treemaze, object-gathering, duplicated-input, abab and khepera
+    /// (20 runs each by default) into <out>/<experiment>, then writes
+    /// <out>/report.md and <out>/report.html (self-contained, plots
+    /// embedded): for every agent its level, the published level, their
+    /// difference in standard errors over runs, whether it is within the
+    /// published tolerance, and the run time. `--runs 2` is a quick check of
+    /// a few minutes' worth per experiment; the published levels are read at
+    /// 20 runs.
+    Reproduce {
+        /// Runs per agent [default: the files' 20].
+        #[arg(long)]
+        runs: Option<usize>,
+        /// Episodes per run, instead of the published counts: a smoke test
+        /// only (the levels are then not comparable).
+        #[arg(long)]
+        episodes: Option<usize>,
+        /// Only these experiments, comma-separated [default: all five].
+        #[arg(long, value_delimiter = ',')]
+        experiments: Option<Vec<String>>,
+        /// Threads; 0 uses every core.
+        #[arg(long, short, default_value_t = 0)]
+        jobs: usize,
+        /// Where the results directories and the report go.
+        #[arg(long, default_value = "results/reproduce")]
+        out: PathBuf,
+        /// Continue an interrupted reproduction, keeping finished runs.
+        #[arg(long)]
+        resume: bool,
+        /// No progress bars.
+        #[arg(long, short)]
+        quiet: bool,
+    },
     /// Redraw curves.csv, summary.json and the plots of a results directory.
     Plot {
         /// A directory written by `ooi run`.
@@ -216,6 +251,22 @@ fn real_main(kinds: &TaskKinds) -> Result<()> {
             Ok(())
         }
         Command::Bench { episodes } => bench(episodes),
+        Command::Reproduce { runs, episodes, experiments, jobs, out, resume, quiet } => {
+            use ooi::experiment::report;
+            let options = report::ReproduceOptions {
+                runs,
+                episodes,
+                experiments,
+                jobs,
+                out: out.clone(),
+                resume,
+                progress: !quiet,
+            };
+            let parts = report::reproduce(&options)?;
+            print!("{}", report::markdown(&parts).replace("](", &format!("]({}/", out.display())));
+            println!("wrote {} and {}", out.join("report.md").display(), out.join("report.html").display());
+            Ok(())
+        }
         Command::Fsc { command: FscCommand::Reduce { fsc } } => {
             let fsc = ooi::fsc::Fsc::load(&fsc).map_err(anyhow::Error::msg)?;
             print!("{}", fsc.reduce().describe(&|x| format!("observation {x}")));

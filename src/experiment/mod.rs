@@ -11,6 +11,7 @@
 pub mod options_file;
 pub mod plot;
 pub mod render;
+pub mod report;
 pub mod results;
 mod runner;
 pub mod schema;

@@ -1,5 +1,7 @@
 //! `plot.svg` and `plot.png`: one mean curve per agent over runs, smoothed,
-//! with a ±1 standard deviation band, and the optimum as a dashed line.
+//! with a ±1 standard deviation band, the optimum as a dashed line, and each
+//! agent's published level (the experiment file's `published`) as a dotted
+//! line in its colour.
 //!
 //! Smoothing: each run's returns are averaged over consecutive bins of
 //! `episodes / 150` episodes (at least 1), then mean and standard deviation
@@ -9,6 +11,7 @@
 //! with DejaVu Sans embedded in the binary, so no font package is needed.
 
 use super::results::{mean_std, Loaded};
+use super::schema::{published_levels, Published};
 use plotters::prelude::*;
 use std::path::Path;
 use std::sync::Once;
@@ -78,7 +81,11 @@ pub(crate) fn register_font() {
     });
 }
 
-fn draw<DB: DrawingBackend>(root: DrawingArea<DB, plotters::coord::Shift>, loaded: &Loaded) -> Result<(), String>
+fn draw<DB: DrawingBackend>(
+    root: DrawingArea<DB, plotters::coord::Shift>,
+    loaded: &Loaded,
+    published: &[(String, Published)],
+) -> Result<(), String>
 where
     DB::ErrorType: 'static,
 {
@@ -96,9 +103,14 @@ where
             }
         }
     }
-    if let Some(o) = m.optimum {
-        lo = lo.min(o as f64);
-        hi = hi.max(o as f64);
+    // Published levels of the agents drawn, in their colours.
+    let levels: Vec<(usize, &str, f64)> = published
+        .iter()
+        .filter_map(|(name, p)| Some((curves.iter().position(|c| &c.name == name)?, name.as_str(), p.level)))
+        .collect();
+    for &o in m.optimum.map(|o| o as f64).iter().chain(levels.iter().map(|(_, _, l)| l)) {
+        lo = lo.min(o);
+        hi = hi.max(o);
     }
     if !lo.is_finite() {
         lo = 0.0;
@@ -152,6 +164,20 @@ where
             .label(format!("optimum {o:.1}"))
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(1)));
     }
+    for &(i, name, level) in &levels {
+        let colour = COLOURS[i % COLOURS.len()].to_rgba();
+        let dots = (0..120).map(move |k| {
+            let a = x_max * k as f64 / 120.0;
+            PathElement::new(vec![(a, level), (a + x_max / 480.0, level)], colour.stroke_width(2))
+        });
+        chart.draw_series(dots).map_err(e)?.label(format!("{name} published {level}")).legend(move |(x, y)| {
+            // Dotted, as on the chart: three short dashes.
+            EmptyElement::at((x, y))
+                + PathElement::new(vec![(0, 0), (4, 0)], colour.stroke_width(2))
+                + PathElement::new(vec![(8, 0), (12, 0)], colour.stroke_width(2))
+                + PathElement::new(vec![(16, 0), (20, 0)], colour.stroke_width(2))
+        });
+    }
     chart
         .configure_series_labels()
         .position(SeriesLabelPosition::LowerRight)
@@ -167,15 +193,19 @@ where
 /// Writes `plot.svg` and `plot.png` into `out`.
 pub fn write_plots(loaded: &Loaded, out: &Path) -> Result<(), String> {
     register_font();
+    // The levels come from the experiment as run, read leniently: a
+    // directory of any environment kind, or without the file, still plots.
+    let published =
+        std::fs::read_to_string(out.join("experiment.toml")).map(|t| published_levels(&t)).unwrap_or_default();
     let size = (960, 600);
     let mut svg = String::new();
-    draw(SVGBackend::with_string(&mut svg, size).into_drawing_area(), loaded)?;
+    draw(SVGBackend::with_string(&mut svg, size).into_drawing_area(), loaded, &published)?;
     super::results::write_atomic(&out.join("plot.svg"), svg.as_bytes()).map_err(|e| e.to_string())?;
     // The bitmap backend writes the file itself: draw to a temporary name,
     // then rename, as for every other result.
     let png = out.join("plot.png");
     let tmp = out.join("plot.png.tmp.png");
-    draw(BitMapBackend::new(&tmp, size).into_drawing_area(), loaded)?;
+    draw(BitMapBackend::new(&tmp, size).into_drawing_area(), loaded, &published)?;
     std::fs::rename(&tmp, &png)
         .map_err(|e| format!("{}: could not rename the finished file into place: {e}", png.display()))?;
     Ok(())

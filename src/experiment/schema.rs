@@ -128,6 +128,72 @@ pub struct AgentSpec {
     /// Episodes per run of this agent, overriding the experiment's.
     #[serde(default)]
     pub episodes: Option<usize>,
+    /// The level this agent reached where it was published, for plots and
+    /// `ooi reproduce`'s report.
+    #[serde(default)]
+    pub published: Option<PublishedField>,
+}
+
+/// A published level: `published = 8.18`, or `published = { level = 0.4,
+/// at = 30000, tolerance = 2, source = "…" }`.
+#[derive(Clone, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(untagged)]
+pub enum PublishedSpec {
+    /// The level alone.
+    Level(f64),
+    /// The level with its context.
+    Full(Published),
+}
+
+/// A level an agent reached where it was published.
+#[derive(Clone, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Published {
+    /// The mean return (over runs) that was published.
+    pub level: f64,
+    /// The episode at which it was read; the comparison uses the 10% of
+    /// episodes before it (default: the run's end, as `final_mean`).
+    #[serde(default)]
+    pub at: Option<usize>,
+    /// How far from it a reproduction still counts as reproducing it.
+    #[serde(default)]
+    pub tolerance: Option<f64>,
+    /// Where the number comes from.
+    #[serde(default)]
+    pub source: String,
+}
+
+impl<'de> serde::Deserialize<'de> for PublishedField {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        Ok(PublishedField(match PublishedSpec::deserialize(d)? {
+            PublishedSpec::Level(level) => Published { level, at: None, tolerance: None, source: String::new() },
+            PublishedSpec::Full(p) => p,
+        }))
+    }
+}
+
+/// [`Published`] as the file writes it: a number or a table.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PublishedField(pub Published);
+
+/// The published levels of an experiment file's agents, read leniently from
+/// its text without building anything (for plots and reports of a results
+/// directory, whatever its environment kind): (agent, level).
+pub fn published_levels(text: &str) -> Vec<(String, Published)> {
+    #[derive(serde::Deserialize)]
+    struct Agents {
+        #[serde(default)]
+        agents: Vec<AgentLevel>,
+    }
+    #[derive(serde::Deserialize)]
+    struct AgentLevel {
+        name: String,
+        #[serde(default)]
+        published: Option<PublishedField>,
+    }
+    toml::from_str::<Agents>(text)
+        .map(|a| a.agents.into_iter().filter_map(|a| Some((a.name, a.published?.0))).collect())
+        .unwrap_or_default()
 }
 
 fn default_top_level() -> String {
@@ -180,6 +246,8 @@ pub struct Agent {
     pub learner: LearnerConfig,
     /// Episodes per run, where the agent has its own count.
     pub episodes: Option<usize>,
+    /// Its published level, if any.
+    pub published: Option<Published>,
 }
 
 /// An agent's options: a fixed set, or random OOIs drawn for each run.
@@ -377,6 +445,7 @@ impl Experiment {
                     top_level: None,
                     learner,
                     episodes: spec.episodes,
+                    published: spec.published.clone().map(|p| p.0),
                 });
                 continue;
             }
@@ -448,6 +517,7 @@ impl Experiment {
                 top_level,
                 learner,
                 episodes: spec.episodes,
+                published: spec.published.clone().map(|p| p.0),
             });
         }
         let warnings = defined
@@ -614,6 +684,27 @@ mod tests {
         assert_eq!(e.agents[6].episodes, Some(100_000));
         assert_eq!(e.agents[6].learner.network, crate::agent::Network::Lstm);
         assert_eq!(e.learner, LearnerConfig::default());
+        let p = e.agents[0].published.as_ref().unwrap();
+        assert_eq!((p.level, p.tolerance, p.at), (8.18, Some(0.3), None));
+        assert_eq!(e.agents[6].published.as_ref().unwrap().at, Some(30000));
+        assert!(e.agents[4].published.is_none());
+        let levels = published_levels(&e.text);
+        assert_eq!(levels.len(), 5);
+        assert_eq!(levels[0].0, "ooi-14");
+    }
+
+    #[test]
+    fn a_published_level_is_a_number_or_a_table() {
+        let e = parse("[[agents]]\nname = \"a\"\noptions = \"treemaze-4\"\npublished = 1.5\n[[agents]]\nname = \"b\"\noptions = \"treemaze-4\"\npublished = { level = 2, at = 5, tolerance = 0.5, source = \"x\" }\n").unwrap();
+        assert_eq!(
+            e.agents[0].published,
+            Some(Published { level: 1.5, at: None, tolerance: None, source: String::new() })
+        );
+        assert_eq!(
+            e.agents[1].published,
+            Some(Published { level: 2.0, at: Some(5), tolerance: Some(0.5), source: "x".into() })
+        );
+        assert!(parse("[[agents]]\nname = \"a\"\noptions = \"treemaze-4\"\npublished = { lvl = 2 }\n").is_err());
     }
 
     const BASE: &str = "name = \"t\"\nepisodes = 10\n[environment]\nkind = \"treemaze\"\n";

@@ -1,0 +1,361 @@
+//! `ooi reproduce`: every experiment of the paper at its published settings,
+//! then a report that sets each agent's level beside the published one.
+//!
+//! The report (`report.md`, and `report.html` with the plots embedded as
+//! SVG, so that it is one self-contained file) gives for every agent: its
+//! level (the mean over runs of each run's mean return over the last 10% of
+//! its episodes, or of the 10% before the published level's `at`), the
+//! published level, their difference in standard errors over runs, whether
+//! it is within the published level's tolerance, and the CPU time of its
+//! runs; and for every experiment its wall time.
+
+use super::results::{self, mean_std, RunRecord};
+use super::runner::{run, RunError, RunOptions};
+use super::schema::{Experiment, ExperimentError, Published};
+use std::fmt::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// The paper's experiments, in its order, and the robot task's simulation.
+pub const PAPER: [&str; 5] = ["treemaze", "object-gathering", "duplicated-input", "abab", "khepera"];
+
+/// What `ooi reproduce` may change.
+#[derive(Clone, Debug)]
+pub struct ReproduceOptions {
+    /// Runs per agent instead of the files' (20).
+    pub runs: Option<usize>,
+    /// Episodes per run instead of the files': for a quick smoke test only,
+    /// since the published levels are read at the published counts.
+    pub episodes: Option<usize>,
+    /// Only these experiments (default: [`PAPER`]).
+    pub experiments: Option<Vec<String>>,
+    /// Threads (0: one per core).
+    pub jobs: usize,
+    /// The directory of the results directories and the report.
+    pub out: PathBuf,
+    /// Continue an interrupted reproduction.
+    pub resume: bool,
+    /// Progress bars.
+    pub progress: bool,
+}
+
+/// Why a reproduction stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum ReproduceError {
+    /// An experiment file is not valid.
+    #[error(transparent)]
+    Experiment(#[from] ExperimentError),
+    /// An experiment could not be run.
+    #[error("{experiment}: {source}")]
+    Run {
+        /// The experiment.
+        experiment: String,
+        /// Why.
+        source: RunError,
+    },
+    /// Its results could not be read back.
+    #[error("{0}")]
+    Results(String),
+    /// The report could not be written.
+    #[error(transparent)]
+    Io(#[from] results::IoError),
+}
+
+/// One agent's line of the report.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AgentLine {
+    /// Agent.
+    pub name: String,
+    /// Runs found.
+    pub runs: usize,
+    /// Episodes per run.
+    pub episodes: usize,
+    /// Mean and standard deviation over runs of its level.
+    pub level: (f64, f64),
+    /// The published level, if the experiment file gives one.
+    pub published: Option<Published>,
+    /// CPU seconds of its runs.
+    pub seconds: f64,
+}
+
+impl AgentLine {
+    /// The published level, where the runs reach the episode it was read at.
+    fn comparable(&self) -> Option<&Published> {
+        self.published.as_ref().filter(|p| p.at.is_none_or(|at| at <= self.episodes))
+    }
+
+    /// (mean − published) / standard error over runs.
+    pub fn difference_in_se(&self) -> Option<f64> {
+        let p = self.comparable()?;
+        let se = self.level.1 / (self.runs as f64).sqrt();
+        (se > 0.0).then(|| (self.level.0 - p.level) / se)
+    }
+
+    /// Whether the level is within the published tolerance.
+    pub fn within(&self) -> Option<bool> {
+        let p = self.comparable()?;
+        Some((self.level.0 - p.level).abs() <= p.tolerance?)
+    }
+}
+
+/// One experiment's part of the report.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ExperimentPart {
+    /// Name (and results subdirectory).
+    pub name: String,
+    /// One line.
+    pub description: String,
+    /// Wall seconds of this reproduction's run (0 when all was resumed).
+    pub wall_seconds: f64,
+    /// Its agents.
+    pub agents: Vec<AgentLine>,
+}
+
+/// A run's level: the mean over the 10% of its episodes before `at` (its
+/// end by default), as `final_mean`.
+fn level(record: &RunRecord, at: Option<usize>) -> f64 {
+    match at {
+        Some(at) if at < record.returns.len() => {
+            let window = &record.returns[at - (at / 10).max(1)..at];
+            window.iter().map(|&r| r as f64).sum::<f64>() / window.len() as f64
+        }
+        _ => record.final_mean(),
+    }
+}
+
+/// The report's part for the results directory `dir` of `exp`.
+pub fn part(exp: &Experiment, dir: &Path, wall_seconds: f64) -> Result<ExperimentPart, String> {
+    let loaded = results::load(dir)?;
+    let agents = loaded
+        .manifest
+        .agents
+        .iter()
+        .enumerate()
+        .map(|(i, name)| {
+            let published = exp.agents.iter().find(|a| &a.name == name).and_then(|a| a.published.clone());
+            let at = published.as_ref().and_then(|p| p.at);
+            let levels: Vec<f64> = loaded.runs[i].iter().map(|r| level(r, at)).collect();
+            AgentLine {
+                name: name.clone(),
+                runs: levels.len(),
+                episodes: loaded.manifest.agent_episodes.get(i).copied().unwrap_or(loaded.manifest.episodes),
+                level: mean_std(&levels),
+                published,
+                seconds: loaded.meta[i].iter().map(|m| m.seconds).sum(),
+            }
+        })
+        .collect();
+    Ok(ExperimentPart { name: exp.name.clone(), description: exp.description.clone(), wall_seconds, agents })
+}
+
+/// Runs every experiment and writes `report.md` and `report.html` in
+/// `options.out`; returns the parts.
+pub fn reproduce(options: &ReproduceOptions) -> Result<Vec<ExperimentPart>, ReproduceError> {
+    let names: Vec<String> =
+        options.experiments.clone().unwrap_or_else(|| PAPER.iter().map(|s| s.to_string()).collect());
+    let mut parts = Vec::new();
+    for name in &names {
+        let exp = Experiment::load(name)?;
+        let dir = options.out.join(&exp.name);
+        let run_options = RunOptions {
+            runs: options.runs,
+            episodes: options.episodes,
+            seed: None,
+            jobs: options.jobs,
+            out: dir.clone(),
+            agents: None,
+            resume: options.resume,
+            progress: options.progress,
+        };
+        if options.progress {
+            eprintln!("{}: {}", exp.name, exp.description);
+        }
+        let start = Instant::now();
+        run(&exp, &run_options).map_err(|source| ReproduceError::Run { experiment: exp.name.clone(), source })?;
+        let part = part(&exp, &dir, start.elapsed().as_secs_f64()).map_err(ReproduceError::Results)?;
+        parts.push(part);
+        // Written after every experiment, so an interrupted reproduction
+        // still has the report of what finished.
+        write(&parts, &options.out)?;
+    }
+    Ok(parts)
+}
+
+fn minutes(seconds: f64) -> String {
+    if seconds < 90.0 {
+        format!("{seconds:.0} s")
+    } else {
+        format!("{:.1} min", seconds / 60.0)
+    }
+}
+
+/// The table rows of one part: (agent, episodes, level, published, Δ/SE,
+/// within, CPU).
+fn rows(part: &ExperimentPart) -> Vec<[String; 7]> {
+    part.agents
+        .iter()
+        .map(|a| {
+            let published = a.published.as_ref().map_or("–".to_string(), |p| {
+                let at = match p.at {
+                    Some(at) if at > a.episodes => format!(" at {at} (not reached)"),
+                    Some(at) => format!(" at {at}"),
+                    None => String::new(),
+                };
+                let tol = p.tolerance.map_or(String::new(), |t| format!(" ± {t}"));
+                format!("{}{tol}{at}", p.level)
+            });
+            let se = a.difference_in_se().map_or("–".to_string(), |d| format!("{d:+.1}"));
+            let within = match a.within() {
+                Some(true) => "yes".to_string(),
+                Some(false) => "**no**".to_string(),
+                None => "–".to_string(),
+            };
+            [
+                a.name.clone(),
+                a.episodes.to_string(),
+                format!("{:.2} ± {:.2} ({} runs)", a.level.0, a.level.1, a.runs),
+                published,
+                se,
+                within,
+                minutes(a.seconds),
+            ]
+        })
+        .collect()
+}
+
+const HEADER: [&str; 7] = ["agent", "episodes", "level ± std", "published", "Δ / SE", "within", "CPU"];
+
+/// `report.md`.
+pub fn markdown(parts: &[ExperimentPart]) -> String {
+    let mut s = String::from("# Reproduction of Steckelmacher et al., AAAI 2018\n\n");
+    let total: f64 = parts.iter().map(|p| p.wall_seconds).sum();
+    let _ = writeln!(
+        s,
+        "{} experiments, {} of wall time. Level: mean over runs of each run's mean return over the last 10% of \
+         its episodes (or of the 10% before the published level's episode); Δ / SE: the difference from the \
+         published level in standard errors over runs; within: inside the published level's tolerance.\n",
+        parts.len(),
+        minutes(total)
+    );
+    for part in parts {
+        let _ = writeln!(s, "## {}\n\n{}\n\nwall time {}\n", part.name, part.description, minutes(part.wall_seconds));
+        let _ = writeln!(s, "| {} |", HEADER.join(" | "));
+        let _ = writeln!(s, "|{}", "---|".repeat(HEADER.len()));
+        for row in rows(part) {
+            let _ = writeln!(s, "| {} |", row.join(" | "));
+        }
+        let _ = writeln!(s, "\n![{}]({}/plot.png)\n", part.name, part.name);
+    }
+    s
+}
+
+fn escape(text: &str) -> String {
+    text.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+}
+
+/// `report.html`: the same tables, the plots embedded as SVG read from each
+/// results directory under `out`.
+pub fn html(parts: &[ExperimentPart], out: &Path) -> String {
+    let mut s = String::from(
+        "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>ooi reproduction</title>\n<style>\
+         body{font-family:sans-serif;max-width:1000px;margin:2em auto;color:#222}\
+         table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #ccc;padding:4px 8px;text-align:left}\
+         th{background:#f3f3f3}.no{color:#b00;font-weight:bold}svg{max-width:100%;height:auto}</style></head><body>\n\
+         <h1>Reproduction of Steckelmacher et al., AAAI 2018</h1>\n",
+    );
+    let total: f64 = parts.iter().map(|p| p.wall_seconds).sum();
+    let _ = writeln!(s, "<p>{} experiments, {} of wall time.</p>", parts.len(), minutes(total));
+    for part in parts {
+        let _ = writeln!(
+            s,
+            "<h2>{}</h2>\n<p>{} — wall time {}</p>\n<table><tr>{}</tr>",
+            escape(&part.name),
+            escape(&part.description),
+            minutes(part.wall_seconds),
+            HEADER.iter().map(|h| format!("<th>{}</th>", escape(h))).collect::<String>()
+        );
+        for row in rows(part) {
+            let cells: String = row
+                .iter()
+                .map(|c| match c.strip_prefix("**").and_then(|c| c.strip_suffix("**")) {
+                    Some(c) => format!("<td class=\"no\">{}</td>", escape(c)),
+                    None => format!("<td>{}</td>", escape(c)),
+                })
+                .collect();
+            let _ = writeln!(s, "<tr>{cells}</tr>");
+        }
+        let _ = writeln!(s, "</table>");
+        match std::fs::read_to_string(out.join(&part.name).join("plot.svg")) {
+            // The SVG is drawn by this crate: no script, no external reference.
+            Ok(svg) => s.push_str(svg.find("<svg").map_or("", |i| &svg[i..])),
+            Err(e) => {
+                let _ = writeln!(s, "<p>(no plot: {})</p>", escape(&e.to_string()));
+            }
+        }
+        s.push('\n');
+    }
+    s.push_str("</body></html>\n");
+    s
+}
+
+/// Writes `report.md` and `report.html` into `out`.
+pub fn write(parts: &[ExperimentPart], out: &Path) -> Result<(), results::IoError> {
+    results::write_atomic(&out.join("report.md"), markdown(parts).as_bytes())?;
+    results::write_atomic(&out.join("report.html"), html(parts, out).as_bytes())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn line(level: (f64, f64), runs: usize, published: Option<(f64, Option<f64>)>) -> AgentLine {
+        AgentLine {
+            name: "a".into(),
+            runs,
+            episodes: 100,
+            level,
+            published: published.map(|(level, tolerance)| Published { level, at: None, tolerance, source: "".into() }),
+            seconds: 1.0,
+        }
+    }
+
+    #[test]
+    fn difference_in_standard_errors_and_tolerance() {
+        // 20 runs, std 0.5: SE = 0.5 / √20 ≈ 0.1118; 8.0 against 8.18 is −1.61 SE.
+        let a = line((8.0, 0.5), 20, Some((8.18, Some(0.3))));
+        assert!((a.difference_in_se().unwrap() - (8.0 - 8.18) / (0.5 / 20f64.sqrt())).abs() < 1e-12);
+        assert_eq!(a.within(), Some(true));
+        assert_eq!(line((7.8, 0.5), 20, Some((8.18, Some(0.3)))).within(), Some(false));
+        assert_eq!(line((7.8, 0.5), 20, Some((8.18, None))).within(), None);
+        assert_eq!(line((7.8, 0.0), 20, Some((8.18, None))).difference_in_se(), None);
+        assert_eq!(line((7.8, 0.5), 20, None).difference_in_se(), None);
+    }
+
+    #[test]
+    fn level_at_reads_the_tenth_before_it() {
+        let r = RunRecord { returns: (0..100).map(|i| i as f32).collect(), lengths: vec![1; 100] };
+        // The 10% before episode 50: episodes 45..50, mean 47.
+        assert_eq!(level(&r, Some(50)), 47.0);
+        // Past the run's end: its final level, episodes 90..100.
+        assert_eq!(level(&r, Some(500)), 94.5);
+        assert_eq!(level(&r, None), 94.5);
+    }
+
+    #[test]
+    fn the_report_marks_what_is_not_reproduced_and_escapes_html() {
+        let part = ExperimentPart {
+            name: "t".into(),
+            description: "a <b> & c".into(),
+            wall_seconds: 125.0,
+            agents: vec![line((8.0, 0.5), 20, Some((8.18, Some(0.3)))), line((1.0, 0.5), 20, Some((2.0, Some(0.3))))],
+        };
+        let md = markdown(std::slice::from_ref(&part));
+        assert!(md.contains("| a | 100 | 8.00 ± 0.50 (20 runs) | 8.18 ± 0.3 | -1.6 | yes | 1 s |"), "{md}");
+        assert!(md.contains("| **no** |"), "{md}");
+        assert!(md.contains("wall time 2.1 min"), "{md}");
+        let dir = tempfile::tempdir().unwrap();
+        let h = html(&[part], dir.path());
+        assert!(h.contains("a &lt;b&gt; &amp; c") && h.contains("<td class=\"no\">no</td>"), "{h}");
+        assert!(h.contains("(no plot:"), "{h}");
+    }
+}
