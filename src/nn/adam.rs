@@ -5,6 +5,8 @@
 //! the form Keras 2 implements (bias correction folded into the step size,
 //! ε outside the square root), so that updates match the published code.
 
+use super::simd::multiversion;
+
 /// Adam's hyperparameters; the defaults are Keras 2's with the paper's
 /// learning rate 0.001.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
@@ -59,7 +61,14 @@ impl Adam {
         self.beta1_t *= beta1;
         self.beta2_t *= beta2;
         let lr_t = learning_rate * (1.0 - self.beta2_t).sqrt() / (1.0 - self.beta1_t);
-        for (((p, g), m), v) in params.iter_mut().zip(grads.iter_mut()).zip(&mut self.m).zip(&mut self.v) {
+        update(params, grads, &mut self.m, &mut self.v, [lr_t, beta1, beta2, epsilon]);
+    }
+}
+
+multiversion! {
+    fn update(params: &mut [f32], grads: &mut [f32], m: &mut [f32], v: &mut [f32], c: [f32; 4]) {
+        let [lr_t, beta1, beta2, epsilon] = c;
+        for (((p, g), m), v) in params.iter_mut().zip(grads.iter_mut()).zip(m).zip(v) {
             *m = beta1 * *m + (1.0 - beta1) * *g;
             *v = beta2 * *v + (1.0 - beta2) * *g * *g;
             *p -= lr_t * *m / (v.sqrt() + epsilon);
@@ -86,7 +95,60 @@ mod tests {
         assert_eq!(p[2], 1.0);
     }
 
-    /// Minimises a quadratic; checks the moments are carried over steps.
+    /// Three steps worked by hand (lr 0.1, β1 0.9, β2 0.999, ε 1e-8), for
+    /// two parameters starting at 1 with gradients (0.5, −1, 2) and
+    /// (−0.25, 0, 0.75):
+    ///
+    /// ```text
+    /// t  g      m = β1 m + 0.1 g   v = β2 v + 0.001 g²    θ −= 0.1 √(1−β2ᵗ)/(1−β1ᵗ) m/(√v + ε)
+    /// 1  0.5    0.05               2.5e-4                0.900000063
+    /// 2  −1     −0.055             1.24975e-3            0.936610406
+    /// 3  2      0.1505             5.2485003e-3          0.894644850
+    /// 1  −0.25  −0.025             6.25e-5               1.099999874
+    /// 2  0      −0.0225            6.24375e-5            1.167005614   (moves on a zero gradient)
+    /// 3  0.75   0.05475            6.2487506e-4          1.122760889
+    /// ```
+    ///
+    /// Plain gradient descent would end at 0.85 and 0.95; without the bias
+    /// correction the first step would be 0.316 instead of 0.1; RMSprop (no
+    /// first moment) would not move on the zero gradient.
+    #[test]
+    fn three_steps_match_the_hand_computed_moments_and_bias_correction() {
+        let mut adam = Adam::new(2, AdamConfig { learning_rate: 0.1, ..Default::default() });
+        let mut p = vec![1.0f32, 1.0];
+        let steps = [
+            ([0.5, -0.25], [0.900_000_063, 1.099_999_874]),
+            ([-1.0, 0.0], [0.936_610_406, 1.167_005_614]),
+            ([2.0, 0.75], [0.894_644_850, 1.122_760_889]),
+        ];
+        for (t, (g, expected)) in steps.into_iter().enumerate() {
+            let mut g = g;
+            adam.step(&mut p, &mut g);
+            assert_eq!(adam.steps(), t as i32 + 1);
+            for k in 0..2 {
+                assert!(
+                    (p[k] as f64 - expected[k]).abs() < 2e-6,
+                    "step {}, parameter {k}: {} against {}",
+                    t + 1,
+                    p[k],
+                    expected[k]
+                );
+            }
+        }
+        let expected_m = [0.1505f32, 0.05475];
+        let expected_v = [5.248_500_3e-3f32, 6.248_751e-4];
+        for k in 0..2 {
+            // f32 holds 1 − β2 as 1.0000467e-3: v is off the decimal value by 5e-5 of itself.
+            assert!(
+                (adam.m[k] - expected_m[k]).abs() < 1e-6 && (adam.v[k] - expected_v[k]).abs() < 1e-4 * expected_v[k],
+                "moments {k}: m {}, v {}",
+                adam.m[k],
+                adam.v[k]
+            );
+        }
+    }
+
+    /// Minimises a quadratic.
     #[test]
     fn minimises_a_quadratic() {
         let mut adam = Adam::new(2, AdamConfig { learning_rate: 0.05, ..Default::default() });

@@ -33,10 +33,12 @@ impl Dense {
         self.n_in * self.n_out + self.n_out
     }
 
+    #[inline(always)]
     fn w_range(&self) -> std::ops::Range<usize> {
         self.offset..self.offset + self.n_in * self.n_out
     }
 
+    #[inline(always)]
     fn b_range(&self) -> std::ops::Range<usize> {
         let s = self.offset + self.n_in * self.n_out;
         s..s + self.n_out
@@ -53,6 +55,7 @@ impl Dense {
     }
 
     /// `out = W x + b` for a sparse `x`.
+    #[inline(always)]
     pub fn forward_sparse(&self, params: &[f32], x: &SparseInput, out: &mut [f32]) {
         let w = &params[self.w_range()];
         out.copy_from_slice(&params[self.b_range()]);
@@ -69,6 +72,7 @@ impl Dense {
     }
 
     /// `out = W x + b` for a dense `x`.
+    #[inline(always)]
     pub fn forward_dense(&self, params: &[f32], x: &[f32], out: &mut [f32]) {
         let w = &params[self.w_range()];
         let b = &params[self.b_range()];
@@ -85,6 +89,7 @@ impl Dense {
     }
 
     /// Accumulates `dW += dout xᵀ`, `db += dout` for a sparse `x`.
+    #[inline(always)]
     pub fn backward_sparse(&self, grads: &mut [f32], x: &SparseInput, dout: &[f32]) {
         let (gw, gb) = grads[self.offset..self.offset + self.size()].split_at_mut(self.n_in * self.n_out);
         for (g, d) in gb.iter_mut().zip(dout) {
@@ -97,6 +102,7 @@ impl Dense {
 
     /// Accumulates `dW += dout xᵀ`, `db += dout` for a dense `x`, and writes
     /// `dx = Wᵀ dout`.
+    #[inline(always)]
     pub fn backward_dense(&self, params: &[f32], grads: &mut [f32], x: &[f32], dout: &[f32], dx: &mut [f32]) {
         let w = &params[self.w_range()];
         let (gw, gb) = grads[self.offset..self.offset + self.size()].split_at_mut(self.n_in * self.n_out);

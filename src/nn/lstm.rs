@@ -12,6 +12,7 @@
 //! backward pass needs; [`Lstm::backward_sequence`] runs through a whole
 //! sequence of them.
 
+use super::simd::multiversion;
 use super::{axpy, dot, sigmoid, SparseInput};
 use crate::Rng;
 use rand::Rng as _;
@@ -101,15 +102,37 @@ impl Lstm {
     /// One step from `(cache.h_prev, cache.c_prev)` on input `x`; fills the
     /// rest of `cache`, the new state being `cache.h`, `cache.c`.
     pub fn step(&self, params: &[f32], x: &SparseInput, cache: &mut StepCache) {
-        let u = self.units;
+        step(self, params, x, cache);
+    }
+
+    /// Backpropagation through time: `caches[t]` and `inputs[t]` are the
+    /// steps of one sequence from its start, `dh[t]` the loss gradient with
+    /// respect to `caches[t].h` from the layers above. Accumulates into
+    /// `grads`; `scratch` is `6U` floats.
+    pub fn backward_sequence(
+        &self,
+        params: &[f32],
+        grads: &mut [f32],
+        inputs: &[&SparseInput],
+        caches: &[StepCache],
+        dh: &[Vec<f32>],
+        scratch: &mut Vec<f32>,
+    ) {
+        backward_sequence(self, params, grads, inputs, caches, dh, scratch);
+    }
+}
+
+multiversion! {
+    fn step(layer: &Lstm, params: &[f32], x: &SparseInput, cache: &mut StepCache) {
+        let u = layer.units;
         let g4 = 4 * u;
         let z = &mut cache.gates;
-        z.copy_from_slice(&params[self.b()]);
-        let w = &params[self.w()];
+        z.copy_from_slice(&params[layer.b()]);
+        let w = &params[layer.w()];
         for &(i, v) in x {
             axpy(v, &w[i as usize * g4..(i as usize + 1) * g4], z);
         }
-        let r = &params[self.r()];
+        let r = &params[layer.r()];
         for (j, &hj) in cache.h_prev.iter().enumerate() {
             if hj != 0.0 {
                 axpy(hj, &r[j * g4..(j + 1) * g4], z);
@@ -130,13 +153,11 @@ impl Lstm {
             cache.h[k] = o * cache.tanh_c[k];
         }
     }
+}
 
-    /// Backpropagation through time: `caches[t]` and `inputs[t]` are the
-    /// steps of one sequence from its start, `dh[t]` the loss gradient with
-    /// respect to `caches[t].h` from the layers above. Accumulates into
-    /// `grads`; `scratch` is `6U` floats.
-    pub fn backward_sequence(
-        &self,
+multiversion! {
+    fn backward_sequence(
+        layer: &Lstm,
         params: &[f32],
         grads: &mut [f32],
         inputs: &[&SparseInput],
@@ -144,14 +165,14 @@ impl Lstm {
         dh: &[Vec<f32>],
         scratch: &mut Vec<f32>,
     ) {
-        let u = self.units;
+        let u = layer.units;
         let g4 = 4 * u;
         scratch.clear();
         scratch.resize(6 * u, 0.0);
         let (dh_next, rest) = scratch.split_at_mut(u);
         let (dc_next, dz) = rest.split_at_mut(u);
-        let r = &params[self.r()];
-        let (w_range, r_range, b_range) = (self.w(), self.r(), self.b());
+        let r = &params[layer.r()];
+        let (w_range, r_range, b_range) = (layer.w(), layer.r(), layer.b());
         for t in (0..caches.len()).rev() {
             let c = &caches[t];
             for k in 0..u {
@@ -351,7 +372,7 @@ impl LstmNet {
 
     /// The head's output for state `h`.
     pub fn output(&self, h: &[f32], out: &mut [f32]) {
-        self.head.forward_dense(&self.params, h, out);
+        head_forward(&self.head, &self.params, h, out);
     }
 
     /// Backpropagation through a sequence whose head-output gradients are
@@ -376,5 +397,11 @@ impl LstmNet {
             })
             .collect();
         self.lstm.backward_sequence(&self.params, &mut self.grads, inputs, caches, &dh, scratch);
+    }
+}
+
+multiversion! {
+    fn head_forward(head: &super::Dense, params: &[f32], h: &[f32], out: &mut [f32]) {
+        head.forward_dense(params, h, out);
     }
 }

@@ -4,6 +4,7 @@
 //! option), `h` of `n_hidden`, `out` of `n_out`. What is done with `out`
 //! (sigmoid × mask for the policy, nothing for the value) is the learner's.
 
+use super::simd::multiversion;
 use super::{Dense, SparseInput};
 use crate::Rng;
 
@@ -65,25 +66,37 @@ impl Mlp {
 
     /// Forward pass; `h` receives the hidden activations (kept for backward).
     pub fn forward(&self, x: &SparseInput, h: &mut [f32], out: &mut [f32]) {
-        self.hidden.forward_sparse(&self.params, x, h);
-        super::tanh_in_place(h);
-        self.output.forward_dense(&self.params, h, out);
+        forward(self, x, h, out);
     }
 
     /// Accumulates into `grads` the gradient of a loss whose derivative with
     /// respect to `out` is `dout`, at input `x` with activations `h` from
     /// [`Mlp::forward`]. `dh` is scratch of `n_hidden`.
     pub fn backward(&mut self, x: &SparseInput, h: &[f32], dout: &[f32], dh: &mut [f32]) {
-        self.output.backward_dense(&self.params, &mut self.grads, h, dout, dh);
-        for (d, hv) in dh.iter_mut().zip(h) {
-            *d *= 1.0 - hv * hv;
-        }
-        self.hidden.backward_sparse(&mut self.grads, x, dh);
+        backward(self, x, h, dout, dh);
     }
 
     /// Sets the accumulated gradients to zero.
     pub fn zero_grad(&mut self) {
         self.grads.fill(0.0);
+    }
+}
+
+multiversion! {
+    fn forward(net: &Mlp, x: &SparseInput, h: &mut [f32], out: &mut [f32]) {
+        net.hidden.forward_sparse(&net.params, x, h);
+        super::tanh_in_place(h);
+        net.output.forward_dense(&net.params, h, out);
+    }
+}
+
+multiversion! {
+    fn backward(net: &mut Mlp, x: &SparseInput, h: &[f32], dout: &[f32], dh: &mut [f32]) {
+        net.output.backward_dense(&net.params, &mut net.grads, h, dout, dh);
+        for (d, hv) in dh.iter_mut().zip(h) {
+            *d *= 1.0 - hv * hv;
+        }
+        net.hidden.backward_sparse(&mut net.grads, x, dh);
     }
 }
 

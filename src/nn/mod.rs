@@ -16,11 +16,13 @@ mod adam;
 mod dense;
 mod lstm;
 pub(crate) mod mlp;
+mod simd;
 
 pub use adam::{Adam, AdamConfig};
 pub use dense::Dense;
 pub use lstm::{Lstm, LstmNet, StepCache};
 pub use mlp::Mlp;
+pub use simd::{level, Level};
 
 /// Makes this thread treat subnormal floats as zero (x86 FTZ and DAZ).
 ///
@@ -46,7 +48,7 @@ pub type SparseInput = [(u32, f32)];
 /// Dot product with a fixed summation order (16 interleaved partial sums,
 /// then a fixed tree), so that LLVM vectorises it and the result does not
 /// depend on the vector width of the machine.
-#[inline]
+#[inline(always)]
 pub fn dot(a: &[f32], b: &[f32]) -> f32 {
     debug_assert_eq!(a.len(), b.len());
     const L: usize = 16;
@@ -72,7 +74,7 @@ pub fn dot(a: &[f32], b: &[f32]) -> f32 {
 }
 
 /// `y += alpha * x`.
-#[inline]
+#[inline(always)]
 pub fn axpy(alpha: f32, x: &[f32], y: &mut [f32]) {
     debug_assert_eq!(x.len(), y.len());
     for (yi, xi) in y.iter_mut().zip(x) {
@@ -86,7 +88,7 @@ pub fn axpy(alpha: f32, x: &[f32], y: &mut [f32]) {
 /// this is the 13/6 rational minimax approximation Eigen uses (odd numerator,
 /// even denominator, clamped where tanh rounds to ±1 in f32), a loop LLVM
 /// vectorises. Its error is within a few ulp of `tanhf` (tested below).
-#[inline]
+#[inline(always)]
 pub fn tanh_in_place(v: &mut [f32]) {
     const CLAMP: f32 = 7.905_311;
     const A1: f32 = 4.893_524_6e-3;
@@ -111,7 +113,7 @@ pub fn tanh_in_place(v: &mut [f32]) {
 }
 
 /// Numerically stable logistic sigmoid.
-#[inline]
+#[inline(always)]
 pub fn sigmoid(x: f32) -> f32 {
     if x >= 0.0 {
         1.0 / (1.0 + (-x).exp())
