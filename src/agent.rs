@@ -587,7 +587,12 @@ impl Learner {
     }
 
     /// Runs one episode, learning from it (every `update_every` episodes).
+    ///
+    /// Sets this thread's floating-point mode first
+    /// ([`crate::nn::flush_subnormals`]), so that every caller, `ooi run` or
+    /// a library user, gets the same numbers.
     pub fn run_episode(&mut self, env: &mut dyn Environment, rng: &mut Rng) -> Result<Episode, LearnError> {
+        crate::nn::flush_subnormals();
         let first = self.trace.len();
         if let Some(r) = &mut self.recurrent {
             r.episode_start.push(first);
@@ -1300,15 +1305,13 @@ mod tests {
         l.actor_gradient();
         let analytic = l.actor.grads.clone();
         // Decision: y = ŷ / Σ_j ŷ_j per decision. Batch: y = ŷ / Σ_{e,j} ŷ_ej.
-        let loss = |net: &Mlp| -> f64 {
+        let loss = |params: &[f64]| -> f64 {
             let yhats: Vec<Vec<f64>> = learned
                 .iter()
                 .enumerate()
                 .map(|(i, &e)| {
-                    let mut h = vec![0.0; 8];
-                    let mut z = vec![0.0; m];
-                    net.forward(l.trace.input(e), &mut h, &mut z);
-                    z.iter().zip(&masks[i]).map(|(z, m)| *m as f64 / (1.0 + (-*z as f64).exp())).collect()
+                    let z = mlp_f64(&l.actor, params, l.trace.input(e));
+                    z.iter().zip(&masks[i]).map(|(z, m)| *m as f64 / (1.0 + (-z).exp())).collect()
                 })
                 .collect();
             let batch: f64 = yhats.iter().flatten().sum();
@@ -1323,17 +1326,115 @@ mod tests {
             }
             total / (n * m) as f64
         };
-        let scale = analytic.iter().fold(0.0f32, |a, g| a.max(g.abs())) as f64;
-        assert!(scale > 0.0);
-        let numeric = crate::nn::mlp::numeric_gradient(&l.actor, 2e-3, loss);
-        for (i, numeric) in numeric.into_iter().enumerate() {
-            let err = (numeric - analytic[i] as f64).abs();
-            assert!(
-                err < 1e-2 * scale + 2e-2 * numeric.abs(),
-                "{normalisation:?}: param {i}: analytic {}, numeric {numeric}",
-                analytic[i]
-            );
+        let numeric = numeric_gradient_f64(&l.actor.params, loss);
+        assert_gradients_match(&format!("actor, {normalisation:?}"), &analytic, &numeric, 1e-3, 1e-5);
+    }
+
+    /// `net`'s outputs at `x` in f64 with parameters `params` (the layout of
+    /// [`Mlp`]: input-major `W1`, `b1`, `W2`, `b2`), with libm's tanh.
+    fn mlp_f64(net: &Mlp, params: &[f64], x: &SparseInput) -> Vec<f64> {
+        let (hd, od) = (net.hidden, net.output);
+        let w1 = &params[hd.offset..hd.offset + hd.n_in * hd.n_out];
+        let mut h = params[hd.offset + hd.n_in * hd.n_out..][..hd.n_out].to_vec();
+        for &(i, v) in x {
+            for j in 0..hd.n_out {
+                h[j] += v as f64 * w1[i as usize * hd.n_out + j];
+            }
         }
+        h.iter_mut().for_each(|v| *v = v.tanh());
+        let w2 = &params[od.offset..od.offset + od.n_in * od.n_out];
+        let mut out = params[od.offset + od.n_in * od.n_out..][..od.n_out].to_vec();
+        for i in 0..od.n_in {
+            for k in 0..od.n_out {
+                out[k] += h[i] * w2[i * od.n_out + k];
+            }
+        }
+        out
+    }
+
+    /// Central differences in f64 (ε = 1e-6) of `loss` at `params`.
+    fn numeric_gradient_f64(params: &[f32], loss: impl Fn(&[f64]) -> f64) -> Vec<f64> {
+        let mut p: Vec<f64> = params.iter().map(|&x| x as f64).collect();
+        let eps = 1e-6;
+        (0..p.len())
+            .map(|i| {
+                let keep = p[i];
+                p[i] = keep + eps;
+                let up = loss(&p);
+                p[i] = keep - eps;
+                let down = loss(&p);
+                p[i] = keep;
+                (up - down) / (2.0 * eps)
+            })
+            .collect()
+    }
+
+    /// Every parameter's analytic gradient within `rtol` of the numeric
+    /// one, relative to the parameter's own gradient, with an absolute floor
+    /// of `floor` times the largest gradient (below which an f32
+    /// accumulation cannot be told from zero). A wrong sign fails wherever
+    /// the gradient is above twice the floor; returns how many are, and
+    /// requires them to be most of the non-zero gradients.
+    fn assert_gradients_match(what: &str, analytic: &[f32], numeric: &[f64], rtol: f64, floor: f64) -> usize {
+        let scale = numeric.iter().fold(0.0f64, |a, g| a.max(g.abs()));
+        assert!(scale > 0.0, "{what}: the gradient is zero");
+        let atol = floor * scale;
+        let (mut checked, mut relative) = (0, 0);
+        for (i, (&a, &n)) in analytic.iter().zip(numeric).enumerate() {
+            let err = (a as f64 - n).abs();
+            assert!(
+                err <= rtol * n.abs() + atol,
+                "{what}: param {i}: analytic {a}, numeric {n} (relative error {:.2e})",
+                err / n.abs()
+            );
+            checked += (n.abs() > 2.0 * atol) as usize;
+            relative += (n.abs() * rtol >= atol) as usize;
+        }
+        // Most exact zeros are the weights of inputs the batch never saw.
+        let nonzero = numeric.iter().filter(|&&n| n != 0.0).count();
+        eprintln!("{what}: of {nonzero} non-zero gradients, {checked} above the floor, {relative} checked to {rtol:e}");
+        assert!(checked * 2 > nonzero, "{what}: only {checked} of {nonzero} non-zero gradients above the floor");
+        checked
+    }
+
+    /// The critic's gradient of the value loss (mean squared error to the
+    /// returns over a minibatch) against central differences in f64. With
+    /// β1 = β2 = 0, ε = lr = 1, one Adam step moves each parameter by
+    /// −g / (|g| + 1), which gives back the gradient `train_critic` used.
+    #[test]
+    fn critic_gradient_matches_finite_differences() {
+        let (mut l, mut env, mut rng) = learner_with_learned_options(12);
+        l.episodes = 1;
+        for _ in 0..3 {
+            l.run_episode(&mut env, &mut rng).unwrap();
+        }
+        let n = l.trace.len();
+        assert!(n > 10);
+        l.config.critic_epochs = 1;
+        l.config.critic_batch = n;
+        let sgd = AdamConfig { learning_rate: 1.0, beta1: 0.0, beta2: 0.0, epsilon: 1.0 };
+        l.critic_adam = Adam::new(l.critic.params.len(), sgd);
+        let before = l.critic.clone();
+        let returns = l.trace.ret.clone();
+        let inputs: Vec<Vec<(u32, f32)>> = (0..n).map(|e| l.trace.input(e).to_vec()).collect();
+        l.train_critic(&mut rng);
+        let analytic: Vec<f32> = before
+            .params
+            .iter()
+            .zip(&l.critic.params)
+            .map(|(b, a)| {
+                let step = (*a as f64 - *b as f64) as f32;
+                -step / (1.0 - step.abs())
+            })
+            .collect();
+        let loss = |params: &[f64]| -> f64 {
+            let se: f64 = (0..n).map(|e| (mlp_f64(&before, params, &inputs[e])[0] - returns[e] as f64).powi(2)).sum();
+            se / n as f64
+        };
+        let numeric = numeric_gradient_f64(&before.params, loss);
+        // The step is read back from f32 parameters of order 0.1–1, so its
+        // absolute precision is about 1e-7: a relative floor of 1e-4.
+        assert_gradients_match("critic", &analytic, &numeric, 1e-3, 1e-4);
     }
 
     /// The recurrent actor's gradient (backpropagation through each episode)
@@ -1431,25 +1532,23 @@ mod tests {
                 }
                 total / (n * m) as f64
             };
-            let scale = analytic.iter().fold(0.0f32, |a, g| a.max(g.abs())) as f64;
-            assert!(scale > 0.0);
             let mut p = r.actor.params.clone();
             let eps = 2e-3;
-            for i in 0..p.len() {
-                let keep = p[i];
-                p[i] = keep + eps;
-                let up = loss(&p);
-                p[i] = keep - eps;
-                let down = loss(&p);
-                p[i] = keep;
-                let numeric = (up - down) / (2.0 * eps as f64);
-                let err = (numeric - analytic[i] as f64).abs();
-                assert!(
-                    err < 1e-2 * scale + 2e-2 * numeric.abs(),
-                    "{normalisation:?} {lstm_input:?} param {i}: analytic {}, numeric {numeric}",
-                    analytic[i]
-                );
-            }
+            let numeric: Vec<f64> = (0..p.len())
+                .map(|i| {
+                    let keep = p[i];
+                    p[i] = keep + eps;
+                    let up = loss(&p);
+                    p[i] = keep - eps;
+                    let down = loss(&p);
+                    p[i] = keep;
+                    (up - down) / (2.0 * eps as f64)
+                })
+                .collect();
+            // The LSTM runs in f32 here: differences of f32 losses over
+            // 2ε = 4e-3 have a noise floor near 1e-4 of the largest gradient.
+            let what = format!("{normalisation:?} {lstm_input:?}");
+            assert_gradients_match(&what, &analytic, &numeric, 2e-2, 1e-3);
         }
     }
 
