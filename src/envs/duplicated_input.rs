@@ -345,37 +345,71 @@ mod tests {
         }
         let mut env = DuplicatedInput::new(DuplicatedInputConfig::default());
         let mut obs = Observation::for_env(&env);
-        for _ in 0..10 {
-            env.reset(&mut rng, &mut obs);
-            assert!((2..=4).contains(&env.input().len()));
+        // Episodes by their shortfall: 0 (all written), 1.5 (all but the
+        // last, then a wrong write), 2 (all but the last, then the time
+        // limit). A shortfall of exactly 1 cannot happen (the last correct
+        // write ends the episode), so 1.5 is the smallest that blocks.
+        fn play(env: &mut DuplicatedInput, rng: &mut Rng, obs: &mut Observation, shortfall: f32) {
+            env.reset(rng, obs);
             let target = env.target().to_vec();
-            for s in target {
-                // Copy, and skip the duplicate of a pair.
-                env.step(action(true, true, s as usize), &mut rng, &mut obs).unwrap();
-                if s == B || s == D {
-                    env.step(action(true, false, 0), &mut rng, &mut obs).ok();
+            let keep = if shortfall == 0.0 { target.len() } else { target.len() - 1 };
+            let mut ret = 0.0;
+            for (i, &s) in target[..keep].iter().enumerate() {
+                let step = env.step(action(true, true, s as usize), rng, obs).unwrap();
+                ret += step.reward;
+                assert_eq!(step.terminated, i + 1 == target.len(), "ends exactly at the last symbol");
+                if (s == B || s == D) && !step.terminated {
+                    ret += env.step(action(true, false, 0), rng, obs).unwrap().reward;
                 }
             }
+            if shortfall == 1.5 {
+                let wrong = (target[keep] as usize + 1) % SYMBOLS;
+                let step = env.step(action(true, true, wrong), rng, obs).unwrap();
+                assert!(step.terminated);
+                ret += step.reward;
+            } else if shortfall == 2.0 {
+                loop {
+                    let step = env.step(action(false, false, 0), rng, obs).unwrap();
+                    ret += step.reward;
+                    if step.truncated {
+                        break;
+                    }
+                }
+            }
+            assert_eq!(ret, target.len() as f32 - shortfall, "the whole tape: {:?}", env.input());
+            assert!(env.step(action(true, false, 0), rng, obs).is_err(), "the episode is over");
         }
-        env.reset(&mut rng, &mut obs);
+        // Nine perfect episodes: not yet; the tenth promotes.
+        for _ in 0..9 {
+            play(&mut env, &mut rng, &mut obs, 0.0);
+            assert_eq!(env.curriculum_length(), 2);
+        }
+        play(&mut env, &mut rng, &mut obs, 0.0);
         assert_eq!(env.curriculum_length(), 3, "ten complete episodes add one symbol");
-        // Nine episodes one symbol short and one two short: no promotion.
-        for i in 0..10 {
-            env.reset(&mut rng, &mut obs);
-            let target = env.target().to_vec();
-            let keep = target.len() - if i == 4 { 2 } else { 1 };
-            for &s in &target[..keep] {
-                env.step(action(true, true, s as usize), &mut rng, &mut obs).unwrap();
-                if s == B || s == D {
-                    env.step(action(true, false, 0), &mut rng, &mut obs).unwrap();
-                }
-            }
-            // A wrong write ends it: −0.5 more.
-            let wrong = (target[keep] as usize + 1) % SYMBOLS;
-            env.step(action(true, true, wrong), &mut rng, &mut obs).unwrap();
-        }
         env.reset(&mut rng, &mut obs);
-        assert_eq!(env.curriculum_length(), 3, "a shortfall of 1.5 or more blocks promotion");
+        assert!((3..=5).contains(&env.input().len()), "tapes of m to m + 2 symbols: {}", env.input().len());
+        // The window restarts after a promotion, and one episode 1.5 short
+        // among ten blocks it until it leaves the window.
+        for shortfall in [0.0, 0.0, 0.0, 1.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0] {
+            play(&mut env, &mut rng, &mut obs, shortfall);
+            assert_eq!(env.curriculum_length(), 3);
+        }
+        // The 1.5 was the 4th of these twelve: the 13th episode pushes it out.
+        play(&mut env, &mut rng, &mut obs, 0.0);
+        assert_eq!(env.curriculum_length(), 3, "the 1.5 is still among the last ten");
+        play(&mut env, &mut rng, &mut obs, 0.0);
+        assert_eq!(env.curriculum_length(), 4, "ten complete in a row once the 1.5 has left the window");
+        // A time-out (shortfall 2) blocks as well.
+        for k in 0..10 {
+            play(&mut env, &mut rng, &mut obs, if k == 9 { 2.0 } else { 0.0 });
+        }
+        assert_eq!(env.curriculum_length(), 4, "a time-out blocks promotion");
+        // m grows up to 30 and no further.
+        let mut long = DuplicatedInput::new(DuplicatedInputConfig { start_length: 29, ..Default::default() });
+        for _ in 0..30 {
+            play(&mut long, &mut rng, &mut obs, 0.0);
+        }
+        assert_eq!(long.curriculum_length(), 30);
         let mut random =
             DuplicatedInput::new(DuplicatedInputConfig { length: TapeLength::Random, ..Default::default() });
         for _ in 0..50 {

@@ -684,20 +684,55 @@ mod tests {
 
     #[test]
     fn same_seed_same_episode_and_noise_is_applied() {
-        let run = |seed: u64| {
-            let mut env = Khepera::new(KheperaConfig::default());
+        // From one pose (the middle, facing the root), one seed, one action
+        // cycle: each noise on alone against both off.
+        let run = |config: KheperaConfig, seed: u64| {
+            let mut env = Khepera::new(config);
             let mut rng = Rng::seed_from_u64(seed);
-            let mut obs = Observation::for_env(&env);
-            env.reset(&mut rng, &mut obs);
-            let mut out = vec![];
-            for t in 0..200 {
+            let mut obs = at(&mut env, 2.0, 1.5, std::f32::consts::PI);
+            let (mut features, mut poses) = (vec![], vec![]);
+            for t in 0..120 {
                 env.step([FORWARD, LEFT, FORWARD, RIGHT][t % 4], &mut rng, &mut obs).unwrap();
-                out.extend_from_slice(&obs.features);
+                features.push(obs.features.clone());
+                poses.push(env.pose());
             }
-            (out, env.pose())
+            (features, poses)
         };
-        assert_eq!(run(3), run(3));
-        assert_ne!(run(3).1, run(4).1);
+        let sigma = 0.01;
+        let seeing = KheperaConfig { observation_noise: sigma, ..quiet() };
+        let moving = KheperaConfig { motion_noise: 0.02, ..quiet() };
+        assert_eq!(run(KheperaConfig::default(), 3), run(KheperaConfig::default(), 3), "same seed, same episode");
+        let (q_features, q_poses) = run(quiet(), 3);
+        assert_eq!((q_features.clone(), q_poses.clone()), run(quiet(), 4), "without noise the seed does not matter");
+        // Observation noise: the same path, every visible blob perturbed by
+        // a few σ, hidden blobs and QR digits exact.
+        let (features, poses) = run(seeing, 3);
+        assert_eq!(poses, q_poses, "observation noise leaves the motion alone");
+        let mut perturbed = 0;
+        for (noisy, exact) in features.iter().zip(&q_features) {
+            for c in 0..3 {
+                if exact[3 * c + 2] == 0.0 {
+                    assert_eq!(&noisy[3 * c..3 * c + 3], &exact[3 * c..3 * c + 3], "a hidden blob stays 0");
+                    continue;
+                }
+                for k in 0..3 {
+                    // Noisy entries are clamped to [0, 1]; noiseless ones
+                    // are not (the y of a panel seen from very close is
+                    // below 0).
+                    let d = noisy[3 * c + k] - exact[3 * c + k].clamp(0.0, 1.0);
+                    let bound = if k == 2 { 6.0 * sigma * exact[3 * c + 2] } else { 6.0 * sigma };
+                    assert!(d.abs() <= bound + 1e-6, "blob {c} entry {k}: off by {d}: {noisy:?} against {exact:?}");
+                    perturbed += (d != 0.0) as usize;
+                }
+            }
+            assert_eq!(noisy[9..], exact[9..], "QR digits are exact");
+        }
+        assert!(perturbed > 100, "only {perturbed} noisy entries");
+        // Motion noise: the path drifts from the noiseless one.
+        let (_, poses) = run(moving, 3);
+        let drift = poses.iter().zip(&q_poses).map(|(a, b)| (a.x - b.x).hypot(a.y - b.y)).fold(0.0f32, f32::max);
+        assert!(drift > 1e-3 && drift < 0.5, "drift {drift} m");
+        assert_ne!(poses[0], q_poses[0], "the first forward step is scaled by the noise");
     }
 
     #[test]
