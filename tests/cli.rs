@@ -43,12 +43,15 @@ fn write(dir: &Path, name: &str, text: &str) -> String {
     p.to_str().unwrap().to_string()
 }
 
+/// Every run's CSV and weights file, in a fixed order.
 fn read_runs(out: &Path) -> Vec<(String, Vec<u8>)> {
     let mut files = vec![];
     for agent in ["ooi", "flat"] {
         for k in 0..3 {
-            let p = out.join("runs").join(agent).join(format!("run-{k}.csv"));
-            files.push((p.display().to_string(), std::fs::read(&p).unwrap()));
+            for name in [format!("run-{k}.csv"), format!("run-{k}.weights.json")] {
+                let p = out.join("runs").join(agent).join(name);
+                files.push((p.display().to_string(), std::fs::read(&p).unwrap()));
+            }
         }
     }
     files
@@ -65,12 +68,20 @@ fn jobs_1_and_2_give_identical_runs() {
     let o = ooi(&["run", &file, "--jobs", "2", "-q", "--out", b.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     let (ra, rb) = (read_runs(&a), read_runs(&b));
+    assert_eq!(ra.len(), 12);
     for ((pa, x), (_, y)) in ra.iter().zip(&rb) {
         assert_eq!(x, y, "{pa} differs between --jobs 1 and --jobs 2");
-        assert_eq!(String::from_utf8_lossy(x).lines().count(), 41, "header + 40 episodes");
+        if pa.ends_with(".csv") {
+            assert_eq!(String::from_utf8_lossy(x).lines().count(), 41, "header + 40 episodes");
+        } else {
+            let w: serde_json::Value = serde_json::from_slice(x).unwrap();
+            assert!(w["actor"].as_array().is_some_and(|a| !a.is_empty()), "{pa}: weights");
+        }
     }
-    // Different runs of one agent have different seeds, so different episodes.
-    assert_ne!(ra[0].1, ra[1].1);
+    // Different runs of one agent have different seeds, so different
+    // episodes and weights.
+    assert_ne!(ra[0].1, ra[2].1);
+    assert_ne!(ra[1].1, ra[3].1);
     for f in ["curves.csv", "summary.json", "plot.svg", "plot.png", "manifest.json", "experiment.toml"] {
         assert!(a.join(f).exists(), "{f} missing");
     }
@@ -95,19 +106,25 @@ fn summary_json_has_the_documented_shape() {
     assert_eq!(s["seed"], 9);
     let agents = s["agents"].as_array().unwrap();
     assert_eq!(agents.len(), 2);
-    // final_mean is the mean over runs of the mean of the last 3 episodes.
-    let mut finals = vec![];
-    for k in 0..2 {
-        let text = std::fs::read_to_string(out.join(format!("runs/ooi/run-{k}.csv"))).unwrap();
-        let returns: Vec<f64> = text.lines().skip(1).map(|l| l.split(',').nth(1).unwrap().parse().unwrap()).collect();
-        assert_eq!(returns.len(), 30);
-        finals.push(returns[27..].iter().sum::<f64>() / 3.0);
+    // final_mean is the mean over runs of the mean of the last 3 episodes
+    // (10% of 30), final_std their sample standard deviation; for every agent.
+    for (a, name) in agents.iter().zip(["ooi", "flat"]) {
+        assert_eq!(a["name"], name);
+        let mut finals = vec![];
+        for k in 0..2 {
+            let text = std::fs::read_to_string(out.join(format!("runs/{name}/run-{k}.csv"))).unwrap();
+            let returns: Vec<f64> =
+                text.lines().skip(1).map(|l| l.split(',').nth(1).unwrap().parse().unwrap()).collect();
+            assert_eq!(returns.len(), 30);
+            finals.push(returns[27..].iter().sum::<f64>() / 3.0);
+        }
+        let mean = (finals[0] + finals[1]) / 2.0;
+        let std = ((finals[0] - mean).powi(2) + (finals[1] - mean).powi(2)).sqrt();
+        assert!((a["final_mean"].as_f64().unwrap() - mean).abs() < 1e-4, "{name}: {} against {mean}", a["final_mean"]);
+        let reported = a["final_std"].as_f64().unwrap();
+        assert!((reported - std).abs() < 1e-4, "{name}: final_std {reported} against the sample std {std}");
+        assert!(a["episodes_per_second"].as_f64().unwrap() > 0.0);
     }
-    let mean = (finals[0] + finals[1]) / 2.0;
-    assert!((agents[0]["final_mean"].as_f64().unwrap() - mean).abs() < 1e-4);
-    assert!(agents[0]["final_std"].as_f64().unwrap() >= 0.0);
-    assert!(agents[0]["episodes_per_second"].as_f64().unwrap() > 0.0);
-    assert_eq!(agents[1]["name"], "flat");
     let curves = std::fs::read_to_string(out.join("curves.csv")).unwrap();
     assert_eq!(curves.lines().next(), Some("agent,episode,mean,std,sem"));
     assert_eq!(curves.lines().count(), 1 + 2 * 30);
@@ -176,6 +193,7 @@ fn bad_input_is_one_clear_error_with_status_2() {
         ("unknown-agent.toml", SMALL.to_string(), vec!["--agents", "ooi,lstm"], "unknown agent `lstm`"),
         ("zero-runs.toml", SMALL.replace("runs = 3", "runs = 0"), vec![], "`runs`"),
     ];
+    let mut multi_line = vec![];
     for (name, text, extra, expected) in cases {
         let file = write(dir.path(), name, &text);
         let out = dir.path().join(format!("out-{name}"));
@@ -186,14 +204,46 @@ fn bad_input_is_one_clear_error_with_status_2() {
         assert_eq!(o.status.code(), Some(2), "{name}: {err}");
         assert!(err.contains(expected), "{name}: expected {expected:?} in {err:?}");
         assert!(err.starts_with("error: "), "{name}: {err}");
+        // The toml crate's parse errors span 5 lines today (a caret
+        // diagram): see `toml_errors_are_one_line`, ignored until fixed.
+        if err.lines().count() != 1 {
+            multi_line.push(name);
+        }
+        assert!(err.ends_with('\n') && o.stdout.is_empty(), "{name}: {err:?}");
         assert!(!err.contains("panicked") && !err.contains("backtrace"), "{name}: {err}");
         if !matches!(name, "unknown-agent.toml") {
             assert!(err.contains(name), "{name}: the message should name the file: {err}");
         }
     }
+    assert_eq!(multi_line, TOML_DIAGRAMS, "only the toml crate's errors span several lines");
     let o = ooi(&["run", "no-such-experiment"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("treemaze"), "{}", stderr(&o));
+    assert_eq!(stderr(&o).lines().count(), 1, "one line: {:?}", stderr(&o));
+}
+
+/// The cases of `bad_input_is_one_clear_error_with_status_2` whose message
+/// is the toml crate's, with its caret diagram over 4 more lines.
+const TOML_DIAGRAMS: [&str; 3] = ["unknown-field.toml", "bad-toml.toml", "bad-kind.toml"];
+
+/// "Errors are one line" (README) also for a file that is not valid TOML
+/// or has an unknown field or variant. Fails today: the toml crate's message carries a
+/// caret diagram over 4 more lines; the fix belongs where `ExperimentError`
+/// formats it (src/experiment), then this test stops being ignored.
+#[test]
+#[ignore = "the toml crate's multi-line parse errors are passed through (src/experiment)"]
+fn toml_errors_are_one_line() {
+    let dir = tempfile::tempdir().unwrap();
+    for (name, text) in [
+        ("unknown-field.toml", SMALL.replace("seed = 9", "seed = 9\nsede = 3")),
+        ("bad-toml.toml", SMALL.replace("runs = 3", "runs = = 3")),
+        ("bad-kind.toml", SMALL.replace("kind = \"treemaze\"", "kind = \"tmaze\"")),
+    ] {
+        let file = write(dir.path(), name, &text);
+        let o = ooi(&["run", &file, "-q", "--out", dir.path().join("out").to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2));
+        assert_eq!(stderr(&o).lines().count(), 1, "{name}: {:?}", stderr(&o));
+    }
 }
 
 #[test]

@@ -50,7 +50,11 @@ fn bad_files_are_one_clear_error() {
 }
 
 /// `ooi run abab` in short: the two learned options with OOIs reach the
-/// optimum (10), without OOIs they stay near chance (≈ 5.5).
+/// optimum (10). Chance: uniform letters earn 1 + 9 × ½ = 5.5 over the 10
+/// steps (the untrained agents measured 5.41 and 5.55), and the best letter
+/// distribution of a memoryless policy over primitive actions is that one.
+/// Without OOIs the published agent ends at 5.60 ± 0.17: the `≤ 7.0` is a
+/// regression check of that published level, not a separation from chance.
 #[test]
 fn abab_is_learned_with_oois_only() {
     let exp = Experiment::load("abab").unwrap();
@@ -68,6 +72,6 @@ fn abab_is_learned_with_oois_only() {
     let summary = ooi::experiment::run(&exp, &options).unwrap();
     let ooi = &summary.agents[0];
     let no_ooi = &summary.agents[1];
-    assert!(ooi.final_mean >= 9.5, "ooi {}", ooi.final_mean);
-    assert!(no_ooi.final_mean <= 7.0, "no-ooi {}", no_ooi.final_mean);
+    assert!(ooi.final_mean >= 9.5, "ooi {} (chance 5.5)", ooi.final_mean);
+    assert!(no_ooi.final_mean <= 7.0, "no-ooi {} (published 5.60, chance 5.5)", no_ooi.final_mean);
 }

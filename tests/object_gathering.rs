@@ -6,25 +6,96 @@ use ooi::experiment::Experiment;
 use ooi::{option_sets, Environment, Learner, LearnerConfig, Rng};
 use rand::SeedableRng;
 
-/// E[return] = E[emptyings] × E[2 n − 2] over emptyings ∈ {2, 3} and
-/// counts n ∈ {2, 3, 4} per cycle, enumerated exactly:
-/// (2+3)/2 × (−2 + (2+4)/2 × 2) = 10.
+/// The expert's expected return, enumerated through the environment's own
+/// `step`: every start the reset draws (both terminals alike with
+/// `fill = "same"`, each its own with `"independent"`; 2–3 emptyings) and
+/// every refill after an emptying (2–4, overwritten with each value in turn
+/// after checking the one drawn), weighted by its probability, the expert's
+/// top level and options choosing every action. By hand: E[emptyings] ×
+/// E[2 n − 2] = 2.5 × 4 = 10 with `"same"`; with `"independent"` the first
+/// terminal's count is what counts too, so 10 as well.
 #[test]
 fn expert_expected_return_is_ten_exactly() {
-    let mut total = 0.0;
-    let mut cases = 0.0;
-    for emptyings in [2, 3] {
-        for n1 in 2..=4 {
-            for n2 in 2..=4 {
-                for n3 in 2..=4 {
-                    let counts = [n1, n2, n3];
-                    total += counts[..emptyings].iter().map(|&n| 2.0 * n as f64 - 2.0).sum::<f64>();
-                    cases += 1.0;
+    use ooi::envs::object_gathering::{ROOT, TERMINAL_A};
+    use ooi::OptionPolicy;
+    let (set, mu) = option_sets::object_gathering::expert("object-gathering-12").unwrap();
+    let action = |option: usize, observation: usize| match &set.options()[option].policy {
+        OptionPolicy::Fixed(table) => table[observation],
+        other => panic!("the expert's options are fixed: {other:?}"),
+    };
+    struct Walk<'a> {
+        mu: &'a ooi::options::FixedTopLevel,
+        action: &'a dyn Fn(usize, usize) -> usize,
+        rng: Rng,
+        total: f64,
+        probability: f64,
+        episodes: usize,
+    }
+    impl Walk<'_> {
+        /// Adds p · (return from here) over every continuation.
+        fn go(&mut self, env: ObjectGathering, observation: usize, previous: Option<usize>, p: f64, ret: f64) {
+            let option = self.mu.choose(Some(observation), previous).expect("the expert has a choice");
+            let a = (self.action)(option, observation);
+            let mut env = env;
+            let mut obs = ooi::Observation::for_env(&env);
+            let s = env.step(a, &mut self.rng, &mut obs).unwrap();
+            let ret = ret + s.reward as f64;
+            assert!(!s.truncated, "the expert never needs 200 journeys");
+            if s.terminated {
+                self.total += p * ret;
+                self.probability += p;
+                self.episodes += 1;
+                return;
+            }
+            let x = obs.index.unwrap();
+            if s.reward < 0.0 {
+                // An emptying: the other terminal was refilled with 2–4.
+                let other = if a == TERMINAL_A { 1 } else { 0 };
+                assert_ne!(a, ROOT);
+                let drawn = env.objects()[other];
+                assert!((2..=4).contains(&drawn), "refilled with {drawn}");
+                for n in 2..=4 {
+                    let mut branch = env.clone();
+                    let mut objects = env.objects();
+                    objects[other] = n;
+                    branch.set_state(objects, env.emptyings_left());
+                    self.go(branch, x, Some(option), p / 3.0, ret);
                 }
+            } else {
+                self.go(env, x, Some(option), p, ret);
             }
         }
     }
-    assert_eq!(total / cases, 10.0);
+    for fill in [Fill::Same, Fill::Independent] {
+        let mut walk =
+            Walk { mu: &mu, action: &action, rng: Rng::seed_from_u64(0), total: 0.0, probability: 0.0, episodes: 0 };
+        let starts: Vec<[u32; 2]> = match fill {
+            Fill::Same => (2..=4).map(|n| [n, n]).collect(),
+            Fill::Independent => (2..=4).flat_map(|a| (2..=4).map(move |b| [a, b])).collect(),
+        };
+        // The starts the enumeration weighs are those reset draws.
+        let mut env = ObjectGathering::new(ObjectGatheringConfig { fill, ..Default::default() });
+        let mut obs = ooi::Observation::for_env(&env);
+        let mut seen = std::collections::BTreeSet::new();
+        for _ in 0..2_000 {
+            env.reset(&mut walk.rng, &mut obs);
+            seen.insert((env.objects(), env.emptyings_left()));
+        }
+        let expected: std::collections::BTreeSet<_> = starts.iter().flat_map(|&o| [(o, 2), (o, 3)]).collect();
+        assert_eq!(seen, expected, "{fill:?}: the starts reset draws");
+        let p = 1.0 / expected.len() as f64;
+        for (objects, emptyings) in expected {
+            env.reset(&mut walk.rng, &mut obs);
+            env.set_state(objects, emptyings);
+            walk.go(env.clone(), obs.index.unwrap(), None, p, 0.0);
+        }
+        assert!((walk.probability - 1.0).abs() < 1e-12, "{fill:?}: probabilities sum to {}", walk.probability);
+        assert!((walk.total - 10.0).abs() < 1e-12, "{fill:?}: expected return {}", walk.total);
+        // With "same": 3 counts × (3 refills with 2 emptyings + 9 with 3).
+        if fill == Fill::Same {
+            assert_eq!(walk.episodes, 3 * (3 + 9));
+        }
+    }
 }
 
 fn expert_returns(fill: Fill, episodes: usize, seed: u64) -> Vec<f32> {
@@ -59,25 +130,46 @@ fn built_in_experiment_is_the_papers() {
     assert!(e.agents[2].top_level.is_some());
 }
 
-fn learn(oois: bool, episodes: usize, seed: u64) -> f32 {
-    let set = option_sets::object_gathering::twelve();
-    let set = if oois { set } else { set.without_oois() };
-    let mut env = ObjectGathering::new(ObjectGatheringConfig::default());
-    let mut rng = Rng::seed_from_u64(seed);
-    let mut l = Learner::new(set, env.n_features(), LearnerConfig::default(), &mut rng);
-    let returns: Vec<f32> = (0..episodes).map(|_| l.run_episode(&mut env, &mut rng).unwrap().ret).collect();
-    returns[episodes - 2500..].iter().sum::<f32>() / 2500.0
+/// The built-in experiment's `ooi` or `no-ooi`, run seed `seed`: its mean
+/// return over the last quarter of `episodes`.
+fn learn(oois: bool, learning_rate: f32, episodes: usize, seed: u64) -> f32 {
+    let mut exp = Experiment::load("object-gathering").unwrap();
+    let name = if oois { "ooi" } else { "no-ooi" };
+    let a = exp.agents.iter().position(|x| x.name == name).unwrap();
+    exp.agents[a].learner.learning_rate = learning_rate;
+    let hidden = indicatif::ProgressBar::hidden();
+    let (record, _, _) = ooi::experiment::train_run_for_bench(&exp, a, episodes, seed, &hidden).unwrap();
+    let tail = episodes / 4;
+    let level = record.returns[episodes - tail..].iter().sum::<f32>() / tail as f32;
+    eprintln!("{name} lr {learning_rate} seed {seed}: {level:.3} over the last {tail} of {episodes}");
+    level
 }
 
-/// With OOIs the agent passes 9 within 10,000 episodes (published: 9.4 at
-/// 35K); without, it stays near the published 7.2.
+/// With OOIs the agent passes the published 9.4 within 10,000 episodes,
+/// on the mean of three seeds (measured over seeds 1–8: 9.66 ± 0.12 per
+/// run, lowest 9.51, so the mean of three has a standard error of 0.07 and
+/// 9.4 is 3.7 of them below; no run may fall below 9.0, 5 standard
+/// deviations). The same agent learning nothing scores 4.7–5.1.
 #[test]
-fn ooi_learns_near_the_expert_and_no_ooi_does_not() {
-    let with = learn(true, 10_000, 7);
-    assert!(with >= 9.0, "ooi: {with}");
-    let without = learn(false, 10_000, 7);
-    assert!(without <= 7.8, "no-ooi: {without}");
-    assert!(without < with);
+fn ooi_learns_near_the_expert() {
+    let chance = learn(true, 0.0, 2_000, 1);
+    assert!(chance < 6.0, "learning nothing: {chance}");
+    let runs: Vec<f32> = (1..=3).map(|seed| learn(true, 0.001, 10_000, seed)).collect();
+    let mean = runs.iter().sum::<f32>() / 3.0;
+    assert!(mean >= 9.4 && runs.iter().all(|&r| r >= 9.0), "ooi: {runs:?}, chance {chance}");
+}
+
+/// Without OOIs the agent learns from 4.7–5.0 (learning nothing) to 7.01 ± 0.04
+/// (seeds 1–4, 10,000 episodes): it must pass 6.5. The upper check is a
+/// regression check of the published no-OOI level 7.2, which is also what
+/// choosing a terminal uniformly at random scores (7.20): no memoryless
+/// agent was seen above it, but 7.8 is not a proven bound.
+#[test]
+fn no_ooi_learns_to_the_published_level_and_stays_there() {
+    let chance = learn(false, 0.0, 2_000, 1);
+    let without = learn(false, 0.001, 10_000, 1);
+    assert!(without >= 6.5 && without > chance + 1.0, "no-ooi: {without}, chance {chance}");
+    assert!(without <= 7.8, "no-ooi: {without}, above the published 7.2");
 }
 
 /// A better policy than the expert exists (with both terminals filled alike):
