@@ -35,18 +35,30 @@ fn tail_mean(returns: &[f32], n: usize) -> f32 {
     returns[returns.len() - n..].iter().sum::<f32>() / n as f32
 }
 
-/// 3,000 episodes of the experiment's `ooi` and `no-ooi` (seeded; measured
-/// 9.81 and 6.69 over the last 500): OOIs are near the expert's 10 and well
-/// above the 7.5 that no-ooi reaches in 20,000 episodes; no-ooi stays below.
+/// 3,000 episodes of the experiment's `ooi` and `no-ooi`, run seeds 1 and
+/// 2. Measured over seeds 1–6 (mean of the last 500): `ooi` 9.61 ± 0.13
+/// (lowest 9.43), `no-ooi` 6.57 ± 0.18 (seeds 1–4). Learning nothing, the
+/// same agents score 6.79 (`ooi`: random options within the OOIs already
+/// gather) and 3.56 (`no-ooi`). So: each `ooi` run ≥ 9.0 (4.6 standard
+/// deviations below the mean) and their mean ≥ 9.2, both far above 6.79;
+/// `no-ooi` ≥ 5.8 (it learns: 4 standard deviations below its mean) and
+/// ≤ 7.5, a regression check of its 20,000-episode level (7.26 ± 0.11,
+/// README; no published curve exists for this simulation), not a bound.
 #[test]
 fn oois_learn_the_robot_task_and_no_oois_do_not() {
     let exp = Experiment::load("khepera").unwrap();
     let hidden = indicatif::ProgressBar::hidden();
     let agent = |name: &str| exp.agents.iter().position(|a| a.name == name).unwrap();
-    let (ooi, _, _) = train_run(&exp, agent("ooi"), 3_000, 11, &hidden).unwrap();
-    let (no_ooi, _, _) = train_run(&exp, agent("no-ooi"), 3_000, 11, &hidden).unwrap();
-    let (ooi, no_ooi) = (tail_mean(&ooi.returns, 500), tail_mean(&no_ooi.returns, 500));
-    eprintln!("last 500 of 3,000 episodes: ooi {ooi:.2}, no-ooi {no_ooi:.2}");
-    assert!(ooi >= 8.5, "ooi {ooi}");
-    assert!(no_ooi <= 7.5 && no_ooi < ooi - 1.5, "no-ooi {no_ooi}, ooi {ooi}");
+    let level = |name: &str, seed: u64| {
+        let (record, _, _) = train_run(&exp, agent(name), 3_000, seed, &hidden).unwrap();
+        let m = tail_mean(&record.returns, 500);
+        eprintln!("{name} seed {seed}: {m:.3} over the last 500 of 3,000 episodes");
+        m
+    };
+    let ooi = [level("ooi", 1), level("ooi", 2)];
+    let no_ooi = [level("no-ooi", 1), level("no-ooi", 2)];
+    assert!(ooi.iter().all(|&x| x >= 9.0) && ooi[0] + ooi[1] >= 2.0 * 9.2, "ooi {ooi:?} (learning nothing: 6.79)");
+    for x in no_ooi {
+        assert!((5.8..=7.5).contains(&x), "no-ooi {x} (learning nothing: 3.56)");
+    }
 }

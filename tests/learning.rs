@@ -1,7 +1,9 @@
 //! Learning to the published levels on fixed seeds, with short budgets.
 
+use ooi::agent::Normalisation;
 use ooi::env::EnvError;
 use ooi::envs::{TreeMaze, TreeMazeConfig};
+use ooi::experiment::{train_run_for_bench as train_run, Experiment};
 use ooi::options::{InitiationSet, OptionDef, OptionPolicy, OptionSet, Termination};
 use ooi::{option_sets, Environment, Learner, LearnerConfig, Observation, Rng, Step};
 use rand::SeedableRng;
@@ -16,25 +18,99 @@ fn mean(xs: &[f32]) -> f32 {
     xs.iter().sum::<f32>() / xs.len() as f32
 }
 
+/// Mean return over the last `tail` of `episodes` episodes of the built-in
+/// experiment's `agent`, run seed `seed`; `learning_rate` 0 gives the level
+/// of the same agent learning nothing (its initial, near-uniform policy).
+fn level(
+    experiment: &str,
+    agent: &str,
+    change: impl Fn(&mut LearnerConfig),
+    episodes: usize,
+    tail: usize,
+    seed: u64,
+) -> f32 {
+    let mut exp = Experiment::load(experiment).unwrap();
+    let a = exp.agents.iter().position(|x| x.name == agent).unwrap();
+    change(&mut exp.agents[a].learner);
+    let hidden = indicatif::ProgressBar::hidden();
+    let (record, _, _) = train_run(&exp, a, episodes, seed, &hidden).unwrap();
+    let m = mean(&record.returns[episodes - tail..]);
+    eprintln!("{experiment} {agent} seed {seed}: {m:.3} over the last {tail} of {episodes} episodes");
+    m
+}
+
+fn untrained(c: &mut LearnerConfig) {
+    c.learning_rate = 0.0;
+}
+
+fn as_configured(_: &mut LearnerConfig) {}
+
+fn per_decision(c: &mut LearnerConfig) {
+    c.normalisation = Normalisation::Decision;
+}
+
 /// TreeMaze with 14 options and OOIs reaches the published 8.18 (optimum
-/// 8.2); without OOIs it stays far below (published 0.79).
+/// 8.2) with either normalisation (decision: 8.11 ± 0.03 over seeds 1–4 at
+/// 12,000 episodes). Chance: the same agent learning nothing scores −0.62.
 #[test]
-fn treemaze_ooi_14_learns_the_optimum_and_no_ooi_does_not() {
+fn treemaze_ooi_14_learns_the_optimum_with_either_normalisation() {
     let config = TreeMazeConfig::default();
     let mut env = TreeMaze::new(config);
     let returns = train(option_sets::treemaze::fourteen(&config), &mut env, 12_000, 5);
     let last = mean(&returns[11_000..]);
     assert!(last >= 8.0, "ooi-14 reached {last}");
-    let returns = train(option_sets::treemaze::fourteen(&config).without_oois(), &mut env, 12_000, 5);
-    let last = mean(&returns[11_000..]);
-    assert!(last <= 2.0, "no-ooi-14 reached {last}");
+    let chance = level("treemaze", "ooi-14", untrained, 1_000, 500, 1);
+    assert!(chance < 0.0, "learning nothing: {chance}");
+    let decision = level("treemaze", "ooi-14", per_decision, 12_000, 1_000, 1);
+    assert!(decision >= 8.0, "ooi-14, per-decision normalisation: {decision} (chance {chance})");
+}
+
+/// A regression check of the published no-OOI curve (0.79 at 20K; measured
+/// 0.58 ± 0.21 over seeds 1–4 at 12K), not a bound: a memoryless top level
+/// over the 14 options could earn 3.2 (step right when the shown bit is 1,
+/// otherwise commit to a leaf). It must also learn something: the same agent
+/// learning nothing scores −0.59 ± 0.07.
+#[test]
+fn treemaze_no_ooi_14_follows_the_published_curve() {
+    let chance = level("treemaze", "no-ooi-14", untrained, 1_000, 500, 1);
+    let last = level("treemaze", "no-ooi-14", as_configured, 12_000, 1_000, 1);
+    assert!(last <= 2.0, "no-ooi-14 reached {last}, far above the published 0.79");
+    assert!(last >= -0.2 && last > chance + 0.4, "no-ooi-14 {last}: learned nothing (chance {chance})");
+}
+
+/// TreeMaze with 8 options: with the published code's batch normalisation
+/// it lands between (published 5.34; measured 5.72 ± 0.44, seeds 1–6, at
+/// 12K), with the paper's per-decision normalisation near the optimum
+/// (7.93 ± 0.03): the two normalisations are different learners. Chance
+/// (learning nothing): −0.49.
+#[test]
+fn treemaze_ooi_8_learns_and_the_normalisations_differ() {
+    let chance = level("treemaze", "ooi-8", untrained, 1_000, 500, 1);
+    let batch = level("treemaze", "ooi-8", as_configured, 12_000, 1_000, 1);
+    let decision = level("treemaze", "ooi-8", per_decision, 12_000, 1_000, 1);
+    assert!(batch >= 4.0, "ooi-8 (batch): {batch}, chance {chance}");
+    assert!(decision >= 7.5, "ooi-8 (decision): {decision}, chance {chance}");
+    assert!(decision >= batch + 1.0, "decision {decision} against batch {batch}");
+}
+
+/// TreeMaze with 4 options reaches only half the goals: its ceiling is 3.2
+/// (published 1.87; measured 2.10 ± 0.35, seeds 1–6, at 12K). The upper
+/// check is that structural ceiling plus 3 standard errors of a 1,000-episode
+/// mean (returns are 8.2 or below 0, σ ≈ 5); chance is −0.69.
+#[test]
+fn treemaze_ooi_4_learns_up_to_its_ceiling() {
+    let chance = level("treemaze", "ooi-4", untrained, 1_000, 500, 1);
+    let last = level("treemaze", "ooi-4", as_configured, 12_000, 1_000, 1);
+    assert!(last >= 0.7, "ooi-4: {last}, chance {chance}");
+    assert!(last <= 3.2 + 0.5, "ooi-4: {last} above its ceiling 3.2");
 }
 
 /// Emit letters A (0) or B (1) under a constant observation; each letter
 /// that differs from the previous one earns +1 (the first always does), a
 /// repeated letter ends the episode; truncated after 10 letters. The ABAB
 /// task of the paper's Theorem 2: a memoryless policy over primitive actions
-/// earns 2 on average at best, the optimum is 10.
+/// earns at best what uniform letters earn, 1 + ½ + … + ½⁹ = 1.998; the
+/// optimum is 10.
 struct Alternate {
     previous: Option<usize>,
     t: usize,
@@ -84,11 +160,43 @@ fn learned_option_policies_and_terminations_solve_abab() {
     let init = vec![InitiationSet::after(2, &[1]), InitiationSet::after(2, &[0])];
     let set = OptionSet::new(2, vec![learned("ω1"), learned("ω2")], init).unwrap();
     let mut env = Alternate { previous: None, t: 0 };
+    // Chance (uniform letters, what the untrained agent plays): 1.998.
     let returns = train(set.clone(), &mut env, 10_000, 1);
     let last = mean(&returns[9_000..]);
-    assert!(last >= 9.5, "with OOIs: {last} of 10");
-    // The same options without OOIs cannot represent the alternation.
+    assert!(last >= 9.5, "with OOIs: {last} of 10 (chance 2.0)");
+    // A regression check, not a separation from chance: the same options
+    // without OOIs stay near chance (measured 1.86), as the published
+    // no-OOI agent of `ooi run abab` does; 5.0 is half way to the optimum.
     let returns = train(set.without_oois(), &mut env, 4_000, 1);
     let last = mean(&returns[3_500..]);
-    assert!(last < 5.0, "without OOIs: {last} of 10");
+    eprintln!("abab without OOIs: {last:.3}");
+    assert!(last < 5.0, "without OOIs: {last} of 10 (chance 2.0)");
+}
+
+/// DuplicatedInput: with OOIs the two options learn the whole task (≈ 20
+/// at the longest tapes), without OOIs the same options only copy (≈ 3.5;
+/// published ≈ 3.8). Runs split: by 50,000 episodes seeds 2 and 3 of 1–4
+/// had learned it (19.5, 20.1), 1 and 4 had not (3.3, 4.1), as 2 of the
+/// published 20 runs never do; seed 3 learns by 35,000 (20.06). So this is
+/// a regression check on a seed known to learn, not a success rate. Chance
+/// (learning nothing): −0.22 with OOIs, −0.20 without.
+#[test]
+fn duplicated_input_ooi_learns_what_no_ooi_cannot() {
+    let chance = level("duplicated-input", "ooi", untrained, 2_000, 500, 3);
+    let ooi = level("duplicated-input", "ooi", as_configured, 35_000, 2_500, 3);
+    let no_ooi = level("duplicated-input", "no-ooi", as_configured, 35_000, 2_500, 3);
+    assert!(ooi >= 15.0, "ooi {ooi} (chance {chance})");
+    assert!((2.0..=5.0).contains(&no_ooi), "no-ooi {no_ooi}: copies (≈ 3.5), no more (chance −0.20)");
+}
+
+/// Random OOIs (4 options, each followed by 2 drawn for the run): seed 4
+/// learns the whole task by 35,000 episodes (19.56; 1 of seeds 1–4 had by
+/// 50,000, published 16.3 at 150,000 with 16 options). Chance: −0.25. A
+/// regression check on a seed known to learn, as above; it also shows that
+/// the random OOIs drawn from the run's seed are the same on every machine.
+#[test]
+fn random_oois_learn_duplicated_input() {
+    let chance = level("duplicated-input", "random-ooi-4", untrained, 2_000, 500, 4);
+    let last = level("duplicated-input", "random-ooi-4", as_configured, 35_000, 2_500, 4);
+    assert!(last >= 15.0, "random-ooi-4 {last} (chance {chance})");
 }

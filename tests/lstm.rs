@@ -77,11 +77,17 @@ fn train(network: Network, episodes: usize, seed: u64) -> f32 {
     returns[episodes - 500..].iter().sum::<f32>() / 500.0
 }
 
+/// Chance: a uniform random policy earns 0 (it reaches the junction or not,
+/// and turns either way with probability ½ when it does). Any memoryless
+/// policy earns 0 at best in expectation: at the junction it cannot know the
+/// cue. So the memoryless check is that structural bound plus 4.5 standard
+/// errors of a 500-episode mean (returns in {−1, 0, 1}: σ ≤ 1, SE ≤ 0.045);
+/// the LSTM must be near the optimum 1.
 #[test]
 fn lstm_learns_a_t_maze_that_a_memoryless_policy_cannot() {
     // The paper's learner with 20 LSTM units and its learning rate 0.001.
     let lstm = train(Network::Lstm, 12_000, 3);
-    assert!(lstm >= 0.95, "LSTM: {lstm}");
+    assert!(lstm >= 0.95, "LSTM: {lstm} (chance 0)");
     let mlp = train(Network::Mlp, 4_000, 3);
-    assert!(mlp <= 0.2, "memoryless: {mlp}");
+    assert!(mlp <= 0.2, "memoryless: {mlp}, above its bound 0");
 }
