@@ -154,6 +154,57 @@ mod tests {
         assert!(nan[0].is_nan(), "a NaN must stay visible");
     }
 
+    /// The AVX2 and baseline paths give the same bits: an MLP's forward and
+    /// backward passes, an LSTM over a sequence and back, Adam steps.
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
+    #[test]
+    fn baseline_and_avx2_paths_give_the_same_bits() {
+        use crate::Rng;
+        use rand::SeedableRng;
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        let run = || {
+            let mut rng = Rng::seed_from_u64(5);
+            let mut net = Mlp::new(54, 100, 34, &mut rng);
+            let mut lstm = LstmNet::new(54, 20, 34, &mut rng);
+            let mut adam = Adam::new(net.params.len(), AdamConfig::default());
+            let mut lstm_adam = Adam::new(lstm.params.len(), AdamConfig::default());
+            let (mut h, mut out, mut dh) = (vec![0.0; 100], vec![0.0; 34], vec![0.0; 100]);
+            let mut outputs = vec![];
+            for t in 0..20u32 {
+                let x = [(t % 40, 1.0f32), (40 + t % 14, 1.0), (3, -0.7)];
+                net.forward(&x, &mut h, &mut out);
+                let dout: Vec<f32> = out.iter().map(|o| o - 0.1 * t as f32).collect();
+                net.backward(&x, &h, &dout, &mut dh);
+                outputs.extend_from_slice(&out);
+                adam.step(&mut net.params, &mut net.grads);
+            }
+            let inputs: Vec<[(u32, f32); 2]> = (0..12u32).map(|t| [(t % 40, 1.0), (40 + t % 14, 0.5)]).collect();
+            let refs: Vec<&SparseInput> = inputs.iter().map(|x| &x[..]).collect();
+            let caches = lstm.run(refs.iter().copied());
+            let douts: Vec<Option<Vec<f32>>> = caches
+                .iter()
+                .map(|c| {
+                    lstm.output(&c.h, &mut out);
+                    outputs.extend_from_slice(&out);
+                    Some(out.clone())
+                })
+                .collect();
+            let mut scratch = vec![];
+            lstm.backward_sequence(&refs, &caches, &douts, &mut scratch);
+            lstm_adam.step(&mut lstm.params, &mut lstm.grads);
+            let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<u32>>();
+            (bits(&outputs), bits(&net.params), bits(&lstm.params))
+        };
+        simd::force(false);
+        let baseline = run();
+        simd::force(true);
+        let avx2 = run();
+        assert_eq!(level(), Level::Avx2);
+        assert_eq!(baseline, avx2);
+    }
+
     #[test]
     fn sigmoid_is_stable_and_symmetric() {
         assert_eq!(sigmoid(0.0), 0.5);

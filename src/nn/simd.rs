@@ -49,6 +49,12 @@ fn detect() -> bool {
     avx2
 }
 
+/// Sets the path taken from now on (tests compare the two in one process).
+#[cfg(all(test, target_arch = "x86_64", not(target_feature = "avx2")))]
+pub(crate) fn force(avx2: bool) {
+    LEVEL.store(if avx2 { 2 } else { 1 }, Ordering::Relaxed);
+}
+
 /// The instruction set the hot loops run with in this process.
 pub fn level() -> Level {
     #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
