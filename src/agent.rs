@@ -1600,6 +1600,24 @@ mod tests {
         assert!((v[0] - p[0]).abs() < 0.1, "V(top) = {} for an expected return of {}", v[0], p[0]);
     }
 
+    /// A learner sets the thread's floating-point mode itself: a subnormal
+    /// result is flushed to zero after `run_episode`, on a fresh thread that
+    /// did not flush before (as in a library user's own thread).
+    #[test]
+    fn run_episode_flushes_subnormals_on_its_thread() {
+        std::thread::spawn(|| {
+            let tiny = || std::hint::black_box(1e-30f32) * std::hint::black_box(1e-10f32);
+            assert!(tiny() > 0.0, "a new thread keeps subnormals");
+            let mut rng = Rng::seed_from_u64(0);
+            let mut l = Learner::new(one_step_option(), 1, LearnerConfig::default(), &mut rng);
+            l.run_episode(&mut Chain(0), &mut rng).unwrap();
+            #[cfg(target_arch = "x86_64")]
+            assert_eq!(tiny(), 0.0, "after run_episode subnormals are flushed");
+        })
+        .join()
+        .unwrap();
+    }
+
     #[test]
     fn no_option_available_is_an_error_not_a_panic() {
         let o = OptionDef { name: "o".into(), policy: OptionPolicy::Fixed(vec![0]), termination: Termination::Always };
