@@ -28,12 +28,23 @@
 //! let config = TreeMazeConfig::default();
 //! let mut env = TreeMaze::new(config);
 //! let options = option_sets::treemaze::fourteen(&config);
+//! // The OOIs: after the option `0--` (the first goal bit was 0) ends, only
+//! // its two children may start; this is the memory of the agent.
+//! let named = |name: &str| options.options().iter().position(|o| o.name == name);
+//! let mut mask = vec![0.0; options.n_outputs()];
+//! options.top_mask(Some(0), named("0--"), &mut mask);
+//! let allowed: Vec<&str> =
+//!     options.options().iter().enumerate().filter(|(j, _)| mask[*j] > 0.0).map(|(_, o)| o.name.as_str()).collect();
+//! assert_eq!(allowed, ["00-", "01-"]);
+//!
+//! // A memoryless learner over these options finds the optimum (8.2 in 19
+//! // steps) in a few thousand episodes; it starts below 0.
 //! let mut rng = Rng::seed_from_u64(1);
 //! let mut learner = Learner::new(options, env.n_features(), LearnerConfig::default(), &mut rng);
-//! for _ in 0..20 {
-//!     let episode = learner.run_episode(&mut env, &mut rng).unwrap();
-//!     assert!(episode.length >= 19);
-//! }
+//! let returns: Vec<f32> = (0..8_000).map(|_| learner.run_episode(&mut env, &mut rng).unwrap().ret).collect();
+//! let mean = |r: &[f32]| r.iter().sum::<f32>() / r.len() as f32;
+//! assert!(mean(&returns[..500]) < 0.0, "{}", mean(&returns[..500]));
+//! assert!(mean(&returns[7_000..]) > 7.5, "{}", mean(&returns[7_000..]));
 //! ```
 #![deny(missing_docs)]
 
