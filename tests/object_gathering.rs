@@ -52,6 +52,7 @@ fn expert_expected_return_is_ten_exactly() {
                 // An emptying: the other terminal was refilled with 2–4.
                 let other = if a == TERMINAL_A { 1 } else { 0 };
                 assert_ne!(a, ROOT);
+                assert_eq!(env.objects()[1 - other], 0, "the emptied terminal stays empty");
                 let drawn = env.objects()[other];
                 assert!((2..=4).contains(&drawn), "refilled with {drawn}");
                 for n in 2..=4 {
