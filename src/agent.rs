@@ -162,25 +162,28 @@ impl Default for LearnerConfig {
 }
 
 impl LearnerConfig {
-    /// Checks ranges, naming the first field out of range.
+    /// Checks ranges, naming the first field out of range. The upper
+    /// bounds keep every buffer the learner allocates from these sizes
+    /// within memory (a network's parameters, with the environment's inputs,
+    /// are bounded again by the experiment's validation).
     pub fn check(&self) -> Result<(), String> {
-        if self.hidden == 0 || self.lstm_units == 0 {
-            return Err("hidden and lstm_units must be at least 1".into());
+        for (name, v, max) in [
+            ("hidden", self.hidden, 10_000),
+            ("lstm_units", self.lstm_units, 1_000),
+            ("lstm_window", self.lstm_window, 10_000),
+            ("update_every", self.update_every, 100_000),
+            ("critic_epochs", self.critic_epochs, 10_000),
+            ("critic_batch", self.critic_batch, 1_000_000),
+        ] {
+            if v == 0 || v > max {
+                return Err(format!("{name} must be from 1 to {max}, found {v}"));
+            }
         }
         if !(self.learning_rate > 0.0 && self.learning_rate.is_finite()) {
             return Err(format!("learning_rate must be a positive number, found {}", self.learning_rate));
         }
         if !(0.0..=1.0).contains(&self.gamma) {
             return Err(format!("gamma must be in [0, 1], found {}", self.gamma));
-        }
-        for (name, v) in [
-            ("update_every", self.update_every),
-            ("critic_epochs", self.critic_epochs),
-            ("critic_batch", self.critic_batch),
-        ] {
-            if v == 0 {
-                return Err(format!("{name} must be at least 1"));
-            }
         }
         Ok(())
     }

@@ -11,7 +11,8 @@
 //! ```
 //!
 //! A thin shell: every command is a library call, errors are one line on
-//! stderr and exit status 2.
+//! stderr and exit status 2. `ooi run` exits 3 when a run stopped on a
+//! non-finite value (the other runs finished and were written).
 
 use crate as ooi;
 use crate::experiment::{self, results, schema::BUILT_IN, Experiment, RunOptions};
@@ -73,6 +74,34 @@ enum Command {
         /// No progress bar.
         #[arg(long, short)]
         quiet: bool,
+        /// Train only shard K of N of the (agent, run) pairs (1-based, e.g.
+        /// 2/4), or `slurm`: the task of this Slurm array job
+        /// (SLURM_ARRAY_TASK_ID of SLURM_ARRAY_TASK_COUNT, or of MIN..MAX).
+        /// The results directory then holds this shard's runs; `ooi merge`
+        /// joins shards.
+        #[arg(long)]
+        shard: Option<String>,
+        /// Seconds after which another worker's claim on a run is taken
+        /// over, whatever its host (a claim of a process gone from this host
+        /// is taken over at once).
+        #[arg(long, default_value_t = 48 * 3600)]
+        stale_after: u64,
+    },
+    /// Join results directories of one experiment (shards of `ooi run
+    /// --shard`) into one, and write curves.csv, summary.json and the plots
+    /// over all runs.
+    ///
+    /// Every directory must hold the same experiment.toml and manifest.json,
+    /// and together every run; a run in several directories must be
+    /// byte-identical there. Otherwise exits 2, naming the missing or
+    /// conflicting runs.
+    Merge {
+        /// Results directories written by `ooi run`.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// The merged directory.
+        #[arg(long)]
+        out: PathBuf,
     },
     /// Redraw curves.csv, summary.json and the plots of a results directory.
     Plot {
@@ -173,24 +202,67 @@ pub fn main_with(kinds: TaskKinds) -> ExitCode {
     match real_main(&kinds) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
-            ExitCode::from(2)
+            eprintln!("error: {}", one_line(&e));
+            match e.downcast_ref::<experiment::RunError>() {
+                Some(experiment::RunError::Failed(_)) => ExitCode::from(DIVERGED),
+                _ => ExitCode::from(2),
+            }
         }
     }
 }
 
+/// The exit status of `ooi run` when a run stopped on a non-finite value.
+pub const DIVERGED: u8 = 3;
+
+/// The error and its causes on one line, each cause once: an error whose
+/// message already holds its cause's (an I/O error naming the path and the
+/// OS error) does not repeat it.
+fn one_line(e: &anyhow::Error) -> String {
+    let mut line = String::new();
+    for cause in e.chain() {
+        let text = cause.to_string();
+        if line.contains(&text) {
+            continue;
+        }
+        if !line.is_empty() {
+            line.push_str(": ");
+        }
+        line.push_str(&text);
+    }
+    line.replace('\n', " ")
+}
+
 fn real_main(kinds: &TaskKinds) -> Result<()> {
     match Cli::parse().command {
-        Command::Run { experiment, runs, episodes, seed, jobs, out, agents, resume, quiet } => {
+        Command::Run { experiment, runs, episodes, seed, jobs, out, agents, resume, quiet, shard, stale_after } => {
+            let shard = shard.as_deref().map(experiment::Shard::parse).transpose().map_err(anyhow::Error::msg)?;
             let exp = Experiment::load_with(&experiment, kinds)?;
             for w in &exp.warnings {
                 eprintln!("warning: {w}");
             }
             let out = out.unwrap_or_else(|| PathBuf::from("results").join(&exp.name));
             let options = RunOptions { runs, episodes, seed, jobs, out: out.clone(), agents, resume, progress: !quiet };
-            let summary = experiment::run(&exp, &options)?;
-            print_summary(&summary);
+            let workers = experiment::Workers { shard, stale_after: std::time::Duration::from_secs(stale_after) };
+            let report = experiment::run_shared(&exp, &options, &workers)?;
+            print_summary(&report.summary);
             println!("results in {}: summary.json, curves.csv, plot.png, plot.svg", out.display());
+            let of = match shard {
+                Some(s) => format!("{} runs of shard {s}", report.runs),
+                None => format!("{} runs", report.runs),
+            };
+            println!(
+                "trained {}, found finished {}, left to other workers {} (of {of})",
+                report.trained, report.found, report.left
+            );
+            if !report.failed.is_empty() {
+                return Err(experiment::RunError::Failed(report.failed).into());
+            }
+            Ok(())
+        }
+        Command::Merge { dirs, out } => {
+            let summary = experiment::merge(&dirs, &out)?;
+            print_summary(&summary);
+            println!("merged {} directories into {}", dirs.len(), out.display());
             Ok(())
         }
         Command::Plot { results: dir } => {
@@ -285,6 +357,9 @@ fn render(source: &str, agent: &str, run: usize, episode: usize, gif: bool, out:
 
 fn print_summary(s: &results::Summary) {
     println!("{}: {} runs × {} episodes, seed {}", s.experiment, s.runs, s.episodes, s.seed);
+    if let Some(p) = &s.partial {
+        println!("partial: {p} finished here");
+    }
     println!("{:<16} {:>10} {:>10} {:>14}", "agent", "final_mean", "final_std", "episodes/s");
     for a in &s.agents {
         println!("{:<16} {:>10.3} {:>10.3} {:>14.0}", a.name, a.final_mean, a.final_std, a.episodes_per_second);

@@ -40,6 +40,10 @@ use crate::{option_sets, Environment};
 use std::fmt;
 use std::sync::Arc;
 
+/// Most primitive steps an episode of a built-in environment may be given
+/// (`max_steps`): an episode's trace is held in memory until its update.
+pub const MAX_EPISODE_STEPS: usize = 1_000_000;
+
 /// An environment factory and what its designer knows of it.
 ///
 /// Only [`Task::environment`] is required: a task without named option sets
@@ -246,8 +250,23 @@ pub struct PomdpTask {
 impl PomdpTask {
     /// Reads the model of `spec`.
     pub fn from_spec(spec: PomdpSpec) -> Result<PomdpTask, String> {
-        if spec.max_steps == 0 {
-            return Err("max_steps must be at least 1".into());
+        if !(1..=crate::task::MAX_EPISODE_STEPS).contains(&spec.max_steps) {
+            let max = crate::task::MAX_EPISODE_STEPS;
+            return Err(format!("max_steps must be from 1 to {max}, found {}", spec.max_steps));
+        }
+        // A device or a huge file would be read whole before parsing.
+        const MAX_FILE_BYTES: u64 = 256 << 20;
+        if let Ok(meta) = std::fs::metadata(&spec.file) {
+            if !meta.is_file() {
+                return Err(format!("file: {} is not a regular file", spec.file));
+            }
+            if meta.len() > MAX_FILE_BYTES {
+                return Err(format!(
+                    "file: {} has {} bytes, more than the limit of {MAX_FILE_BYTES}",
+                    spec.file,
+                    meta.len()
+                ));
+            }
         }
         let model = Arc::new(crate::pomdp::load(&spec.file).map_err(|e| e.to_string())?);
         Ok(PomdpTask { spec, model })

@@ -88,8 +88,9 @@ impl Default for KheperaConfig {
 impl KheperaConfig {
     /// Checks the parameters.
     pub fn check(&self) -> Result<(), String> {
-        if self.max_steps == 0 {
-            return Err("max_steps must be at least 1".into());
+        if !(1..=crate::task::MAX_EPISODE_STEPS).contains(&self.max_steps) {
+            let max = crate::task::MAX_EPISODE_STEPS;
+            return Err(format!("max_steps must be from 1 to {max}, found {}", self.max_steps));
         }
         for (name, v) in [("observation_noise", self.observation_noise), ("motion_noise", self.motion_noise)] {
             if !(0.0..=1.0).contains(&v) {

@@ -55,8 +55,9 @@ impl Default for ObjectGatheringConfig {
 impl ObjectGatheringConfig {
     /// Checks the parameters.
     pub fn check(&self) -> Result<(), String> {
-        if self.max_steps == 0 {
-            return Err("max_steps must be at least 1".into());
+        if !(1..=crate::task::MAX_EPISODE_STEPS).contains(&self.max_steps) {
+            let max = crate::task::MAX_EPISODE_STEPS;
+            return Err(format!("max_steps must be from 1 to {max}, found {}", self.max_steps));
         }
         Ok(())
     }

@@ -113,14 +113,17 @@ impl TreeMaze {
 impl TreeMazeConfig {
     /// Checks the parameters, naming the first one out of range.
     pub fn check(&self) -> Result<(), String> {
-        if self.corridor < 2 {
-            return Err(format!("corridor must be at least 2, found {}", self.corridor));
+        // Observations grow with the corridor, and the network's inputs with them.
+        const MAX_CORRIDOR: usize = 1_000;
+        if !(2..=MAX_CORRIDOR).contains(&self.corridor) {
+            return Err(format!("corridor must be from 2 to {MAX_CORRIDOR}, found {}", self.corridor));
         }
         if !(1..=16).contains(&self.height) {
             return Err(format!("height must be from 1 to 16, found {}", self.height));
         }
-        if self.max_steps == 0 {
-            return Err("max_steps must be at least 1".into());
+        if !(1..=crate::task::MAX_EPISODE_STEPS).contains(&self.max_steps) {
+            let max = crate::task::MAX_EPISODE_STEPS;
+            return Err(format!("max_steps must be from 1 to {max}, found {}", self.max_steps));
         }
         Ok(())
     }

@@ -107,7 +107,13 @@ where
     let pad = ((hi - lo) * 0.05).max(0.1);
     let x_max = m.agent_episodes.iter().copied().chain([m.episodes]).max().unwrap_or(1).max(1) as f64;
     let mut chart = ChartBuilder::on(&root)
-        .caption(format!("{} — mean of {} runs, band ±1 std", m.experiment, m.runs), ("sans-serif", 22))
+        .caption(
+            match loaded.partial() {
+                None => format!("{} — mean of {} runs, band ±1 std", m.experiment, m.runs),
+                Some(p) => format!("{} — partial: {p}, band ±1 std", m.experiment),
+            },
+            ("sans-serif", 22),
+        )
         .margin(14)
         .margin_right(44)
         .x_label_area_size(44)
@@ -174,7 +180,7 @@ pub fn write_plots(loaded: &Loaded, out: &Path) -> Result<(), String> {
     // The bitmap backend writes the file itself: draw to a temporary name,
     // then rename, as for every other result.
     let png = out.join("plot.png");
-    let tmp = out.join("plot.png.tmp.png");
+    let tmp = out.join(format!("plot.png.{}.tmp.png", std::process::id()));
     draw(BitMapBackend::new(&tmp, size).into_drawing_area(), loaded)?;
     std::fs::rename(&tmp, &png)
         .map_err(|e| format!("{}: could not rename the finished file into place: {e}", png.display()))?;

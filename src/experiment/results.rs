@@ -5,6 +5,8 @@
 //! <out>/manifest.json            runs, episodes, seed, agents (checked by --resume)
 //! <out>/runs/<agent>/run-<k>.csv episode,return,length (one row per episode)
 //! <out>/runs/<agent>/run-<k>.json seed and training seconds of that run
+//! <out>/runs/<agent>/run-<k>.failed.json a run stopped by a non-finite value
+//! <out>/runs/<agent>/run-<k>.claim   the worker training it (see `claim`)
 //! <out>/curves.csv               agent,episode,mean,std,sem over runs
 //! <out>/summary.json             final levels and throughput per agent
 //! <out>/plot.svg, plot.png       mean curves with a ±std band
@@ -38,7 +40,10 @@ fn io<'a>(path: &'a Path, what: &'static str) -> impl FnOnce(std::io::Error) -> 
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), IoError> {
     let dir = path.parent().unwrap_or(Path::new("."));
     std::fs::create_dir_all(dir).map_err(io(dir, "could not create the directory"))?;
-    let tmp = path.with_extension(format!("{}.tmp", path.extension().and_then(|e| e.to_str()).unwrap_or("")));
+    // The pid in the name: workers sharing a directory write its summary
+    // at the same time.
+    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
+    let tmp = path.with_extension(format!("{ext}.{}.tmp", std::process::id()));
     let result = (|| {
         let mut f = std::fs::File::create(&tmp)?;
         f.write_all(bytes)?;
@@ -130,6 +135,30 @@ pub fn run_weights(out: &Path, agent: &str, run: usize) -> PathBuf {
 /// Path of what a run's trained policy did ([`crate::explain::Behaviour`]).
 pub fn run_behaviour(out: &Path, agent: &str, run: usize) -> PathBuf {
     out.join("runs").join(agent).join(format!("run-{run}.behaviour.json"))
+}
+
+/// Path of the record of a run that failed ([`FailedRun`]); like the CSV it
+/// marks the run as done (it would fail again, from the same seed).
+pub fn run_failed(out: &Path, agent: &str, run: usize) -> PathBuf {
+    out.join("runs").join(agent).join(format!("run-{run}.failed.json"))
+}
+
+/// Path of the claim of the worker training a run (see `claim.rs`).
+pub fn run_claim(out: &Path, agent: &str, run: usize) -> PathBuf {
+    out.join("runs").join(agent).join(format!("run-{run}.claim"))
+}
+
+/// A run stopped because a value went non-finite (NaN or infinite).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct FailedRun {
+    /// Agent name.
+    pub agent: String,
+    /// Run index.
+    pub run: usize,
+    /// Episode at which it stopped, counted from 0.
+    pub episode: usize,
+    /// What went non-finite, or why the run stopped.
+    pub what: String,
 }
 
 /// A run's trained networks, `runs/<agent>/run-<k>.weights.json`.
@@ -226,6 +255,13 @@ pub struct Summary {
     pub seed: u64,
     /// One entry per agent.
     pub agents: Vec<AgentSummary>,
+    /// Present when runs are missing (a shard, an interrupted experiment, or
+    /// runs left to other workers): "12 of 40 runs". Absent when complete.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub partial: Option<String>,
+    /// Runs stopped by a non-finite value (absent when none).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub failed: Vec<FailedRun>,
 }
 
 /// The runs of every agent, read back from a results directory.
@@ -236,6 +272,8 @@ pub struct Loaded {
     pub runs: Vec<Vec<RunRecord>>,
     /// For each agent, its runs' metadata.
     pub meta: Vec<Vec<RunMeta>>,
+    /// Runs that stopped on a non-finite value.
+    pub failed: Vec<FailedRun>,
 }
 
 /// Reads the manifest and every finished run of `out`.
@@ -246,12 +284,18 @@ pub fn load(out: &Path) -> Result<Loaded, String> {
     let manifest: Manifest = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
     let mut runs = vec![];
     let mut meta = vec![];
+    let mut failed = vec![];
     for agent in &manifest.agents {
         let mut rs = vec![];
         let mut ms = vec![];
         for k in 0..manifest.runs {
             let csv = run_csv(out, agent, k);
             if !csv.exists() {
+                let f = run_failed(out, agent, k);
+                if f.exists() {
+                    let text = std::fs::read_to_string(&f).map_err(|e| format!("{}: {e}", f.display()))?;
+                    failed.push(serde_json::from_str(&text).map_err(|e| format!("{}: {e}", f.display()))?);
+                }
                 continue;
             }
             rs.push(RunRecord::read(&csv)?);
@@ -262,7 +306,7 @@ pub fn load(out: &Path) -> Result<Loaded, String> {
         runs.push(rs);
         meta.push(ms);
     }
-    Ok(Loaded { manifest, runs, meta })
+    Ok(Loaded { manifest, runs, meta, failed })
 }
 
 impl Loaded {
@@ -293,7 +337,17 @@ impl Loaded {
             episodes: self.manifest.episodes,
             seed: self.manifest.seed,
             agents,
+            partial: self.partial(),
+            failed: self.failed.clone(),
         }
+    }
+
+    /// "12 of 40 runs" when some run of the manifest has no CSV (a shard,
+    /// an interrupted experiment, failed runs), `None` when all are here.
+    pub fn partial(&self) -> Option<String> {
+        let wanted = self.manifest.runs * self.manifest.agents.len();
+        let present: usize = self.runs.iter().map(Vec::len).sum();
+        (present < wanted).then(|| format!("{present} of {wanted} runs"))
     }
 
     /// `curves.csv`: per agent and episode, mean, std and sem of the return

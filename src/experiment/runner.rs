@@ -1,13 +1,59 @@
-//! Runs × agents on a thread pool, each run owning its RNG.
+//! Runs × agents on a thread pool, each run owning its RNG; a shard of them
+//! ([`Shard`]), and workers sharing one directory through claims
+//! ([`super::claim`]).
 
-use super::results::{self, write_atomic, Manifest, RunMeta, RunRecord, Summary, Weights};
+use super::claim::{self, Outcome};
+use super::results::{self, write_atomic, FailedRun, Manifest, RunMeta, RunRecord, Summary, Weights};
 use super::schema::Experiment;
+use super::shard::Shard;
 use crate::{LearnError, Learner, Rng};
 use indicatif::{ProgressBar, ProgressStyle};
 use rand::SeedableRng;
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
-use std::time::Instant;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+/// Most runs per agent an experiment may ask for.
+pub const MAX_RUNS: usize = 100_000;
+/// Most episodes per run (a run's record and CSV grow with them: about 8
+/// bytes and 20 bytes an episode).
+pub const MAX_EPISODES: usize = 100_000_000;
+
+/// How this worker shares the experiment with others: its shard, and when
+/// another worker's claim on a run counts as abandoned.
+#[derive(Clone, Debug)]
+pub struct Workers {
+    /// Train only this shard of the (agent, run) pairs.
+    pub shard: Option<Shard>,
+    /// A claim older than this is taken over, whatever its host.
+    pub stale_after: Duration,
+}
+
+impl Default for Workers {
+    /// Every run; claims stale after 48 hours.
+    fn default() -> Workers {
+        Workers { shard: None, stale_after: Duration::from_secs(48 * 3600) }
+    }
+}
+
+/// What one `ooi run` did, beside the summary of the directory.
+#[derive(Clone, Debug)]
+pub struct Report {
+    /// `summary.json` as written (over every finished run in the directory).
+    pub summary: Summary,
+    /// Runs of this shard (all runs without one).
+    pub runs: usize,
+    /// Runs this worker trained (failed ones included).
+    pub trained: usize,
+    /// Runs found finished (or failed) already.
+    pub found: usize,
+    /// Runs claimed by another live worker, left to it.
+    pub left: usize,
+    /// Runs that stopped on a non-finite value, this time.
+    pub failed: Vec<FailedRun>,
+}
 
 /// What `ooi run` may change of an experiment, and where results go.
 #[derive(Clone, Debug)]
@@ -52,6 +98,10 @@ pub enum RunError {
     /// A bad command-line value.
     #[error("{0}")]
     Invalid(String),
+    /// Runs stopped on a non-finite value; every other run finished and
+    /// the results were written, listing them.
+    #[error("{}", describe_failed(.0))]
+    Failed(Vec<FailedRun>),
     /// Learning failed in one run.
     #[error("agent `{agent}`, run {run}: {source}")]
     Learn {
@@ -68,6 +118,14 @@ pub enum RunError {
     /// Results could not be read back or aggregated.
     #[error("{0}")]
     Results(String),
+}
+
+fn describe_failed(failed: &[FailedRun]) -> String {
+    let each: Vec<String> = failed
+        .iter()
+        .map(|f| format!("agent `{}`, run {}, episode {}: {} is not finite", f.agent, f.run, f.episode, f.what))
+        .collect();
+    format!("{} run(s) stopped, training diverged (try a smaller learning_rate): {}", failed.len(), each.join("; "))
 }
 
 /// The seed of run `run` of agent `agent`: a function of the experiment seed,
@@ -115,7 +173,9 @@ pub fn train_run(
     let start = Instant::now();
     let mut env = exp.task.environment();
     let (mut learner, mut rng) = new_learner(exp, agent, env.as_ref(), seed);
-    let mut record = RunRecord { returns: Vec::with_capacity(episodes), lengths: Vec::with_capacity(episodes) };
+    // Reserved up to a million episodes; beyond, the record grows as it goes.
+    let reserve = episodes.min(1 << 20);
+    let mut record = RunRecord { returns: Vec::with_capacity(reserve), lengths: Vec::with_capacity(reserve) };
     const TICK: usize = 256;
     for e in 0..episodes {
         let ep = learner.run_episode(env.as_mut(), &mut rng)?;
@@ -133,12 +193,31 @@ pub fn train_run(
 }
 
 /// Runs `exp` as `options` say, writes every result, and returns the summary.
+/// A run that went non-finite is recorded and the others finish; then this
+/// returns [`RunError::Failed`].
 pub fn run(exp: &Experiment, options: &RunOptions) -> Result<Summary, RunError> {
+    let report = run_shared(exp, options, &Workers::default())?;
+    if !report.failed.is_empty() {
+        return Err(RunError::Failed(report.failed));
+    }
+    Ok(report.summary)
+}
+
+/// [`run`] as one of several workers: only `workers.shard`'s runs, each run
+/// claimed before it is trained so that workers sharing `options.out` never
+/// train one twice. Failed runs are in the report, not an error.
+pub fn run_shared(exp: &Experiment, options: &RunOptions, workers: &Workers) -> Result<Report, RunError> {
     let runs = options.runs.unwrap_or(exp.runs);
     let episodes = options.episodes.unwrap_or(exp.episodes);
     let seed = options.seed.unwrap_or(exp.seed);
     if runs == 0 || episodes == 0 {
         return Err(RunError::Invalid("--runs and --episodes must be at least 1".into()));
+    }
+    if runs > MAX_RUNS {
+        return Err(RunError::Invalid(format!("--runs must be at most {MAX_RUNS}, found {runs}")));
+    }
+    if episodes > MAX_EPISODES {
+        return Err(RunError::Invalid(format!("--episodes must be at most {MAX_EPISODES}, found {episodes}")));
     }
     let all: Vec<String> = exp.agents.iter().map(|a| a.name.clone()).collect();
     let chosen: Vec<usize> = match &options.agents {
@@ -162,11 +241,22 @@ pub fn run(exp: &Experiment, options: &RunOptions) -> Result<Summary, RunError> 
     let out = &options.out;
     prepare(out, &manifest, exp, options.resume)?;
 
-    let jobs: Vec<(usize, usize)> = chosen
+    let done = |a: usize, k: usize| {
+        results::run_csv(out, &all[a], k).exists() || results::run_failed(out, &all[a], k).exists()
+    };
+    // The shard's pairs, numbered over every pair of the manifest.
+    let mine: Vec<(usize, usize)> = chosen
         .iter()
         .flat_map(|&a| (0..runs).map(move |k| (a, k)))
-        .filter(|&(a, k)| !results::run_csv(out, &all[a], k).exists())
+        .enumerate()
+        .filter(|(i, _)| workers.shard.is_none_or(|s| s.owns(*i)))
+        .map(|(_, pair)| pair)
         .collect();
+    let jobs: Vec<(usize, usize)> = mine.iter().copied().filter(|&(a, k)| !done(a, k)).collect();
+    let found = AtomicUsize::new(mine.len() - jobs.len());
+    let trained = AtomicUsize::new(0);
+    let left = AtomicUsize::new(0);
+    let failed = Mutex::new(Vec::new());
     let total: usize = jobs.iter().map(|&(a, _)| episodes_of(a)).sum();
     let bar = if options.progress { ProgressBar::new(total as u64) } else { ProgressBar::hidden() };
     bar.set_style(
@@ -180,51 +270,116 @@ pub fn run(exp: &Experiment, options: &RunOptions) -> Result<Summary, RunError> 
         .num_threads(options.jobs)
         .build()
         .map_err(|e| RunError::Invalid(format!("could not start {} threads: {e}", options.jobs)))?;
-    let outcome: Result<(), RunError> = pool.install(|| {
-        jobs.par_iter().try_for_each(|&(a, k)| {
-            let name = &all[a];
-            let s = run_seed(seed, name, k);
-            let episodes = episodes_of(a);
-            let (record, seconds, learner) = train_run(exp, a, episodes, s, &bar)
-                .map_err(|source| RunError::Learn { agent: name.clone(), run: k, source })?;
-            let (inputs, hidden, outputs) = learner.actor_shape();
-            let weights = Weights {
-                format: results::WEIGHTS_FORMAT.into(),
-                agent: name.clone(),
-                run: k,
-                network: exp.agents[a].learner.network,
-                inputs,
-                hidden,
-                outputs,
-                actor: learner.actor_params().to_vec(),
-                critic: learner.critic_params().to_vec(),
-            };
-            let json = serde_json::to_string(&weights).expect("serialisable");
-            write_atomic(&results::run_weights(out, name, k), json.as_bytes())?;
-            // What the trained policy does, for `ooi explain` by any reader.
-            let behaviour = crate::explain::Behaviour::record(&learner, exp.task.environment().as_mut(), s)
-                .map_err(|source| RunError::Learn { agent: name.clone(), run: k, source })?;
-            let json = serde_json::to_string(&behaviour).expect("serialisable");
-            write_atomic(&results::run_behaviour(out, name, k), json.as_bytes())?;
-            let meta = RunMeta { seed: s, episodes, seconds };
-            write_atomic(
-                &results::run_meta(out, name, k),
-                serde_json::to_string(&meta).expect("serialisable").as_bytes(),
-            )?;
-            // Written last: its presence marks the run as finished.
-            write_atomic(&results::run_csv(out, name, k), record.to_csv().as_bytes())?;
-            Ok(())
-        })
-    });
+    let outcome: Result<(), RunError> =
+        pool.install(|| {
+            jobs.par_iter().try_for_each(|&(a, k)| {
+                let name = &all[a];
+                let episodes = episodes_of(a);
+                let claim_path = results::run_claim(out, name, k);
+                let claimed = claim::try_claim(&claim_path, workers.stale_after).map_err(|source| {
+                    results::IoError { path: claim_path.clone(), what: "could not claim the run", source }
+                })?;
+                if let Outcome::Taken(_) = claimed {
+                    left.fetch_add(1, Ordering::Relaxed);
+                    bar.inc(episodes as u64);
+                    return Ok(());
+                }
+                // Finished by another worker between our look and our claim.
+                if done(a, k) {
+                    claim::release(&claim_path);
+                    found.fetch_add(1, Ordering::Relaxed);
+                    bar.inc(episodes as u64);
+                    return Ok(());
+                }
+                let result = train_and_write(exp, out, a, name, k, seed, episodes, &bar);
+                match result {
+                    Ok(None) => {}
+                    Ok(Some(f)) => failed.lock().expect("not poisoned").push(f),
+                    Err(e) => {
+                        claim::release(&claim_path);
+                        return Err(e);
+                    }
+                }
+                claim::release(&claim_path);
+                trained.fetch_add(1, Ordering::Relaxed);
+                Ok(())
+            })
+        });
     bar.finish_and_clear();
     outcome?;
     let loaded = results::load(out).map_err(RunError::Results)?;
-    loaded.write_all(out).map_err(RunError::Results)
+    let summary = loaded.write_all(out).map_err(RunError::Results)?;
+    let mut failed = failed.into_inner().expect("not poisoned");
+    failed.sort_by(|x, y| (&x.agent, x.run).cmp(&(&y.agent, y.run)));
+    Ok(Report {
+        summary,
+        runs: mine.len(),
+        trained: trained.into_inner(),
+        found: found.into_inner(),
+        left: left.into_inner(),
+        failed,
+    })
+}
+
+/// Trains run `k` of agent `a` and writes its files, the CSV last; a run
+/// that went non-finite writes its failure record instead, and returns it.
+#[allow(clippy::too_many_arguments)]
+fn train_and_write(
+    exp: &Experiment,
+    out: &Path,
+    a: usize,
+    name: &str,
+    k: usize,
+    seed: u64,
+    episodes: usize,
+    bar: &ProgressBar,
+) -> Result<Option<FailedRun>, RunError> {
+    let s = run_seed(seed, name, k);
+    let (record, seconds, learner) = match train_run(exp, a, episodes, s, bar) {
+        Ok(x) => x,
+        Err(LearnError::NonFinite { episode, what }) => {
+            let f = FailedRun { agent: name.into(), run: k, episode, what: what.into() };
+            let json = serde_json::to_string_pretty(&f).expect("serialisable");
+            write_atomic(&results::run_failed(out, name, k), json.as_bytes())?;
+            return Ok(Some(f));
+        }
+        Err(source) => return Err(RunError::Learn { agent: name.into(), run: k, source }),
+    };
+    let (inputs, hidden, outputs) = learner.actor_shape();
+    let weights = Weights {
+        format: results::WEIGHTS_FORMAT.into(),
+        agent: name.into(),
+        run: k,
+        network: exp.agents[a].learner.network,
+        inputs,
+        hidden,
+        outputs,
+        actor: learner.actor_params().to_vec(),
+        critic: learner.critic_params().to_vec(),
+    };
+    let json = serde_json::to_string(&weights).expect("serialisable");
+    write_atomic(&results::run_weights(out, name, k), json.as_bytes())?;
+    // What the trained policy does, for `ooi explain` by any reader.
+    let behaviour = crate::explain::Behaviour::record(&learner, exp.task.environment().as_mut(), s)
+        .map_err(|source| RunError::Learn { agent: name.into(), run: k, source })?;
+    let json = serde_json::to_string(&behaviour).expect("serialisable");
+    write_atomic(&results::run_behaviour(out, name, k), json.as_bytes())?;
+    let meta = RunMeta { seed: s, episodes, seconds };
+    write_atomic(&results::run_meta(out, name, k), serde_json::to_string(&meta).expect("serialisable").as_bytes())?;
+    // Written last: its presence marks the run as finished.
+    write_atomic(&results::run_csv(out, name, k), record.to_csv().as_bytes())?;
+    Ok(None)
 }
 
 /// Creates `out` for `manifest`, or checks that it may be resumed.
 fn prepare(out: &Path, manifest: &Manifest, exp: &Experiment, resume: bool) -> Result<(), RunError> {
     let path = out.join("manifest.json");
+    // Another worker may be creating the directory at the same moment: its
+    // manifest is written before any run, so `runs/` without a manifest,
+    // looked at twice, is not ours to use.
+    if !path.exists() && out.join("runs").exists() && !path.exists() {
+        return Err(RunError::Exists(out.to_path_buf()));
+    }
     if path.exists() {
         if !resume {
             return Err(RunError::Exists(out.to_path_buf()));
@@ -254,9 +409,6 @@ fn prepare(out: &Path, manifest: &Manifest, exp: &Experiment, resume: bool) -> R
             });
         }
         return Ok(());
-    }
-    if out.join("runs").exists() {
-        return Err(RunError::Exists(out.to_path_buf()));
     }
     write_atomic(&out.join("experiment.toml"), exp.text.as_bytes())?;
     write_atomic(&path, serde_json::to_string_pretty(manifest).expect("serialisable").as_bytes())?;

@@ -300,11 +300,15 @@ impl Experiment {
                 format!("must be non-empty letters, digits, - or _ (it names a directory), found {:?}", file.name),
             ));
         }
-        if file.runs == 0 {
-            return Err(err("runs", "must be at least 1".into()));
+        use super::runner::{MAX_EPISODES, MAX_RUNS};
+        if !(1..=MAX_RUNS).contains(&file.runs) {
+            return Err(err("runs", format!("must be from 1 to {MAX_RUNS}, found {}", file.runs)));
         }
-        if file.episodes == 0 {
-            return Err(err("episodes", "must be at least 1".into()));
+        if !(1..=MAX_EPISODES).contains(&file.episodes) {
+            return Err(err("episodes", format!("must be from 1 to {MAX_EPISODES}, found {}", file.episodes)));
+        }
+        if file.options.len() > MAX_OPTIONS {
+            return Err(err("options", format!("at most {MAX_OPTIONS} options, found {}", file.options.len())));
         }
         let task = kinds.build(file.environment.clone()).map_err(|m| err("environment", m))?;
         file.learner.check().map_err(|m| err("learner", m))?;
@@ -334,8 +338,8 @@ impl Experiment {
             if agents.iter().any(|a: &Agent| a.name == spec.name) {
                 return Err(err(&at("name"), format!("`{}` names two agents", spec.name)));
             }
-            if spec.episodes == Some(0) {
-                return Err(err(&at("episodes"), "must be at least 1".into()));
+            if let Some(e) = spec.episodes.filter(|e| !(1..=MAX_EPISODES).contains(e)) {
+                return Err(err(&at("episodes"), format!("must be from 1 to {MAX_EPISODES}, found {e}")));
             }
             let learner = agent_learner(&file.learner, spec).map_err(|m| err(&at("lstm_units"), m))?;
             let set_name = match &spec.options {
@@ -349,11 +353,10 @@ impl Experiment {
                 }
             };
             if let Some(n) = set_name.and_then(|s| s.strip_prefix("random-")) {
-                let n: usize = n
-                    .parse()
-                    .ok()
-                    .filter(|&n| n >= 2)
-                    .ok_or_else(|| err(&at("options"), format!("`random-{n}`: random-N needs a whole N ≥ 2")))?;
+                let n: usize = n.parse().ok().filter(|&n| (2..=MAX_OPTIONS).contains(&n)).ok_or_else(|| {
+                    err(&at("options"), format!("`random-{n}`: random-N needs a whole N from 2 to {MAX_OPTIONS}"))
+                })?;
+                check_network(env.n_features(), n, env.n_actions(), &learner).map_err(|m| err(&at("options"), m))?;
                 if spec.after.is_some()
                     || spec.start.is_some()
                     || spec.in_observations.is_some()
@@ -441,6 +444,8 @@ impl Experiment {
             options
                 .check_sizes(env.n_actions(), env.n_observations())
                 .map_err(|e| err(&at("options"), format!("{e} (does the option set fit this environment?)")))?;
+            check_network(env.n_features(), options.n_options(), env.n_actions(), &learner)
+                .map_err(|m| err(&at("options"), m))?;
             options.check_successors(env.n_observations()).map_err(|e| err(&at("after"), e.to_string()))?;
             agents.push(Agent {
                 name: spec.name.clone(),
@@ -476,6 +481,41 @@ impl Experiment {
     pub fn kind(&self) -> &str {
         self.environment.get("kind").and_then(|k| k.as_str()).unwrap_or("")
     }
+}
+
+/// Most options an agent may have (`random-N`, `[[options]]`).
+pub const MAX_OPTIONS: usize = 1_000;
+/// Most parameters of one network (the learner holds four copies of each
+/// network's: the parameters, a gradient and Adam's two moments).
+pub const MAX_PARAMETERS: usize = 1 << 25;
+
+/// Checks that the networks of an agent with `n_options` options over an
+/// environment of `n_features` inputs and `n_actions` actions fit the
+/// parameter limit.
+fn check_network(n_features: usize, n_options: usize, n_actions: usize, learner: &LearnerConfig) -> Result<(), String> {
+    let n_in = n_features.saturating_add(n_options);
+    let n_out = n_options.saturating_add(n_actions).saturating_mul(2);
+    let params = match learner.network {
+        crate::agent::Network::Mlp => {
+            let h = learner.hidden;
+            n_in.saturating_add(1).saturating_mul(h).saturating_add(h.saturating_add(1).saturating_mul(n_out))
+        }
+        crate::agent::Network::Lstm => {
+            let u = learner.lstm_units;
+            let gates = n_in.saturating_add(u).saturating_add(1).saturating_mul(4 * u);
+            gates.saturating_add(u.saturating_add(1).saturating_mul(n_out))
+        }
+    };
+    if params > MAX_PARAMETERS {
+        let width = match learner.network {
+            crate::agent::Network::Mlp => format!("hidden = {}", learner.hidden),
+            crate::agent::Network::Lstm => format!("lstm_units = {}", learner.lstm_units),
+        };
+        return Err(format!(
+            "the policy network would have {params} parameters ({n_in} inputs, {width}, {n_out} outputs), more than the limit of {MAX_PARAMETERS}; use fewer hidden units or options"
+        ));
+    }
+    Ok(())
 }
 
 fn labels_list(value: &toml::Value) -> Result<Vec<String>, String> {
