@@ -254,8 +254,9 @@ fn real_main(kinds: &TaskKinds) -> Result<()> {
                 "trained {}, found finished {}, left to other workers {} (of {of})",
                 report.trained, report.found, report.left
             );
-            if !report.failed.is_empty() {
-                return Err(experiment::RunError::Failed(report.failed).into());
+            // Every failed run of the directory, this worker's or not.
+            if !report.summary.failed.is_empty() {
+                return Err(experiment::RunError::Failed(report.summary.failed).into());
             }
             Ok(())
         }

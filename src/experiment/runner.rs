@@ -197,8 +197,8 @@ pub fn train_run(
 /// returns [`RunError::Failed`].
 pub fn run(exp: &Experiment, options: &RunOptions) -> Result<Summary, RunError> {
     let report = run_shared(exp, options, &Workers::default())?;
-    if !report.failed.is_empty() {
-        return Err(RunError::Failed(report.failed));
+    if !report.summary.failed.is_empty() {
+        return Err(RunError::Failed(report.summary.failed));
     }
     Ok(report.summary)
 }
