@@ -45,8 +45,9 @@ fn oversized_inputs_exit_2_naming_the_field_and_the_limit() {
         (format!("name = \"t\"\nruns = 1\nepisodes = 100000000000\n{tm}{agent}"), "episodes", "100000000"),
         (format!("{HEAD}{tm}{agent}episodes = 100000000000\n"), "episodes", "100000000"),
         (format!("{HEAD}{tm}[[agents]]\nname = \"a\"\noptions = \"random-100000000000\"\n"), "options", "1000"),
+        (format!("{HEAD}[environment]\nkind = \"treemaze\"\ncorridor = 1000\nheight = 16\n{agent}"), "corridor", "16777216"),
         (
-            format!("{HEAD}[environment]\nkind = \"treemaze\"\ncorridor = 1000\nheight = 16\n[learner]\nhidden = 10000\n{agent}"),
+            format!("{HEAD}[environment]\nkind = \"treemaze\"\ncorridor = 1000\n[learner]\nhidden = 10000\n{agent}"),
             "options",
             "33554432",
         ),
@@ -205,7 +206,7 @@ fn mutate(seed: &str, rng: &mut impl Rng) -> String {
 }
 
 /// TreeMaze with a learning rate so large that one run of the LSTM agent
-/// (run 1, at its second episode) goes non-finite; the other five finish.
+/// (run 2, at episode 14) goes non-finite; the other five finish.
 const DIVERGING: &str = r#"
 name = "div"
 runs = 3
@@ -238,7 +239,7 @@ fn a_diverging_run_is_reported_and_the_others_finish() {
     assert_eq!(o.status.code(), Some(3), "{e}");
     assert!(
         e.contains("1 run(s) stopped")
-            && e.contains("agent `lstm`, run 1, episode 1: the policy's output is not finite"),
+            && e.contains("agent `lstm`, run 2, episode 14: the policy's output is not finite"),
         "{e}"
     );
     assert_eq!(e.trim_end().lines().count(), 1, "{e}");
@@ -248,14 +249,14 @@ fn a_diverging_run_is_reported_and_the_others_finish() {
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(
         summary["failed"],
-        serde_json::json!([{"agent": "lstm", "run": 1, "episode": 1, "what": "the policy's output"}])
+        serde_json::json!([{"agent": "lstm", "run": 2, "episode": 14, "what": "the policy's output"}])
     );
     assert_eq!(summary["partial"], "5 of 6 runs");
-    for (agent, k) in [("a", 0), ("a", 1), ("a", 2), ("lstm", 0), ("lstm", 2)] {
+    for (agent, k) in [("a", 0), ("a", 1), ("a", 2), ("lstm", 0), ("lstm", 1)] {
         assert!(out.join(format!("runs/{agent}/run-{k}.csv")).exists(), "{agent} {k}");
     }
-    assert!(!out.join("runs/lstm/run-1.csv").exists());
-    assert!(out.join("runs/lstm/run-1.failed.json").exists());
+    assert!(!out.join("runs/lstm/run-2.csv").exists());
+    assert!(out.join("runs/lstm/run-2.failed.json").exists());
     assert!(summary["agents"][0]["final_mean"].as_f64().unwrap().is_finite());
     // Resumed: nothing is trained again (a failed run would fail again), and
     // the status still says that a run failed.

@@ -121,6 +121,16 @@ impl TreeMazeConfig {
         if !(1..=16).contains(&self.height) {
             return Err(format!("height must be from 1 to 16, found {}", self.height));
         }
+        // The built-in option sets hold up to 2^(height+1) options, each a
+        // table over every observation.
+        const MAX_TABLE: usize = 1 << 24;
+        let entries = self.n_observations() << (self.height + 1);
+        if entries > MAX_TABLE {
+            return Err(format!(
+                "corridor = {} with height = {}: the option sets would hold {entries} table entries, more than the limit of {MAX_TABLE}; use a shorter corridor or a smaller height",
+                self.corridor, self.height
+            ));
+        }
         if !(1..=crate::task::MAX_EPISODE_STEPS).contains(&self.max_steps) {
             let max = crate::task::MAX_EPISODE_STEPS;
             return Err(format!("max_steps must be from 1 to {max}, found {}", self.max_steps));
