@@ -113,14 +113,27 @@ impl TreeMaze {
 impl TreeMazeConfig {
     /// Checks the parameters, naming the first one out of range.
     pub fn check(&self) -> Result<(), String> {
-        if self.corridor < 2 {
-            return Err(format!("corridor must be at least 2, found {}", self.corridor));
+        // Observations grow with the corridor, and the network's inputs with them.
+        const MAX_CORRIDOR: usize = 1_000;
+        if !(2..=MAX_CORRIDOR).contains(&self.corridor) {
+            return Err(format!("corridor must be from 2 to {MAX_CORRIDOR}, found {}", self.corridor));
         }
         if !(1..=16).contains(&self.height) {
             return Err(format!("height must be from 1 to 16, found {}", self.height));
         }
-        if self.max_steps == 0 {
-            return Err("max_steps must be at least 1".into());
+        // The built-in option sets hold up to 2^(height+1) options, each a
+        // table over every observation.
+        const MAX_TABLE: usize = 1 << 24;
+        let entries = self.n_observations() << (self.height + 1);
+        if entries > MAX_TABLE {
+            return Err(format!(
+                "corridor = {} with height = {}: the option sets would hold {entries} table entries, more than the limit of {MAX_TABLE}; use a shorter corridor or a smaller height",
+                self.corridor, self.height
+            ));
+        }
+        if !(1..=crate::task::MAX_EPISODE_STEPS).contains(&self.max_steps) {
+            let max = crate::task::MAX_EPISODE_STEPS;
+            return Err(format!("max_steps must be from 1 to {max}, found {}", self.max_steps));
         }
         Ok(())
     }
