@@ -91,7 +91,8 @@ fn check_row(row: &[f64], len: usize, what: &str) -> Result<(), FscError> {
 impl Fsc {
     /// Reads and checks an FSC file's text; errors name the key and row.
     pub fn parse(text: &str) -> Result<Fsc, FscError> {
-        let fsc: Fsc = toml::from_str(text).map_err(|e| FscError::Syntax(e.to_string().trim_end().to_string()))?;
+        let fsc: Fsc =
+            toml::from_str(text).map_err(|e| FscError::Syntax(crate::experiment::schema::toml_error(&e, text)))?;
         fsc.check()?;
         Ok(fsc)
     }

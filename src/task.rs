@@ -99,7 +99,7 @@ impl Default for TaskKinds {
 /// Reads `params` as the configuration `C`, with serde's messages (unknown
 /// fields, wrong types) as the error.
 pub fn parse_params<C: serde::de::DeserializeOwned>(params: toml::Table) -> Result<C, String> {
-    C::deserialize(toml::Value::Table(params)).map_err(|e| e.to_string().trim_end().to_string())
+    C::deserialize(toml::Value::Table(params)).map_err(|e| e.message().split_whitespace().collect::<Vec<_>>().join(" "))
 }
 
 impl TaskKinds {

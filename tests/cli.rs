@@ -223,15 +223,13 @@ fn bad_input_is_one_clear_error_with_status_2() {
 }
 
 /// The cases of `bad_input_is_one_clear_error_with_status_2` whose message
-/// is the toml crate's, with its caret diagram over 4 more lines.
-const TOML_DIAGRAMS: [&str; 3] = ["unknown-field.toml", "bad-toml.toml", "bad-kind.toml"];
+/// spans several lines (the toml crate draws a caret diagram): none since `schema::toml_error` writes them as `line L, column C: what`.
+const TOML_DIAGRAMS: [&str; 0] = [];
 
 /// "Errors are one line" (README) also for a file that is not valid TOML
-/// or has an unknown field or variant. Fails today: the toml crate's message carries a
-/// caret diagram over 4 more lines; the fix belongs where `ExperimentError`
-/// formats it (src/experiment), then this test stops being ignored.
+/// or has an unknown field or variant, whose toml message draws a caret
+/// diagram over 4 more lines unless flattened.
 #[test]
-#[ignore = "the toml crate's multi-line parse errors are passed through (src/experiment)"]
 fn toml_errors_are_one_line() {
     let dir = tempfile::tempdir().unwrap();
     for (name, text) in [

@@ -361,7 +361,7 @@ impl Experiment {
             |field: &str, message: String| ExperimentError { source: source.into(), field: field.into(), message };
         // TOML's messages give the line and column, and serde's list the
         // allowed fields and kinds.
-        let file: ExperimentFile = toml::from_str(text).map_err(|e| err("", e.to_string().trim_end().to_string()))?;
+        let file: ExperimentFile = toml::from_str(text).map_err(|e| err("", toml_error(&e, text)))?;
         if file.name.is_empty() || !file.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_') {
             return Err(err(
                 "name",
@@ -657,6 +657,22 @@ fn observation_filters(
         .map_err(|e| ("in".into(), e.to_string()))
 }
 
+/// A TOML error on one line, as every error of the command line is:
+/// `line L, column C: what` (the toml crate's own message draws a caret
+/// diagram over several lines).
+pub fn toml_error(e: &toml::de::Error, text: &str) -> String {
+    let what = e.message().split_whitespace().collect::<Vec<_>>().join(" ");
+    match e.span() {
+        Some(span) => {
+            let before = &text[..span.start.min(text.len())];
+            let line = before.matches('\n').count() + 1;
+            let column = before.rsplit('\n').next().unwrap_or("").chars().count() + 1;
+            format!("line {line}, column {column}: {what}")
+        }
+        None => what,
+    }
+}
+
 /// The experiment's hyperparameters with an agent's overrides.
 fn agent_learner(base: &LearnerConfig, spec: &AgentSpec) -> Result<LearnerConfig, String> {
     let mut config = *base;
@@ -731,6 +747,16 @@ mod tests {
         let levels = published_levels(&e.text);
         assert_eq!(levels.len(), 5);
         assert_eq!(levels[0].0, "ooi-14");
+    }
+
+    #[test]
+    fn toml_errors_are_one_line_with_line_and_column() {
+        let e = Experiment::parse("name = \"t\"\nepisodes = = 3\n", "x.toml").unwrap_err();
+        assert_eq!(e.to_string().lines().count(), 1, "{e}");
+        assert!(e.message.starts_with("line 2, column 12: "), "{e}");
+        let e = parse("[[agents]]\nname = \"a\"\noptions = \"treemaze-4\"\nhiden = 3\n").unwrap_err();
+        assert!(e.message.starts_with("line 8, column 1: unknown field `hiden`, expected one of"), "{e}");
+        assert_eq!(e.to_string().lines().count(), 1, "{e}");
     }
 
     #[test]
