@@ -1,0 +1,222 @@
+"""The paper's learner (policy gradient over options with OOI masks, a value baseline, Adam) for Python."""
+
+from __future__ import annotations
+
+import json
+import os
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from . import _core
+from .options import OptionSet
+
+__all__ = ["Learner", "LEARNER_CONFIG"]
+
+#: The learner's hyperparameters (``LearnerConfig``) and the paper's defaults.
+LEARNER_CONFIG = {
+    "hidden": 100,
+    "learning_rate": 0.001,
+    "update_every": 10,
+    "gamma": 1.0,
+    "critic_epochs": 10,
+    "critic_batch": 10,
+    "normalisation": "batch",
+    "network": "mlp",
+    "lstm_units": 20,
+    "lstm_input": "recurrent",
+    "lstm_window": 30,
+    "fixed_steps": "keep",
+}
+
+
+def _space_sizes(observation_space: Any, action_space: Any) -> tuple[int, int | None, int]:
+    """(n_actions, n_observations or None, n_features) of spaces the learner can use."""
+    if not isinstance(action_space, spaces.Discrete):
+        raise TypeError(f"action_space: the learner needs a Discrete action space, found {action_space!r}")
+    if int(action_space.start) != 0:
+        raise ValueError(f"action_space: a Discrete space must start at 0, found start={action_space.start}")
+    if isinstance(observation_space, spaces.Discrete):
+        if int(observation_space.start) != 0:
+            raise ValueError(f"observation_space: a Discrete space must start at 0, found start={observation_space.start}")
+        n = int(observation_space.n)
+        return int(action_space.n), n, n
+    if isinstance(observation_space, spaces.Box):
+        return int(action_space.n), None, int(np.prod(observation_space.shape))
+    raise TypeError(f"observation_space: the learner needs a Discrete or Box observation space, found {observation_space!r}")
+
+
+def _builtin_core(env: Any) -> Any:
+    """The Rust core of an ooi env under any wrappers, or None."""
+    from .envs import OoiEnv
+
+    base = getattr(env, "unwrapped", env)
+    return base._core if isinstance(base, OoiEnv) else None
+
+
+class Learner:
+    """The paper's learner over ``options``, for envs of these spaces.
+
+    Args:
+        options: an :class:`ooi.OptionSet`.
+        observation_space: ``Discrete(n)`` (one-hot inputs; tables and OOIs may
+            name observations) or ``Box`` (its values, flattened, are the inputs).
+        action_space: ``Discrete(n)``.
+        seed: seeds the networks' initialisation, the sampling and (from the
+            same generator) the env's first ``reset``: a seed gives one run.
+        observation_labels, action_labels: names that option tables may use
+            (an ooi env's ``env.unwrapped.observation_labels``); by default the
+            indices as strings.
+        **config: ``LearnerConfig`` fields (see :data:`LEARNER_CONFIG` for the
+            names and the paper's defaults), e.g. ``hidden=100``,
+            ``learning_rate=0.001``, ``network="lstm"``.
+
+    Raises ``TypeError`` for a space the learner cannot use, ``ValueError`` for
+    an option set that does not fit the spaces or a bad config value.
+    """
+
+    def __init__(self, options: OptionSet, observation_space: Any, action_space: Any, seed: int = 0,
+                 observation_labels: list[str] | None = None, action_labels: list[str] | None = None,
+                 **config: Any) -> None:
+        if not isinstance(options, OptionSet):
+            raise TypeError(f"options: expected an ooi.OptionSet, found {type(options).__name__}")
+        unknown = sorted(set(config) - set(LEARNER_CONFIG))
+        if unknown:
+            raise TypeError(f"{unknown[0]}: not a learner setting; the settings are: {', '.join(LEARNER_CONFIG)}")
+        if not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise ValueError(f"seed: expected a non-negative int, found {seed!r}")
+        n_actions, n_obs, n_features = _space_sizes(observation_space, action_space)
+        self.options = options
+        self.observation_space = observation_space
+        self.action_space = action_space
+        self.seed = int(seed)
+        self.config = dict(config)
+        self._labels = (observation_labels, action_labels)
+        self._sets = options._resolve(n_actions, n_obs, observation_labels, action_labels)
+        self._core = _core.LearnerCore(self._sets, n_actions, n_obs, n_features, json.dumps(self.config), self.seed)
+        self._n_obs = n_obs
+
+    @property
+    def episodes(self) -> int:
+        """Episodes trained so far."""
+        return self._core.episodes
+
+    def learn(self, env: gym.Env, episodes: int, progress: bool = True) -> np.ndarray:
+        """Trains for ``episodes`` episodes on ``env``; returns each episode's return (float32 array).
+
+        A built-in ooi env (``gymnasium.make("ooi/…")``, any wrappers) is trained
+        on a fresh Rust environment of its kind, without calling Python per step
+        (and with the GIL released, unless an option calls Python). Any other
+        env is stepped from Rust through its ``reset``/``step``; an exception
+        it raises propagates unchanged. ``progress`` draws a bar on stderr.
+        """
+        if not isinstance(episodes, (int, np.integer)) or episodes < 1:
+            raise ValueError(f"episodes: expected a positive int, found {episodes!r}")
+        for name, mine, theirs in (("observation_space", self.observation_space, env.observation_space),
+                                   ("action_space", self.action_space, env.action_space)):
+            if mine != theirs:
+                raise ValueError(f"env: its {name} is {theirs}, the learner was made for {mine}")
+        core = _builtin_core(env)
+        if core is not None:
+            return self._core.learn_builtin(core, int(episodes), bool(progress))
+        return self._core.learn_python(env, int(episodes), bool(progress))
+
+    def act(self, obs: Any, greedy: bool = False) -> int:
+        """The primitive action for observation ``obs``, for evaluation (nothing is learned).
+
+        The learner keeps the hierarchy's state between calls: where no option
+        runs, the top level picks one among those the OOIs allow, then the
+        option picks the action and whether it ends after it. Call
+        :meth:`begin_episode` after each ``reset``. ``greedy`` takes the most
+        probable output instead of sampling. :attr:`current_option` is the
+        option behind the action.
+        """
+        return self._core.act(obs, bool(greedy))
+
+    def begin_episode(self) -> None:
+        """Forgets the running and previous option (call it after ``env.reset()``)."""
+        self._core.begin_episode()
+
+    @property
+    def current_option(self) -> str | None:
+        """The name of the option running, if any."""
+        i = self._core.current_option
+        return None if i is None else self.options.names[i]
+
+    @property
+    def previous_option(self) -> str | None:
+        """The name of the option that ended last in this episode, if any."""
+        i = self._core.previous_option
+        return None if i is None else self.options.names[i]
+
+    def save(self, path: str | os.PathLike) -> None:
+        """Writes the networks in the crate's weights format (``ooi-weights-1``, as ``ooi run`` writes).
+
+        A ``"python"`` entry beside the crate's fields (which the crate ignores)
+        records the option set, spaces, seed and config, so that :meth:`load`
+        can rebuild the learner, unless an option holds a callable (then pass
+        ``options=`` to :meth:`load`).
+        """
+        weights = json.loads(self._core.weights_json())
+        weights["python"] = {
+            "options": self.options._describe(),
+            "observation_space": _space_description(self.observation_space),
+            "action_space": _space_description(self.action_space),
+            "seed": self.seed,
+            "config": self.config,
+            "observation_labels": self._labels[0],
+            "action_labels": self._labels[1],
+        }
+        with open(path, "w") as f:
+            json.dump(weights, f)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike, options: OptionSet | None = None, observation_space: Any = None,
+             action_space: Any = None, **config: Any) -> "Learner":
+        """A learner with the weights of ``path``: one :meth:`save` wrote, or one of ``ooi run``'s
+        ``runs/…weights.json`` (then give ``options`` and the spaces)."""
+        with open(path) as f:
+            weights = json.load(f)
+        extra = weights.pop("python", None) or {}
+        if options is None:
+            d = extra.get("options")
+            if d is None:
+                raise ValueError("options: the weights file does not describe its option set (it holds callables, or "
+                                 "was written by `ooi run`); pass options=")
+            options = OptionSet._from_description(d)
+        observation_space = observation_space or _space_from(extra.get("observation_space"), "observation_space")
+        action_space = action_space or _space_from(extra.get("action_space"), "action_space")
+        cfg = {**extra.get("config", {}), **config}
+        if weights.get("network", "mlp") != "mlp" and "network" not in cfg:
+            cfg["network"] = weights["network"]
+        if "hidden" not in cfg and cfg.get("network", "mlp") == "mlp" and "hidden" in weights:
+            cfg["hidden"] = weights["hidden"]
+        learner = cls(options, observation_space, action_space, seed=extra.get("seed", 0),
+                      observation_labels=extra.get("observation_labels"), action_labels=extra.get("action_labels"), **cfg)
+        learner._core.load_weights_json(json.dumps(weights))
+        return learner
+
+
+def _space_description(space: Any) -> dict:
+    if isinstance(space, spaces.Discrete):
+        return {"discrete": int(space.n)}
+    # JSON has no infinity (the crate's reader refuses it): unbounded is null.
+    def bounds(a: Any) -> list:
+        return [float(v) if np.isfinite(v) else None for v in np.asarray(a, dtype=np.float64).ravel()]
+
+    return {"box": list(space.shape), "low": bounds(space.low), "high": bounds(space.high)}
+
+
+def _space_from(d: dict | None, argument: str) -> Any:
+    if d is None:
+        raise ValueError(f"{argument}: the weights file does not record it; pass {argument}=")
+    if "discrete" in d:
+        return spaces.Discrete(d["discrete"])
+    shape = tuple(d["box"])
+
+    def bounds(values: list, inf: float) -> np.ndarray:
+        return np.array([inf if v is None else v for v in values], dtype=np.float32).reshape(shape)
+
+    return spaces.Box(bounds(d["low"], -np.inf), bounds(d["high"], np.inf), dtype=np.float32)

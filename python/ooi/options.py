@@ -1,0 +1,254 @@
+"""Options ⟨π, β⟩ and their Option-Observation Initiation Sets, written as in experiment files.
+
+An :class:`Option` has a policy and a termination in the vocabulary of the
+experiment files' ``[[options]]`` tables, plus Python callables for
+closed-loop options; an :class:`OptionSet` adds the OOIs: which options may
+start an episode (``start``) and which may follow each option (``after``).
+The set is resolved (labels to indices, sizes checked) when a
+:class:`ooi.Learner` or :class:`ooi.OptionsEnv` is made over an env.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any, Union
+
+from . import _core
+
+__all__ = ["Option", "OptionSet"]
+
+Policy = Union[str, Mapping[Any, Any], Callable[[Any], int]]
+Ends = Union[str, Sequence[Any], Callable[[Any], bool]]
+
+
+def _label(value: Any, what: str, argument: str) -> str | int:
+    if isinstance(value, bool) or not isinstance(value, (str, int)) and not hasattr(value, "__index__"):
+        raise TypeError(f"{argument}: expected an {what} label (str) or index (int), found {value!r}")
+    if isinstance(value, str):
+        return value
+    i = int(value.__index__())
+    if i < 0:
+        raise ValueError(f"{argument}: {what} index {i} is negative")
+    return i
+
+
+class Option:
+    """One option: a name, a policy π and a termination β.
+
+    Args:
+        name: unique in its set; ``start`` and ``after`` name options by it.
+        policy: what the option does in each observation:
+
+            - ``"learned"``: learned over every action (the default);
+            - ``{"learned": [actions]}``: learned over these actions only;
+            - a table ``{observation: action}``, with ``"*"`` for every other
+              observation; observations and actions by index, or by label for
+              an env with labels (an ooi env's ``observation_labels``);
+            - a callable ``policy(obs) -> action`` of the observation (its
+              index for a ``Discrete`` space, else its float32 array):
+              a closed-loop option; it must be a pure function of ``obs``.
+        ends: when the option ends, after acting:
+
+            - ``"learned"`` (the default), ``"always"`` (one step), ``"never"``;
+            - a list of observations: it ends after acting in one of them;
+            - a callable ``ends(obs) -> bool``.
+
+    A table action out of range, an unknown label or a table that misses an
+    observation raises ``ValueError`` when the set is resolved against an env.
+    """
+
+    def __init__(self, name: str, policy: Policy = "learned", ends: Ends = "learned") -> None:
+        if not isinstance(name, str) or not name:
+            raise TypeError(f"name: expected a non-empty str, found {name!r}")
+        self.name = name
+        self.policy = policy
+        self.ends = ends
+        self._policy_json, self._policy_fn = self._policy(policy)
+        self._ends_json, self._ends_fn = self._ends(ends)
+
+    def _policy(self, policy: Policy) -> tuple[str | None, Callable | None]:
+        at = f"Option {self.name!r}: policy"
+        if callable(policy) and not isinstance(policy, (str, Mapping)):
+            return None, policy
+        if policy == "learned":
+            return json.dumps("learned"), None
+        if isinstance(policy, str):
+            raise ValueError(f"{at}: unknown value {policy!r}; use \"learned\", {{\"learned\": [actions]}}, a table or a callable")
+        if isinstance(policy, Mapping):
+            if set(policy) == {"learned"}:
+                actions = policy["learned"]
+                if isinstance(actions, (str, bytes)) or not isinstance(actions, Sequence):
+                    raise TypeError(f"{at}: {{\"learned\": …}} takes a list of actions, found {actions!r}")
+                return json.dumps({"learned": [_label(a, "action", at) for a in actions]}), None
+            table = {}
+            for key, action in policy.items():
+                k = key if key == "*" else _label(key, "observation", at)
+                table[str(k)] = _label(action, "action", at)
+            return json.dumps(table), None
+        raise TypeError(f"{at}: expected \"learned\", {{\"learned\": [actions]}}, a dict observation -> action or a callable, found {type(policy).__name__}")
+
+    def _ends(self, ends: Ends) -> tuple[str | None, Callable | None]:
+        at = f"Option {self.name!r}: ends"
+        if callable(ends) and not isinstance(ends, str):
+            return None, ends
+        if isinstance(ends, str):
+            if ends not in ("learned", "always", "never"):
+                raise ValueError(f"{at}: unknown value {ends!r}; use \"learned\", \"always\", \"never\", a list of observations or a callable")
+            return json.dumps(ends), None
+        if isinstance(ends, Sequence) or isinstance(ends, (set, frozenset)):
+            return json.dumps([_label(x, "observation", at) for x in ends]), None
+        raise TypeError(f"{at}: expected \"learned\", \"always\", \"never\", a list of observations or a callable, found {type(ends).__name__}")
+
+    def _spec(self) -> tuple:
+        return (self.name, self._policy_json, self._policy_fn, self._ends_json, self._ends_fn)
+
+    def _describe(self) -> dict | None:
+        if self._policy_fn is not None or self._ends_fn is not None:
+            return None
+        return {"name": self.name, "policy": json.loads(self._policy_json), "ends": json.loads(self._ends_json)}
+
+    def __repr__(self) -> str:
+        return f"Option({self.name!r}, policy={self.policy!r}, ends={self.ends!r})"
+
+
+class OptionSet:
+    """Options and their OOIs.
+
+    Args:
+        options: the :class:`Option` list (names unique).
+        start: with ``after``, the options that may start an episode (all, if
+            omitted).
+        after: ``{option: [options that may start after it ends]}``, every
+            option listed; omitted, the set has no OOIs (every option may
+            start anywhere).
+
+    Or built in: :meth:`builtin` (the paper's sets, by name), :meth:`random`
+    (random OOIs), and any set :meth:`without_oois`. An unknown option name in
+    ``start`` or ``after`` raises ``ValueError`` here.
+    """
+
+    def __init__(self, options: Sequence[Option], start: Sequence[str] | None = None,
+                 after: Mapping[str, Sequence[str]] | None = None) -> None:
+        options = list(options)
+        if not options:
+            raise ValueError("options: the set is empty")
+        for o in options:
+            if not isinstance(o, Option):
+                raise TypeError(f"options: expected ooi.Option items, found {type(o).__name__}")
+        names = [o.name for o in options]
+        for i, n in enumerate(names):
+            if n in names[:i]:
+                raise ValueError(f"options: two options are named {n!r}")
+        known = ", ".join(names)
+        if after is not None:
+            if not isinstance(after, Mapping):
+                raise TypeError(f"after: expected a dict option -> [options], found {type(after).__name__}")
+            for prev, nexts in after.items():
+                if prev not in names:
+                    raise ValueError(f"after: unknown option {prev!r}; the options are: {known}")
+                if isinstance(nexts, str):
+                    raise TypeError(f"after[{prev!r}]: expected a list of option names, found the str {nexts!r}")
+                for n in nexts:
+                    if n not in names:
+                        raise ValueError(f"after[{prev!r}]: unknown option {n!r}; the options are: {known}")
+            missing = [n for n in names if n not in after]
+            if missing:
+                raise ValueError(f"after: option {missing[0]!r} is not listed; with `after`, list the options that may follow every option")
+        if start is not None:
+            if after is None:
+                raise ValueError("start: only goes with `after`")
+            if isinstance(start, str):
+                raise TypeError(f"start: expected a list of option names, found the str {start!r}")
+            for n in start:
+                if n not in names:
+                    raise ValueError(f"start: unknown option {n!r}; the options are: {known}")
+        self.options = options
+        self.start = None if start is None else list(start)
+        self.after = None if after is None else {k: list(v) for k, v in after.items()}
+        self._core: Any = None
+        self._builtin: dict | None = None
+
+    @classmethod
+    def _resolved(cls, core: Any, builtin: dict) -> "OptionSet":
+        self = cls.__new__(cls)
+        self.options, self.start, self.after = [], None, None
+        self._core, self._builtin = core, builtin
+        return self
+
+    @classmethod
+    def builtin(cls, name: str, **env_params: Any) -> "OptionSet":
+        """The paper's option set ``name`` with its designed OOIs.
+
+        ``treemaze-14``, ``treemaze-8``, ``treemaze-4``, ``object-gathering-12``,
+        ``duplicated-input-2``, ``khepera-12``, ``khepera-primitive``, and
+        ``alternate-2`` of a pomdp (``file=``, ``max_steps=``). ``env_params``
+        are the environment's parameters where the set depends on them (the
+        TreeMaze's ``corridor`` and ``height``).
+        """
+        core = _core.OptionSetCore.builtin(name, json.dumps(env_params))
+        return cls._resolved(core, {"builtin": name, "params": env_params, "without_oois": False})
+
+    @classmethod
+    def random(cls, n: int, n_actions: int, seed: int = 0) -> "OptionSet":
+        """``n`` learned options over ``n_actions`` actions, each followed by ``n // 2`` drawn from ``seed``."""
+        core = _core.OptionSetCore.random(int(n), int(n_actions), int(seed))
+        return cls._resolved(core, {"random": [int(n), int(n_actions), int(seed)], "without_oois": False})
+
+    def without_oois(self) -> "OptionSet":
+        """The same options, every one allowed to start anywhere, after anything."""
+        if self._core is not None:
+            return OptionSet._resolved(self._core.without_oois(), {**self._builtin, "without_oois": True})
+        return OptionSet(self.options)
+
+    @property
+    def names(self) -> list[str]:
+        """The options' names, in order (an option's index is its position)."""
+        return self._core.names if self._core is not None else [o.name for o in self.options]
+
+    def __len__(self) -> int:
+        return len(self.names)
+
+    def __repr__(self) -> str:
+        if self._builtin is not None:
+            return f"OptionSet({self._builtin})"
+        return f"OptionSet({self.options!r}, start={self.start!r}, after={self.after!r})"
+
+    def _resolve(self, n_actions: int, n_observations: int | None,
+                 observation_labels: Sequence[str] | None = None,
+                 action_labels: Sequence[str] | None = None) -> Any:
+        """The Rust set over an env of these sizes (and labels), checked."""
+        if self._core is not None:
+            core = self._core
+        else:
+            obs_labels = list(observation_labels) if observation_labels is not None else (
+                [str(i) for i in range(n_observations)] if n_observations is not None else [])
+            act_labels = list(action_labels) if action_labels is not None else [str(a) for a in range(n_actions)]
+            if len(act_labels) != n_actions:
+                raise ValueError(f"action_labels: {len(act_labels)} labels for {n_actions} actions")
+            if n_observations is not None and len(obs_labels) != n_observations:
+                raise ValueError(f"observation_labels: {len(obs_labels)} labels for {n_observations} observations")
+            after = None if self.after is None else list(self.after.items())
+            core = _core.OptionSetCore.build([o._spec() for o in self.options], after, self.start,
+                                             obs_labels, act_labels, n_observations is not None)
+        core.check(n_actions, n_observations)
+        return core
+
+    def _describe(self) -> dict | None:
+        """A JSON-able description to rebuild the set from, or None if it holds callables."""
+        if self._builtin is not None:
+            return dict(self._builtin)
+        opts = [o._describe() for o in self.options]
+        if any(o is None for o in opts):
+            return None
+        return {"options": opts, "start": self.start, "after": self.after}
+
+    @classmethod
+    def _from_description(cls, d: dict) -> "OptionSet":
+        if "builtin" in d:
+            s = cls.builtin(d["builtin"], **d.get("params", {}))
+        elif "random" in d:
+            s = cls.random(*d["random"])
+        else:
+            return cls([Option(o["name"], o["policy"], o["ends"]) for o in d["options"]], start=d["start"], after=d["after"])
+        return s.without_oois() if d.get("without_oois") else s

@@ -1,0 +1,140 @@
+"""OOIs as action masks for any mask-aware learner: :class:`OptionsEnv`."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from .options import OptionSet
+
+__all__ = ["OptionsEnv"]
+
+
+class OptionsEnv(gym.Wrapper):
+    """``env`` with options for actions: each executed to its end, its rewards summed.
+
+    The action space is ``Discrete(len(options))``; :meth:`action_masks` is the
+    OOI mask, ``mask[ω]`` true where ω's initiation set holds the current
+    observation and the option that just ended (none at the start of an
+    episode): what MaskablePPO (sb3-contrib) and similar learners read.
+
+    Args:
+        env: a Gymnasium env with ``Discrete`` actions and a ``Discrete`` or
+            ``Box`` observation space.
+        options: an :class:`ooi.OptionSet` whose options all have a fixed
+            policy (a table or a callable) and a fixed termination (not
+            ``"learned"``).
+        previous_in_observation: make the observation a ``Dict`` of
+            ``"observation"`` and ``"previous"`` (``Discrete(len(options) + 1)``,
+            ``len(options)`` meaning none), so that a memoryless learner sees
+            the previous option as the OOIs do.
+        observation_labels, action_labels: labels the option tables name
+            (taken from an ooi env by default).
+        max_option_steps: primitive steps after which a running option is cut
+            (the step is then truncated); ``None`` for no limit.
+
+    ``info`` holds ``"previous_option"`` (an index or ``None``),
+    ``"action_mask"``, and after a step ``"option_steps"``. An option not
+    allowed by the mask may still be taken (the mask is advice to the
+    learner); pass ``strict=True`` to raise ``ValueError`` instead.
+    """
+
+    def __init__(self, env: gym.Env, options: OptionSet, previous_in_observation: bool = False,
+                 observation_labels: list[str] | None = None, action_labels: list[str] | None = None,
+                 max_option_steps: int | None = None, strict: bool = False) -> None:
+        super().__init__(env)
+        from .learner import _space_sizes
+
+        if not isinstance(options, OptionSet):
+            raise TypeError(f"options: expected an ooi.OptionSet, found {type(options).__name__}")
+        n_actions, n_obs, _ = _space_sizes(env.observation_space, env.action_space)
+        base = env.unwrapped
+        if observation_labels is None and n_obs is not None and getattr(base, "observation_labels", None):
+            observation_labels = list(base.observation_labels)
+        if action_labels is None and getattr(base, "action_labels", None):
+            action_labels = list(base.action_labels)
+        self._set = options._resolve(n_actions, n_obs, observation_labels, action_labels)
+        learned = self._set.learned()
+        if learned:
+            raise ValueError(f"options: option {learned[0]!r} has a learned policy or termination; "
+                             "OptionsEnv executes options with a fixed policy and termination only")
+        self.options = options
+        self._discrete = n_obs is not None
+        self._n = len(self._set.names)
+        self.action_space = spaces.Discrete(self._n)
+        self.previous_in_observation = previous_in_observation
+        if previous_in_observation:
+            self.observation_space = spaces.Dict({"observation": env.observation_space,
+                                                  "previous": spaces.Discrete(self._n + 1)})
+        self.max_option_steps = max_option_steps
+        self.strict = strict
+        self._obs: Any = None
+        self._index: int | None = None
+        self._previous: int | None = None
+
+    def _observe(self, obs: Any, info: dict) -> None:
+        self._obs = obs
+        if self._discrete:
+            self._index = int(obs)
+        else:
+            self._index = info.get("observation_index")
+
+    def _out(self, info: dict) -> tuple[Any, dict]:
+        info = dict(info)
+        info["previous_option"] = self._previous
+        info["action_mask"] = self.action_masks()
+        obs = self._obs
+        if self.previous_in_observation:
+            obs = {"observation": obs, "previous": self._n if self._previous is None else self._previous}
+        return obs, info
+
+    def action_masks(self) -> np.ndarray:
+        """``mask[ω]``: option ω may start now (the current observation, the option that just ended)."""
+        return np.array(self._set.top_mask(self._index, self._previous), dtype=bool)
+
+    @property
+    def previous_option(self) -> int | None:
+        """The option that ended last in this episode, or ``None`` at its start."""
+        return self._previous
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        obs, info = self.env.reset(seed=seed, options=options)
+        self._previous = None
+        self._observe(obs, info)
+        return self._out(info)
+
+    def _features(self) -> list[float]:
+        if self._discrete:
+            f = [0.0] * int(self.env.observation_space.n)
+            f[self._index] = 1.0
+            return f
+        return np.asarray(self._obs, dtype=np.float32).ravel().tolist()
+
+    def step(self, action: Any):
+        option = int(action)
+        if not 0 <= option < self._n:
+            raise ValueError(f"action: option {action!r} is out of range (there are {self._n} options)")
+        if self.strict and not self.action_masks()[option]:
+            raise ValueError(f"action: option {self._set.names[option]!r} may not start here (its OOI excludes it)")
+        total, steps = 0.0, 0
+        terminated = truncated = False
+        info: dict = {}
+        while True:
+            a, ends = self._set.option_step(option, self._index, self._features())
+            obs, reward, terminated, truncated, info = self.env.step(a)
+            total += float(reward)
+            steps += 1
+            self._observe(obs, info)
+            if terminated or truncated or ends:
+                break
+            if self.max_option_steps is not None and steps >= self.max_option_steps:
+                truncated = True
+                break
+        self._previous = option
+        info = dict(info)
+        info["option_steps"] = steps
+        obs, info = self._out(info)
+        return obs, total, terminated, truncated, info

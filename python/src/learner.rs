@@ -1,0 +1,320 @@
+//! The paper's learner for Python: trained over a built-in env in Rust
+//! alone (the GIL released), or over any Gymnasium env stepped through
+//! PyO3; and acting for evaluation.
+
+use crate::env::EnvCore;
+use crate::guard;
+use crate::optionset::OptionSetCore;
+use crate::pyenv::{read_observation, take_pending, ObsKind, PyEnv};
+use indicatif::{ProgressBar, ProgressStyle};
+use numpy::{IntoPyArray, PyArray1};
+use ooi::experiment::results::{Weights, WEIGHTS_FORMAT};
+use ooi::options::Choice;
+use ooi::task::parse_params;
+use ooi::{Environment, LearnError, Learner, LearnerConfig, Observation, Rng};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use rand::{Rng as _, SeedableRng};
+
+/// Episodes between two checks for Ctrl-C (and progress updates).
+const CHUNK: usize = 64;
+
+/// A learner, its RNG, and the state of its acting for evaluation.
+#[pyclass(module = "ooi._core", unsendable)]
+pub struct LearnerCore {
+    learner: Learner,
+    rng: Rng,
+    kind: ObsKind,
+    n_actions: usize,
+    python: bool,
+    config: LearnerConfig,
+    current: Option<usize>,
+    previous: Option<usize>,
+    obs: Observation,
+    probabilities: Vec<f32>,
+}
+
+fn learn_error(e: LearnError) -> PyErr {
+    // A Python exception behind the error is the real cause.
+    if let Some(p) = take_pending() {
+        return p;
+    }
+    match e {
+        LearnError::NonFinite { .. } => PyRuntimeError::new_err(e.to_string()),
+        _ => PyValueError::new_err(e.to_string()),
+    }
+}
+
+fn bar(episodes: usize, progress: bool) -> ProgressBar {
+    let bar = if progress { ProgressBar::new(episodes as u64) } else { ProgressBar::hidden() };
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} episodes  {per_sec}  ETA {eta}",
+        )
+        .expect("valid template"),
+    );
+    bar
+}
+
+/// Trains `episodes` episodes, `CHUNK` at a time, checking for Ctrl-C
+/// between chunks; with `release` the GIL is released while training.
+fn train(
+    py: Python<'_>,
+    learner: &mut Learner,
+    env: &mut dyn Environment,
+    rng: &mut Rng,
+    episodes: usize,
+    progress: bool,
+    release: bool,
+) -> PyResult<Vec<f32>> {
+    let bar = bar(episodes, progress);
+    let mut returns = Vec::with_capacity(episodes);
+    ooi::nn::flush_subnormals();
+    while returns.len() < episodes {
+        let n = CHUNK.min(episodes - returns.len());
+        let mut chunk = |returns: &mut Vec<f32>| -> Result<(), LearnError> {
+            for _ in 0..n {
+                returns.push(learner.run_episode(env, rng)?.ret);
+            }
+            Ok(())
+        };
+        let result = if release { py.detach(|| chunk(&mut returns)) } else { chunk(&mut returns) };
+        if let Some(e) = take_pending() {
+            bar.abandon();
+            return Err(e);
+        }
+        if let Err(e) = result {
+            bar.abandon();
+            return Err(learn_error(e));
+        }
+        bar.inc(n as u64);
+        if let Err(e) = py.check_signals() {
+            bar.abandon();
+            return Err(e);
+        }
+    }
+    bar.finish_and_clear();
+    Ok(returns)
+}
+
+#[pymethods]
+impl LearnerCore {
+    /// A learner of `options` over observations of a `Discrete(n_observations)`
+    /// space, or (with `n_observations=None`) a `Box` of `n_features`, and
+    /// `n_actions` actions; `config` is `LearnerConfig` as JSON.
+    #[new]
+    #[pyo3(signature = (options, n_actions, n_observations, n_features, config, seed))]
+    fn new(
+        options: &OptionSetCore,
+        n_actions: usize,
+        n_observations: Option<usize>,
+        n_features: usize,
+        config: &str,
+        seed: u64,
+    ) -> PyResult<LearnerCore> {
+        guard("Learner", || {
+            let table = crate::toml_table(config, "config")?;
+            let config: LearnerConfig =
+                parse_params(table).map_err(|e| PyValueError::new_err(format!("Learner: {e}")))?;
+            config.check().map_err(|e| PyValueError::new_err(format!("Learner: {e}")))?;
+            let kind = match n_observations {
+                Some(n) => ObsKind::Discrete(n),
+                None => ObsKind::Box(n_features),
+            };
+            options
+                .set
+                .check_sizes(n_actions, n_observations)
+                .map_err(|e| PyValueError::new_err(format!("options: {e}")))?;
+            options.set.check_successors(n_observations).map_err(|e| PyValueError::new_err(format!("options: {e}")))?;
+            let mut rng = Rng::seed_from_u64(seed);
+            let learner = Learner::new(options.set.clone(), kind.n_features(), config, &mut rng);
+            Ok(LearnerCore {
+                probabilities: vec![0.0; options.set.n_outputs()],
+                learner,
+                rng,
+                kind,
+                n_actions,
+                python: options.python,
+                config,
+                current: None,
+                previous: None,
+                obs: Observation { features: vec![0.0; kind.n_features()], index: None },
+            })
+        })
+    }
+
+    /// Trains `episodes` episodes on a fresh Rust environment of the
+    /// built-in `env`'s task, without calling Python per step.
+    fn learn_builtin<'py>(
+        &mut self,
+        py: Python<'py>,
+        env: PyRef<'_, EnvCore>,
+        episodes: usize,
+        progress: bool,
+    ) -> PyResult<Bound<'py, PyArray1<f32>>> {
+        let mut rust_env = env.task().environment();
+        if rust_env.n_features() != self.kind.n_features()
+            || rust_env.n_actions() != self.n_actions
+            || rust_env.n_observations() != self.kind.n_observations()
+        {
+            return Err(PyValueError::new_err(format!(
+                "env: {} has {} actions and {:?} observations of {} features; the learner was made for {} actions and {:?}",
+                rust_env.name(),
+                rust_env.n_actions(),
+                rust_env.n_observations(),
+                rust_env.n_features(),
+                self.n_actions,
+                self.kind
+            )));
+        }
+        let release = !self.python;
+        let returns = guard("learn", || {
+            train(py, &mut self.learner, rust_env.as_mut(), &mut self.rng, episodes, progress, release)
+        })?;
+        Ok(returns.into_pyarray(py))
+    }
+
+    /// Trains `episodes` episodes on the Python env `env`, stepped from Rust.
+    fn learn_python<'py>(
+        &mut self,
+        py: Python<'py>,
+        env: Py<PyAny>,
+        episodes: usize,
+        progress: bool,
+    ) -> PyResult<Bound<'py, PyArray1<f32>>> {
+        let mut env = PyEnv::new(env, self.kind, self.n_actions);
+        take_pending();
+        let returns =
+            guard("learn", || train(py, &mut self.learner, &mut env, &mut self.rng, episodes, progress, false))?;
+        Ok(returns.into_pyarray(py))
+    }
+
+    /// Forgets the running option: the next `act` starts an episode.
+    fn begin_episode(&mut self) {
+        self.current = None;
+        self.previous = None;
+    }
+
+    /// The primitive action in observation `obs`: the top level picks an
+    /// option where none runs, the option picks the action and whether it
+    /// ends after it. Sampled from the policy, or its most probable output
+    /// with `greedy`.
+    #[pyo3(signature = (obs, greedy=false))]
+    fn act(&mut self, py: Python<'_>, obs: &Bound<'_, PyAny>, greedy: bool) -> PyResult<usize> {
+        read_observation(py, self.kind, obs, &mut self.obs)?;
+        guard("act", || {
+            let options = self.learner.options().clone();
+            let mut mask = vec![0.0; options.n_outputs()];
+            loop {
+                let option = self.current;
+                let allowed = match option {
+                    None => options.top_mask(self.obs.index, self.previous, &mut mask),
+                    Some(o) => options.option_mask_at(o, &self.obs, &mut mask),
+                };
+                if let Some(e) = take_pending() {
+                    return Err(e);
+                }
+                if allowed == 0 {
+                    return Err(PyValueError::new_err(match option {
+                        None => {
+                            format!("no option may start in observation {:?} after {:?}", self.obs.index, self.previous)
+                        }
+                        Some(o) => format!(
+                            "option `{}` has no action for observation {:?}",
+                            options.options()[o].name,
+                            self.obs.index
+                        ),
+                    }));
+                }
+                let k = if allowed == 1 {
+                    mask.iter().position(|&m| m > 0.0).expect("one allowed output")
+                } else {
+                    self.learner.policy(&self.obs, option, self.previous, &mut self.probabilities);
+                    if let Some(e) = take_pending() {
+                        return Err(e);
+                    }
+                    pick(&self.probabilities, greedy, &mut self.rng)
+                };
+                let out = options.output(k);
+                match out.choice {
+                    Choice::Option(o) => self.current = Some(o),
+                    Choice::Action(a) => {
+                        if out.end {
+                            self.previous = self.current;
+                            self.current = None;
+                        }
+                        return Ok(a);
+                    }
+                }
+            }
+        })
+    }
+
+    /// The option running (its index), if any.
+    #[getter]
+    fn current_option(&self) -> Option<usize> {
+        self.current
+    }
+    /// The option that ended last in this episode, if any.
+    #[getter]
+    fn previous_option(&self) -> Option<usize> {
+        self.previous
+    }
+    /// Episodes trained so far.
+    #[getter]
+    fn episodes(&self) -> usize {
+        self.learner.episodes()
+    }
+
+    /// The networks in the crate's weights format (`ooi-weights-1`), as JSON.
+    fn weights_json(&self) -> String {
+        let (inputs, hidden, outputs) = self.learner.actor_shape();
+        let w = Weights {
+            format: WEIGHTS_FORMAT.into(),
+            agent: "python".into(),
+            run: 0,
+            network: self.config.network,
+            inputs,
+            hidden,
+            outputs,
+            actor: self.learner.actor_params().to_vec(),
+            critic: self.learner.critic_params().to_vec(),
+        };
+        serde_json::to_string(&w).expect("serialisable")
+    }
+
+    /// Replaces the networks by those of the weights file's JSON text.
+    fn load_weights_json(&mut self, json: &str) -> PyResult<()> {
+        let w: Weights = serde_json::from_str(json).map_err(|e| PyValueError::new_err(format!("path: {e}")))?;
+        if w.format != WEIGHTS_FORMAT {
+            return Err(PyValueError::new_err(format!("path: format `{}`, expected `{WEIGHTS_FORMAT}`", w.format)));
+        }
+        self.learner.load_weights(&w.actor, &w.critic).map_err(|e| PyValueError::new_err(format!("path: {e}")))
+    }
+}
+
+/// Samples output `k` with probability `p[k]`, or takes the most probable.
+fn pick(p: &[f32], greedy: bool, rng: &mut Rng) -> usize {
+    if greedy {
+        let mut best = 0;
+        for (k, &v) in p.iter().enumerate() {
+            if v > p[best] {
+                best = k;
+            }
+        }
+        return best;
+    }
+    let u = rng.random::<f32>();
+    let mut acc = 0.0;
+    let mut last = 0;
+    for (k, &v) in p.iter().enumerate() {
+        if v > 0.0 {
+            last = k;
+            acc += v;
+            if u < acc {
+                return k;
+            }
+        }
+    }
+    last
+}

@@ -1,0 +1,256 @@
+//! Option sets for Python: written in the experiment files' `[[options]]`
+//! vocabulary (with Python callables for closed-loop policies and
+//! terminations), built in by name, or random OOIs; and their masks.
+
+use crate::pyenv::PyController;
+use crate::{guard, toml_table};
+use ooi::experiment::options_file::{Labels, OptionSpec};
+use ooi::options::{ControllerRef, InitiationSet, OptionPolicy, Termination};
+use ooi::task::TaskKinds;
+use ooi::{Observation, OptionSet, Rng};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use rand::SeedableRng;
+use std::sync::Arc;
+
+/// A resolved option set: sizes known, labels resolved.
+#[pyclass(module = "ooi._core", frozen)]
+#[derive(Clone)]
+pub struct OptionSetCore {
+    /// The set.
+    pub set: OptionSet,
+    /// Whether some option calls Python (the learner then keeps the GIL).
+    pub python: bool,
+}
+
+fn value(json: &str, what: &str) -> PyResult<toml::Value> {
+    serde_json::from_str::<toml::Value>(json).map_err(|e| PyValueError::new_err(format!("{what}: {e}")))
+}
+
+/// One option as the Python side hands it over: its name, its policy and
+/// its termination, each as the JSON of the `[[options]]` value or a
+/// callable.
+type Spec = (String, Option<String>, Option<Py<PyAny>>, Option<String>, Option<Py<PyAny>>);
+
+#[pymethods]
+impl OptionSetCore {
+    /// The set of `specs` over `action_labels` (and `observation_labels`,
+    /// empty for a continuous env) with OOIs `after` (previous option →
+    /// options that may follow it; `None`: no OOIs) and `start`.
+    #[staticmethod]
+    #[pyo3(signature = (specs, after, start, observation_labels, action_labels, discrete))]
+    fn build(
+        specs: Vec<Spec>,
+        after: Option<Vec<(String, Vec<String>)>>,
+        start: Option<Vec<String>>,
+        observation_labels: Vec<String>,
+        action_labels: Vec<String>,
+        discrete: bool,
+    ) -> PyResult<OptionSetCore> {
+        guard("OptionSet", || {
+            let labels = Labels { observations: observation_labels, actions: action_labels };
+            let n_actions = labels.actions.len();
+            let mut options = Vec::with_capacity(specs.len());
+            let mut python = false;
+            for (name, policy, policy_fn, ends, ends_fn) in specs {
+                let at = |f: &str| format!("options: option `{name}`: {f}");
+                let learned = toml::Value::String("learned".into());
+                let spec = OptionSpec {
+                    name: name.clone(),
+                    policy: match &policy {
+                        Some(j) => value(j, &at("policy"))?,
+                        None => learned.clone(),
+                    },
+                    ends: match &ends {
+                        Some(j) => value(j, &at("ends"))?,
+                        None => learned,
+                    },
+                };
+                let mut def = spec.build(&labels).map_err(|(f, m)| PyValueError::new_err(format!("{}: {m}", at(f))))?;
+                if policy_fn.is_some() || ends_fn.is_some() {
+                    python = true;
+                    let has_policy = policy_fn.is_some();
+                    let has_ends = ends_fn.is_some();
+                    let c = ControllerRef(Arc::new(PyController {
+                        name: name.clone(),
+                        policy: policy_fn,
+                        ends: ends_fn,
+                        discrete,
+                        n_actions,
+                    }));
+                    if has_policy {
+                        def.policy = OptionPolicy::Controller(c.clone());
+                    }
+                    if has_ends {
+                        def.termination = Termination::Controller(c);
+                    }
+                }
+                options.push(def);
+            }
+            let n = options.len();
+            let find = |what: &str, name: &str| {
+                options.iter().position(|o| o.name == name).ok_or_else(|| {
+                    let names: Vec<&str> = options.iter().map(|o| o.name.as_str()).collect();
+                    PyValueError::new_err(format!(
+                        "{what}: unknown option `{name}`; the options are: {}",
+                        names.join(", ")
+                    ))
+                })
+            };
+            let initiation = match &after {
+                None => {
+                    if start.is_some() {
+                        return Err(PyValueError::new_err("start: only goes with `after`"));
+                    }
+                    vec![InitiationSet::everywhere(n); n]
+                }
+                Some(after) => {
+                    let mut init: Vec<InitiationSet> = (0..n)
+                        .map(|_| InitiationSet { at_start: start.is_none(), after: vec![false; n], observations: None })
+                        .collect();
+                    let mut listed = vec![false; n];
+                    for (previous, nexts) in after {
+                        let p = find("after", previous)?;
+                        listed[p] = true;
+                        for next in nexts {
+                            init[find(&format!("after[{previous:?}]"), next)?].after[p] = true;
+                        }
+                    }
+                    if let Some(missing) = (0..n).find(|&j| !listed[j]) {
+                        return Err(PyValueError::new_err(format!(
+                            "after: option `{}` is not listed; with `after`, list the options that may follow every option",
+                            options[missing].name
+                        )));
+                    }
+                    for s in start.iter().flatten() {
+                        init[find("start", s)?].at_start = true;
+                    }
+                    init
+                }
+            };
+            let set = OptionSet::new(n_actions, options, initiation)
+                .map_err(|e| PyValueError::new_err(format!("options: {e}")))?;
+            Ok(OptionSetCore { set, python })
+        })
+    }
+
+    /// The built-in option set `name` of the first built-in environment
+    /// that has it, with that environment's parameters `params` (JSON).
+    #[staticmethod]
+    fn builtin(name: &str, params: &str) -> PyResult<OptionSetCore> {
+        guard("OptionSet.builtin", || {
+            let kinds = TaskKinds::built_in();
+            let mut known = Vec::new();
+            for kind in kinds.names() {
+                let mut table = toml_table(params, "parameters")?;
+                table.insert("kind".into(), toml::Value::String(kind.into()));
+                let Ok(task) = kinds.build(table) else { continue };
+                if let Some(set) = task.option_set(name) {
+                    return Ok(OptionSetCore { set, python: false });
+                }
+                known.extend(task.option_set_names());
+            }
+            Err(PyValueError::new_err(format!(
+                "name: unknown option set `{name}`; the built-in sets are: {} (and alternate-2 of a pomdp, with file=…, max_steps=…)",
+                known.join(", ")
+            )))
+        })
+    }
+
+    /// `n` learned options with random OOIs over `n_actions` actions (the
+    /// paper's "Modified DuplicatedInput"), drawn from `seed`.
+    #[staticmethod]
+    fn random(n: usize, n_actions: usize, seed: u64) -> PyResult<OptionSetCore> {
+        if n == 0 || n_actions == 0 {
+            return Err(PyValueError::new_err("n and n_actions: must be at least 1"));
+        }
+        let set = OptionSet::random_oois(n, n_actions, &mut Rng::seed_from_u64(seed));
+        Ok(OptionSetCore { set, python: false })
+    }
+
+    /// The same options without OOIs.
+    fn without_oois(&self) -> OptionSetCore {
+        OptionSetCore { set: self.set.without_oois(), python: self.python }
+    }
+
+    /// The options' names, in order.
+    #[getter]
+    fn names(&self) -> Vec<String> {
+        self.set.options().iter().map(|o| o.name.clone()).collect()
+    }
+    /// Primitive actions the set is over.
+    #[getter]
+    fn n_actions(&self) -> usize {
+        self.set.n_actions()
+    }
+    /// Whether some option calls Python.
+    #[getter]
+    fn python(&self) -> bool {
+        self.python
+    }
+
+    /// Checks the set against an env of `n_actions` actions and, if
+    /// discrete, `n_observations` observations.
+    #[pyo3(signature = (n_actions, n_observations=None))]
+    fn check(&self, n_actions: usize, n_observations: Option<usize>) -> PyResult<()> {
+        self.set.check_sizes(n_actions, n_observations).map_err(|e| PyValueError::new_err(format!("options: {e}")))?;
+        self.set.check_successors(n_observations).map_err(|e| PyValueError::new_err(format!("options: {e}")))
+    }
+
+    /// `mask[ω]`: ω may start in observation `observation` (an index, or
+    /// `None` for a continuous env) after `previous` (`None`: the start).
+    #[pyo3(signature = (observation, previous))]
+    fn top_mask(&self, observation: Option<usize>, previous: Option<usize>) -> PyResult<Vec<bool>> {
+        if let Some(p) = previous.filter(|&p| p >= self.set.n_options()) {
+            return Err(PyValueError::new_err(format!("previous: option {p} of {}", self.set.n_options())));
+        }
+        let mut mask = vec![0.0; self.set.n_outputs()];
+        self.set.top_mask(observation, previous, &mut mask);
+        Ok(mask[..self.set.n_options()].iter().map(|&m| m > 0.0).collect())
+    }
+
+    /// The names of the options whose policy or termination is learned (an
+    /// `OptionsEnv` cannot execute those by itself).
+    fn learned(&self) -> Vec<String> {
+        self.set
+            .options()
+            .iter()
+            .filter(|o| {
+                matches!(o.policy, OptionPolicy::Learned { .. }) || matches!(o.termination, Termination::Learned)
+            })
+            .map(|o| o.name.clone())
+            .collect()
+    }
+
+    /// What fixed option `option` does at the observation (`index`, and
+    /// `features` for closed-loop options): `(action, ends)`.
+    #[pyo3(signature = (option, index, features))]
+    fn option_step(&self, option: usize, index: Option<usize>, features: Vec<f32>) -> PyResult<(usize, bool)> {
+        if option >= self.set.n_options() {
+            return Err(PyValueError::new_err(format!("option: {option} of {}", self.set.n_options())));
+        }
+        let mut mask = vec![0.0; self.set.n_outputs()];
+        let obs = Observation { features, index };
+        let allowed = self.set.option_mask_at(option, &obs, &mut mask);
+        if let Some(e) = crate::pyenv::take_pending() {
+            return Err(e);
+        }
+        let name = &self.set.options()[option].name;
+        match allowed {
+            0 => Err(PyValueError::new_err(format!(
+                "option `{name}` has no action or termination for observation {index:?}"
+            ))),
+            1 => {
+                let k = mask.iter().position(|&m| m > 0.0).expect("one allowed output");
+                let out = self.set.output(k);
+                match out.choice {
+                    ooi::options::Choice::Action(a) => Ok((a, out.end)),
+                    ooi::options::Choice::Option(_) => unreachable!("an option's mask allows actions only"),
+                }
+            }
+            _ => Err(PyValueError::new_err(format!(
+                "option `{name}` has a learned policy or termination; OptionsEnv executes fixed options only"
+            ))),
+        }
+    }
+}
