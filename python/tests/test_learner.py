@@ -1,0 +1,155 @@
+"""The learner from Python: the published TreeMaze level, Python envs and options, errors, save/load."""
+
+import traceback
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import ooi
+from conftest import Alternate, EnvBroke
+
+
+def test_treemaze_14_reaches_the_published_level():
+    # As tests/learning.rs: 12 000 episodes from seed 5, the last 1 000 at ≥ 8.0 (optimum 8.2).
+    env = gym.make("ooi/TreeMaze-v0")
+    learner = ooi.Learner(ooi.OptionSet.builtin("treemaze-14"), env.observation_space, env.action_space, seed=5)
+    returns = learner.learn(env, episodes=12_000, progress=False)
+    assert returns.shape == (12_000,)
+    assert returns[11_000:].mean() >= 8.0
+    # Evaluation: the greedy policy reaches the goal.
+    total = 0.0
+    for seed in range(10):
+        obs, _ = env.reset(seed=seed)
+        learner.begin_episode()
+        done = False
+        while not done:
+            obs, r, term, trunc, _ = env.step(learner.act(obs, greedy=True))
+            total += r
+            done = term or trunc
+    assert total / 10 >= 8.0
+
+
+def abab(oois: bool) -> ooi.OptionSet:
+    options = [ooi.Option("A", policy=lambda obs: 0, ends="always"),
+               ooi.Option("B", policy={"*": 1}, ends="always"),
+               ooi.Option("either", policy="learned", ends=lambda obs: True)]
+    if not oois:
+        return ooi.OptionSet(options)
+    return ooi.OptionSet(options, start=["A", "B", "either"], after={"A": ["B"], "B": ["A"], "either": ["A", "B"]})
+
+
+def test_python_env_with_python_options_oois_beat_no_oois():
+    env = Alternate()
+    scores = {}
+    for oois in (True, False):
+        learner = ooi.Learner(abab(oois), env.observation_space, env.action_space, seed=1)
+        returns = learner.learn(env, episodes=1500, progress=False)
+        scores[oois] = returns[-200:].mean()
+    assert scores[True] >= 9.0, scores
+    assert scores[False] < 5.0, scores
+
+
+def test_same_seed_same_returns():
+    env = Alternate()
+    runs = [ooi.Learner(abab(True), env.observation_space, env.action_space, seed=3).learn(env, 50, progress=False)
+            for _ in range(2)]
+    np.testing.assert_array_equal(*runs)
+
+
+def test_exceptions_propagate_with_their_traceback():
+    env = Alternate(fail_at=25)
+    learner = ooi.Learner(abab(True), env.observation_space, env.action_space, seed=1)
+    with pytest.raises(EnvBroke, match="the env broke") as info:
+        learner.learn(env, episodes=100, progress=False)
+    assert "raise_from_the_env" in "".join(traceback.format_tb(info.value.__traceback__))
+
+    def probe(obs):
+        raise KeyError("probe failed")
+
+    options = ooi.OptionSet([ooi.Option("p", policy=probe, ends="always")])
+    learner = ooi.Learner(options, env.observation_space, env.action_space, seed=1)
+    with pytest.raises(KeyError, match="probe failed"):
+        learner.learn(Alternate(), episodes=3, progress=False)
+    options = ooi.OptionSet([ooi.Option("p", policy=lambda obs: 5, ends="always")])
+    learner = ooi.Learner(options, env.observation_space, env.action_space, seed=1)
+    with pytest.raises(ValueError, match="option `p`: policy returned action 5"):
+        learner.learn(Alternate(), episodes=3, progress=False)
+
+
+def test_bad_arguments_name_the_argument():
+    env = gym.make("ooi/TreeMaze-v0")
+    obs, act = env.observation_space, env.action_space
+    with pytest.raises(ValueError, match=r"option `up`: policy: unknown action `7`"):
+        ooi.Learner(ooi.OptionSet([ooi.Option("up", policy={"*": 7}, ends="always")]), obs, act)
+    with pytest.raises(ValueError, match=r"after: unknown option 'down'"):
+        ooi.OptionSet([ooi.Option("up")], after={"down": ["up"]})
+    with pytest.raises(ValueError, match=r"after\['up'\]: unknown option 'dwn'"):
+        ooi.OptionSet([ooi.Option("up")], after={"up": ["dwn"]})
+    with pytest.raises(TypeError, match="observation_space"):
+        ooi.Learner(ooi.OptionSet([ooi.Option("up")]), gym.spaces.Tuple([obs, obs]), act)
+    with pytest.raises(TypeError, match="action_space"):
+        ooi.Learner(ooi.OptionSet([ooi.Option("up")]), obs, gym.spaces.Box(0, 1, (2,)))
+    with pytest.raises(TypeError, match="hiden"):
+        ooi.Learner(ooi.OptionSet([ooi.Option("up")]), obs, act, hiden=10)
+    with pytest.raises(ValueError, match="learning_rate"):
+        ooi.Learner(ooi.OptionSet([ooi.Option("up")]), obs, act, learning_rate=-1.0)
+    with pytest.raises(ValueError, match="ends: unknown value 'sometimes'"):
+        ooi.Option("up", ends="sometimes")
+    with pytest.raises(ValueError, match="name: unknown option set `treemaze-15`"):
+        ooi.OptionSet.builtin("treemaze-15")
+    with pytest.raises(ValueError, match="options: the option set is over 3 actions, the environment has 2"):
+        ooi.Learner(ooi.OptionSet.builtin("treemaze-14"), gym.spaces.Discrete(40), gym.spaces.Discrete(2))
+    with pytest.raises(ValueError, match="env: its observation_space"):
+        ooi.Learner(ooi.OptionSet([ooi.Option("up")]), obs, act).learn(Alternate(), 1)
+
+
+def test_labels_name_observations_and_actions():
+    env = gym.make("ooi/Pomdp-v0", file="tiger", max_steps=5)
+    labels = env.unwrapped.observation_labels, env.unwrapped.action_labels
+    assert labels[1][0]  # the .pomdp file's action names
+    listen = ooi.Option("listen", policy={"*": labels[1][0]}, ends=[labels[0][0]])
+    learner = ooi.Learner(ooi.OptionSet([listen, ooi.Option("free")]), env.observation_space, env.action_space,
+                          observation_labels=labels[0], action_labels=labels[1], seed=2)
+    assert learner.learn(env, episodes=20, progress=False).shape == (20,)
+
+
+def test_save_and_load(tmp_path):
+    env = gym.make("ooi/TreeMaze-v0")
+    for options in (ooi.OptionSet.builtin("treemaze-14"), ooi.OptionSet.random(4, 3, seed=2),
+                    ooi.OptionSet([ooi.Option("up", policy={"*": 2, 3: 0}, ends=[3]), ooi.Option("x")],
+                                  after={"up": ["x"], "x": ["up", "x"]})):
+        learner = ooi.Learner(options, env.observation_space, env.action_space, seed=1, hidden=20)
+        learner.learn(env, episodes=30, progress=False)
+        learner.save(tmp_path / "w.json")
+        again = ooi.Learner.load(tmp_path / "w.json")
+        for seed in range(3):
+            obs, _ = env.reset(seed=seed)
+            learner.begin_episode(), again.begin_episode()
+            for _ in range(30):
+                a = learner.act(obs, greedy=True)
+                assert a == again.act(obs, greedy=True)
+                obs, _, term, trunc, _ = env.step(a)
+                if term or trunc:
+                    break
+
+
+def test_the_issue_example_runs():
+    env = gym.make("ooi/TreeMaze-v0", corridor=2, height=2)
+
+    def my_callable(obs):
+        return 2
+
+    def my_other_callable(obs):
+        return obs % 3 == 0
+
+    options = ooi.OptionSet(
+        [ooi.Option("up", policy={"*": 0, 3: 2}, ends=[3]),
+         ooi.Option("explore", policy="learned", ends="learned"),
+         ooi.Option("probe", policy=my_callable, ends=my_other_callable)],
+        start=["explore"], after={"up": ["explore"], "explore": ["up", "explore", "probe"], "probe": ["up"]})
+    learner = ooi.Learner(options, env.observation_space, env.action_space, seed=1, hidden=100)
+    returns = learner.learn(env, episodes=30, progress=False)
+    assert returns.dtype == np.float32 and len(returns) == 30
+    obs, _ = env.reset(seed=0)
+    assert learner.act(obs) in range(3)
