@@ -144,17 +144,16 @@ impl EnvCore {
     }
 }
 
+/// A reference episode: the features and index of every observation, and
+/// (reward, terminated, truncated) of every step.
+type Reference = (Vec<Vec<f32>>, Vec<Option<usize>>, Vec<(f32, bool, bool)>);
+
 /// One episode of the Rust environment `kind` from `seed`, stepping through
 /// `actions` until it ends: the features of every observation, and the
 /// reward, terminated and truncated of every step. The reference the
 /// Gymnasium wrapper is tested against.
 #[pyfunction]
-pub fn reference_episode(
-    kind: &str,
-    params: &str,
-    seed: u64,
-    actions: Vec<usize>,
-) -> PyResult<(Vec<Vec<f32>>, Vec<Option<usize>>, Vec<(f32, bool, bool)>)> {
+pub fn reference_episode(kind: &str, params: &str, seed: u64, actions: Vec<usize>) -> PyResult<Reference> {
     guard("reference_episode", || {
         let mut env = task(kind, params)?.environment();
         let mut rng = Rng::seed_from_u64(seed);
