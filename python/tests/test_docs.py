@@ -1,0 +1,18 @@
+"""The quickstart of docs/python.md runs as written."""
+
+import pathlib
+import re
+
+import pytest
+
+DOC = pathlib.Path(__file__).resolve().parents[2] / "docs" / "python.md"
+
+
+@pytest.mark.skipif(not DOC.exists(), reason="docs/python.md is not beside the package")
+def test_quickstart_runs_as_written(capsys):
+    block = re.search(r"```python\n(.*?)```", DOC.read_text(), re.S).group(1)
+    assert len(block.strip().splitlines()) <= 10
+    exec(compile(block, str(DOC), "exec"), {})
+    out = capsys.readouterr().out
+    mean = float(re.search(r"last 1000 episodes: ([-\d.]+)", out).group(1))
+    assert mean >= 8.0
