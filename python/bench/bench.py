@@ -3,8 +3,9 @@
     python python/bench/bench.py [--quick] [--ooi PATH-TO-ooi-BINARY]
 
 1. Vector env: env-steps/s of ``make_vec(..., "vector_entry_point")`` (N Rust
-   TreeMazes per call) against ``SyncVectorEnv`` over ``gym.make("ooi/TreeMaze-v0")``
-   and against a pure-Python TreeMaze (below) stepped by a plain Python loop.
+   TreeMazes per call) against ``SyncVectorEnv`` over ``gym.make("ooi/TreeMaze-v0")``,
+   and against a pure-Python TreeMaze (below), both in ``SyncVectorEnv`` and
+   stepped by a bare Python loop (no wrappers, no batching: the fastest Python).
 2. Learning on a built-in env from Python (``Learner.learn``) against ``ooi run``
    on the same agent (treemaze ooi-14, one thread).
 3. Per-step overhead of the learner's crossing into a Python env: the pure-Python
@@ -97,13 +98,19 @@ def vector(n_envs: int, steps: int) -> dict:
                     e.reset()
 
     t_py = timed(loop) * steps / py_steps
+
+    py_sync = gym.vector.SyncVectorEnv([lambda: PyTreeMaze() for _ in range(n_envs)])
+    py_sync.reset(seed=0)
+    t_py_sync = timed(lambda: [py_sync.step(a) for a in actions[:sync_steps]]) * steps / sync_steps
     total = steps * n_envs
     return {
         "n_envs": n_envs,
         "ooi_vector_steps_per_s": total / t_vec,
         "sync_vector_steps_per_s": total / t_sync,
         "pure_python_loop_steps_per_s": total / t_py,
+        "pure_python_sync_vector_steps_per_s": total / t_py_sync,
         "ratio_vs_sync_vector_env": t_sync / t_vec,
+        "ratio_vs_pure_python_sync_vector_env": t_py_sync / t_vec,
         "ratio_vs_pure_python_loop": t_py / t_vec,
     }
 
@@ -167,7 +174,7 @@ def main() -> None:
     args = p.parse_args()
     q = args.quick
     results = {
-        "vector": vector(64, 200 if q else 5000),
+        "vector": [vector(64, 200 if q else 5000)] + ([] if q else [vector(1024, 500)]),
         "learning": learning(500 if q else 20000, args.ooi),
         "overhead": overhead(20_000 if q else 300_000),
         "python": sys.version.split()[0],

@@ -49,11 +49,16 @@ def _space_sizes(observation_space: Any, action_space: Any) -> tuple[int, int | 
 
 
 def _builtin_core(env: Any) -> Any:
-    """The Rust core of an ooi env under any wrappers, or None."""
+    """The Rust core of an ooi env under only the wrappers ``gym.make`` adds (which change
+    nothing), or None: any other wrapper (a ``TimeLimit``, a reward wrapper) is
+    Python the learner must go through."""
+    from gymnasium.wrappers import OrderEnforcing, PassiveEnvChecker
+
     from .envs import OoiEnv
 
-    base = getattr(env, "unwrapped", env)
-    return base._core if isinstance(base, OoiEnv) else None
+    while isinstance(env, (OrderEnforcing, PassiveEnvChecker)):
+        env = env.env
+    return env._core if isinstance(env, OoiEnv) else None
 
 
 class Learner:
@@ -106,11 +111,13 @@ class Learner:
     def learn(self, env: gym.Env, episodes: int, progress: bool = True) -> np.ndarray:
         """Trains for ``episodes`` episodes on ``env``; returns each episode's return (float32 array).
 
-        A built-in ooi env (``gymnasium.make("ooi/…")``, any wrappers) is trained
-        on a fresh Rust environment of its kind, without calling Python per step
-        (and with the GIL released, unless an option calls Python). Any other
-        env is stepped from Rust through its ``reset``/``step``; an exception
-        it raises propagates unchanged. ``progress`` draws a bar on stderr.
+        A built-in ooi env (``gymnasium.make("ooi/…")``) is trained on a fresh
+        Rust environment of its kind, without calling Python per step (and with
+        the GIL released, unless an option calls Python). Any other env, and a
+        built-in one under wrappers of its own (a ``TimeLimit``, reward
+        shaping), is stepped from Rust through its ``reset``/``step``; an
+        exception it raises propagates unchanged. ``progress`` draws a bar on
+        stderr.
         """
         if not isinstance(episodes, (int, np.integer)) or episodes < 1:
             raise ValueError(f"episodes: expected a positive int, found {episodes!r}")

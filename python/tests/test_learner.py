@@ -153,3 +153,10 @@ def test_the_issue_example_runs():
     assert returns.dtype == np.float32 and len(returns) == 30
     obs, _ = env.reset(seed=0)
     assert learner.act(obs) in range(3)
+
+
+def test_wrappers_of_a_builtin_env_are_honoured():
+    env = gym.wrappers.TimeLimit(gym.make("ooi/TreeMaze-v0"), max_episode_steps=5)
+    learner = ooi.Learner(ooi.OptionSet.builtin("treemaze-14"), env.observation_space, env.action_space, seed=1)
+    # Through Python, the time limit cuts every episode at 5 steps of −0.1.
+    assert np.allclose(learner.learn(env, episodes=20, progress=False), -0.5)
