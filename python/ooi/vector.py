@@ -61,13 +61,10 @@ class OoiVectorEnv(VectorEnv):
             self.single_observation_space = spaces.Box(low, high, shape=(probe.n_features,), dtype=np.float32)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
-        n = self.num_envs
-        self._index = np.zeros(n, dtype=np.int64)
-        self._features = np.zeros((n, probe.n_features if not self._discrete else 0), dtype=np.float32)
-        self._rewards = np.zeros(n, dtype=np.float64)
-        self._terminated = np.zeros(n, dtype=np.bool_)
-        self._truncated = np.zeros(n, dtype=np.bool_)
-        self._actions = np.zeros(n, dtype=np.int64)
+        # The Rust core's own buffers, written by every reset and step.
+        self._index, self._features = self._core.index, self._core.features
+        self._rewards, self._terminated, self._truncated = self._core.rewards, self._core.terminated, self._core.truncated
+        self._actions = np.zeros(self.num_envs, dtype=np.int64)
         self._seeded = False
         self.render_mode = None
 
@@ -91,7 +88,7 @@ class OoiVectorEnv(VectorEnv):
                 raise ValueError(f"seed: {len(seed)} seeds for {n} environments")
             seeds = list(seed)
         self._seeded = True
-        self._core.reset(seeds, self._index, self._features)
+        self._core.reset(seeds)
         return self._obs(), {}
 
     def step(self, actions):
@@ -99,7 +96,7 @@ class OoiVectorEnv(VectorEnv):
         if a.dtype != np.int64 or not a.flags.c_contiguous:
             np.copyto(self._actions, a, casting="unsafe")
             a = self._actions
-        self._core.step(a, self._index, self._features, self._rewards, self._terminated, self._truncated)
+        self._core.step(a)
         if self.copy:
             return self._obs(), self._rewards.copy(), self._terminated.copy(), self._truncated.copy(), {}
         return self._obs(), self._rewards, self._terminated, self._truncated, {}

@@ -6,7 +6,7 @@
 //! with `Rng::seed_from_u64(seed)`.
 
 use crate::{guard, toml_table};
-use numpy::{PyArray1, PyReadonlyArray1, PyReadwriteArray1, PyReadwriteArray2};
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1};
 use ooi::env::EnvError;
 use ooi::task::{Task, TaskKinds};
 use ooi::{Environment, Observation, Rng};
@@ -180,7 +180,8 @@ pub fn kinds() -> Vec<String> {
 }
 
 /// N environments of one task stepped in one call, with the GIL released,
-/// into arrays the caller allocated once. Auto-reset is Gymnasium's
+/// into arrays allocated once and owned here (`index`, `features`,
+/// `rewards`, `terminated`, `truncated`). Auto-reset is Gymnasium's
 /// next-step mode: the step after an episode ends resets that environment
 /// (its action is ignored, its reward 0).
 #[pyclass(module = "ooi._core", unsendable)]
@@ -192,6 +193,11 @@ pub struct VecEnvCore {
     discrete: bool,
     n_features: usize,
     n_actions: usize,
+    index: Py<PyArray1<i64>>,
+    features: Py<PyArray2<f32>>,
+    rewards: Py<PyArray1<f64>>,
+    terminated: Py<PyArray1<bool>>,
+    truncated: Py<PyArray1<bool>>,
 }
 
 /// Writes observation `o` of environment `i` into the batch.
@@ -203,11 +209,41 @@ fn write(discrete: bool, n_features: usize, o: &Observation, i: usize, index: &m
     }
 }
 
+/// The batch buffers as slices.
+struct Buffers<'a> {
+    index: &'a mut [i64],
+    features: &'a mut [f32],
+    rewards: &'a mut [f64],
+    terminated: &'a mut [bool],
+    truncated: &'a mut [bool],
+}
+
+impl VecEnvCore {
+    /// The buffers, borrowed for one call.
+    ///
+    /// SAFETY: the arrays are this object's own, contiguous, and of the
+    /// sizes `new` gave them; Python sees them only through the getters,
+    /// whose documentation says that `reset` and `step` overwrite them, and
+    /// `OoiVectorEnv` copies them out (unless made with `copy=False`).
+    /// Nothing else writes them while a call holds these slices.
+    fn buffers<'a>(&'a self, py: Python<'a>) -> Buffers<'a> {
+        unsafe {
+            Buffers {
+                index: self.index.bind(py).as_slice_mut().expect("contiguous"),
+                features: self.features.bind(py).as_slice_mut().expect("contiguous"),
+                rewards: self.rewards.bind(py).as_slice_mut().expect("contiguous"),
+                terminated: self.terminated.bind(py).as_slice_mut().expect("contiguous"),
+                truncated: self.truncated.bind(py).as_slice_mut().expect("contiguous"),
+            }
+        }
+    }
+}
+
 #[pymethods]
 impl VecEnvCore {
     /// `n` environments of `kind` with parameters `params` (JSON).
     #[new]
-    fn new(kind: &str, params: &str, n: usize) -> PyResult<VecEnvCore> {
+    fn new(py: Python<'_>, kind: &str, params: &str, n: usize) -> PyResult<VecEnvCore> {
         guard("VecEnvCore", || {
             if n == 0 {
                 return Err(PyValueError::new_err("num_envs: must be at least 1"));
@@ -217,6 +253,7 @@ impl VecEnvCore {
             let obs = envs.iter().map(|e| Observation::for_env(e.as_ref())).collect();
             let (discrete, n_features, n_actions) =
                 (envs[0].n_observations().is_some(), envs[0].n_features(), envs[0].n_actions());
+            let width = if discrete { 0 } else { n_features };
             Ok(VecEnvCore {
                 rngs: (0..n as u64).map(Rng::seed_from_u64).collect(),
                 envs,
@@ -225,51 +262,68 @@ impl VecEnvCore {
                 discrete,
                 n_features,
                 n_actions,
+                index: PyArray1::zeros(py, n, false).unbind(),
+                features: PyArray2::zeros(py, [n, width], false).unbind(),
+                rewards: PyArray1::zeros(py, n, false).unbind(),
+                terminated: PyArray1::from_vec(py, vec![false; n]).unbind(),
+                truncated: PyArray1::from_vec(py, vec![false; n]).unbind(),
             })
         })
     }
 
+    /// The observations' indices (discrete environments), overwritten by
+    /// every `reset` and `step`.
+    #[getter]
+    fn index(&self, py: Python<'_>) -> Py<PyArray1<i64>> {
+        self.index.clone_ref(py)
+    }
+    /// The observations' features (`n × n_features`; continuous environments).
+    #[getter]
+    fn features(&self, py: Python<'_>) -> Py<PyArray2<f32>> {
+        self.features.clone_ref(py)
+    }
+    /// The last step's rewards.
+    #[getter]
+    fn rewards(&self, py: Python<'_>) -> Py<PyArray1<f64>> {
+        self.rewards.clone_ref(py)
+    }
+    /// The last step's terminations.
+    #[getter]
+    fn terminated(&self, py: Python<'_>) -> Py<PyArray1<bool>> {
+        self.terminated.clone_ref(py)
+    }
+    /// The last step's truncations.
+    #[getter]
+    fn truncated(&self, py: Python<'_>) -> Py<PyArray1<bool>> {
+        self.truncated.clone_ref(py)
+    }
+
     /// Resets every environment (environment `i` from `seeds[i]`, where
-    /// given) and writes the observations into `index` (discrete) or
-    /// `features` (continuous, `n × n_features`).
-    fn reset(
-        &mut self,
-        py: Python<'_>,
-        seeds: Vec<Option<u64>>,
-        mut index: PyReadwriteArray1<'_, i64>,
-        mut features: PyReadwriteArray2<'_, f32>,
-    ) -> PyResult<()> {
-        let index = index.as_slice_mut().map_err(|e| PyValueError::new_err(e.to_string()))?;
-        let features = features.as_slice_mut().map_err(|e| PyValueError::new_err(e.to_string()))?;
+    /// given) and writes the observations.
+    fn reset(&mut self, py: Python<'_>, seeds: Vec<Option<u64>>) -> PyResult<()> {
         let (discrete, nf) = (self.discrete, self.n_features);
+        let mut envs = std::mem::take(&mut self.envs);
+        let mut rngs = std::mem::take(&mut self.rngs);
+        let mut obs = std::mem::take(&mut self.obs);
+        let b = self.buffers(py);
         py.detach(|| {
-            for i in 0..self.envs.len() {
+            for i in 0..envs.len() {
                 if let Some(Some(s)) = seeds.get(i) {
-                    self.rngs[i] = Rng::seed_from_u64(*s);
+                    rngs[i] = Rng::seed_from_u64(*s);
                 }
-                self.envs[i].reset(&mut self.rngs[i], &mut self.obs[i]);
-                self.needs_reset[i] = false;
-                write(discrete, nf, &self.obs[i], i, index, features);
+                envs[i].reset(&mut rngs[i], &mut obs[i]);
+                write(discrete, nf, &obs[i], i, b.index, b.features);
             }
         });
+        self.needs_reset.fill(false);
+        (self.envs, self.rngs, self.obs) = (envs, rngs, obs);
         Ok(())
     }
 
     /// Steps every environment with `actions`, writing observations,
-    /// rewards, terminations and truncations in place.
-    #[allow(clippy::too_many_arguments)]
-    fn step(
-        &mut self,
-        py: Python<'_>,
-        actions: PyReadonlyArray1<'_, i64>,
-        mut index: PyReadwriteArray1<'_, i64>,
-        mut features: PyReadwriteArray2<'_, f32>,
-        mut rewards: PyReadwriteArray1<'_, f64>,
-        mut terminated: PyReadwriteArray1<'_, bool>,
-        mut truncated: PyReadwriteArray1<'_, bool>,
-    ) -> PyResult<()> {
-        let bad = |e: numpy::AsSliceError| PyValueError::new_err(e.to_string());
-        let actions = actions.as_slice().map_err(bad)?;
+    /// rewards, terminations and truncations into the buffers.
+    fn step(&mut self, py: Python<'_>, actions: PyReadonlyArray1<'_, i64>) -> PyResult<()> {
+        let actions = actions.as_slice().map_err(|e| PyValueError::new_err(e.to_string()))?;
         let n = self.envs.len();
         if actions.len() != n {
             return Err(PyValueError::new_err(format!("actions: {} actions for {n} environments", actions.len())));
@@ -280,31 +334,32 @@ impl VecEnvCore {
                 self.n_actions
             )));
         }
-        let index = index.as_slice_mut().map_err(bad)?;
-        let features = features.as_slice_mut().map_err(bad)?;
-        let rewards = rewards.as_slice_mut().map_err(bad)?;
-        let terminated = terminated.as_slice_mut().map_err(bad)?;
-        let truncated = truncated.as_slice_mut().map_err(bad)?;
         let (discrete, nf) = (self.discrete, self.n_features);
+        let mut envs = std::mem::take(&mut self.envs);
+        let mut rngs = std::mem::take(&mut self.rngs);
+        let mut obs = std::mem::take(&mut self.obs);
+        let mut needs_reset = std::mem::take(&mut self.needs_reset);
+        let b = self.buffers(py);
         let result: Result<(), EnvError> = py.detach(|| {
             for i in 0..n {
-                if self.needs_reset[i] {
-                    self.envs[i].reset(&mut self.rngs[i], &mut self.obs[i]);
-                    self.needs_reset[i] = false;
-                    rewards[i] = 0.0;
-                    terminated[i] = false;
-                    truncated[i] = false;
+                if needs_reset[i] {
+                    envs[i].reset(&mut rngs[i], &mut obs[i]);
+                    needs_reset[i] = false;
+                    b.rewards[i] = 0.0;
+                    b.terminated[i] = false;
+                    b.truncated[i] = false;
                 } else {
-                    let s = self.envs[i].step(actions[i] as usize, &mut self.rngs[i], &mut self.obs[i])?;
-                    rewards[i] = s.reward as f64;
-                    terminated[i] = s.terminated;
-                    truncated[i] = s.truncated;
-                    self.needs_reset[i] = s.done();
+                    let s = envs[i].step(actions[i] as usize, &mut rngs[i], &mut obs[i])?;
+                    b.rewards[i] = s.reward as f64;
+                    b.terminated[i] = s.terminated;
+                    b.truncated[i] = s.truncated;
+                    needs_reset[i] = s.done();
                 }
-                write(discrete, nf, &self.obs[i], i, index, features);
+                write(discrete, nf, &obs[i], i, b.index, b.features);
             }
             Ok(())
         });
+        (self.envs, self.rngs, self.obs, self.needs_reset) = (envs, rngs, obs, needs_reset);
         result.map_err(env_error)
     }
 }
