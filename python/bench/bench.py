@@ -66,10 +66,14 @@ class PyTreeMaze(gym.Env):
         return self._obs(), reward, at_leaf, truncated, {}
 
 
-def timed(f) -> float:
-    t = time.perf_counter()
-    f()
-    return time.perf_counter() - t
+def timed(f, repeats: int = 1) -> float:
+    """The best of ``repeats`` timings of ``f()`` (the machine may be shared)."""
+    best = float("inf")
+    for _ in range(repeats):
+        t = time.perf_counter()
+        f()
+        best = min(best, time.perf_counter() - t)
+    return best
 
 
 def vector(n_envs: int, steps: int) -> dict:
@@ -78,17 +82,17 @@ def vector(n_envs: int, steps: int) -> dict:
 
     vec = gym.make_vec("ooi/TreeMaze-v0", num_envs=n_envs, vectorization_mode="vector_entry_point")
     vec.reset(seed=0)
-    t_vec = timed(lambda: [vec.step(a) for a in actions])
+    t_vec = timed(lambda: [vec.step(a) for a in actions], 3)
 
     sync = gym.vector.SyncVectorEnv([lambda: gym.make("ooi/TreeMaze-v0") for _ in range(n_envs)])
     sync.reset(seed=0)
     sync_steps = max(steps // 20, 10)
-    t_sync = timed(lambda: [sync.step(a) for a in actions[:sync_steps]]) * steps / sync_steps
+    t_sync = timed(lambda: [sync.step(a) for a in actions[:sync_steps]], 3) * steps / sync_steps
 
     envs = [PyTreeMaze() for _ in range(n_envs)]
     for i, e in enumerate(envs):
         e.reset(seed=i)
-    py_steps = max(steps // 20, 10)
+    py_steps = max(steps // 5, 10)
 
     def loop():
         for a in actions[:py_steps].tolist():
@@ -97,11 +101,11 @@ def vector(n_envs: int, steps: int) -> dict:
                 if term or trunc:
                     e.reset()
 
-    t_py = timed(loop) * steps / py_steps
+    t_py = timed(loop, 3) * steps / py_steps
 
     py_sync = gym.vector.SyncVectorEnv([lambda: PyTreeMaze() for _ in range(n_envs)])
     py_sync.reset(seed=0)
-    t_py_sync = timed(lambda: [py_sync.step(a) for a in actions[:sync_steps]]) * steps / sync_steps
+    t_py_sync = timed(lambda: [py_sync.step(a) for a in actions[:sync_steps]], 3) * steps / sync_steps
     total = steps * n_envs
     return {
         "n_envs": n_envs,
