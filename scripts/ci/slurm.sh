@@ -20,5 +20,5 @@ export OOI_SLURM_DIR=${OOI_SLURM_DIR:-$(mktemp -d /tmp/ooi-slurm.XXXXXX)}
 export SLURM_CONF=$OOI_SLURM_DIR/slurm.conf
 trap 'scripts/slurm/local-cluster.sh stop' EXIT
 scripts/slurm/local-cluster.sh start
-cargo test --release --locked --test shard -- --ignored --exact slurm_array_then_merge_is_the_local_run --nocapture
+cargo test --profile ci --locked --test shard -- --ignored --exact slurm_array_then_merge_is_the_local_run --nocapture
 echo "slurm.sh: the Slurm test took $(( $(date +%s) - start )) s (install, cluster, test)"
