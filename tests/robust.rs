@@ -42,8 +42,8 @@ fn oversized_inputs_exit_2_naming_the_field_and_the_limit() {
         (format!("{HEAD}{tm}[learner]\nupdate_every = 100000000000\n{agent}"), "update_every", "100000"),
         (format!("{HEAD}{tm}[learner]\ncritic_batch = 100000000000\n{agent}"), "critic_batch", "1000000"),
         (format!("name = \"t\"\nruns = 100000000000\nepisodes = 5\n{tm}{agent}"), "runs", "100000"),
-        (format!("name = \"t\"\nruns = 1\nepisodes = 100000000000\n{tm}{agent}"), "episodes", "100000000"),
-        (format!("{HEAD}{tm}{agent}episodes = 100000000000\n"), "episodes", "100000000"),
+        (format!("name = \"t\"\nruns = 1\nepisodes = 100000000000\n{tm}{agent}"), "episodes", "10000000,"),
+        (format!("{HEAD}{tm}{agent}episodes = 100000000000\n"), "episodes", "10000000,"),
         (format!("{HEAD}{tm}[[agents]]\nname = \"a\"\noptions = \"random-100000000000\"\n"), "options", "1000"),
         (format!("{HEAD}[environment]\nkind = \"treemaze\"\ncorridor = 1000\nheight = 16\n{agent}"), "corridor", "16777216"),
         (
@@ -69,7 +69,7 @@ fn oversized_inputs_exit_2_naming_the_field_and_the_limit() {
     let file = write(dir.path(), "ok.toml", &format!("{HEAD}{tm}{agent}"));
     let o = ooi(&["run", &file, "-q", "--episodes", "100000000000", "--out", dir.path().join("x").to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    assert!(stderr(&o).contains("--episodes must be at most 100000000"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--episodes must be at most 10000000,"), "{}", stderr(&o));
 }
 
 /// A small deterministic mutator over the fuzz seeds: the loader (parse,

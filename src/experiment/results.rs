@@ -38,6 +38,12 @@ fn io<'a>(path: &'a Path, what: &'static str) -> impl FnOnce(std::io::Error) -> 
 
 /// Writes `bytes` to `path` atomically (temporary file, then rename).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), IoError> {
+    write_atomic_with(path, |f| f.write_all(bytes))
+}
+
+/// Writes what `fill` writes to `path` atomically, through a buffer: for
+/// files too large to build in memory first (`curves.csv`).
+pub fn write_atomic_with(path: &Path, fill: impl FnOnce(&mut dyn Write) -> std::io::Result<()>) -> Result<(), IoError> {
     let dir = path.parent().unwrap_or(Path::new("."));
     std::fs::create_dir_all(dir).map_err(io(dir, "could not create the directory"))?;
     // The pid in the name: workers sharing a directory write its summary
@@ -45,9 +51,9 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), IoError> {
     let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
     let tmp = path.with_extension(format!("{ext}.{}.tmp", std::process::id()));
     let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()
+        let mut f = std::io::BufWriter::new(std::fs::File::create(&tmp)?);
+        fill(&mut f)?;
+        f.into_inner().map_err(|e| e.into_error())?.sync_all()
     })();
     if let Err(e) = result {
         let _ = std::fs::remove_file(&tmp);
@@ -353,8 +359,14 @@ impl Loaded {
     /// `curves.csv`: per agent and episode, mean, std and sem of the return
     /// over runs.
     pub fn curves_csv(&self) -> String {
-        use std::fmt::Write;
-        let mut s = String::from("agent,episode,mean,std,sem\n");
+        let mut bytes = Vec::new();
+        self.write_curves(&mut bytes).expect("writing to memory");
+        String::from_utf8(bytes).expect("ASCII")
+    }
+
+    /// Writes [`Loaded::curves_csv`] to `w`, row by row.
+    pub fn write_curves(&self, w: &mut dyn Write) -> std::io::Result<()> {
+        w.write_all(b"agent,episode,mean,std,sem\n")?;
         let mut column = vec![];
         for (name, runs) in self.manifest.agents.iter().zip(&self.runs) {
             let n = runs.iter().map(|r| r.returns.len()).min().unwrap_or(0);
@@ -362,16 +374,16 @@ impl Loaded {
                 column.clear();
                 column.extend(runs.iter().map(|r| r.returns[e] as f64));
                 let (m, sd) = mean_std(&column);
-                let _ = writeln!(s, "{name},{e},{m:.6},{sd:.6},{:.6}", sd / (runs.len() as f64).sqrt());
+                writeln!(w, "{name},{e},{m:.6},{sd:.6},{:.6}", sd / (runs.len() as f64).sqrt())?;
             }
         }
-        s
+        Ok(())
     }
 
     /// Writes `curves.csv`, `summary.json`, `plot.svg` and `plot.png`.
     pub fn write_all(&self, out: &Path) -> Result<Summary, String> {
         let summary = self.summary();
-        write_atomic(&out.join("curves.csv"), self.curves_csv().as_bytes()).map_err(|e| e.to_string())?;
+        write_atomic_with(&out.join("curves.csv"), |w| self.write_curves(w)).map_err(|e| e.to_string())?;
         let json = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
         write_atomic(&out.join("summary.json"), json.as_bytes()).map_err(|e| e.to_string())?;
         super::plot::write_plots(self, out)?;

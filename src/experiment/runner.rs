@@ -19,7 +19,7 @@ use std::time::{Duration, Instant};
 pub const MAX_RUNS: usize = 100_000;
 /// Most episodes per run (a run's record and CSV grow with them: about 8
 /// bytes and 20 bytes an episode).
-pub const MAX_EPISODES: usize = 100_000_000;
+pub const MAX_EPISODES: usize = 10_000_000;
 
 /// How this worker shares the experiment with others: its shard, and when
 /// another worker's claim on a run counts as abandoned.
