@@ -253,6 +253,15 @@ pub fn run_shared(exp: &Experiment, options: &RunOptions, workers: &Workers) -> 
         .map(|(_, pair)| pair)
         .collect();
     let jobs: Vec<(usize, usize)> = mine.iter().copied().filter(|&(a, k)| !done(a, k)).collect();
+    // A finished run's claim means nothing (the CSV is the done marker): a
+    // worker killed between landing the CSV and releasing its claim left
+    // it behind. Releasing is harmless if its worker is about to.
+    for &(a, k) in mine.iter().filter(|&&(a, k)| done(a, k)) {
+        let path = results::run_claim(out, &all[a], k);
+        if path.exists() {
+            claim::release(&path);
+        }
+    }
     let found = AtomicUsize::new(mine.len() - jobs.len());
     let trained = AtomicUsize::new(0);
     let left = AtomicUsize::new(0);
