@@ -2,46 +2,9 @@
 //! budgets.
 
 use std::path::Path;
-use std::process::{Command, Output};
 
-fn ooi(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_ooi")).args(args).output().expect("the ooi binary runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-const SMALL: &str = r#"
-name = "small"
-runs = 3
-episodes = 40
-seed = 9
-
-[environment]
-kind = "treemaze"
-corridor = 3
-height = 2
-max_steps = 60
-
-[learner]
-hidden = 16
-
-[[agents]]
-name = "ooi"
-options = "treemaze-14"
-
-[[agents]]
-name = "flat"
-options = "treemaze-8"
-oois = "none"
-"#;
-
-fn write(dir: &Path, name: &str, text: &str) -> String {
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p.to_str().unwrap().to_string()
-}
+mod common;
+use common::{ooi, stderr, write, SMALL};
 
 /// Every run's CSV and weights file, in a fixed order.
 fn read_runs(out: &Path) -> Vec<(String, Vec<u8>)> {

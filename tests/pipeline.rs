@@ -3,15 +3,9 @@
 //! labels, trained by `ooi run`, read by `ooi plot` and `ooi explain`.
 
 use std::path::Path;
-use std::process::{Command, Output};
 
-fn ooi(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_ooi")).args(args).output().expect("the ooi binary runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
+mod common;
+use common::{ooi, stderr};
 
 fn pomdp() -> String {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/cue-corridor.pomdp").display().to_string()

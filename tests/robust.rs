@@ -4,21 +4,10 @@
 
 use rand::{Rng, SeedableRng};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Command;
 
-fn ooi(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_ooi")).args(args).output().expect("the ooi binary runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn write(dir: &Path, name: &str, text: &str) -> String {
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p.to_str().unwrap().to_string()
-}
+mod common;
+use common::{ooi, stderr, write};
 
 const HEAD: &str = "name = \"t\"\nruns = 1\nepisodes = 5\n";
 
