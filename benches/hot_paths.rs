@@ -18,7 +18,8 @@
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use ooi::envs::{Khepera, KheperaConfig, ObjectGathering, ObjectGatheringConfig, TreeMaze, TreeMazeConfig};
-use ooi::nn::{Adam, AdamConfig, LstmNet, Mlp, StepCache};
+use ooi::nn::lstm_reference::{self, StepCache};
+use ooi::nn::{Adam, AdamConfig, LstmNet, Mlp, ZERO_STATE};
 use ooi::{option_sets, Environment, Learner, LearnerConfig, Observation, Rng};
 use rand::SeedableRng;
 
@@ -49,30 +50,66 @@ fn benches(c: &mut Criterion) {
         })
     });
 
-    // LSTM over options, 20 units, TreeMaze-sized inputs and outputs.
+    // LSTM over options, 20 units, TreeMaze-sized inputs and outputs. Each
+    // bench has its `_reference` baseline: the plain implementation the
+    // crate used before the tape (a cache allocated per step, libm's
+    // activations), in the same run.
     let mut lstm = LstmNet::new(54, 20, 34, &mut rng);
-    let mut cache = StepCache::new(20);
+    let mut tape = lstm.tape();
+    let mut state = ZERO_STATE;
     c.bench_function("lstm20_act_step", |b| {
+        b.iter(|| {
+            // A batch of 1,000 decisions, then the tape starts again.
+            if tape.len() == 1000 {
+                tape.clear();
+                state = ZERO_STATE;
+            }
+            state = lstm.push(&mut tape, black_box(&one_hot), state);
+            lstm.output(tape.h(state), &mut out);
+        })
+    });
+    let mut cache = StepCache::new(20);
+    c.bench_function("lstm20_act_step_reference", |b| {
         b.iter(|| {
             let mut next = StepCache::new(20);
             next.h_prev.copy_from_slice(&cache.h);
             next.c_prev.copy_from_slice(&cache.c);
-            lstm.step(black_box(&one_hot), &mut next);
+            lstm_reference::step(&lstm.lstm, &lstm.params, black_box(&one_hot), &mut next);
             lstm.output(&next.h, &mut out);
             cache = next;
         })
     });
     let inputs: Vec<[(u32, f32); 2]> = (0..50u32).map(|t| [(t % 40, 1.0), (40 + t % 14, 1.0)]).collect();
+    let douts: Vec<Vec<f32>> = (0..50).map(|t| vec![0.01 * (t % 3) as f32; 34]).collect();
     let mut lstm_adam = Adam::new(lstm.params.len(), AdamConfig::default());
-    let mut scratch = vec![];
     c.bench_function("lstm20_update_50_steps", |b| {
         b.iter(|| {
             // Forward through the episode, output gradients at every step,
             // backpropagation through time, one Adam step.
-            let caches = lstm.run(inputs.iter().map(|x| x.as_slice()));
-            let douts: Vec<Option<Vec<f32>>> = (0..50).map(|t| Some(vec![0.01 * (t % 3) as f32; 34])).collect();
+            tape.clear();
+            let mut t = ZERO_STATE;
+            for (x, d) in inputs.iter().zip(&douts) {
+                t = lstm.push(&mut tape, x, t);
+                lstm.backward_output(&mut tape, t, d);
+            }
+            lstm.backward_to(&mut tape, 0);
+            lstm_adam.step(&mut lstm.params, &mut lstm.grads);
+        })
+    });
+    let mut dh = vec![0.0; 20];
+    c.bench_function("lstm20_update_50_steps_reference", |b| {
+        b.iter(|| {
+            let caches = lstm_reference::run(&lstm.lstm, &lstm.params, inputs.iter().map(|x| x.as_slice()));
+            let dhs: Vec<Vec<f32>> = caches
+                .iter()
+                .zip(&douts)
+                .map(|(c, d)| {
+                    lstm.head.backward_dense(&lstm.params, &mut lstm.grads, &c.h, d, &mut dh);
+                    dh.clone()
+                })
+                .collect();
             let refs: Vec<&[(u32, f32)]> = inputs.iter().map(|x| x.as_slice()).collect();
-            lstm.backward_sequence(&refs, &caches, &douts, &mut scratch);
+            lstm_reference::backward_sequence(&lstm.lstm, &lstm.params, &mut lstm.grads, &refs, &caches, &dhs);
             lstm_adam.step(&mut lstm.params, &mut lstm.grads);
         })
     });

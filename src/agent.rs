@@ -31,11 +31,12 @@
 //!    the batch and the M = 2(|O|+|A|) outputs (Keras' mean), then the critic.
 
 use crate::env::{EnvError, Environment, Observation};
-use crate::nn::{dot, sigmoid, Adam, AdamConfig, LstmNet, Mlp, SparseInput, StepCache};
+use crate::nn::{dot, sigmoid, Adam, AdamConfig, LstmNet, Mlp};
 use crate::options::{Choice, FixedTopLevel, OptionPolicy, OptionSet, Termination};
 use crate::Rng;
-use rand::seq::SliceRandom;
 use rand::Rng as _;
+
+mod network;
 
 /// The learner's hyperparameters; what an experiment file's `[learner]`
 /// table holds. Defaults are the paper's and the published code's.
@@ -318,13 +319,14 @@ struct Trace {
     /// reward to the entry before it and multiplies that entry's discount.
     reward: Vec<f32>,
     discount: Vec<f32>,
-    /// Slot in `hidden`/`yhat` of a sampled decision, `u32::MAX` if fixed.
+    /// Slot in `yhat` of a sampled decision, `u32::MAX` if fixed.
     slot: Vec<u32>,
-    /// Hidden activations and masked sigmoids of sampled decisions, kept
-    /// from acting: the actor's weights do not change until the update.
-    hidden: Vec<f32>,
+    /// Masked sigmoids of sampled decisions, kept from acting: the actor's
+    /// weights do not change until the update.
     yhat: Vec<f32>,
     ret: Vec<f32>,
+    /// Where each episode of the batch starts.
+    episode_start: Vec<usize>,
 }
 
 impl Trace {
@@ -341,9 +343,23 @@ impl Trace {
         self.reward.clear();
         self.discount.clear();
         self.slot.clear();
-        self.hidden.clear();
         self.yhat.clear();
         self.ret.clear();
+        self.episode_start.clear();
+    }
+    /// The entries of each episode of the batch.
+    fn episodes(&self) -> impl Iterator<Item = std::ops::Range<usize>> + '_ {
+        let ends = self.episode_start.iter().skip(1).copied().chain([self.len()]);
+        self.episode_start.iter().zip(ends).map(|(&s, e)| s..e).filter(|r| !r.is_empty())
+    }
+    /// Where the episode of entry `e` starts.
+    fn episode_of(&self, e: usize) -> usize {
+        let i = self.episode_start.partition_point(|&s| s <= e);
+        if i == 0 {
+            0
+        } else {
+            self.episode_start[i - 1]
+        }
     }
 }
 
@@ -360,55 +376,6 @@ fn learns(options: &OptionSet, fixed_top_level: bool) -> bool {
     options_learn || (!fixed_top_level && options.n_options() > 1)
 }
 
-/// The LSTM networks and what acting with them keeps for learning.
-#[derive(Clone, Debug)]
-struct Recurrent {
-    actor: LstmNet,
-    critic: LstmNet,
-    /// The actor's step at every decision of the batch (its state evolves
-    /// through fixed decisions too), in trace order: the first `used`; the
-    /// rest are kept for reuse, so that acting allocates nothing.
-    caches: Vec<StepCache>,
-    used: usize,
-    /// Trace index where each episode of the batch starts.
-    episode_start: Vec<usize>,
-    /// The actor's state now.
-    state: StepCache,
-    scratch: Vec<f32>,
-    /// Two states to roll a window through while acting, so that the
-    /// window feeding allocates nothing per step either.
-    window_state: StepCache,
-    window_next: StepCache,
-}
-
-impl Recurrent {
-    /// The window ending at entry `e`: entries and front padding.
-    fn window(&self, e: usize, window: usize) -> (std::ops::Range<usize>, usize) {
-        let start = self.episode_start.iter().rev().find(|&&s| s <= e).copied().unwrap_or(0);
-        let first = start.max((e + 1).saturating_sub(window));
-        (first..e + 1, window - (e + 1 - first))
-    }
-
-    /// Runs `net` from a zero state over `pad` empty inputs then `range`;
-    /// returns the caches and the inputs.
-    fn run_window<'t>(
-        net: &LstmNet,
-        trace: &'t Trace,
-        range: std::ops::Range<usize>,
-        pad: usize,
-    ) -> (Vec<StepCache>, Vec<&'t SparseInput>) {
-        let empty: &'static [(u32, f32)] = &[];
-        let inputs: Vec<&SparseInput> = std::iter::repeat_n(empty, pad).chain(range.map(|e| trace.input(e))).collect();
-        (net.run(inputs.iter().copied()), inputs)
-    }
-
-    fn episodes(&self, n: usize) -> Vec<std::ops::Range<usize>> {
-        let mut starts = self.episode_start.clone();
-        starts.push(n);
-        starts.windows(2).map(|w| w[0]..w[1]).filter(|r| !r.is_empty()).collect()
-    }
-}
-
 /// The paper's agent: a policy network over options and actions with OOI
 /// masks, a value baseline, policy gradient with Adam.
 #[derive(Clone, Debug)]
@@ -421,11 +388,10 @@ pub struct Learner {
     /// whose updates are skipped).
     learns: bool,
     n_features: usize,
-    actor: Mlp,
-    critic: Mlp,
-    /// The recurrent networks, used instead of `actor` and `critic` when
-    /// `config.network` is `Lstm`.
-    recurrent: Option<Recurrent>,
+    /// The policy network `y(x, ω)` and the value network `V(x, ω)`: two
+    /// networks of the configured kind, behind one trait (`network.rs`).
+    actor: Box<dyn network::Network>,
+    critic: Box<dyn network::Network>,
     actor_adam: Adam,
     critic_adam: Adam,
     trace: Trace,
@@ -438,12 +404,9 @@ pub struct Learner {
     // Scratch, reused at every step.
     observation: Observation,
     input: Vec<(u32, f32)>,
-    hidden: Vec<f32>,
     out: Vec<f32>,
     mask: Vec<f32>,
     dout: Vec<f32>,
-    dh: Vec<f32>,
-    order: Vec<u32>,
     advantages: Vec<f32>,
 }
 
@@ -452,29 +415,21 @@ impl Learner {
     pub fn new(options: OptionSet, n_features: usize, config: LearnerConfig, rng: &mut Rng) -> Learner {
         let n_in = n_features + options.n_options();
         let m = options.n_outputs();
-        let (actor, critic, recurrent) = match config.network {
-            Network::Mlp => (Mlp::new(n_in, config.hidden, m, rng), Mlp::new(n_in, config.hidden, 1, rng), None),
-            Network::Lstm => {
-                let r = Recurrent {
-                    actor: LstmNet::new(n_in, config.lstm_units, m, rng),
-                    critic: LstmNet::new(n_in, config.lstm_units, 1, rng),
-                    caches: vec![],
-                    used: 0,
-                    episode_start: vec![],
-                    state: StepCache::new(config.lstm_units),
-                    scratch: vec![],
-                    window_state: StepCache::new(config.lstm_units),
-                    window_next: StepCache::new(config.lstm_units),
-                };
-                // Placeholders, never used: the recurrent networks act instead.
-                let none = Mlp::new(0, 1, 1, rng);
-                (none.clone(), none, Some(r))
-            }
-        };
-        let (n_actor, n_critic) = match &recurrent {
-            None => (actor.params.len(), critic.params.len()),
-            Some(r) => (r.actor.params.len(), r.critic.params.len()),
-        };
+        let (actor, critic): (Box<dyn network::Network>, Box<dyn network::Network>) =
+            match (config.network, config.lstm_input) {
+                (Network::Mlp, _) => (
+                    Box::new(network::Memoryless::new(Mlp::new(n_in, config.hidden, m, rng))),
+                    Box::new(network::Memoryless::new(Mlp::new(n_in, config.hidden, 1, rng))),
+                ),
+                (Network::Lstm, LstmInput::Recurrent) => (
+                    Box::new(network::Recurrent::new(LstmNet::new(n_in, config.lstm_units, m, rng))),
+                    Box::new(network::Recurrent::new(LstmNet::new(n_in, config.lstm_units, 1, rng))),
+                ),
+                (Network::Lstm, LstmInput::Window) => (
+                    Box::new(network::Window::new(LstmNet::new(n_in, config.lstm_units, m, rng), config.lstm_window)),
+                    Box::new(network::Window::new(LstmNet::new(n_in, config.lstm_units, 1, rng), config.lstm_window)),
+                ),
+            };
         let adam = AdamConfig { learning_rate: config.learning_rate, ..AdamConfig::default() };
         let mut trace = Trace::default();
         trace.input_start.push(0);
@@ -482,9 +437,8 @@ impl Learner {
         Learner {
             top_level: None,
             learns,
-            actor_adam: Adam::new(n_actor, adam),
-            critic_adam: Adam::new(n_critic, adam),
-            recurrent,
+            actor_adam: Adam::new(actor.params().len(), adam),
+            critic_adam: Adam::new(critic.params().len(), adam),
             actor,
             critic,
             config,
@@ -496,12 +450,9 @@ impl Learner {
             decision_log: None,
             observation: Observation { features: vec![0.0; n_features], index: None },
             input: Vec::with_capacity(n_in),
-            hidden: vec![0.0; if config.network == Network::Mlp { config.hidden } else { config.lstm_units }],
             out: vec![0.0; m],
             mask: vec![0.0; m],
             dout: vec![0.0; m],
-            dh: vec![0.0; if config.network == Network::Mlp { config.hidden } else { config.lstm_units }],
-            order: Vec::new(),
             advantages: Vec::new(),
             options,
         }
@@ -509,20 +460,17 @@ impl Learner {
 
     /// The policy network's parameters (flat, as `nn` lays them out).
     pub fn actor_params(&self) -> &[f32] {
-        self.recurrent.as_ref().map_or(&self.actor.params, |r| &r.actor.params)
+        self.actor.params()
     }
 
     /// The value network's parameters.
     pub fn critic_params(&self) -> &[f32] {
-        self.recurrent.as_ref().map_or(&self.critic.params, |r| &r.critic.params)
+        self.critic.params()
     }
 
     /// (inputs, hidden units, outputs) of the policy network.
     pub fn actor_shape(&self) -> (usize, usize, usize) {
-        match &self.recurrent {
-            None => (self.actor.n_in(), self.actor.n_hidden(), self.actor.n_out()),
-            Some(r) => (r.actor.lstm.n_in, r.actor.lstm.units, r.actor.head.n_out),
-        }
+        self.actor.shape()
     }
 
     /// Replaces the networks' parameters (saved by a run, see
@@ -537,16 +485,8 @@ impl Learner {
                 needs_critic: nc,
             });
         }
-        match &mut self.recurrent {
-            None => {
-                self.actor.params.copy_from_slice(actor);
-                self.critic.params.copy_from_slice(critic);
-            }
-            Some(r) => {
-                r.actor.params.copy_from_slice(actor);
-                r.critic.params.copy_from_slice(critic);
-            }
-        }
+        self.actor.params_mut().copy_from_slice(actor);
+        self.critic.params_mut().copy_from_slice(critic);
         Ok(())
     }
 
@@ -561,13 +501,9 @@ impl Learner {
     pub fn options(&self) -> &OptionSet {
         &self.options
     }
-    /// The policy network.
-    pub fn actor(&self) -> &Mlp {
-        &self.actor
-    }
-    /// The value network.
-    pub fn critic(&self) -> &Mlp {
-        &self.critic
+    /// The learner's hyperparameters.
+    pub fn config(&self) -> &LearnerConfig {
+        &self.config
     }
     /// Episodes run so far.
     pub fn episodes(&self) -> usize {
@@ -607,17 +543,26 @@ impl Learner {
     pub fn frozen(&self) -> Learner {
         let mut copy = self.clone();
         copy.learns = false;
-        copy.trace.clear();
-        if let Some(r) = &mut copy.recurrent {
-            r.used = 0;
-            r.episode_start.clear();
-        }
+        copy.forget_batch();
         copy
+    }
+
+    /// Starts a new sequence of [`Learner::policy`] calls: an LSTM's state
+    /// goes back to zero, as at the start of an episode.
+    pub fn reset_policy(&mut self) {
+        self.actor.reset_inspection();
+        self.critic.reset_inspection();
     }
 
     /// The policy's distribution over outputs at `observation` in `option`
     /// (`None`: the top level, which also needs `previous`), written to
     /// `probabilities`. For inspection and tests; acting does the same inline.
+    ///
+    /// A memoryless network answers each call alone. An LSTM reads each
+    /// call as the next decision of one sequence, begun by
+    /// [`Learner::reset_policy`] (so the same call twice answers twice, from
+    /// two states); with `fixed_steps = "skip"` its top-level input carries
+    /// `previous`, as in training.
     pub fn policy(
         &mut self,
         observation: &Observation,
@@ -629,16 +574,8 @@ impl Learner {
             None => self.options.top_mask(observation.index, previous, &mut self.mask),
             Some(o) => self.options.option_mask_at(o, observation, &mut self.mask),
         };
-        self.set_input(observation, option);
-        match &self.recurrent {
-            None => self.actor.forward(&self.input, &mut self.hidden, &mut self.out),
-            Some(r) => {
-                // An LSTM's policy depends on its state: this is the first step's.
-                let mut c = StepCache::new(r.actor.lstm.units);
-                r.actor.step(&self.input, &mut c);
-                r.actor.output(&c.h, &mut self.out);
-            }
-        }
+        self.set_input(observation, option.or(self.top_level_memory(previous)));
+        self.actor.inspect(&self.input, &mut self.out);
         let mut sum = 0.0;
         for ((p, z), m) in probabilities.iter_mut().zip(&self.out).zip(&self.mask) {
             *p = sigmoid(*z) * m;
@@ -646,6 +583,27 @@ impl Learner {
         }
         for p in probabilities.iter_mut() {
             *p /= sum;
+        }
+    }
+
+    /// The value network's estimate at `observation` in `option` (the
+    /// baseline of the policy gradient); an LSTM's as [`Learner::policy`].
+    pub fn value(&mut self, observation: &Observation, option: Option<usize>) -> f32 {
+        self.set_input(observation, option);
+        let mut v = [0.0];
+        self.critic.inspect(&self.input, &mut v);
+        v[0]
+    }
+
+    /// What a top-level decision's input carries besides the observation:
+    /// nothing, but for an LSTM that skips the fixed steps, which would
+    /// otherwise never see which option ran: it reads the one that just ended.
+    fn top_level_memory(&self, previous: Option<usize>) -> Option<usize> {
+        let skip = self.config.fixed_steps == FixedSteps::Skip;
+        if skip && self.config.network == Network::Lstm {
+            previous
+        } else {
+            None
         }
     }
 
@@ -669,10 +627,8 @@ impl Learner {
     pub fn run_episode(&mut self, env: &mut dyn Environment, rng: &mut Rng) -> Result<Episode, LearnError> {
         crate::nn::flush_subnormals();
         let first = self.trace.len();
-        if let Some(r) = &mut self.recurrent {
-            r.episode_start.push(first);
-            r.state = StepCache::new(r.actor.lstm.units);
-        }
+        self.trace.episode_start.push(first);
+        self.actor.start_episode();
         let mut obs = std::mem::take(&mut self.observation);
         env.reset(rng, &mut obs);
         let result = self.act_episode(env, rng, &mut obs, first);
@@ -687,16 +643,19 @@ impl Learner {
             t.ret[e] = g;
         }
         if !self.learns {
-            self.trace.clear();
-            if let Some(r) = &mut self.recurrent {
-                r.used = 0;
-                r.episode_start.clear();
-            }
+            self.forget_batch();
         } else if self.episodes % self.config.update_every == 0 {
             self.update(rng)?;
         }
         self.episodes += 1;
         Ok(episode)
+    }
+
+    /// Empties the batch and what the networks kept of it.
+    fn forget_batch(&mut self) {
+        self.trace.clear();
+        self.actor.end_batch();
+        self.critic.end_batch();
     }
 
     fn act_episode(
@@ -738,10 +697,7 @@ impl Learner {
                             }
                         },
                     };
-                    // An LSTM that skips the fixed steps would never see which
-                    // option ran: it reads the one that just ended instead.
-                    let seen = if skip && self.recurrent.is_some() { previous } else { None };
-                    let k = self.decide(obs, seen, allowed, forced, rng)?;
+                    let k = self.decide(obs, self.top_level_memory(previous), allowed, forced, rng)?;
                     self.trace.reward.push(0.0);
                     self.trace.discount.push(1.0);
                     match self.options.output(k).choice {
@@ -812,45 +768,18 @@ impl Learner {
     ) -> Result<usize, LearnError> {
         self.set_input(obs, option);
         let t = &mut self.trace;
+        let e = t.len();
         t.inputs.extend_from_slice(&self.input);
         t.input_start.push(t.inputs.len() as u32);
-        // A recurrent network steps at every decision, fixed ones included.
-        if let Some(r) = &mut self.recurrent {
-            if r.used == r.caches.len() {
-                r.caches.push(StepCache::new(r.actor.lstm.units));
-            }
-            let c = &mut r.caches[r.used];
-            r.used += 1;
-            c.h_prev.copy_from_slice(&r.state.h);
-            c.c_prev.copy_from_slice(&r.state.c);
-            r.actor.step(&self.input, c);
-            r.state.h.copy_from_slice(&c.h);
-            r.state.c.copy_from_slice(&c.c);
-        }
         if allowed == 1 || forced.is_some() {
+            // A state evolves through fixed decisions too.
+            self.actor.act(t, e, None);
             let k = forced.unwrap_or_else(|| self.mask.iter().position(|&m| m > 0.0).expect("one allowed output"));
             t.chosen.push(k as u32);
             t.slot.push(NO_SLOT);
             return Ok(k);
         }
-        match &mut self.recurrent {
-            None => self.actor.forward(&self.input, &mut self.hidden, &mut self.out),
-            Some(r) if self.config.lstm_input == LstmInput::Window => {
-                let (range, pad) = r.window(t.len(), self.config.lstm_window);
-                let empty: &[(u32, f32)] = &[];
-                let (state, next) = (&mut r.window_state, &mut r.window_next);
-                state.h.fill(0.0);
-                state.c.fill(0.0);
-                for x in std::iter::repeat_n(empty, pad).chain(range.map(|e| t.input(e))) {
-                    next.h_prev.copy_from_slice(&state.h);
-                    next.c_prev.copy_from_slice(&state.c);
-                    r.actor.step(x, next);
-                    std::mem::swap(state, next);
-                }
-                r.actor.output(&state.h, &mut self.out);
-            }
-            Some(r) => r.actor.output(&r.state.h, &mut self.out),
-        }
+        self.actor.act(t, e, Some(&mut self.out));
         let slot = t.yhat.len() / self.out.len();
         let mut sum = 0.0f32;
         for (z, m) in self.out.iter_mut().zip(&self.mask) {
@@ -874,9 +803,6 @@ impl Learner {
         }
         t.chosen.push(k as u32);
         t.slot.push(slot as u32);
-        if self.recurrent.is_none() {
-            t.hidden.extend_from_slice(&self.hidden[..self.config.hidden]);
-        }
         t.yhat.extend_from_slice(&self.out);
         Ok(k)
     }
@@ -892,25 +818,18 @@ impl Learner {
             return Err(LearnError::NonFinite { episode: self.episodes, what: "the policy gradient" });
         }
         if stats.learned > 0 {
-            match &mut self.recurrent {
-                None => self.actor_adam.step(&mut self.actor.params, &mut self.actor.grads),
-                Some(r) => self.actor_adam.step(&mut r.actor.params, &mut r.actor.grads),
-            }
+            self.actor.adam_step(&mut self.actor_adam);
         }
-        self.train_critic(rng);
-        if let Some(r) = &mut self.recurrent {
-            r.used = 0;
-            r.episode_start.clear();
-        }
+        self.critic.fit(&self.trace, &self.config, &mut self.critic_adam, rng);
         if !self.critic_params().iter().all(|p| p.is_finite()) {
             return Err(LearnError::NonFinite { episode: self.episodes, what: "the value network" });
         }
         self.last_update = stats;
-        self.trace.clear();
+        self.forget_batch();
         Ok(())
     }
 
-    /// Accumulates into `actor.grads` the gradient of the actor loss over
+    /// Accumulates into the actor's gradients that of the actor loss over
     /// the batch, with advantages from the current critic.
     ///
     /// Through y = ŷ / S and ŷ = σ(z) ∘ mask, with g = −A / (N·M (y_k + 1e-8)):
@@ -919,43 +838,17 @@ impl Learner {
     fn actor_gradient(&mut self) -> UpdateStats {
         let n = self.trace.len();
         let m = self.out.len();
-        let nh = self.config.hidden;
         let c = 1.0 / (n * m) as f32;
         let mut stats = UpdateStats { decisions: n, ..Default::default() };
-        let mut critic_out = [0.0f32];
         let mut sq_err = 0.0f64;
         // Advantages with the critic as it was while acting.
         self.advantages.clear();
-        match &self.recurrent {
-            None => {
-                for e in 0..n {
-                    if self.trace.slot[e] == NO_SLOT {
-                        continue;
-                    }
-                    self.critic.forward(self.trace.input(e), &mut self.hidden, &mut critic_out);
-                    self.advantages.push(self.trace.ret[e] - critic_out[0]);
-                }
-            }
-            Some(r) if self.config.lstm_input == LstmInput::Window => {
-                for e in 0..n {
-                    if self.trace.slot[e] != NO_SLOT {
-                        let (range, pad) = r.window(e, self.config.lstm_window);
-                        let (caches, _) = Recurrent::run_window(&r.critic, &self.trace, range, pad);
-                        r.critic.output(&caches[caches.len() - 1].h, &mut critic_out);
-                        self.advantages.push(self.trace.ret[e] - critic_out[0]);
-                    }
-                }
-            }
-            Some(r) => {
-                for range in r.episodes(n) {
-                    let caches = r.critic.run(range.clone().map(|e| self.trace.input(e)));
-                    for (e, c) in range.zip(&caches) {
-                        if self.trace.slot[e] != NO_SLOT {
-                            r.critic.output(&c.h, &mut critic_out);
-                            self.advantages.push(self.trace.ret[e] - critic_out[0]);
-                        }
-                    }
-                }
+        self.critic.values(&self.trace, &mut self.advantages);
+        let mut i = 0;
+        for e in 0..n {
+            if self.trace.slot[e] != NO_SLOT {
+                self.advantages[i] = self.trace.ret[e] - self.advantages[i];
+                i += 1;
             }
         }
         // With the batch normalisation, π_e = ŷ_e[k_e] / S with S the sum of
@@ -979,7 +872,6 @@ impl Learner {
                 (total, c * g / total)
             }
         };
-        let mut douts: Vec<Option<Vec<f32>>> = if self.recurrent.is_some() { vec![None; n] } else { vec![] };
         let mut i = 0;
         for e in 0..n {
             let slot = self.trace.slot[e];
@@ -991,7 +883,6 @@ impl Learner {
             sq_err += (advantage as f64).powi(2);
             let s = slot as usize;
             let yhat = &self.trace.yhat[s * m..(s + 1) * m];
-            let h = if self.recurrent.is_none() { &self.trace.hidden[s * nh..(s + 1) * nh] } else { &[][..] };
             let sum: f32 = yhat.iter().sum();
             let k = self.trace.chosen[e] as usize;
             let yk = yhat[k] / sum;
@@ -1019,34 +910,13 @@ impl Learner {
                     entropy -= p * p.ln();
                 }
             }
-            match &self.recurrent {
-                None => self.actor.backward(self.trace.input(e), h, &self.dout, &mut self.dh),
-                Some(_) => douts[e] = Some(self.dout.clone()),
-            }
+            self.actor.backward(&self.trace, e, s, &self.dout);
             stats.learned += 1;
             stats.mean_advantage += advantage;
             stats.mean_abs_advantage += advantage.abs();
             stats.entropy += entropy;
         }
-        match &mut self.recurrent {
-            Some(r) if self.config.lstm_input == LstmInput::Window => {
-                for (e, dout) in douts.iter_mut().enumerate() {
-                    let Some(d) = dout.take() else { continue };
-                    let (range, pad) = r.window(e, self.config.lstm_window);
-                    let (caches, inputs) = Recurrent::run_window(&r.actor, &self.trace, range, pad);
-                    let mut ds: Vec<Option<Vec<f32>>> = vec![None; caches.len()];
-                    ds[caches.len() - 1] = Some(d);
-                    r.actor.backward_sequence(&inputs, &caches, &ds, &mut r.scratch);
-                }
-            }
-            Some(r) => {
-                for range in r.episodes(n) {
-                    let inputs: Vec<&SparseInput> = range.clone().map(|e| self.trace.input(e)).collect();
-                    r.actor.backward_sequence(&inputs, &r.caches[range.clone()], &douts[range], &mut r.scratch);
-                }
-            }
-            None => {}
-        }
+        self.actor.finish_backward();
         if stats.learned > 0 {
             let l = stats.learned as f32;
             stats.mean_advantage /= l;
@@ -1054,77 +924,9 @@ impl Learner {
             stats.entropy /= l;
             stats.critic_loss = (sq_err / stats.learned as f64) as f32;
         }
-        let grads = self.recurrent.as_ref().map_or(&self.actor.grads, |r| &r.actor.grads);
+        let grads = self.actor.grads();
         stats.actor_grad_norm = dot(grads, grads).sqrt();
         stats
-    }
-
-    /// Fits the critic to the batch's returns: mean squared error, shuffled
-    /// minibatches, `critic_epochs` passes, one Adam step per minibatch.
-    fn train_critic(&mut self, rng: &mut Rng) {
-        let n = self.trace.len();
-        let mut critic_out = [0.0f32];
-        if let (Some(r), LstmInput::Window) = (&mut self.recurrent, self.config.lstm_input) {
-            // Windows as independent samples in shuffled minibatches, as Keras' fit.
-            self.order.clear();
-            self.order.extend(0..n as u32);
-            for _ in 0..self.config.critic_epochs {
-                self.order.shuffle(rng);
-                for batch in self.order.chunks(self.config.critic_batch) {
-                    let scale = 2.0 / batch.len() as f32;
-                    for &e in batch {
-                        let (range, pad) = r.window(e as usize, self.config.lstm_window);
-                        let (caches, inputs) = Recurrent::run_window(&r.critic, &self.trace, range, pad);
-                        r.critic.output(&caches[caches.len() - 1].h, &mut critic_out);
-                        let mut ds: Vec<Option<Vec<f32>>> = vec![None; caches.len()];
-                        ds[caches.len() - 1] = Some(vec![scale * (critic_out[0] - self.trace.ret[e as usize])]);
-                        r.critic.backward_sequence(&inputs, &caches, &ds, &mut r.scratch);
-                    }
-                    self.critic_adam.step(&mut r.critic.params, &mut r.critic.grads);
-                }
-            }
-            return;
-        }
-        if let Some(r) = &mut self.recurrent {
-            // Whole episodes, shuffled, one Adam step each, BPTT through each.
-            let mut episodes = r.episodes(n);
-            for _ in 0..self.config.critic_epochs {
-                episodes.shuffle(rng);
-                for range in &episodes {
-                    let caches = r.critic.run(range.clone().map(|e| self.trace.input(e)));
-                    let scale = 2.0 / range.len() as f32;
-                    let douts: Vec<Option<Vec<f32>>> = range
-                        .clone()
-                        .zip(&caches)
-                        .map(|(e, c)| {
-                            r.critic.output(&c.h, &mut critic_out);
-                            Some(vec![scale * (critic_out[0] - self.trace.ret[e])])
-                        })
-                        .collect();
-                    let inputs: Vec<&SparseInput> = range.clone().map(|e| self.trace.input(e)).collect();
-                    r.critic.backward_sequence(&inputs, &caches, &douts, &mut r.scratch);
-                    self.critic_adam.step(&mut r.critic.params, &mut r.critic.grads);
-                }
-            }
-            return;
-        }
-        self.order.clear();
-        self.order.extend(0..n as u32);
-        for _ in 0..self.config.critic_epochs {
-            self.order.shuffle(rng);
-            for batch in self.order.chunks(self.config.critic_batch) {
-                let scale = 2.0 / batch.len() as f32;
-                for &e in batch {
-                    let e = e as usize;
-                    let input =
-                        &self.trace.inputs[self.trace.input_start[e] as usize..self.trace.input_start[e + 1] as usize];
-                    self.critic.forward(input, &mut self.hidden, &mut critic_out);
-                    let dv = [scale * (critic_out[0] - self.trace.ret[e])];
-                    self.critic.backward(input, &self.hidden, &dv, &mut self.dh);
-                }
-                self.critic_adam.step(&mut self.critic.params, &mut self.critic.grads);
-            }
-        }
     }
 }
 
@@ -1133,6 +935,7 @@ impl Learner {
 mod tests {
     use super::*;
     use crate::envs::{TreeMaze, TreeMazeConfig};
+    use crate::nn::{lstm_reference, SparseInput};
     use crate::options::{InitiationSet, OptionDef, OptionPolicy, Termination};
     use crate::{Environment, Observation, Step};
     use rand::SeedableRng;
@@ -1301,7 +1104,7 @@ mod tests {
             }
             let mut h = vec![0.0; 8];
             let mut z = vec![0.0; m];
-            l.actor.forward(&input, &mut h, &mut z);
+            actor_mlp(&l).forward(&input, &mut h, &mut z);
             let yhat: Vec<f64> = z.iter().zip(&mask).map(|(z, m)| *m as f64 / (1.0 + (-*z as f64).exp())).collect();
             let s: f64 = yhat.iter().sum();
             for j in 0..m {
@@ -1366,12 +1169,13 @@ mod tests {
         let is_action = |e: usize| matches!(l.options.output(l.trace.chosen[e] as usize).choice, Choice::Action(_));
         assert!(learned.iter().any(|&e| is_action(e)), "option decisions are learned too");
         // Advantages from the critic, and masks from the stored decisions.
+        let critic = critic_mlp(&l);
         let advantages: Vec<f64> = learned
             .iter()
             .map(|&e| {
                 let mut h = vec![0.0; 8];
                 let mut v = [0.0];
-                l.critic.forward(l.trace.input(e), &mut h, &mut v);
+                critic.forward(l.trace.input(e), &mut h, &mut v);
                 (l.trace.ret[e] - v[0]) as f64
             })
             .collect();
@@ -1384,14 +1188,15 @@ mod tests {
             .collect();
         l.actor.zero_grad();
         l.actor_gradient();
-        let analytic = l.actor.grads.clone();
+        let analytic = l.actor.grads().to_vec();
+        let actor = actor_mlp(&l);
         // Decision: y = ŷ / Σ_j ŷ_j per decision. Batch: y = ŷ / Σ_{e,j} ŷ_ej.
         let loss = |params: &[f64]| -> f64 {
             let yhats: Vec<Vec<f64>> = learned
                 .iter()
                 .enumerate()
                 .map(|(i, &e)| {
-                    let z = mlp_f64(&l.actor, params, l.trace.input(e));
+                    let z = mlp_f64(&actor, params, l.trace.input(e));
                     z.iter().zip(&masks[i]).map(|(z, m)| *m as f64 / (1.0 + (-z).exp())).collect()
                 })
                 .collect();
@@ -1407,8 +1212,24 @@ mod tests {
             }
             total / (n * m) as f64
         };
-        let numeric = numeric_gradient_f64(&l.actor.params, loss);
+        let numeric = numeric_gradient_f64(&actor.params, loss);
         assert_gradients_match(&format!("actor, {normalisation:?}"), &analytic, &numeric, 1e-3, 1e-5);
+    }
+
+    /// A copy of the learner's memoryless policy network.
+    fn actor_mlp(l: &Learner) -> Mlp {
+        let (n_in, hidden, n_out) = l.actor_shape();
+        let mut net = Mlp::new(n_in, hidden, n_out, &mut Rng::seed_from_u64(0));
+        net.params.copy_from_slice(l.actor_params());
+        net
+    }
+
+    /// A copy of the learner's memoryless value network.
+    fn critic_mlp(l: &Learner) -> Mlp {
+        let (n_in, hidden, _) = l.actor_shape();
+        let mut net = Mlp::new(n_in, hidden, 1, &mut Rng::seed_from_u64(0));
+        net.params.copy_from_slice(l.critic_params());
+        net
     }
 
     /// `net`'s outputs at `x` in f64 with parameters `params` (the layout of
@@ -1494,15 +1315,15 @@ mod tests {
         l.config.critic_epochs = 1;
         l.config.critic_batch = n;
         let sgd = AdamConfig { learning_rate: 1.0, beta1: 0.0, beta2: 0.0, epsilon: 1.0 };
-        l.critic_adam = Adam::new(l.critic.params.len(), sgd);
-        let before = l.critic.clone();
+        l.critic_adam = Adam::new(l.critic_params().len(), sgd);
+        let before = critic_mlp(&l);
         let returns = l.trace.ret.clone();
         let inputs: Vec<Vec<(u32, f32)>> = (0..n).map(|e| l.trace.input(e).to_vec()).collect();
-        l.train_critic(&mut rng);
+        l.critic.fit(&l.trace, &l.config, &mut l.critic_adam, &mut rng);
         let analytic: Vec<f32> = before
             .params
             .iter()
-            .zip(&l.critic.params)
+            .zip(l.critic_params())
             .map(|(b, a)| {
                 let step = (*a as f64 - *b as f64) as f32;
                 -step / (1.0 - step.abs())
@@ -1548,35 +1369,42 @@ mod tests {
             }
             let n = l.trace.len();
             let m = l.options.n_outputs();
-            let r = l.recurrent.clone().unwrap();
+            let (n_in, units, _) = l.actor_shape();
+            let actor = LstmNet::new(n_in, units, m, &mut rng);
+            let mut critic = LstmNet::new(n_in, units, 1, &mut rng);
+            critic.params.copy_from_slice(l.critic_params());
+            let actor_params = l.actor_params().to_vec();
             l.actor_gradient();
-            let analytic = l.recurrent.as_ref().unwrap().actor.grads.clone();
-            let episodes = r.episodes(n);
+            let analytic = l.actor.grads().to_vec();
+            let episodes: Vec<_> = l.trace.episodes().collect();
             assert_eq!(episodes.len(), 3);
-            assert_eq!(r.used, n);
-            // The state at each entry: over each episode, or each entry's window.
-            let states = |net: &LstmNet| -> Vec<Vec<f32>> {
+            // The state at each entry through the reference LSTM (libm's
+            // activations): over each episode, or each entry's padded window.
+            let states = |net: &LstmNet, params: &[f32]| -> Vec<Vec<f32>> {
                 let mut hs = vec![vec![]; n];
                 for range in &episodes {
-                    let caches = net.run(range.clone().map(|e| l.trace.input(e)));
+                    let caches = lstm_reference::run(&net.lstm, params, range.clone().map(|e| l.trace.input(e)));
                     for (e, c) in range.clone().zip(&caches) {
                         hs[e] = match lstm_input {
                             LstmInput::Recurrent => c.h.clone(),
                             LstmInput::Window => {
-                                let (w, pad) = r.window(e, 4);
-                                let (cs, _) = Recurrent::run_window(net, &l.trace, w, pad);
-                                cs[cs.len() - 1].h.clone()
+                                let first = range.start.max((e + 1).saturating_sub(4));
+                                let pad = 4 - (e + 1 - first);
+                                let empty: &SparseInput = &[];
+                                let inputs =
+                                    std::iter::repeat_n(empty, pad).chain((first..=e).map(|x| l.trace.input(x)));
+                                lstm_reference::run(&net.lstm, params, inputs).pop().unwrap().h
                             }
                         };
                     }
                 }
                 hs
             };
-            let values: Vec<f64> = states(&r.critic)
+            let values: Vec<f64> = states(&critic, &critic.params)
                 .iter()
                 .map(|h| {
                     let mut v = [0.0];
-                    r.critic.output(h, &mut v);
+                    critic.output(h, &mut v);
                     v[0] as f64
                 })
                 .collect();
@@ -1590,10 +1418,10 @@ mod tests {
                 })
                 .collect();
             let loss = |params: &[f32]| -> f64 {
-                let mut net = r.actor.clone();
+                let mut net = actor.clone();
                 net.params.copy_from_slice(params);
                 let mut yhats: Vec<(usize, Vec<f64>)> = vec![];
-                for (e, h) in states(&net).iter().enumerate() {
+                for (e, h) in states(&net, params).iter().enumerate() {
                     if l.trace.slot[e] == NO_SLOT {
                         continue;
                     }
@@ -1613,7 +1441,7 @@ mod tests {
                 }
                 total / (n * m) as f64
             };
-            let mut p = r.actor.params.clone();
+            let mut p = actor_params;
             let eps = 2e-3;
             let numeric: Vec<f64> = (0..p.len())
                 .map(|i| {
@@ -1675,10 +1503,8 @@ mod tests {
         let mut p = vec![0.0; 8];
         l.policy(&obs, None, None, &mut p);
         assert!(p[0] > 0.9, "P(a) = {}", p[0]);
-        let mut h = vec![0.0; 100];
-        let mut v = [0.0];
-        l.critic.forward(&[(0, 1.0)], &mut h, &mut v);
-        assert!((v[0] - p[0]).abs() < 0.1, "V(top) = {} for an expected return of {}", v[0], p[0]);
+        let v = l.value(&obs, None);
+        assert!((v - p[0]).abs() < 0.1, "V(top) = {v} for an expected return of {}", p[0]);
     }
 
     /// A learner sets the thread's floating-point mode itself: a subnormal

@@ -1,5 +1,5 @@
 //! An LSTM layer (Hochreiter & Schmidhuber 1997) as a view into a flat
-//! parameter vector, stepped one input at a time and trained by
+//! parameter vector, its steps recorded on a [`Tape`] and trained by
 //! backpropagation through time.
 //!
 //! With `U` units and gates in the order input, forget, cell, output:
@@ -8,14 +8,21 @@
 //!
 //! Shapes: `W` input-major (`n_in` rows of `4U`, so a one-hot input adds one
 //! row), `R` (`U` rows of `4U`), `b` (`4U`, the forget gate's initialised to
-//! 1 as Keras' `unit_forget_bias`). A [`StepCache`] keeps what one step's
-//! backward pass needs; [`Lstm::backward_sequence`] runs through a whole
-//! sequence of them.
+//! 1 as Keras' `unit_forget_bias`).
+//!
+//! Written for batch 1 and `U` ≈ 20: a step is one bias copy, a row per
+//! non-zero input, `U` rows of `R`, and the activations as whole-vector
+//! loops (`σ(x) = (1 + tanh(x/2)) / 2` through [`tanh_in_place`]), which LLVM
+//! vectorises; libm's scalar `exp` and `tanh` were most of a step.
+//! [`reference`] keeps the plain version the tests compare against.
 
 use super::simd::multiversion;
-use super::{axpy, dot, sigmoid, SparseInput};
+use super::{axpy, tanh_in_place, SparseInput};
 use crate::Rng;
 use rand::Rng as _;
+
+#[doc(hidden)]
+pub mod reference;
 
 /// An LSTM layer occupying `params[offset .. offset + size()]`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -26,37 +33,6 @@ pub struct Lstm {
     pub units: usize,
     /// Where its parameters start.
     pub offset: usize,
-}
-
-/// What one step keeps for the backward pass.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct StepCache {
-    /// The state before the step.
-    pub h_prev: Vec<f32>,
-    /// The cell before the step.
-    pub c_prev: Vec<f32>,
-    /// Activated gates `[i, f, g, o]` (`4U`).
-    pub gates: Vec<f32>,
-    /// `tanh(c')`.
-    pub tanh_c: Vec<f32>,
-    /// The cell after the step.
-    pub c: Vec<f32>,
-    /// The output `h'`.
-    pub h: Vec<f32>,
-}
-
-impl StepCache {
-    /// A cache for `units` units.
-    pub fn new(units: usize) -> StepCache {
-        StepCache {
-            h_prev: vec![0.0; units],
-            c_prev: vec![0.0; units],
-            gates: vec![0.0; 4 * units],
-            tanh_c: vec![0.0; units],
-            c: vec![0.0; units],
-            h: vec![0.0; units],
-        }
-    }
 }
 
 impl Lstm {
@@ -98,229 +74,447 @@ impl Lstm {
         params[b.clone()].fill(0.0);
         params[b.start + self.units..b.start + 2 * self.units].fill(1.0);
     }
+}
 
-    /// One step from `(cache.h_prev, cache.c_prev)` on input `x`; fills the
-    /// rest of `cache`, the new state being `cache.h`, `cache.c`.
-    pub fn step(&self, params: &[f32], x: &SparseInput, cache: &mut StepCache) {
-        step(self, params, x, cache);
+/// The `prev` of a step that starts from the zero state.
+pub const ZERO_STATE: u32 = u32::MAX;
+
+/// LSTM steps and what backpropagation through them needs, in flat buffers
+/// that keep their memory from one batch to the next.
+///
+/// Each step names the earlier step whose state it continues, or
+/// [`ZERO_STATE`], so a tape holds a forest: an episode is a chain, and the
+/// windows of the published feeding are chains hanging off one shared chain
+/// of their zero-padded prefix (from the zero state, empty inputs reach the
+/// same states in every window, so they are computed once per weights).
+/// [`Tape::backward_to`] runs backwards through the steps, adding each one's
+/// gradient into the step before it: exact for chains and shared prefixes
+/// alike.
+#[derive(Clone, Debug, Default)]
+pub struct Tape {
+    units: usize,
+    prev: Vec<u32>,
+    /// `input_start[t]..input_start[t + 1]` indexes `inputs`.
+    input_start: Vec<u32>,
+    inputs: Vec<(u32, f32)>,
+    /// Activated gates `[i, f, g, o]`, `4U` per step.
+    gates: Vec<f32>,
+    c: Vec<f32>,
+    tanh_c: Vec<f32>,
+    h: Vec<f32>,
+    /// Loss gradients with respect to each step's `h` and `c`, gathered from
+    /// above and from later steps until the step's own backward pass.
+    dh: Vec<f32>,
+    dc: Vec<f32>,
+    /// Each step's gradient with respect to its gate inputs `z` (`4U`),
+    /// kept for the recurrent weights' gradient, summed over steps at the
+    /// end of a backward pass.
+    dz: Vec<f32>,
+    /// The cell's total gradient in the step being back-propagated.
+    scratch: Vec<f32>,
+}
+
+impl Tape {
+    /// An empty tape for a layer of `units` units.
+    pub fn new(units: usize) -> Tape {
+        Tape { units, input_start: vec![0], scratch: vec![0.0; units], ..Tape::default() }
     }
 
-    /// Backpropagation through time: `caches[t]` and `inputs[t]` are the
-    /// steps of one sequence from its start, `dh[t]` the loss gradient with
-    /// respect to `caches[t].h` from the layers above. Accumulates into
-    /// `grads`; `scratch` is `6U` floats.
-    pub fn backward_sequence(
-        &self,
-        params: &[f32],
-        grads: &mut [f32],
-        inputs: &[&SparseInput],
-        caches: &[StepCache],
-        dh: &[Vec<f32>],
-        scratch: &mut Vec<f32>,
-    ) {
-        backward_sequence(self, params, grads, inputs, caches, dh, scratch);
+    /// Steps on the tape.
+    pub fn len(&self) -> usize {
+        self.prev.len()
+    }
+
+    /// Whether it has no step.
+    pub fn is_empty(&self) -> bool {
+        self.prev.is_empty()
+    }
+
+    /// Keeps the first `n` steps (and what was gathered of their gradients).
+    pub fn truncate(&mut self, n: usize) {
+        if n >= self.len() {
+            return;
+        }
+        let u = self.units;
+        self.prev.truncate(n);
+        self.input_start.truncate(n + 1);
+        self.inputs.truncate(self.input_start[n] as usize);
+        self.gates.truncate(4 * u * n);
+        self.dz.truncate(4 * u * n);
+        for v in [&mut self.c, &mut self.tanh_c, &mut self.h, &mut self.dh, &mut self.dc] {
+            v.truncate(u * n);
+        }
+    }
+
+    /// Removes every step.
+    pub fn clear(&mut self) {
+        self.truncate(0);
+    }
+
+    /// The output `h` of step `t`.
+    pub fn h(&self, t: u32) -> &[f32] {
+        let u = self.units;
+        &self.h[t as usize * u..(t as usize + 1) * u]
+    }
+
+    /// The cell `c` of step `t`.
+    pub fn c(&self, t: u32) -> &[f32] {
+        let u = self.units;
+        &self.c[t as usize * u..(t as usize + 1) * u]
+    }
+
+    /// The gradient gathered so far for `h` of step `t`, to add to.
+    pub fn dh_mut(&mut self, t: u32) -> &mut [f32] {
+        let u = self.units;
+        &mut self.dh[t as usize * u..(t as usize + 1) * u]
+    }
+
+    /// Adds a step on input `x` from the state of step `prev` (or
+    /// [`ZERO_STATE`]); returns its index.
+    pub fn push(&mut self, layer: &Lstm, params: &[f32], x: &SparseInput, prev: u32) -> u32 {
+        let (u, t) = (self.units, self.len());
+        assert_eq!(u, layer.units, "a tape serves layers of its own width");
+        assert!(prev == ZERO_STATE || (prev as usize) < t, "step {t} continues a later step {prev}");
+        self.prev.push(prev);
+        self.inputs.extend_from_slice(x);
+        self.input_start.push(self.inputs.len() as u32);
+        self.gates.resize(4 * u * (t + 1), 0.0);
+        self.dz.resize(4 * u * (t + 1), 0.0);
+        for v in [&mut self.c, &mut self.tanh_c, &mut self.h, &mut self.dh, &mut self.dc] {
+            v.resize(u * (t + 1), 0.0);
+        }
+        let (h_before, h) = self.h.split_at_mut(u * t);
+        let (c_before, c) = self.c.split_at_mut(u * t);
+        let (h_prev, c_prev): (&[f32], &[f32]) = match prev {
+            ZERO_STATE => (&[], &[]),
+            p => {
+                let p = p as usize;
+                (&h_before[p * u..(p + 1) * u], &c_before[p * u..(p + 1) * u])
+            }
+        };
+        step(layer, params, x, h_prev, c_prev, &mut self.gates[4 * u * t..], c, &mut self.tanh_c[u * t..], h);
+        t as u32
+    }
+
+    /// Backpropagation through steps `len − 1` down to `stop`, in that
+    /// order, into `grads` (the layer's gradients accumulate). A step's
+    /// gradient goes into the step before it, which may lie below `stop`:
+    /// it waits there for a later call (so a window can be back-propagated
+    /// and truncated away while its shared prefix gathers from all windows).
+    pub fn backward_to(&mut self, stop: usize, layer: &Lstm, params: &[f32], grads: &mut [f32]) {
+        let u = self.units;
+        for t in (stop..self.len()).rev() {
+            let p = self.prev[t];
+            let x = &self.inputs[self.input_start[t] as usize..self.input_start[t + 1] as usize];
+            let (dh_low, dh_t) = self.dh.split_at_mut(u * t);
+            let (dc_low, dc_t) = self.dc.split_at_mut(u * t);
+            let (c_low, _) = self.c.split_at(u * t);
+            let step = Backward {
+                gates: &self.gates[4 * u * t..4 * u * (t + 1)],
+                tanh_c: &self.tanh_c[u * t..u * (t + 1)],
+                dh: &dh_t[..u],
+                dc: &dc_t[..u],
+            };
+            let dz = &mut self.dz[4 * u * t..4 * u * (t + 1)];
+            if p == ZERO_STATE {
+                backward_step(layer, params, grads, x, step, &[], &mut [], &mut [], dz, &mut self.scratch);
+            } else {
+                let r = p as usize * u..(p as usize + 1) * u;
+                backward_step(
+                    layer,
+                    params,
+                    grads,
+                    x,
+                    step,
+                    &c_low[r.clone()],
+                    &mut dh_low[r.clone()],
+                    &mut dc_low[r],
+                    dz,
+                    &mut self.scratch,
+                );
+            }
+        }
+        recurrent_gradient(layer, grads, &self.h, &self.prev, &self.dz, stop);
     }
 }
 
 multiversion! {
-    fn step(layer: &Lstm, params: &[f32], x: &SparseInput, cache: &mut StepCache) {
+    /// `dR += Σ_t h_prev(t) dz(t)ᵀ` over steps `stop..` that have a
+    /// previous state: row `j` of `dR` gathers in registers, 32 columns at
+    /// a time, over all steps (rather than an `axpy` into `dR` per step).
+    fn recurrent_gradient(layer: &Lstm, grads: &mut [f32], h: &[f32], prev: &[u32], dz: &[f32], stop: usize) {
         let u = layer.units;
         let g4 = 4 * u;
-        let z = &mut cache.gates;
+        let gr = &mut grads[layer.r()];
+        for j in 0..u {
+            let row = &mut gr[j * g4..(j + 1) * g4];
+            let mut c = 0;
+            while c + 32 <= g4 {
+                outer_block::<32>(row, c, j, u, h, prev, dz, stop);
+                c += 32;
+            }
+            while c + 8 <= g4 {
+                outer_block::<8>(row, c, j, u, h, prev, dz, stop);
+                c += 8;
+            }
+            while c < g4 {
+                outer_block::<1>(row, c, j, u, h, prev, dz, stop);
+                c += 1;
+            }
+        }
+    }
+}
+
+/// `out[j] += rows[j] · v` for rows of `v.len()`.
+#[inline(always)]
+fn add_row_dots(rows: &[f32], v: &[f32], out: &mut [f32]) {
+    let n = v.len();
+    for (j, o) in out.iter_mut().enumerate() {
+        *o += dot8(&rows[j * n..(j + 1) * n], v);
+    }
+}
+
+/// A dot product summed in eight lanes, then `[l] + [l + 4]`, then
+/// `[l] + [l + 2]`, then the two, then the tail: the same bits on every
+/// vector width. On x86-64 it is written with SSE intrinsics (two 4-lane
+/// accumulators), because LLVM compiled the portable loop, like the
+/// crate's 16-lane [`super::dot`], to 2-wide loads, and it was most of a
+/// backward step.
+#[inline(always)]
+fn dot8(r: &[f32], v: &[f32]) -> f32 {
+    assert_eq!(r.len(), v.len());
+    let full = v.len() / 8 * 8;
+    let mut tail = 0.0;
+    for k in full..v.len() {
+        tail += r[k] * v[k];
+    }
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: SSE is part of x86-64; every load reads 4 floats at `k` or
+    // `k + 4` with `k + 8 <= full <= len` of both slices (checked above).
+    let half: [f32; 4] = unsafe {
+        use std::arch::x86_64::{_mm_add_ps, _mm_loadu_ps, _mm_mul_ps, _mm_setzero_ps, _mm_storeu_ps};
+        let (mut lo, mut hi) = (_mm_setzero_ps(), _mm_setzero_ps());
+        let (pr, pv) = (r.as_ptr(), v.as_ptr());
+        let mut k = 0;
+        while k < full {
+            lo = _mm_add_ps(lo, _mm_mul_ps(_mm_loadu_ps(pr.add(k)), _mm_loadu_ps(pv.add(k))));
+            hi = _mm_add_ps(hi, _mm_mul_ps(_mm_loadu_ps(pr.add(k + 4)), _mm_loadu_ps(pv.add(k + 4))));
+            k += 8;
+        }
+        let mut half = [0.0f32; 4];
+        _mm_storeu_ps(half.as_mut_ptr(), _mm_add_ps(lo, hi));
+        half
+    };
+    #[cfg(not(target_arch = "x86_64"))]
+    let half: [f32; 4] = {
+        let mut acc = [0.0f32; 8];
+        for (rc, vc) in r[..full].chunks_exact(8).zip(v[..full].chunks_exact(8)) {
+            for l in 0..8 {
+                acc[l] += rc[l] * vc[l];
+            }
+        }
+        [acc[0] + acc[4], acc[1] + acc[5], acc[2] + acc[6], acc[3] + acc[7]]
+    };
+    let quarter = [half[0] + half[2], half[1] + half[3]];
+    (quarter[0] + quarter[1]) + tail
+}
+
+/// Columns `c..c + B` of row `j` of `dR`, over the steps `stop..`.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn outer_block<const B: usize>(
+    row: &mut [f32],
+    c: usize,
+    j: usize,
+    u: usize,
+    h: &[f32],
+    prev: &[u32],
+    dz: &[f32],
+    stop: usize,
+) {
+    let g4 = 4 * u;
+    let mut acc = [0.0f32; B];
+    acc.copy_from_slice(&row[c..c + B]);
+    for t in (stop..prev.len()).rev() {
+        if prev[t] == ZERO_STATE {
+            continue;
+        }
+        let hj = h[prev[t] as usize * u + j];
+        let d = &dz[t * g4 + c..t * g4 + c + B];
+        for l in 0..B {
+            acc[l] += hj * d[l];
+        }
+    }
+    row[c..c + B].copy_from_slice(&acc);
+}
+
+/// What one step's backward pass reads of the tape.
+#[derive(Clone, Copy)]
+struct Backward<'a> {
+    gates: &'a [f32],
+    tanh_c: &'a [f32],
+    dh: &'a [f32],
+    dc: &'a [f32],
+}
+
+/// `out += Σ_j x_j rows[j]`, `rows` holding `x.len()` rows of
+/// `out.len()`: a matrix-vector product whose partial sums stay in
+/// registers, 32 outputs at a time across all rows (a row-by-row `axpy`
+/// stores and reloads `out` at every row). Each output adds its terms in
+/// the order of `j`, as the `axpy`s did, whatever the vector width.
+#[inline(always)]
+fn accumulate_rows(x: &[f32], rows: &[f32], out: &mut [f32]) {
+    let n = out.len();
+    debug_assert_eq!(rows.len(), x.len() * n);
+    let mut c = 0;
+    while c + 32 <= n {
+        block::<32>(x, rows, n, c, out);
+        c += 32;
+    }
+    while c + 8 <= n {
+        block::<8>(x, rows, n, c, out);
+        c += 8;
+    }
+    for k in c..n {
+        let mut acc = out[k];
+        for (j, &xj) in x.iter().enumerate() {
+            acc += xj * rows[j * n + k];
+        }
+        out[k] = acc;
+    }
+}
+
+#[inline(always)]
+fn block<const B: usize>(x: &[f32], rows: &[f32], n: usize, c: usize, out: &mut [f32]) {
+    let mut acc = [0.0f32; B];
+    acc.copy_from_slice(&out[c..c + B]);
+    for (j, &xj) in x.iter().enumerate() {
+        let r = &rows[j * n + c..j * n + c + B];
+        for l in 0..B {
+            acc[l] += xj * r[l];
+        }
+    }
+    out[c..c + B].copy_from_slice(&acc);
+}
+
+multiversion! {
+    /// One step; `h_prev` and `c_prev` empty for the zero state.
+    #[allow(clippy::too_many_arguments)]
+    fn step(
+        layer: &Lstm,
+        params: &[f32],
+        x: &SparseInput,
+        h_prev: &[f32],
+        c_prev: &[f32],
+        z: &mut [f32],
+        c: &mut [f32],
+        tanh_c: &mut [f32],
+        h: &mut [f32],
+    ) {
+        let u = layer.units;
+        let g4 = 4 * u;
+        let z = &mut z[..g4];
         z.copy_from_slice(&params[layer.b()]);
         let w = &params[layer.w()];
         for &(i, v) in x {
-            axpy(v, &w[i as usize * g4..(i as usize + 1) * g4], z);
-        }
-        let r = &params[layer.r()];
-        for (j, &hj) in cache.h_prev.iter().enumerate() {
-            if hj != 0.0 {
-                axpy(hj, &r[j * g4..(j + 1) * g4], z);
+            let row = &w[i as usize * g4..(i as usize + 1) * g4];
+            if v == 1.0 {
+                for (a, b) in z.iter_mut().zip(row) {
+                    *a += b;
+                }
+            } else {
+                axpy(v, row, z);
             }
         }
-        for k in 0..u {
-            let i = sigmoid(z[k]);
-            let f = sigmoid(z[u + k]);
-            let g = z[2 * u + k].tanh();
-            let o = sigmoid(z[3 * u + k]);
-            z[k] = i;
-            z[u + k] = f;
-            z[2 * u + k] = g;
-            z[3 * u + k] = o;
-            let c = f * cache.c_prev[k] + i * g;
-            cache.c[k] = c;
-            cache.tanh_c[k] = c.tanh();
-            cache.h[k] = o * cache.tanh_c[k];
+        accumulate_rows(h_prev, &params[layer.r()], z);
+        // σ(x) = (1 + tanh(x / 2)) / 2 for the input, forget and output
+        // gates, so that one vectorised tanh serves all four.
+        for v in &mut z[..2 * u] {
+            *v *= 0.5;
+        }
+        for v in &mut z[3 * u..] {
+            *v *= 0.5;
+        }
+        tanh_in_place(z);
+        for v in &mut z[..2 * u] {
+            *v = 0.5 + 0.5 * *v;
+        }
+        for v in &mut z[3 * u..] {
+            *v = 0.5 + 0.5 * *v;
+        }
+        let (if_, rest) = z.split_at(2 * u);
+        let (g, o) = rest.split_at(u);
+        let (i, f) = if_.split_at(u);
+        let c = &mut c[..u];
+        if c_prev.is_empty() {
+            for ((c, i), g) in c.iter_mut().zip(i).zip(g.iter()) {
+                *c = i * g;
+            }
+        } else {
+            for ((((c, cp), f), i), g) in c.iter_mut().zip(c_prev).zip(f).zip(i).zip(g.iter()) {
+                *c = f * cp + i * g;
+            }
+        }
+        let tanh_c = &mut tanh_c[..u];
+        tanh_c.copy_from_slice(c);
+        tanh_in_place(tanh_c);
+        for ((h, o), t) in h[..u].iter_mut().zip(o.iter()).zip(tanh_c.iter()) {
+            *h = o * t;
         }
     }
 }
 
 multiversion! {
-    fn backward_sequence(
+    /// One step backwards: writes the step's `dz`, adds into `grads` (but
+    /// for `R`'s, see [`recurrent_gradient`]) and into `dh_prev`, `dc_prev`
+    /// (empty, with `c_prev`, for the zero state).
+    #[allow(clippy::too_many_arguments)]
+    fn backward_step(
         layer: &Lstm,
         params: &[f32],
         grads: &mut [f32],
-        inputs: &[&SparseInput],
-        caches: &[StepCache],
-        dh: &[Vec<f32>],
-        scratch: &mut Vec<f32>,
+        x: &SparseInput,
+        s: Backward<'_>,
+        c_prev: &[f32],
+        dh_prev: &mut [f32],
+        dc_prev: &mut [f32],
+        dz: &mut [f32],
+        dcs: &mut [f32],
     ) {
         let u = layer.units;
         let g4 = 4 * u;
-        scratch.clear();
-        scratch.resize(6 * u, 0.0);
-        let (dh_next, rest) = scratch.split_at_mut(u);
-        let (dc_next, dz) = rest.split_at_mut(u);
-        let r = &params[layer.r()];
-        let (w_range, r_range, b_range) = (layer.w(), layer.r(), layer.b());
-        for t in (0..caches.len()).rev() {
-            let c = &caches[t];
+        let (i, rest) = s.gates.split_at(u);
+        let (f, rest) = rest.split_at(u);
+        let (g, o) = rest.split_at(u);
+        for k in 0..u {
+            dcs[k] = s.dh[k] * o[k] * (1.0 - s.tanh_c[k] * s.tanh_c[k]) + s.dc[k];
+        }
+        let (dzi, rest) = dz.split_at_mut(u);
+        let (dzf, rest) = rest.split_at_mut(u);
+        let (dzg, dzo) = rest.split_at_mut(u);
+        for k in 0..u {
+            dzi[k] = dcs[k] * g[k] * i[k] * (1.0 - i[k]);
+            dzg[k] = dcs[k] * i[k] * (1.0 - g[k] * g[k]);
+            dzo[k] = s.dh[k] * s.tanh_c[k] * o[k] * (1.0 - o[k]);
+        }
+        if c_prev.is_empty() {
+            dzf.fill(0.0);
+        } else {
             for k in 0..u {
-                let (i, f, g, o) = (c.gates[k], c.gates[u + k], c.gates[2 * u + k], c.gates[3 * u + k]);
-                let dhk = dh[t][k] + dh_next[k];
-                let dc = dhk * o * (1.0 - c.tanh_c[k] * c.tanh_c[k]) + dc_next[k];
-                dz[k] = dc * g * i * (1.0 - i);
-                dz[u + k] = dc * c.c_prev[k] * f * (1.0 - f);
-                dz[2 * u + k] = dc * i * (1.0 - g * g);
-                dz[3 * u + k] = dhk * c.tanh_c[k] * o * (1.0 - o);
-                dc_next[k] = dc * f;
-            }
-            for (gb, d) in grads[b_range.clone()].iter_mut().zip(dz.iter()) {
-                *gb += d;
-            }
-            let gw = &mut grads[w_range.clone()];
-            for &(i, v) in inputs[t] {
-                axpy(v, dz, &mut gw[i as usize * g4..(i as usize + 1) * g4]);
-            }
-            let gr = &mut grads[r_range.clone()];
-            for (j, &hj) in c.h_prev.iter().enumerate() {
-                if hj != 0.0 {
-                    axpy(hj, dz, &mut gr[j * g4..(j + 1) * g4]);
-                }
-                dh_next[j] = dot(&r[j * g4..(j + 1) * g4], dz);
+                dzf[k] = dcs[k] * c_prev[k] * f[k] * (1.0 - f[k]);
+                dc_prev[k] += dcs[k] * f[k];
             }
         }
-    }
-}
-
-#[cfg(test)]
-#[allow(clippy::needless_range_loop)]
-mod tests {
-    use super::*;
-    use crate::nn::Dense;
-    use rand::SeedableRng;
-
-    /// LSTM + dense head over a 6-step sequence with one-hot and dense
-    /// inputs; loss Σ_t Σ_k c_k out_{t,k}² / 2; every parameter's gradient
-    /// against central differences.
-    #[test]
-    fn bptt_matches_finite_differences_over_a_sequence() {
-        let (n_in, units, n_out) = (5, 4, 3);
-        let lstm = Lstm::new(n_in, units, 0);
-        let head = Dense::new(units, n_out, lstm.size());
-        let mut rng = Rng::seed_from_u64(9);
-        let mut params = vec![0.0; lstm.size() + head.size()];
-        lstm.init(&mut params, &mut rng);
-        head.init_glorot(&mut params, &mut rng);
-        for (i, p) in params.iter_mut().enumerate() {
-            *p += 0.05 * ((i * 7919 % 11) as f32 - 5.0) / 5.0;
+        let dz = &*dz;
+        for (gb, d) in grads[layer.b()].iter_mut().zip(dz) {
+            *gb += d;
         }
-        let seq: Vec<Vec<(u32, f32)>> = vec![
-            vec![(0, 1.0)],
-            vec![(2, 1.0), (4, -0.7)],
-            vec![],
-            vec![(1, 0.5), (3, 1.2)],
-            vec![(4, 1.0)],
-            vec![(0, 1.0)],
-        ];
-        let coef: Vec<f32> = (0..n_out).map(|k| 0.4 + 0.3 * k as f32).collect();
-        let run = |params: &[f32]| -> (f64, Vec<StepCache>, Vec<Vec<f32>>) {
-            let mut caches = vec![];
-            let mut outs = vec![];
-            let mut state = StepCache::new(units);
-            let mut loss = 0.0;
-            for x in &seq {
-                let mut c = StepCache::new(units);
-                c.h_prev.copy_from_slice(&state.h);
-                c.c_prev.copy_from_slice(&state.c);
-                lstm.step(params, x, &mut c);
-                let mut out = vec![0.0; n_out];
-                head.forward_dense(params, &c.h, &mut out);
-                loss += out.iter().zip(&coef).map(|(o, k)| (k * o * o / 2.0) as f64).sum::<f64>();
-                state = c.clone();
-                caches.push(c);
-                outs.push(out);
-            }
-            (loss, caches, outs)
-        };
-        let (_, caches, outs) = run(&params);
-        let mut grads = vec![0.0; params.len()];
-        let mut dh = vec![];
-        for (c, out) in caches.iter().zip(&outs) {
-            let dout: Vec<f32> = out.iter().zip(&coef).map(|(o, k)| k * o).collect();
-            let mut d = vec![0.0; units];
-            head.backward_dense(&params, &mut grads, &c.h, &dout, &mut d);
-            dh.push(d);
+        let w = layer.w().start;
+        for &(i, v) in x {
+            let row = w + i as usize * g4;
+            axpy(v, dz, &mut grads[row..row + g4]);
         }
-        let inputs: Vec<&[(u32, f32)]> = seq.iter().map(|x| x.as_slice()).collect();
-        let mut scratch = vec![];
-        lstm.backward_sequence(&params, &mut grads, &inputs, &caches, &dh, &mut scratch);
-        let eps = 1e-2f32;
-        for i in 0..params.len() {
-            let mut p = params.clone();
-            p[i] += eps;
-            let up = run(&p).0;
-            p[i] -= 2.0 * eps;
-            let down = run(&p).0;
-            let numeric = (up - down) / (2.0 * eps as f64);
-            let analytic = grads[i] as f64;
-            let err = (numeric - analytic).abs() / (1e-3 + numeric.abs().max(analytic.abs()));
-            assert!(err < 2e-2, "param {i}: analytic {analytic}, numeric {numeric}");
-        }
-    }
-
-    /// A zero-padded window with an output at its last step only, through
-    /// [`LstmNet::backward_sequence`].
-    #[test]
-    fn padded_window_gradient_matches_finite_differences() {
-        let mut rng = Rng::seed_from_u64(4);
-        let mut net = LstmNet::new(6, 3, 2, &mut rng);
-        let seq: Vec<Vec<(u32, f32)>> = vec![vec![], vec![], vec![(1, 1.0), (4, 1.0)], vec![(2, 1.0)]];
-        let run = |net: &LstmNet| -> (f64, Vec<StepCache>, Vec<f32>) {
-            let caches = net.run(seq.iter().map(|x| x.as_slice()));
-            let mut out = vec![0.0; 2];
-            net.output(&caches.last().unwrap().h, &mut out);
-            ((out[0] * 0.7 - out[1] * 1.3) as f64, caches, out)
-        };
-        let (_, caches, _) = run(&net);
-        let douts = vec![None, None, None, Some(vec![0.7, -1.3])];
-        let inputs: Vec<&[(u32, f32)]> = seq.iter().map(|x| x.as_slice()).collect();
-        let mut scratch = vec![];
-        net.backward_sequence(&inputs, &caches, &douts, &mut scratch);
-        let analytic = net.grads.clone();
-        for i in 0..net.params.len() {
-            let keep = net.params[i];
-            net.params[i] = keep + 1e-2;
-            let up = run(&net).0;
-            net.params[i] = keep - 1e-2;
-            let down = run(&net).0;
-            net.params[i] = keep;
-            let numeric = (up - down) / 2e-2;
-            assert!(
-                (numeric - analytic[i] as f64).abs() < 1e-3 + 2e-2 * numeric.abs(),
-                "param {i}: {} vs {numeric}",
-                analytic[i]
-            );
-        }
-    }
-
-    #[test]
-    fn forget_bias_starts_at_one() {
-        let lstm = Lstm::new(3, 2, 0);
-        let mut p = vec![0.0; lstm.size()];
-        lstm.init(&mut p, &mut Rng::seed_from_u64(0));
-        let b = &p[lstm.b()];
-        assert_eq!(b, [0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0]);
+        add_row_dots(&params[layer.r()], dz, dh_prev);
     }
 }
 
@@ -335,6 +529,8 @@ pub struct LstmNet {
     pub params: Vec<f32>,
     /// Accumulated gradients, same layout.
     pub grads: Vec<f32>,
+    /// The head's gradient with respect to `h`, reused.
+    dh: Vec<f32>,
 }
 
 impl LstmNet {
@@ -346,28 +542,17 @@ impl LstmNet {
         let mut params = vec![0.0; n];
         lstm.init(&mut params, rng);
         head.init_glorot(&mut params, rng);
-        LstmNet { lstm, head, params, grads: vec![0.0; n] }
+        LstmNet { lstm, head, params, grads: vec![0.0; n], dh: vec![0.0; units] }
     }
 
-    /// One step from the state in `cache.h_prev`/`cache.c_prev`.
-    pub fn step(&self, x: &SparseInput, cache: &mut StepCache) {
-        self.lstm.step(&self.params, x, cache);
+    /// A tape for this network's steps.
+    pub fn tape(&self) -> Tape {
+        Tape::new(self.lstm.units)
     }
 
-    /// Runs the network from a zero state over `inputs`, one cache per step
-    /// (what [`LstmNet::backward_sequence`] takes).
-    pub fn run<'x>(&self, inputs: impl IntoIterator<Item = &'x SparseInput>) -> Vec<StepCache> {
-        let mut caches: Vec<StepCache> = Vec::new();
-        for x in inputs {
-            let mut c = StepCache::new(self.lstm.units);
-            if let Some(prev) = caches.last() {
-                c.h_prev.copy_from_slice(&prev.h);
-                c.c_prev.copy_from_slice(&prev.c);
-            }
-            self.step(x, &mut c);
-            caches.push(c);
-        }
-        caches
+    /// One step on `tape` on input `x` after step `prev` (or [`ZERO_STATE`]).
+    pub fn push(&self, tape: &mut Tape, x: &SparseInput, prev: u32) -> u32 {
+        tape.push(&self.lstm, &self.params, x, prev)
     }
 
     /// The head's output for state `h`.
@@ -375,33 +560,235 @@ impl LstmNet {
         head_forward(&self.head, &self.params, h, out);
     }
 
-    /// Backpropagation through a sequence whose head-output gradients are
-    /// `douts[t]` (`None` where the output was not used).
-    pub fn backward_sequence(
-        &mut self,
-        inputs: &[&SparseInput],
-        caches: &[StepCache],
-        douts: &[Option<Vec<f32>>],
-        scratch: &mut Vec<f32>,
-    ) {
-        let units = self.lstm.units;
-        let dh: Vec<Vec<f32>> = caches
-            .iter()
-            .zip(douts)
-            .map(|(c, d)| {
-                let mut dh = vec![0.0; units];
-                if let Some(d) = d {
-                    self.head.backward_dense(&self.params, &mut self.grads, &c.h, d, &mut dh);
-                }
-                dh
-            })
-            .collect();
-        self.lstm.backward_sequence(&self.params, &mut self.grads, inputs, caches, &dh, scratch);
+    /// The head's backward pass at step `t` of `tape` for output gradient
+    /// `dout`: accumulates the head's gradients and adds to the step's.
+    pub fn backward_output(&mut self, tape: &mut Tape, t: u32, dout: &[f32]) {
+        head_backward(&self.head, &self.params, &mut self.grads, tape.h(t), dout, &mut self.dh);
+        for (a, b) in tape.dh_mut(t).iter_mut().zip(&self.dh) {
+            *a += b;
+        }
+    }
+
+    /// Backpropagation through the tape's steps from the last down to
+    /// `stop`; see [`Tape::backward_to`].
+    pub fn backward_to(&mut self, tape: &mut Tape, stop: usize) {
+        tape.backward_to(stop, &self.lstm, &self.params, &mut self.grads);
+    }
+
+    /// Sets the accumulated gradients to zero.
+    pub fn zero_grad(&mut self) {
+        self.grads.fill(0.0);
     }
 }
 
 multiversion! {
     fn head_forward(head: &super::Dense, params: &[f32], h: &[f32], out: &mut [f32]) {
-        head.forward_dense(params, h, out);
+        if head.n_out == 1 {
+            head.forward_dense(params, h, out);
+        } else {
+            let w = head.offset..head.offset + head.n_in * head.n_out;
+            out.copy_from_slice(&params[w.end..w.end + head.n_out]);
+            accumulate_rows(h, &params[w], out);
+        }
+    }
+}
+
+multiversion! {
+    fn head_backward(head: &super::Dense, params: &[f32], grads: &mut [f32], h: &[f32], dout: &[f32], dh: &mut [f32]) {
+        head.backward_dense(params, grads, h, dout, dh);
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::needless_range_loop)]
+mod tests {
+    use super::*;
+    use crate::nn::Dense;
+    use rand::SeedableRng;
+
+    fn net(n_in: usize, units: usize, n_out: usize, seed: u64) -> LstmNet {
+        let mut rng = Rng::seed_from_u64(seed);
+        let mut net = LstmNet::new(n_in, units, n_out, &mut rng);
+        // Non-zero biases, so that every term of the gradient is exercised.
+        for (i, p) in net.params.iter_mut().enumerate() {
+            *p += 0.05 * ((i * 7919 % 11) as f32 - 5.0) / 5.0;
+        }
+        net
+    }
+
+    fn sequence() -> Vec<Vec<(u32, f32)>> {
+        vec![
+            vec![(0, 1.0)],
+            vec![(2, 1.0), (4, -0.7)],
+            vec![],
+            vec![(1, 0.5), (3, 1.2)],
+            vec![(4, 1.0)],
+            vec![(0, 1.0)],
+        ]
+    }
+
+    /// The tape's steps against the reference implementation's (libm
+    /// activations): the same states within the approximation's error.
+    #[test]
+    fn steps_match_the_reference() {
+        let n = net(5, 20, 3, 1);
+        let seq = sequence();
+        let caches = reference::run(&n.lstm, &n.params, seq.iter().map(|x| x.as_slice()));
+        let mut tape = n.tape();
+        let mut prev = ZERO_STATE;
+        for x in &seq {
+            prev = n.push(&mut tape, x, prev);
+        }
+        for (t, c) in caches.iter().enumerate() {
+            for (a, b) in tape.h(t as u32).iter().zip(&c.h).chain(tape.c(t as u32).iter().zip(&c.c)) {
+                assert!((a - b).abs() < 2e-6, "step {t}: {a} against {b}");
+            }
+        }
+    }
+
+    /// BPTT over a chain against the reference's gradients, and both
+    /// against central differences of the loss Σ_t Σ_k c_k out_{t,k}² / 2.
+    #[test]
+    fn bptt_matches_the_reference_and_finite_differences() {
+        let (n_in, units, n_out) = (5, 4, 3);
+        let mut n = net(n_in, units, n_out, 9);
+        let seq = sequence();
+        let coef: Vec<f32> = (0..n_out).map(|k| 0.4 + 0.3 * k as f32).collect();
+        let (lstm, head) = (n.lstm, n.head);
+        let loss = |params: &[f32]| -> f64 {
+            let caches = reference::run(&lstm, params, seq.iter().map(|x| x.as_slice()));
+            let mut out = vec![0.0; n_out];
+            caches
+                .iter()
+                .map(|c| {
+                    head.forward_dense(params, &c.h, &mut out);
+                    out.iter().zip(&coef).map(|(o, k)| (k * o * o / 2.0) as f64).sum::<f64>()
+                })
+                .sum()
+        };
+        // The tape.
+        let mut tape = n.tape();
+        let mut prev = ZERO_STATE;
+        for x in &seq {
+            prev = n.push(&mut tape, x, prev);
+        }
+        let mut out = vec![0.0; n_out];
+        for t in 0..seq.len() as u32 {
+            n.output(tape.h(t), &mut out);
+            let dout: Vec<f32> = out.iter().zip(&coef).map(|(o, k)| k * o).collect();
+            n.backward_output(&mut tape, t, &dout);
+        }
+        n.backward_to(&mut tape, 0);
+        let fast = n.grads.clone();
+        // The reference.
+        let caches = reference::run(&n.lstm, &n.params, seq.iter().map(|x| x.as_slice()));
+        let head = Dense::new(units, n_out, n.lstm.size());
+        let mut grads = vec![0.0; n.params.len()];
+        let dh: Vec<Vec<f32>> = caches
+            .iter()
+            .map(|c| {
+                head.forward_dense(&n.params, &c.h, &mut out);
+                let dout: Vec<f32> = out.iter().zip(&coef).map(|(o, k)| k * o).collect();
+                let mut d = vec![0.0; units];
+                head.backward_dense(&n.params, &mut grads, &c.h, &dout, &mut d);
+                d
+            })
+            .collect();
+        let inputs: Vec<&SparseInput> = seq.iter().map(|x| x.as_slice()).collect();
+        reference::backward_sequence(&n.lstm, &n.params, &mut grads, &inputs, &caches, &dh);
+        let eps = 1e-2f32;
+        for i in 0..n.params.len() {
+            assert!(
+                (fast[i] - grads[i]).abs() < 1e-5 + 1e-4 * grads[i].abs(),
+                "param {i}: {} vs {}",
+                fast[i],
+                grads[i]
+            );
+            let mut p = n.params.clone();
+            p[i] += eps;
+            let up = loss(&p);
+            p[i] -= 2.0 * eps;
+            let down = loss(&p);
+            let numeric = (up - down) / (2.0 * eps as f64);
+            let err = (numeric - fast[i] as f64).abs() / (1e-3 + numeric.abs().max(fast[i].abs() as f64));
+            assert!(err < 2e-2, "param {i}: analytic {}, numeric {numeric}", fast[i]);
+        }
+        n.zero_grad();
+        assert!(n.grads.iter().all(|&g| g == 0.0));
+    }
+
+    /// Two windows sharing a zero-padded prefix on one tape, each with an
+    /// output at its last step, back-propagated window by window and
+    /// truncated away, then the prefix: the same gradient as two separate
+    /// padded sequences through the reference.
+    #[test]
+    fn windows_sharing_a_padded_prefix_give_the_separate_windows_gradient() {
+        let (units, n_out) = (3, 2);
+        let mut n = net(6, units, n_out, 4);
+        let windows: [Vec<Vec<(u32, f32)>>; 2] =
+            [vec![vec![(1, 1.0), (4, 1.0)], vec![(2, 1.0)]], vec![vec![(0, 1.0)], vec![(5, 1.0)], vec![(3, 0.5)]]];
+        let width = 4;
+        let douts = [[0.7f32, -1.3], [0.2, 0.9]];
+        // On one tape: the prefix of empty inputs, then each window off it.
+        let mut tape = n.tape();
+        let mut prev = ZERO_STATE;
+        for _ in 0..width - 1 {
+            prev = n.push(&mut tape, &[], prev);
+        }
+        let prefix = tape.len();
+        for (w, dout) in windows.iter().zip(&douts) {
+            let pad = width - w.len();
+            let mut t = if pad == 0 { ZERO_STATE } else { pad as u32 - 1 };
+            for x in w {
+                t = n.push(&mut tape, x, t);
+            }
+            n.backward_output(&mut tape, t, dout);
+            n.backward_to(&mut tape, prefix);
+            tape.truncate(prefix);
+        }
+        n.backward_to(&mut tape, 0);
+        // Separately, padded, through the reference.
+        let mut grads = vec![0.0; n.params.len()];
+        for (w, dout) in windows.iter().zip(&douts) {
+            let padded: Vec<&SparseInput> =
+                std::iter::repeat_n(&[][..], width - w.len()).chain(w.iter().map(|x| x.as_slice())).collect();
+            let caches = reference::run(&n.lstm, &n.params, padded.iter().copied());
+            let mut dh = vec![vec![0.0; units]; caches.len()];
+            n.head.backward_dense(&n.params, &mut grads, &caches.last().unwrap().h, dout, dh.last_mut().unwrap());
+            reference::backward_sequence(&n.lstm, &n.params, &mut grads, &padded, &caches, &dh);
+        }
+        for i in 0..grads.len() {
+            assert!(
+                (n.grads[i] - grads[i]).abs() < 1e-5 + 1e-4 * grads[i].abs(),
+                "param {i}: {} vs {}",
+                n.grads[i],
+                grads[i]
+            );
+        }
+    }
+
+    #[test]
+    fn truncating_keeps_earlier_steps_and_reuses_memory() {
+        let n = net(5, 4, 2, 2);
+        let mut tape = n.tape();
+        let a = n.push(&mut tape, &[(1, 1.0)], ZERO_STATE);
+        let h = tape.h(a).to_vec();
+        n.push(&mut tape, &[(2, 1.0)], a);
+        tape.truncate(1);
+        assert_eq!(tape.len(), 1);
+        assert_eq!(tape.h(a), h.as_slice());
+        let b = n.push(&mut tape, &[(3, 1.0)], a);
+        assert_eq!(b, 1);
+        tape.clear();
+        assert!(tape.is_empty());
+    }
+
+    #[test]
+    fn forget_bias_starts_at_one() {
+        let lstm = Lstm::new(3, 2, 0);
+        let mut p = vec![0.0; lstm.size()];
+        lstm.init(&mut p, &mut Rng::seed_from_u64(0));
+        let b = &p[lstm.b()];
+        assert_eq!(b, [0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0]);
     }
 }

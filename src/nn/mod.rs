@@ -20,7 +20,7 @@ mod simd;
 
 pub use adam::{Adam, AdamConfig};
 pub use dense::Dense;
-pub use lstm::{Lstm, LstmNet, StepCache};
+pub use lstm::{reference as lstm_reference, Lstm, LstmNet, Tape, ZERO_STATE};
 pub use mlp::Mlp;
 pub use simd::{level, Level};
 
@@ -180,19 +180,16 @@ mod tests {
                 outputs.extend_from_slice(&out);
                 adam.step(&mut net.params, &mut net.grads);
             }
-            let inputs: Vec<[(u32, f32); 2]> = (0..12u32).map(|t| [(t % 40, 1.0), (40 + t % 14, 0.5)]).collect();
-            let refs: Vec<&SparseInput> = inputs.iter().map(|x| &x[..]).collect();
-            let caches = lstm.run(refs.iter().copied());
-            let douts: Vec<Option<Vec<f32>>> = caches
-                .iter()
-                .map(|c| {
-                    lstm.output(&c.h, &mut out);
-                    outputs.extend_from_slice(&out);
-                    Some(out.clone())
-                })
-                .collect();
-            let mut scratch = vec![];
-            lstm.backward_sequence(&refs, &caches, &douts, &mut scratch);
+            let mut tape = lstm.tape();
+            let mut prev = ZERO_STATE;
+            for t in 0..12u32 {
+                prev = lstm.push(&mut tape, &[(t % 40, 1.0), (40 + t % 14, 0.5)], prev);
+                lstm.output(tape.h(prev), &mut out);
+                outputs.extend_from_slice(&out);
+                let dout = out.clone();
+                lstm.backward_output(&mut tape, prev, &dout);
+            }
+            lstm.backward_to(&mut tape, 0);
             lstm_adam.step(&mut lstm.params, &mut lstm.grads);
             let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<u32>>();
             (bits(&outputs), bits(&net.params), bits(&lstm.params))

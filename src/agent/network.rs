@@ -1,0 +1,455 @@
+//! The learner's networks behind one trait: what the policy gradient and
+//! the baseline need of a network, whatever it remembers.
+//!
+//! - [`Memoryless`]: the paper's one tanh layer, `x ++ ω` in, no state.
+//! - [`Recurrent`]: an LSTM stepped at every decision, its state carried
+//!   through the episode, trained by backpropagation through the episode.
+//! - [`Window`]: the published code's LSTM, stateless, reading the last
+//!   `width` decisions of the episode, zero-padded in front.
+//!
+//! A network acts at every decision of the batch in order (a fixed one only
+//! moves a state), keeping what its backward pass needs of the decisions it
+//! sampled; the update then hands it one output gradient per sampled
+//! decision. The critic is fitted to the returns over the same batch.
+
+use super::{LearnerConfig, Trace, NO_SLOT};
+use crate::nn::{Adam, LstmNet, Mlp, SparseInput, Tape, ZERO_STATE};
+use crate::Rng;
+use rand::seq::SliceRandom;
+
+/// One of the learner's two networks, as the learner uses it.
+pub(super) trait Network: std::fmt::Debug + Send + Sync {
+    /// A boxed copy.
+    fn clone_box(&self) -> Box<dyn Network>;
+    /// Parameters, flat.
+    fn params(&self) -> &[f32];
+    /// Parameters, to overwrite.
+    fn params_mut(&mut self) -> &mut [f32];
+    /// Gradients accumulated since the last step.
+    fn grads(&self) -> &[f32];
+    /// Sets the gradients to zero.
+    fn zero_grad(&mut self);
+    /// One Adam step over the gradients (which it zeroes).
+    fn adam_step(&mut self, adam: &mut Adam);
+    /// (inputs, hidden units, outputs).
+    fn shape(&self) -> (usize, usize, usize);
+
+    /// An episode starts: a state goes back to zero.
+    fn start_episode(&mut self) {}
+    /// Decision `e` of the batch was recorded in `trace` (its input is
+    /// `trace.input(e)`). With `out`, writes the network's output there and
+    /// keeps what [`Network::backward`] needs for it; without (a fixed
+    /// decision), only moves the state.
+    fn act(&mut self, trace: &Trace, e: usize, out: Option<&mut [f32]>);
+    /// Accumulates the gradient of the loss whose gradient with respect to
+    /// the output of sampled decision `e` (the `slot`-th) is `dout`; called
+    /// for each, in order, then [`Network::finish_backward`].
+    fn backward(&mut self, trace: &Trace, e: usize, slot: usize, dout: &[f32]);
+    /// Completes what `backward` deferred (backpropagation through time).
+    fn finish_backward(&mut self) {}
+    /// The batch is learned: forget what acting kept.
+    fn end_batch(&mut self);
+
+    /// The output (a value network's one) at every sampled decision of the
+    /// batch, in order, with the current weights.
+    fn values(&mut self, trace: &Trace, values: &mut Vec<f32>);
+    /// Fits the output to `trace.ret` by mean squared error, with Adam:
+    /// `critic_epochs` passes over shuffled minibatches.
+    fn fit(&mut self, trace: &Trace, config: &LearnerConfig, adam: &mut Adam, rng: &mut Rng);
+
+    /// Starts a sequence of [`Network::inspect`] calls.
+    fn reset_inspection(&mut self) {}
+    /// The output at the next decision of the inspected sequence, on
+    /// `input`, apart from training.
+    fn inspect(&mut self, input: &SparseInput, out: &mut [f32]);
+}
+
+impl Clone for Box<dyn Network> {
+    fn clone(&self) -> Self {
+        self.clone_box()
+    }
+}
+
+/// Runs `f` over shuffled minibatches of the batch's entries, `epochs`
+/// times, with one Adam step after each (Keras' `fit`); `f` gets the
+/// entry and the loss scale `2 / minibatch size` of the mean squared error.
+fn minibatches<N: Network + ?Sized>(
+    net: &mut N,
+    order: &mut Vec<u32>,
+    n: usize,
+    config: &LearnerConfig,
+    adam: &mut Adam,
+    rng: &mut Rng,
+    mut f: impl FnMut(&mut N, &[u32], f32),
+) {
+    order.clear();
+    order.extend(0..n as u32);
+    for _ in 0..config.critic_epochs {
+        order.shuffle(rng);
+        for batch in order.chunks(config.critic_batch) {
+            f(net, batch, 2.0 / batch.len() as f32);
+            net.adam_step(adam);
+        }
+    }
+}
+
+/// The paper's network: one dense tanh layer.
+#[derive(Clone, Debug)]
+pub(super) struct Memoryless {
+    net: Mlp,
+    /// Hidden activations of sampled decisions, kept from acting: the
+    /// weights do not change until the update.
+    kept: Vec<f32>,
+    h: Vec<f32>,
+    dh: Vec<f32>,
+    order: Vec<u32>,
+}
+
+impl Memoryless {
+    pub(super) fn new(net: Mlp) -> Memoryless {
+        let n = net.n_hidden();
+        Memoryless { net, kept: vec![], h: vec![0.0; n], dh: vec![0.0; n], order: vec![] }
+    }
+}
+
+impl Network for Memoryless {
+    fn clone_box(&self) -> Box<dyn Network> {
+        Box::new(self.clone())
+    }
+    fn params(&self) -> &[f32] {
+        &self.net.params
+    }
+    fn params_mut(&mut self) -> &mut [f32] {
+        &mut self.net.params
+    }
+    fn grads(&self) -> &[f32] {
+        &self.net.grads
+    }
+    fn zero_grad(&mut self) {
+        self.net.zero_grad();
+    }
+    fn adam_step(&mut self, adam: &mut Adam) {
+        adam.step(&mut self.net.params, &mut self.net.grads);
+    }
+    fn shape(&self) -> (usize, usize, usize) {
+        (self.net.n_in(), self.net.n_hidden(), self.net.n_out())
+    }
+    fn act(&mut self, trace: &Trace, e: usize, out: Option<&mut [f32]>) {
+        if let Some(out) = out {
+            self.net.forward(trace.input(e), &mut self.h, out);
+            self.kept.extend_from_slice(&self.h);
+        }
+    }
+    fn backward(&mut self, trace: &Trace, e: usize, slot: usize, dout: &[f32]) {
+        let nh = self.h.len();
+        self.net.backward(trace.input(e), &self.kept[slot * nh..(slot + 1) * nh], dout, &mut self.dh);
+    }
+    fn end_batch(&mut self) {
+        self.kept.clear();
+    }
+    fn values(&mut self, trace: &Trace, values: &mut Vec<f32>) {
+        let mut v = [0.0];
+        for e in 0..trace.len() {
+            if trace.slot[e] != NO_SLOT {
+                self.net.forward(trace.input(e), &mut self.h, &mut v);
+                values.push(v[0]);
+            }
+        }
+    }
+    fn fit(&mut self, trace: &Trace, config: &LearnerConfig, adam: &mut Adam, rng: &mut Rng) {
+        let mut order = std::mem::take(&mut self.order);
+        minibatches(self, &mut order, trace.len(), config, adam, rng, |me, batch, scale| {
+            let mut v = [0.0];
+            for &e in batch {
+                let input = trace.input(e as usize);
+                me.net.forward(input, &mut me.h, &mut v);
+                let dv = [scale * (v[0] - trace.ret[e as usize])];
+                me.net.backward(input, &me.h, &dv, &mut me.dh);
+            }
+        });
+        self.order = order;
+    }
+    fn inspect(&mut self, input: &SparseInput, out: &mut [f32]) {
+        self.net.forward(input, &mut self.h, out);
+    }
+}
+
+/// An LSTM whose state runs through the episode.
+#[derive(Clone, Debug)]
+pub(super) struct Recurrent {
+    net: LstmNet,
+    /// A step per decision of the batch (fixed ones too: the state evolves
+    /// through them), in trace order.
+    tape: Tape,
+    /// The step holding the state now.
+    state: u32,
+    /// One episode at a time, for the values and the fit.
+    scratch: Tape,
+    inspected: Tape,
+    out: Vec<f32>,
+}
+
+impl Recurrent {
+    pub(super) fn new(net: LstmNet) -> Recurrent {
+        let out = vec![0.0; net.head.n_out];
+        Recurrent { tape: net.tape(), scratch: net.tape(), inspected: net.tape(), state: ZERO_STATE, net, out }
+    }
+
+    /// Steps `tape` from the zero state over `range` of the batch.
+    fn run(net: &LstmNet, tape: &mut Tape, trace: &Trace, range: std::ops::Range<usize>) {
+        tape.clear();
+        let mut t = ZERO_STATE;
+        for e in range {
+            t = net.push(tape, trace.input(e), t);
+        }
+    }
+}
+
+impl Network for Recurrent {
+    fn clone_box(&self) -> Box<dyn Network> {
+        Box::new(self.clone())
+    }
+    fn params(&self) -> &[f32] {
+        &self.net.params
+    }
+    fn params_mut(&mut self) -> &mut [f32] {
+        &mut self.net.params
+    }
+    fn grads(&self) -> &[f32] {
+        &self.net.grads
+    }
+    fn zero_grad(&mut self) {
+        self.net.zero_grad();
+    }
+    fn adam_step(&mut self, adam: &mut Adam) {
+        adam.step(&mut self.net.params, &mut self.net.grads);
+    }
+    fn shape(&self) -> (usize, usize, usize) {
+        (self.net.lstm.n_in, self.net.lstm.units, self.net.head.n_out)
+    }
+    fn start_episode(&mut self) {
+        self.state = ZERO_STATE;
+    }
+    fn act(&mut self, trace: &Trace, e: usize, out: Option<&mut [f32]>) {
+        debug_assert_eq!(self.tape.len(), e, "a recurrent network acts at every decision");
+        self.state = self.net.push(&mut self.tape, trace.input(e), self.state);
+        if let Some(out) = out {
+            self.net.output(self.tape.h(self.state), out);
+        }
+    }
+    fn backward(&mut self, _: &Trace, e: usize, _: usize, dout: &[f32]) {
+        self.net.backward_output(&mut self.tape, e as u32, dout);
+    }
+    fn finish_backward(&mut self) {
+        self.net.backward_to(&mut self.tape, 0);
+    }
+    fn end_batch(&mut self) {
+        self.tape.clear();
+        self.state = ZERO_STATE;
+    }
+    fn values(&mut self, trace: &Trace, values: &mut Vec<f32>) {
+        for range in trace.episodes() {
+            let start = range.start;
+            Self::run(&self.net, &mut self.scratch, trace, range.clone());
+            for e in range {
+                if trace.slot[e] != NO_SLOT {
+                    self.net.output(self.scratch.h((e - start) as u32), &mut self.out);
+                    values.push(self.out[0]);
+                }
+            }
+        }
+    }
+    /// Whole episodes, shuffled, one Adam step each, through each by BPTT.
+    fn fit(&mut self, trace: &Trace, config: &LearnerConfig, adam: &mut Adam, rng: &mut Rng) {
+        let mut episodes: Vec<_> = trace.episodes().collect();
+        for _ in 0..config.critic_epochs {
+            episodes.shuffle(rng);
+            for range in &episodes {
+                Self::run(&self.net, &mut self.scratch, trace, range.clone());
+                let scale = 2.0 / range.len() as f32;
+                for (t, e) in range.clone().enumerate() {
+                    self.net.output(self.scratch.h(t as u32), &mut self.out);
+                    let dv = [scale * (self.out[0] - trace.ret[e])];
+                    self.net.backward_output(&mut self.scratch, t as u32, &dv);
+                }
+                self.net.backward_to(&mut self.scratch, 0);
+                self.adam_step(adam);
+            }
+        }
+    }
+    fn reset_inspection(&mut self) {
+        self.inspected.clear();
+    }
+    fn inspect(&mut self, input: &SparseInput, out: &mut [f32]) {
+        let prev = match self.inspected.len() {
+            0 => ZERO_STATE,
+            n => n as u32 - 1,
+        };
+        let t = self.net.push(&mut self.inspected, input, prev);
+        self.net.output(self.inspected.h(t), out);
+    }
+}
+
+/// The published LSTM feeding: at every decision a stateless LSTM reads the
+/// last `width` decisions of the episode, zero-padded in front.
+///
+/// The padded steps start from the zero state on empty inputs, so their
+/// states are the same in every window: they are computed once per weights,
+/// as a chain at the start of the tape that each window continues from
+/// (a window with `p` pads starts from the chain's step `p − 1`). Their
+/// gradients gather from every window, and go through the chain once.
+#[derive(Clone, Debug)]
+pub(super) struct Window {
+    net: LstmNet,
+    width: usize,
+    tape: Tape,
+    /// Steps of the padding chain on `tape`, valid for the current weights.
+    padding: usize,
+    order: Vec<u32>,
+    out: Vec<f32>,
+    /// The inputs of the inspected sequence.
+    inspected: Vec<Vec<(u32, f32)>>,
+}
+
+impl Window {
+    pub(super) fn new(net: LstmNet, width: usize) -> Window {
+        let out = vec![0.0; net.head.n_out];
+        Window { tape: net.tape(), net, width, padding: 0, order: vec![], out, inspected: vec![] }
+    }
+
+    /// The entries of the window ending at decision `e`, and its padding.
+    fn window(&self, trace: &Trace, e: usize) -> (std::ops::Range<usize>, usize) {
+        let start = trace.episode_of(e);
+        let first = start.max((e + 1).saturating_sub(self.width));
+        (first..e + 1, self.width - (e + 1 - first))
+    }
+
+    /// A tape holding the padding chain of `pads` steps and nothing else.
+    fn pad(&mut self, pads: usize) {
+        if self.padding != pads {
+            self.tape.clear();
+            let mut t = ZERO_STATE;
+            for _ in 0..pads {
+                t = self.net.push(&mut self.tape, &[], t);
+            }
+            self.padding = pads;
+        }
+        self.tape.truncate(self.padding);
+    }
+
+    /// Pushes the window ending at `e` after the padding chain; returns its
+    /// last step.
+    fn push_window(&mut self, trace: &Trace, e: usize) -> u32 {
+        let (range, pads) = self.window(trace, e);
+        debug_assert!(pads <= self.padding);
+        let mut t = if pads == 0 { ZERO_STATE } else { pads as u32 - 1 };
+        for x in range {
+            t = self.net.push(&mut self.tape, trace.input(x), t);
+        }
+        t
+    }
+
+    /// The weights changed: the padding chain is stale.
+    fn forget_padding(&mut self) {
+        self.tape.clear();
+        self.padding = 0;
+    }
+}
+
+impl Network for Window {
+    fn clone_box(&self) -> Box<dyn Network> {
+        Box::new(self.clone())
+    }
+    fn params(&self) -> &[f32] {
+        &self.net.params
+    }
+    fn params_mut(&mut self) -> &mut [f32] {
+        self.forget_padding();
+        &mut self.net.params
+    }
+    fn grads(&self) -> &[f32] {
+        &self.net.grads
+    }
+    fn zero_grad(&mut self) {
+        self.net.zero_grad();
+    }
+    fn adam_step(&mut self, adam: &mut Adam) {
+        adam.step(&mut self.net.params, &mut self.net.grads);
+        self.forget_padding();
+    }
+    fn shape(&self) -> (usize, usize, usize) {
+        (self.net.lstm.n_in, self.net.lstm.units, self.net.head.n_out)
+    }
+    fn act(&mut self, trace: &Trace, e: usize, out: Option<&mut [f32]>) {
+        if let Some(out) = out {
+            self.pad(self.width - 1);
+            let t = self.push_window(trace, e);
+            self.net.output(self.tape.h(t), out);
+        }
+    }
+    /// Runs the window again (the weights are those it acted with), then
+    /// back through it down to the padding chain.
+    fn backward(&mut self, trace: &Trace, e: usize, _: usize, dout: &[f32]) {
+        self.pad(self.width - 1);
+        let t = self.push_window(trace, e);
+        self.net.backward_output(&mut self.tape, t, dout);
+        self.net.backward_to(&mut self.tape, self.padding);
+    }
+    fn finish_backward(&mut self) {
+        self.tape.truncate(self.padding);
+        self.net.backward_to(&mut self.tape, 0);
+        // The chain's gathered gradients are spent.
+        self.forget_padding();
+    }
+    fn end_batch(&mut self) {
+        self.forget_padding();
+    }
+    fn values(&mut self, trace: &Trace, values: &mut Vec<f32>) {
+        self.pad(self.width - 1);
+        for e in 0..trace.len() {
+            if trace.slot[e] != NO_SLOT {
+                self.tape.truncate(self.padding);
+                let t = self.push_window(trace, e);
+                self.net.output(self.tape.h(t), &mut self.out);
+                values.push(self.out[0]);
+            }
+        }
+    }
+    /// Windows as independent samples in shuffled minibatches, as Keras'
+    /// `fit`; each minibatch builds the padding chain its windows need.
+    fn fit(&mut self, trace: &Trace, config: &LearnerConfig, adam: &mut Adam, rng: &mut Rng) {
+        let mut order = std::mem::take(&mut self.order);
+        minibatches(self, &mut order, trace.len(), config, adam, rng, |me, batch, scale| {
+            let pads = batch.iter().map(|&e| me.window(trace, e as usize).1).max().unwrap_or(0);
+            me.forget_padding();
+            me.pad(pads);
+            for &e in batch {
+                me.tape.truncate(me.padding);
+                let t = me.push_window(trace, e as usize);
+                me.net.output(me.tape.h(t), &mut me.out);
+                let dv = [scale * (me.out[0] - trace.ret[e as usize])];
+                me.net.backward_output(&mut me.tape, t, &dv);
+                me.net.backward_to(&mut me.tape, me.padding);
+            }
+            me.tape.truncate(me.padding);
+            me.net.backward_to(&mut me.tape, 0);
+        });
+        self.order = order;
+    }
+    fn reset_inspection(&mut self) {
+        self.inspected.clear();
+    }
+    fn inspect(&mut self, input: &SparseInput, out: &mut [f32]) {
+        self.inspected.push(input.to_vec());
+        let n = self.inspected.len().min(self.width);
+        let mut tape = self.net.tape();
+        let mut t = ZERO_STATE;
+        for _ in n..self.width {
+            t = self.net.push(&mut tape, &[], t);
+        }
+        for x in &self.inspected[self.inspected.len() - n..] {
+            t = self.net.push(&mut tape, x, t);
+        }
+        self.net.output(tape.h(t), out);
+    }
+}
