@@ -31,7 +31,8 @@
 //!    the batch and the M = 2(|O|+|A|) outputs (Keras' mean), then the critic.
 
 use crate::env::{EnvError, Environment, Observation};
-use crate::nn::{dot, sigmoid, Adam, AdamConfig, LstmNet, Mlp};
+use crate::nn::{dot, sigmoid, Adam, AdamConfig, Lstm, LstmNet, Mlp};
+pub use crate::nn::{Gate, RecurrentInit};
 use crate::options::{Choice, FixedTopLevel, OptionPolicy, OptionSet, Termination};
 use crate::Rng;
 use rand::Rng as _;
@@ -68,6 +69,13 @@ pub struct LearnerConfig {
     pub lstm_input: LstmInput,
     /// Decisions in the window of `lstm_input = "window"` (published: 30).
     pub lstm_window: usize,
+    /// The LSTM's input, forget and output gates: `"sigmoid"` or
+    /// `"hard-sigmoid"` (Keras 2's default, which the published code ran
+    /// with); see [`Gate`].
+    pub lstm_gate: Gate,
+    /// How the LSTM's recurrent weights start: `"glorot"` or `"orthogonal"`
+    /// (Keras' default); see [`RecurrentInit`].
+    pub lstm_recurrent_init: RecurrentInit,
     /// Whether the fixed steps of options are kept in the batch; see
     /// [`FixedSteps`].
     pub fixed_steps: FixedSteps,
@@ -157,6 +165,8 @@ impl Default for LearnerConfig {
             lstm_units: 20,
             lstm_input: LstmInput::Recurrent,
             lstm_window: 30,
+            lstm_gate: Gate::Sigmoid,
+            lstm_recurrent_init: RecurrentInit::Glorot,
             fixed_steps: FixedSteps::Keep,
         }
     }
@@ -415,6 +425,11 @@ impl Learner {
     pub fn new(options: OptionSet, n_features: usize, config: LearnerConfig, rng: &mut Rng) -> Learner {
         let n_in = n_features + options.n_options();
         let m = options.n_outputs();
+        let layer = Lstm {
+            gate: config.lstm_gate,
+            recurrent_init: config.lstm_recurrent_init,
+            ..Lstm::new(n_in, config.lstm_units, 0)
+        };
         let (actor, critic): (Box<dyn network::Network>, Box<dyn network::Network>) =
             match (config.network, config.lstm_input) {
                 (Network::Mlp, _) => (
@@ -422,12 +437,12 @@ impl Learner {
                     Box::new(network::Memoryless::new(Mlp::new(n_in, config.hidden, 1, rng))),
                 ),
                 (Network::Lstm, LstmInput::Recurrent) => (
-                    Box::new(network::Recurrent::new(LstmNet::new(n_in, config.lstm_units, m, rng))),
-                    Box::new(network::Recurrent::new(LstmNet::new(n_in, config.lstm_units, 1, rng))),
+                    Box::new(network::Recurrent::new(LstmNet::with_layer(layer, m, rng))),
+                    Box::new(network::Recurrent::new(LstmNet::with_layer(layer, 1, rng))),
                 ),
                 (Network::Lstm, LstmInput::Window) => (
-                    Box::new(network::Window::new(LstmNet::new(n_in, config.lstm_units, m, rng), config.lstm_window)),
-                    Box::new(network::Window::new(LstmNet::new(n_in, config.lstm_units, 1, rng), config.lstm_window)),
+                    Box::new(network::Window::new(LstmNet::with_layer(layer, m, rng), config.lstm_window)),
+                    Box::new(network::Window::new(LstmNet::with_layer(layer, 1, rng), config.lstm_window)),
                 ),
             };
         let adam = AdamConfig { learning_rate: config.learning_rate, ..AdamConfig::default() };
@@ -1344,12 +1359,14 @@ mod tests {
     #[test]
     fn recurrent_actor_gradient_matches_finite_differences() {
         let cases = [
-            (Normalisation::Decision, LstmInput::Recurrent),
-            (Normalisation::Batch, LstmInput::Recurrent),
-            (Normalisation::Decision, LstmInput::Window),
-            (Normalisation::Batch, LstmInput::Window),
+            (Normalisation::Decision, LstmInput::Recurrent, Gate::Sigmoid),
+            (Normalisation::Batch, LstmInput::Recurrent, Gate::Sigmoid),
+            (Normalisation::Decision, LstmInput::Window, Gate::Sigmoid),
+            (Normalisation::Batch, LstmInput::Window, Gate::Sigmoid),
+            (Normalisation::Batch, LstmInput::Recurrent, Gate::HardSigmoid),
+            (Normalisation::Batch, LstmInput::Window, Gate::HardSigmoid),
         ];
-        for (normalisation, lstm_input) in cases {
+        for (normalisation, lstm_input, lstm_gate) in cases {
             let mut rng = Rng::seed_from_u64(13);
             let set = OptionSet::random_oois(3, 3, &mut rng);
             let config = LearnerConfig {
@@ -1357,6 +1374,8 @@ mod tests {
                 lstm_units: 5,
                 lstm_input,
                 lstm_window: 4,
+                lstm_gate,
+                lstm_recurrent_init: RecurrentInit::Orthogonal,
                 normalisation,
                 update_every: 1000,
                 ..Default::default()
@@ -1370,8 +1389,9 @@ mod tests {
             let n = l.trace.len();
             let m = l.options.n_outputs();
             let (n_in, units, _) = l.actor_shape();
-            let actor = LstmNet::new(n_in, units, m, &mut rng);
-            let mut critic = LstmNet::new(n_in, units, 1, &mut rng);
+            let layer = Lstm { gate: lstm_gate, ..Lstm::new(n_in, units, 0) };
+            let actor = LstmNet::with_layer(layer, m, &mut rng);
+            let mut critic = LstmNet::with_layer(layer, 1, &mut rng);
             critic.params.copy_from_slice(l.critic_params());
             let actor_params = l.actor_params().to_vec();
             l.actor_gradient();
@@ -1456,7 +1476,7 @@ mod tests {
                 .collect();
             // The LSTM runs in f32 here: differences of f32 losses over
             // 2ε = 4e-3 have a noise floor near 1e-4 of the largest gradient.
-            let what = format!("{normalisation:?} {lstm_input:?}");
+            let what = format!("{normalisation:?} {lstm_input:?} {lstm_gate:?}");
             assert_gradients_match(&what, &analytic, &numeric, 2e-2, 1e-3);
         }
     }

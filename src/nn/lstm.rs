@@ -24,6 +24,31 @@ use rand::Rng as _;
 #[doc(hidden)]
 pub mod reference;
 
+/// The activation of the input, forget and output gates.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Gate {
+    /// The logistic `σ(x) = 1 / (1 + e^−x)` (Hochreiter & Schmidhuber;
+    /// Keras from 2.3 on).
+    #[default]
+    Sigmoid,
+    /// `clip(0.2 x + 0.5, 0, 1)`: Keras 2.0–2.2's default
+    /// `recurrent_activation`, which the published code ran with.
+    HardSigmoid,
+}
+
+/// How the recurrent weights `R` start.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RecurrentInit {
+    /// Glorot-uniform, as the input weights.
+    #[default]
+    Glorot,
+    /// Orthonormal rows (Gram–Schmidt of a Gaussian matrix): Keras'
+    /// default `recurrent_initializer`, which the published code ran with.
+    Orthogonal,
+}
+
 /// An LSTM layer occupying `params[offset .. offset + size()]`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Lstm {
@@ -33,12 +58,17 @@ pub struct Lstm {
     pub units: usize,
     /// Where its parameters start.
     pub offset: usize,
+    /// The input, forget and output gates' activation.
+    pub gate: Gate,
+    /// How `R` starts.
+    pub recurrent_init: RecurrentInit,
 }
 
 impl Lstm {
-    /// A layer whose parameters start at `offset`.
+    /// A layer whose parameters start at `offset`, with sigmoid gates and
+    /// Glorot-uniform recurrent weights.
     pub fn new(n_in: usize, units: usize, offset: usize) -> Lstm {
-        Lstm { n_in, units, offset }
+        Lstm { n_in, units, offset, gate: Gate::Sigmoid, recurrent_init: RecurrentInit::Glorot }
     }
 
     /// Number of parameters.
@@ -67,12 +97,43 @@ impl Lstm {
         for p in &mut params[self.w()] {
             *p = rng.random_range(-limit_w..limit_w);
         }
-        for p in &mut params[self.r()] {
-            *p = rng.random_range(-limit_r..limit_r);
+        match self.recurrent_init {
+            RecurrentInit::Glorot => {
+                for p in &mut params[self.r()] {
+                    *p = rng.random_range(-limit_r..limit_r);
+                }
+            }
+            RecurrentInit::Orthogonal => orthonormal_rows(&mut params[self.r()], self.units, rng),
         }
         let b = self.b();
         params[b.clone()].fill(0.0);
         params[b.start + self.units..b.start + 2 * self.units].fill(1.0);
+    }
+}
+
+/// `rows` rows of a matrix with orthonormal rows: Gaussian rows (Box–Muller),
+/// made orthonormal by modified Gram–Schmidt in f64. Rows longer than they
+/// are many (`U` rows of `4U`) are always independent in practice.
+fn orthonormal_rows(m: &mut [f32], rows: usize, rng: &mut Rng) {
+    let n = m.len() / rows;
+    let mut q: Vec<Vec<f64>> = Vec::with_capacity(rows);
+    for _ in 0..rows {
+        let mut v: Vec<f64> = (0..n)
+            .map(|_| {
+                let (a, b): (f64, f64) = (rng.random::<f64>().max(f64::MIN_POSITIVE), rng.random());
+                (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
+            })
+            .collect();
+        for u in &q {
+            let d: f64 = u.iter().zip(&v).map(|(a, b)| a * b).sum();
+            v.iter_mut().zip(u).for_each(|(x, y)| *x -= d * y);
+        }
+        let norm = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        v.iter_mut().for_each(|x| *x /= norm);
+        q.push(v);
+    }
+    for (row, v) in m.chunks_exact_mut(n).zip(&q) {
+        row.iter_mut().zip(v).for_each(|(a, b)| *a = *b as f32);
     }
 }
 
@@ -427,20 +488,33 @@ multiversion! {
             }
         }
         accumulate_rows(h_prev, &params[layer.r()], z);
-        // σ(x) = (1 + tanh(x / 2)) / 2 for the input, forget and output
-        // gates, so that one vectorised tanh serves all four.
-        for v in &mut z[..2 * u] {
-            *v *= 0.5;
-        }
-        for v in &mut z[3 * u..] {
-            *v *= 0.5;
-        }
-        tanh_in_place(z);
-        for v in &mut z[..2 * u] {
-            *v = 0.5 + 0.5 * *v;
-        }
-        for v in &mut z[3 * u..] {
-            *v = 0.5 + 0.5 * *v;
+        match layer.gate {
+            Gate::Sigmoid => {
+                // σ(x) = (1 + tanh(x / 2)) / 2 for the input, forget and
+                // output gates, so that one vectorised tanh serves all four.
+                for v in &mut z[..2 * u] {
+                    *v *= 0.5;
+                }
+                for v in &mut z[3 * u..] {
+                    *v *= 0.5;
+                }
+                tanh_in_place(z);
+                for v in &mut z[..2 * u] {
+                    *v = 0.5 + 0.5 * *v;
+                }
+                for v in &mut z[3 * u..] {
+                    *v = 0.5 + 0.5 * *v;
+                }
+            }
+            Gate::HardSigmoid => {
+                tanh_in_place(&mut z[2 * u..3 * u]);
+                for v in &mut z[..2 * u] {
+                    *v = (0.2 * *v + 0.5).clamp(0.0, 1.0);
+                }
+                for v in &mut z[3 * u..] {
+                    *v = (0.2 * *v + 0.5).clamp(0.0, 1.0);
+                }
+            }
         }
         let (if_, rest) = z.split_at(2 * u);
         let (g, o) = rest.split_at(u);
@@ -492,17 +566,28 @@ multiversion! {
         let (dzi, rest) = dz.split_at_mut(u);
         let (dzf, rest) = rest.split_at_mut(u);
         let (dzg, dzo) = rest.split_at_mut(u);
+        // The gradients with respect to the gates, then through their
+        // activation: σ' = y (1 − y); the hard sigmoid's 0.2 inside its
+        // slope and 0 where it is clipped.
         for k in 0..u {
-            dzi[k] = dcs[k] * g[k] * i[k] * (1.0 - i[k]);
+            dzi[k] = dcs[k] * g[k];
             dzg[k] = dcs[k] * i[k] * (1.0 - g[k] * g[k]);
-            dzo[k] = s.dh[k] * s.tanh_c[k] * o[k] * (1.0 - o[k]);
+            dzo[k] = s.dh[k] * s.tanh_c[k];
         }
         if c_prev.is_empty() {
             dzf.fill(0.0);
         } else {
             for k in 0..u {
-                dzf[k] = dcs[k] * c_prev[k] * f[k] * (1.0 - f[k]);
+                dzf[k] = dcs[k] * c_prev[k];
                 dc_prev[k] += dcs[k] * f[k];
+            }
+        }
+        for (d, y) in [(&mut *dzi, i), (&mut *dzf, f), (&mut *dzo, o)] {
+            match layer.gate {
+                Gate::Sigmoid => d.iter_mut().zip(y).for_each(|(d, y)| *d *= y * (1.0 - y)),
+                Gate::HardSigmoid => {
+                    d.iter_mut().zip(y).for_each(|(d, &y)| *d *= if y > 0.0 && y < 1.0 { 0.2 } else { 0.0 })
+                }
             }
         }
         let dz = &*dz;
@@ -534,9 +619,17 @@ pub struct LstmNet {
 }
 
 impl LstmNet {
-    /// A freshly initialised network.
+    /// A freshly initialised network with sigmoid gates and Glorot-uniform
+    /// recurrent weights.
     pub fn new(n_in: usize, units: usize, n_out: usize, rng: &mut Rng) -> LstmNet {
-        let lstm = Lstm::new(n_in, units, 0);
+        LstmNet::with_layer(Lstm::new(n_in, units, 0), n_out, rng)
+    }
+
+    /// A freshly initialised network over the layer `lstm` (whose offset
+    /// must be 0).
+    pub fn with_layer(lstm: Lstm, n_out: usize, rng: &mut Rng) -> LstmNet {
+        assert_eq!(lstm.offset, 0, "the LSTM comes first in the network's parameters");
+        let units = lstm.units;
         let head = super::Dense::new(units, n_out, lstm.size());
         let n = lstm.size() + head.size();
         let mut params = vec![0.0; n];
@@ -607,8 +700,13 @@ mod tests {
     use rand::SeedableRng;
 
     fn net(n_in: usize, units: usize, n_out: usize, seed: u64) -> LstmNet {
+        net_with(Gate::Sigmoid, RecurrentInit::Glorot, n_in, units, n_out, seed)
+    }
+
+    fn net_with(gate: Gate, init: RecurrentInit, n_in: usize, units: usize, n_out: usize, seed: u64) -> LstmNet {
         let mut rng = Rng::seed_from_u64(seed);
-        let mut net = LstmNet::new(n_in, units, n_out, &mut rng);
+        let layer = Lstm { gate, recurrent_init: init, ..Lstm::new(n_in, units, 0) };
+        let mut net = LstmNet::with_layer(layer, n_out, &mut rng);
         // Non-zero biases, so that every term of the gradient is exercised.
         for (i, p) in net.params.iter_mut().enumerate() {
             *p += 0.05 * ((i * 7919 % 11) as f32 - 5.0) / 5.0;
@@ -650,8 +748,14 @@ mod tests {
     /// against central differences of the loss Σ_t Σ_k c_k out_{t,k}² / 2.
     #[test]
     fn bptt_matches_the_reference_and_finite_differences() {
+        for gate in [Gate::Sigmoid, Gate::HardSigmoid] {
+            check_bptt(gate);
+        }
+    }
+
+    fn check_bptt(gate: Gate) {
         let (n_in, units, n_out) = (5, 4, 3);
-        let mut n = net(n_in, units, n_out, 9);
+        let mut n = net_with(gate, RecurrentInit::Orthogonal, n_in, units, n_out, 9);
         let seq = sequence();
         let coef: Vec<f32> = (0..n_out).map(|k| 0.4 + 0.3 * k as f32).collect();
         let (lstm, head) = (n.lstm, n.head);
@@ -711,7 +815,7 @@ mod tests {
             let down = loss(&p);
             let numeric = (up - down) / (2.0 * eps as f64);
             let err = (numeric - fast[i] as f64).abs() / (1e-3 + numeric.abs().max(fast[i].abs() as f64));
-            assert!(err < 2e-2, "param {i}: analytic {}, numeric {numeric}", fast[i]);
+            assert!(err < 2e-2, "{gate:?} param {i}: analytic {}, numeric {numeric}", fast[i]);
         }
         n.zero_grad();
         assert!(n.grads.iter().all(|&g| g == 0.0));
@@ -781,6 +885,41 @@ mod tests {
         assert_eq!(b, 1);
         tape.clear();
         assert!(tape.is_empty());
+    }
+
+    /// Keras' orthogonal initialiser: `R Rᵀ = I` for the `U` rows of `4U`.
+    #[test]
+    fn orthogonal_recurrent_weights_have_orthonormal_rows() {
+        let n = net_with(Gate::HardSigmoid, RecurrentInit::Orthogonal, 3, 5, 2, 1);
+        let l = n.lstm;
+        // Undo the test helper's perturbation: take a fresh one.
+        let mut p = vec![0.0; l.size()];
+        l.init(&mut p, &mut Rng::seed_from_u64(3));
+        let r = &p[l.r()];
+        for a in 0..5 {
+            for b in 0..5 {
+                let d: f32 = (0..20).map(|k| r[a * 20 + k] * r[b * 20 + k]).sum();
+                assert!((d - if a == b { 1.0 } else { 0.0 }).abs() < 1e-5, "rows {a}, {b}: {d}");
+            }
+        }
+    }
+
+    /// Keras 2's hard sigmoid, with its slope and clipping.
+    #[test]
+    fn hard_sigmoid_gates_are_clipped_lines() {
+        let mut l = Lstm { gate: Gate::HardSigmoid, ..Lstm::new(1, 1, 0) };
+        let mut p = vec![0.0; l.size()];
+        // W = [0.5, 1, 2, 3] for the input; b = 0; R = 0.
+        p[..4].copy_from_slice(&[1.0, 2.0, 0.5, -20.0]);
+        l.recurrent_init = RecurrentInit::Glorot;
+        let mut tape = Tape::new(1);
+        let t = tape.push(&l, &p, &[(0, 1.0)], ZERO_STATE);
+        let gates = &tape.gates[..4];
+        assert_eq!(gates[0], 0.7, "0.2 · 1 + 0.5");
+        assert!((gates[1] - 0.9).abs() < 1e-7, "0.2 · 2 + 0.5");
+        assert!((gates[2] - 0.5f32.tanh()).abs() < 1e-6, "the cell input stays tanh");
+        assert_eq!(gates[3], 0.0, "clipped below");
+        assert_eq!(tape.h(t), [0.0]);
     }
 
     #[test]

@@ -20,7 +20,7 @@ mod simd;
 
 pub use adam::{Adam, AdamConfig};
 pub use dense::Dense;
-pub use lstm::{reference as lstm_reference, Lstm, LstmNet, Tape, ZERO_STATE};
+pub use lstm::{reference as lstm_reference, Gate, Lstm, LstmNet, RecurrentInit, Tape, ZERO_STATE};
 pub use mlp::Mlp;
 pub use simd::{level, Level};
 

@@ -7,7 +7,24 @@
 //! took most of an acting step.
 
 use super::super::{axpy, dot, sigmoid, SparseInput};
-use super::Lstm;
+use super::{Gate, Lstm};
+
+/// The gates' activation.
+fn gate(layer: &Lstm, x: f32) -> f32 {
+    match layer.gate {
+        Gate::Sigmoid => sigmoid(x),
+        Gate::HardSigmoid => (0.2 * x + 0.5).clamp(0.0, 1.0),
+    }
+}
+
+/// Its derivative, from its value `y`.
+fn gate_slope(layer: &Lstm, y: f32) -> f32 {
+    match layer.gate {
+        Gate::Sigmoid => y * (1.0 - y),
+        Gate::HardSigmoid if y > 0.0 && y < 1.0 => 0.2,
+        Gate::HardSigmoid => 0.0,
+    }
+}
 
 /// What one step keeps for the backward pass.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -55,7 +72,7 @@ pub fn step(layer: &Lstm, params: &[f32], x: &SparseInput, cache: &mut StepCache
         axpy(hj, &r[j * g4..(j + 1) * g4], z);
     }
     for k in 0..u {
-        let (i, f, g, o) = (sigmoid(z[k]), sigmoid(z[u + k]), z[2 * u + k].tanh(), sigmoid(z[3 * u + k]));
+        let (i, f, g, o) = (gate(layer, z[k]), gate(layer, z[u + k]), z[2 * u + k].tanh(), gate(layer, z[3 * u + k]));
         (z[k], z[u + k], z[2 * u + k], z[3 * u + k]) = (i, f, g, o);
         cache.c[k] = f * cache.c_prev[k] + i * g;
         cache.tanh_c[k] = cache.c[k].tanh();
@@ -99,10 +116,10 @@ pub fn backward_sequence(
             let (i, f, g, o) = (c.gates[k], c.gates[u + k], c.gates[2 * u + k], c.gates[3 * u + k]);
             let dhk = dh[t][k] + dh_next[k];
             let dc = dhk * o * (1.0 - c.tanh_c[k] * c.tanh_c[k]) + dc_next[k];
-            dz[k] = dc * g * i * (1.0 - i);
-            dz[u + k] = dc * c.c_prev[k] * f * (1.0 - f);
+            dz[k] = dc * g * gate_slope(layer, i);
+            dz[u + k] = dc * c.c_prev[k] * gate_slope(layer, f);
             dz[2 * u + k] = dc * i * (1.0 - g * g);
-            dz[3 * u + k] = dhk * c.tanh_c[k] * o * (1.0 - o);
+            dz[3 * u + k] = dhk * c.tanh_c[k] * gate_slope(layer, o);
             dc_next[k] = dc * f;
         }
         for (gb, d) in grads[layer.b()].iter_mut().zip(&dz) {
