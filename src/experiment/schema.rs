@@ -125,6 +125,14 @@ pub struct AgentSpec {
     /// `[learner]`.
     #[serde(default)]
     pub lstm_input: Option<crate::agent::LstmInput>,
+    /// `"sigmoid"` or `"hard-sigmoid"`: this agent's LSTM gates, overriding
+    /// `[learner]`.
+    #[serde(default)]
+    pub lstm_gate: Option<crate::agent::Gate>,
+    /// `"glorot"` or `"orthogonal"`: how this agent's LSTM recurrent weights
+    /// start, overriding `[learner]`.
+    #[serde(default)]
+    pub lstm_recurrent_init: Option<crate::agent::RecurrentInit>,
     /// Episodes per run of this agent, overriding the experiment's.
     #[serde(default)]
     pub episodes: Option<usize>,
@@ -684,6 +692,12 @@ fn agent_learner(base: &LearnerConfig, spec: &AgentSpec) -> Result<LearnerConfig
     }
     if let Some(i) = spec.lstm_input {
         config.lstm_input = i;
+    }
+    if let Some(g) = spec.lstm_gate {
+        config.lstm_gate = g;
+    }
+    if let Some(r) = spec.lstm_recurrent_init {
+        config.lstm_recurrent_init = r;
     }
     config.check()?;
     Ok(config)
