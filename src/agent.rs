@@ -1481,6 +1481,92 @@ mod tests {
         }
     }
 
+    /// The LSTM critics' fit: one Adam step (as in
+    /// `critic_gradient_matches_finite_differences`) over one minibatch of
+    /// every window of the batch (the padding chain shared), or over the
+    /// one episode of the batch, against central differences of the mean
+    /// squared error recomputed through the reference LSTM.
+    #[test]
+    fn lstm_critic_fit_matches_finite_differences() {
+        for (lstm_input, episodes) in [(LstmInput::Window, 3), (LstmInput::Recurrent, 1)] {
+            let mut rng = Rng::seed_from_u64(21);
+            let set = OptionSet::random_oois(3, 3, &mut rng);
+            let config = LearnerConfig {
+                network: Network::Lstm,
+                lstm_units: 4,
+                lstm_input,
+                lstm_window: 5,
+                critic_epochs: 1,
+                update_every: 1000,
+                ..Default::default()
+            };
+            let mut env = TreeMaze::new(TreeMazeConfig { max_steps: 9, ..Default::default() });
+            let mut l = Learner::new(set, env.n_features(), config, &mut rng);
+            l.episodes = 1;
+            for _ in 0..episodes {
+                l.run_episode(&mut env, &mut rng).unwrap();
+            }
+            let n = l.trace.len();
+            l.config.critic_batch = n;
+            let sgd = AdamConfig { learning_rate: 1.0, beta1: 0.0, beta2: 0.0, epsilon: 1.0 };
+            l.critic_adam = Adam::new(l.critic_params().len(), sgd);
+            let before = l.critic_params().to_vec();
+            let (n_in, units, _) = l.actor_shape();
+            let layer = Lstm::new(n_in, units, 0);
+            let head = crate::nn::Dense::new(units, 1, layer.size());
+            let trace = l.trace.clone();
+            l.critic.fit(&trace, &l.config, &mut l.critic_adam, &mut rng);
+            let analytic: Vec<f32> = before
+                .iter()
+                .zip(l.critic_params())
+                .map(|(b, a)| {
+                    let step = (*a as f64 - *b as f64) as f32;
+                    -step / (1.0 - step.abs())
+                })
+                .collect();
+            let loss = |params: &[f64]| -> f64 {
+                let p: Vec<f32> = params.iter().map(|&x| x as f32).collect();
+                let value = |inputs: Vec<&SparseInput>| {
+                    let h = lstm_reference::run(&layer, &p, inputs).pop().unwrap().h;
+                    let mut v = [0.0];
+                    head.forward_dense(&p, &h, &mut v);
+                    v[0] as f64
+                };
+                let se: f64 = (0..n)
+                    .map(|e| {
+                        let start = trace.episode_of(e);
+                        let first = match lstm_input {
+                            LstmInput::Window => start.max((e + 1).saturating_sub(5)),
+                            LstmInput::Recurrent => start,
+                        };
+                        let pad = if lstm_input == LstmInput::Window { 5 - (e + 1 - first) } else { 0 };
+                        let empty: &SparseInput = &[];
+                        let inputs =
+                            std::iter::repeat_n(empty, pad).chain((first..=e).map(|x| trace.input(x))).collect();
+                        (value(inputs) - trace.ret[e] as f64).powi(2)
+                    })
+                    .sum();
+                se / n as f64
+            };
+            // f32 forward passes: a wider step and looser tolerances than
+            // the memoryless critic's f64 check.
+            let mut p: Vec<f64> = before.iter().map(|&x| x as f64).collect();
+            let eps = 2e-3;
+            let numeric: Vec<f64> = (0..p.len())
+                .map(|i| {
+                    let keep = p[i];
+                    p[i] = keep + eps;
+                    let up = loss(&p);
+                    p[i] = keep - eps;
+                    let down = loss(&p);
+                    p[i] = keep;
+                    (up - down) / (2.0 * eps)
+                })
+                .collect();
+            assert_gradients_match(&format!("critic {lstm_input:?}"), &analytic, &numeric, 2e-2, 3e-4);
+        }
+    }
+
     /// A one-step bandit: option `a` earns 1, option `b` earns 0. The policy
     /// must come to prefer `a` and the baseline must predict its return.
     #[test]

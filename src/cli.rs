@@ -419,8 +419,16 @@ fn print_summary(s: &results::Summary) {
 }
 
 /// The experiments and agents `ooi bench` measures.
-const BENCHMARKS: [(&str, &str); 4] =
-    [("treemaze", "ooi-14"), ("object-gathering", "ooi"), ("duplicated-input", "ooi"), ("khepera", "ooi")];
+const BENCHMARKS: [(&str, &str); 8] = [
+    ("treemaze", "ooi-14"),
+    ("object-gathering", "ooi"),
+    ("duplicated-input", "ooi"),
+    ("khepera", "ooi"),
+    ("treemaze", "lstm-14"),
+    ("object-gathering", "lstm"),
+    ("duplicated-input", "lstm"),
+    ("khepera", "lstm"),
+];
 
 fn bench(episodes: usize) -> Result<()> {
     use rayon::prelude::*;
