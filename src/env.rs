@@ -37,10 +37,23 @@ impl Observation {
         Observation { features: vec![0.0; env.n_features()], index: None }
     }
 
-    /// Sets the features to the one-hot encoding of `index` (and the index).
+    /// An observation buffer that receives only the index: for a caller of a
+    /// discrete environment that writes its features only through
+    /// [`Observation::set_one_hot`] (TreeMaze, DuplicatedInput, `.pomdp`
+    /// files) and that needs only the index (the Python vector env). An
+    /// environment that writes features directly panics on it.
+    pub fn index_only() -> Observation {
+        Observation { features: Vec::new(), index: None }
+    }
+
+    /// Sets the features to the one-hot encoding of `index` (and the index);
+    /// on an [`Observation::index_only`] buffer, only the index.
+    #[inline]
     pub fn set_one_hot(&mut self, index: usize) {
-        self.features.fill(0.0);
-        self.features[index] = 1.0;
+        if !self.features.is_empty() {
+            self.features.fill(0.0);
+            self.features[index] = 1.0;
+        }
         self.index = Some(index);
     }
 }

@@ -76,18 +76,29 @@ def timed(f, repeats: int = 1) -> float:
     return best
 
 
-def vector(n_envs: int, steps: int) -> dict:
+def vector(n_envs: int, steps: int, repeats: int = 5) -> dict:
+    """Env-steps/s of each way of stepping ``n_envs`` TreeMazes, each the best of ``repeats``."""
     rng = np.random.default_rng(0)
     actions = rng.integers(0, 3, size=(steps, n_envs))
 
+    # Each loop drops a step's results before the next, as a training loop
+    # does (keeping them all would time the allocator and the GC instead).
+    def stepping(env, rows):
+        def f():
+            step = env.step
+            for a in rows:
+                step(a)
+        return f
+
+    rows = list(actions)  # one int64 array of n_envs actions per step
     vec = gym.make_vec("ooi/TreeMaze-v0", num_envs=n_envs, vectorization_mode="vector_entry_point")
     vec.reset(seed=0)
-    t_vec = timed(lambda: [vec.step(a) for a in actions], 3)
+    t_vec = timed(stepping(vec, rows), repeats)
 
     sync = gym.vector.SyncVectorEnv([lambda: gym.make("ooi/TreeMaze-v0") for _ in range(n_envs)])
     sync.reset(seed=0)
     sync_steps = max(steps // 20, 10)
-    t_sync = timed(lambda: [sync.step(a) for a in actions[:sync_steps]], 3) * steps / sync_steps
+    t_sync = timed(stepping(sync, rows[:sync_steps]), repeats) * steps / sync_steps
 
     envs = [PyTreeMaze() for _ in range(n_envs)]
     for i, e in enumerate(envs):
@@ -101,14 +112,16 @@ def vector(n_envs: int, steps: int) -> dict:
                 if term or trunc:
                     e.reset()
 
-    t_py = timed(loop, 3) * steps / py_steps
+    t_py = timed(loop, repeats) * steps / py_steps
 
     py_sync = gym.vector.SyncVectorEnv([lambda: PyTreeMaze() for _ in range(n_envs)])
     py_sync.reset(seed=0)
-    t_py_sync = timed(lambda: [py_sync.step(a) for a in actions[:sync_steps]], 3) * steps / sync_steps
+    t_py_sync = timed(stepping(py_sync, rows[:sync_steps]), repeats) * steps / sync_steps
     total = steps * n_envs
     return {
         "n_envs": n_envs,
+        "ooi_vector_ns_per_env_step": t_vec / total * 1e9,
+        "pure_python_loop_ns_per_env_step": t_py / total * 1e9,
         "ooi_vector_steps_per_s": total / t_vec,
         "sync_vector_steps_per_s": total / t_sync,
         "pure_python_loop_steps_per_s": total / t_py,

@@ -1,9 +1,13 @@
 """N built-in environments stepped in one call: the ``vector_entry_point`` of every ``ooi/…-v0`` id.
 
 ``gymnasium.make_vec("ooi/TreeMaze-v0", num_envs=64, vectorization_mode="vector_entry_point")``
-gives an :class:`OoiVectorEnv`. One ``step`` crosses into Rust once for all
-``num_envs`` environments, with the GIL released, writing into arrays
-allocated once. Auto-reset is Gymnasium's default next-step mode (as
+gives an :class:`OoiVectorEnv`. One ``step`` is one call into Rust for all
+``num_envs`` environments (no Python frame: an instance's ``step`` is the
+Rust core's), with the GIL released from 256 environments on. It returns
+fresh arrays, which Rust allocates and writes in place, or with
+``copy=False`` arrays allocated once and overwritten by every call. The
+observations of TreeMaze, DuplicatedInput and ``.pomdp`` files are their
+indices only: the one-hot features are never written. Auto-reset is Gymnasium's default next-step mode (as
 ``SyncVectorEnv``): the step after an environment's episode ends resets it,
 ignores its action and gives reward 0. ``reset(seed=s)`` seeds environment
 ``i`` with ``s + i``, as ``SyncVectorEnv`` does, so both give the same
@@ -33,7 +37,7 @@ class OoiVectorEnv(VectorEnv):
         num_envs: number of environments.
         kind: the crate's environment kind (set by the registered id).
         copy: return fresh arrays from ``reset`` and ``step`` (default) rather than
-            the preallocated buffers themselves, which the next step overwrites.
+            the core's preallocated buffers themselves, which the next call overwrites.
         **params: the environment's parameters, as for :class:`ooi.envs.OoiEnv`.
     """
 
@@ -50,7 +54,7 @@ class OoiVectorEnv(VectorEnv):
         self.params = dict(params)
         self.copy = copy
         probe = _core.EnvCore(kind, json.dumps(self.params))
-        self._core = _core.VecEnvCore(kind, json.dumps(self.params), self.num_envs)
+        self._core = _core.VecEnvCore(kind, json.dumps(self.params), self.num_envs, copy=bool(copy))
         self.single_action_space = spaces.Discrete(probe.n_actions)
         n_obs = probe.n_observations
         self._discrete = n_obs is not None
@@ -61,16 +65,11 @@ class OoiVectorEnv(VectorEnv):
             self.single_observation_space = spaces.Box(low, high, shape=(probe.n_features,), dtype=np.float32)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
-        # The Rust core's own buffers, written by every reset and step.
-        self._index, self._features = self._core.index, self._core.features
-        self._rewards, self._terminated, self._truncated = self._core.rewards, self._core.terminated, self._core.truncated
-        self._actions = np.zeros(self.num_envs, dtype=np.int64)
         self._seeded = False
         self.render_mode = None
-
-    def _obs(self) -> np.ndarray:
-        o = self._index if self._discrete else self._features
-        return o.copy() if self.copy else o
+        # The Rust core's own step, bound on the instance: a call of
+        # ``env.step`` goes straight to Rust, with no Python frame in between.
+        self.step = self._core.step
 
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict | None = None):
         super().reset(seed=seed if isinstance(seed, int) or seed is None else None)
@@ -88,15 +87,14 @@ class OoiVectorEnv(VectorEnv):
                 raise ValueError(f"seed: {len(seed)} seeds for {n} environments")
             seeds = list(seed)
         self._seeded = True
-        self._core.reset(seeds)
-        return self._obs(), {}
+        return self._core.reset(seeds)
 
-    def step(self, actions):
-        a = np.asarray(actions)
-        if a.dtype != np.int64 or not a.flags.c_contiguous:
-            np.copyto(self._actions, a, casting="unsafe")
-            a = self._actions
-        self._core.step(a)
-        if self.copy:
-            return self._obs(), self._rewards.copy(), self._terminated.copy(), self._truncated.copy(), {}
-        return self._obs(), self._rewards, self._terminated, self._truncated, {}
+    def step(self, actions):  # type: ignore[override]
+        """Steps every environment: ``(observations, rewards, terminated, truncated, {})``.
+
+        ``actions`` is one integer action per environment (an int64 array is
+        used as it is; anything else goes through ``np.asarray(...).astype(np.int64)``).
+        An instance's ``step`` is the Rust core's own (bound in ``__init__``);
+        this method documents it and serves calls through the class.
+        """
+        return self._core.step(actions)

@@ -88,7 +88,7 @@ def test_unknown_parameter_and_bad_action():
         env.step(7)
 
 
-@pytest.mark.parametrize("env_id", ["ooi/TreeMaze-v0", "ooi/Khepera-v0", "ooi/DuplicatedInput-v0"])
+@pytest.mark.parametrize("env_id", IDS)
 def test_vector_env_matches_single_envs(env_id):
     n, steps = 4, 300
     params = {"max_steps": 50} if env_id == "ooi/Khepera-v0" else {}
@@ -110,3 +110,65 @@ def test_vector_env_matches_single_envs(env_id):
         ends += int(np.sum(r1[2] | r1[3]))
     assert ends > 0, "some episode ended (auto-reset was exercised)"
     assert r1[0] in vec.observation_space
+
+
+@pytest.mark.parametrize("env_id", ["ooi/TreeMaze-v0", "ooi/Khepera-v0"])
+def test_vector_env_arrays_fresh_or_own(env_id):
+    n = 3
+    fresh = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point")
+    o0, info = fresh.reset(seed=1)
+    assert info == {}
+    a = np.zeros(n, dtype=np.int64)
+    r1 = fresh.step(a)
+    r2 = fresh.step(a)
+    for x, y in zip((o0,) + r1[1:4], r2[:4]):
+        assert x is not y and not np.shares_memory(x, y), "every step gives fresh arrays"
+    assert r1[4] == {} and r1[4] is not r2[4]
+    assert r1[1].dtype == np.float64 and r1[2].dtype == np.bool_ and r1[3].dtype == np.bool_
+    assert r1[0].shape == ((n,) if env_id == "ooi/TreeMaze-v0" else (n, 19))
+
+    own = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", copy=False)
+    p0, _ = own.reset(seed=1)
+    np.testing.assert_array_equal(p0, o0)
+    q1, q2 = own.step(a), own.step(a)
+    for x, y in zip(q1[:4], q2[:4]):
+        assert x is y, "copy=False gives the core's own buffers"
+    for x, y in zip(r2[:4], q2[:4]):
+        np.testing.assert_array_equal(x, y)
+
+
+def test_vector_env_actions():
+    n = 4
+    vecs = [gym.make_vec("ooi/TreeMaze-v0", num_envs=n, vectorization_mode="vector_entry_point") for _ in range(4)]
+    for v in vecs:
+        v.reset(seed=3)
+    rng = np.random.default_rng(1)
+    for _ in range(100):
+        a = rng.integers(0, 3, size=n)
+        out = [vecs[0].step(a), vecs[1].step(a.astype(np.int32)), vecs[2].step(a.tolist()), vecs[3].step(np.repeat(a, 2)[::2])]
+        for o in out[1:]:
+            for x, y in zip(out[0][:4], o[:4]):
+                np.testing.assert_array_equal(x, y)
+    v = vecs[0]
+    with pytest.raises(ValueError, match="actions: 3 is out of range"):
+        v.step(np.array([0, 1, 2, 3]))
+    with pytest.raises(ValueError, match="actions: -1 is out of range"):
+        v.step([0, -1, 0, 0])
+    with pytest.raises(ValueError, match="actions: 3 actions for 4 environments"):
+        v.step(np.zeros(3, dtype=np.int64))
+    with pytest.raises(ValueError, match="actions"):
+        v.step(np.zeros((2, 2), dtype=np.int64))
+    v.step(np.zeros(n, dtype=np.int64))  # a refused step changed nothing
+
+
+def test_vector_env_autoreset_next_step():
+    """The step after an episode ends resets that environment: action ignored, reward 0."""
+    vec = gym.make_vec("ooi/TreeMaze-v0", num_envs=2, vectorization_mode="vector_entry_point", max_steps=3)
+    vec.reset(seed=0)
+    for t in range(3):
+        _, r, term, trunc, _ = vec.step(np.array([0, 1]))
+        assert list(trunc) == [t == 2, t == 2]
+    obs, r, term, trunc, _ = vec.step(np.array([2, 2]))
+    assert list(r) == [0.0, 0.0] and not term.any() and not trunc.any()
+    first, _ = gym.make_vec("ooi/TreeMaze-v0", num_envs=2, vectorization_mode="vector_entry_point").reset(seed=0)
+    assert obs.shape == first.shape

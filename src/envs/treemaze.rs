@@ -102,6 +102,7 @@ impl TreeMaze {
         (cell / config.corridor, cell % config.corridor, bit)
     }
 
+    #[inline]
     fn observe(&self, observation: &mut Observation) {
         let h = self.config.height;
         let bit = if self.t < h { (self.goal >> (h - 1 - self.t)) & 1 } else { 0 };
@@ -186,6 +187,9 @@ impl Environment for TreeMaze {
         self.observe(observation);
     }
 
+    // Inlinable across crates, for the Python vector env's loop over
+    // TreeMazes (calls through `dyn Environment` are not affected).
+    #[inline]
     fn step(&mut self, action: usize, _rng: &mut Rng, observation: &mut Observation) -> Result<Step, EnvError> {
         if action >= 3 {
             return Err(EnvError::ActionOutOfRange { env: "treemaze", action, n_actions: 3 });
@@ -194,22 +198,21 @@ impl Environment for TreeMaze {
             return Err(EnvError::EpisodeOver { env: "treemaze" });
         }
         let last = self.config.corridor - 1;
-        match action {
-            RIGHT if self.position < last => self.position += 1,
-            UP | DOWN if self.position == last && self.depth < self.config.height => {
-                self.depth += 1;
-                self.position = 0;
-                self.node = self.node * 2 + (action == DOWN) as usize;
-            }
-            _ => {}
-        }
+        // Written without branches (the moves as 0/1 factors, the reward
+        // from a table): with random actions a branch per case mispredicts
+        // often, and the Python vector env steps a thousand mazes per call.
+        // Right acts before the last cell; up or down at a junction.
+        let right = (action == RIGHT && self.position < last) as usize;
+        let turn = (action != RIGHT && self.position == last && self.depth < self.config.height) as usize;
+        self.position = (self.position + right) * (1 - turn);
+        self.depth += turn;
+        // node · 2 + down, on a turn.
+        self.node += turn * (self.node + (action == DOWN) as usize);
         self.t += 1;
         let at_leaf = self.depth == self.config.height && self.position == last;
-        let reward = match (at_leaf, self.node == self.goal) {
-            (true, true) => 10.0,
-            (true, false) => 0.0,
-            (false, _) => -0.1,
-        };
+        // −0.1 per step; reaching a leaf: 10 if it is the goal, else 0.
+        const REWARD: [f32; 4] = [-0.1, -0.1, 0.0, 10.0];
+        let reward = REWARD[(at_leaf as usize) << 1 | (self.node == self.goal) as usize];
         let truncated = !at_leaf && self.t >= self.config.max_steps;
         self.done = at_leaf || truncated;
         self.observe(observation);
