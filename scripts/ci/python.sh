@@ -5,8 +5,8 @@
 #
 #   scripts/ci/python.sh            # venv in target/ci-venv (or $OOI_CI_VENV)
 #
-# Uses the usual cargo environment (CARGO_TARGET_DIR, CARGO_PROFILE_* are
-# honoured), so a CI that sets a fast profile builds the extension with it.
+# Uses the usual cargo environment (CARGO_TARGET_DIR, CARGO_PROFILE_WHEEL_*
+# are honoured).
 set -euo pipefail
 root="$(cd "$(dirname "$0")/../.." && pwd)"
 venv="${OOI_CI_VENV:-$root/target/ci-venv}"
@@ -20,10 +20,12 @@ fi
 python -m pip install -q --upgrade pip
 python -m pip install -q "maturin>=1.16,<2" "gymnasium>=1.0" pytest numpy pandas
 
-# Build the abi3 wheel and install it (with its dependencies) into the venv.
+# Build the abi3 wheel and install it (with its dependencies) into the venv,
+# with the wheel's own profile (`wheel`, set in python/pyproject.toml), as
+# `pip install ./python` builds it.
 wheels="$(mktemp -d)"
 trap 'rm -rf "$wheels"' EXIT
-(cd "$root/python" && maturin build --release --out "$wheels" --interpreter "$venv/bin/python")
+(cd "$root/python" && maturin build --out "$wheels" --interpreter "$venv/bin/python")
 python -m pip install -q --force-reinstall --no-deps "$wheels"/ooi-*.whl
 
 # Run from the tests' directory so that `import ooi` is the installed wheel.
