@@ -340,22 +340,25 @@ impl VecEnvCore {
     /// into `self.actions`, checking their number and range.
     fn read_actions(&mut self, actions: &Bound<'_, PyAny>) -> PyResult<()> {
         let n = self.slots.len();
-        let fast =
-            actions.cast::<PyArray1<i64>>().ok().filter(|a| a.is_contiguous()).and_then(|a| a.try_readonly().ok());
         let converted;
-        let a = match fast {
-            Some(a) => a,
-            None => {
+        let a = match actions.cast::<PyArray1<i64>>() {
+            Ok(a) if a.is_contiguous() => a,
+            _ => {
                 // Anything else: numpy's own conversion, `np.asarray(actions).astype(np.int64)`.
                 let np = actions.py().import("numpy")?;
                 let a = np.call_method1("asarray", (actions,))?.call_method1("astype", ("int64",))?;
                 converted = a.cast_into::<PyArray1<i64>>().map_err(|_| {
                     PyValueError::new_err(format!("actions: expected a 1-D array of {n} integer actions"))
                 })?;
-                converted.readonly()
+                &converted
             }
         };
-        let s = a.as_slice().map_err(|e| PyValueError::new_err(format!("actions: {e}")))?;
+        // SAFETY: a contiguous int64 array (astype's result is one), read
+        // while the GIL is held and copied out before the GIL is released,
+        // so no Python code can write it meanwhile; nothing in Rust holds a
+        // mutable view of it (the core writes its own buffers only after this
+        // copy). This skips numpy's borrow tracking, a tenth of a 64-env step.
+        let s = unsafe { a.as_slice() }.map_err(|e| PyValueError::new_err(format!("actions: {e}")))?;
         if s.len() != n {
             return Err(PyValueError::new_err(format!("actions: {} actions for {n} environments", s.len())));
         }
