@@ -65,7 +65,9 @@ class Learner:
     """The paper's learner over ``options``, for envs of these spaces.
 
     Args:
-        options: an :class:`ooi.OptionSet`.
+        options: an :class:`ooi.OptionSet`; one made with
+            ``OptionSet.builtin(name, expert=True)`` brings the paper's fixed
+            expert top level, which the learner follows instead of learning one.
         observation_space: ``Discrete(n)`` (one-hot inputs; tables and OOIs may
             name observations) or ``Box`` (its values, flattened, are the inputs).
         action_space: ``Discrete(n)``.

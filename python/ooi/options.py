@@ -123,9 +123,11 @@ class OptionSet:
             option listed; omitted, the set has no OOIs (every option may
             start anywhere).
 
-    Or built in: :meth:`builtin` (the paper's sets, by name), :meth:`random`
-    (random OOIs), and any set :meth:`without_oois`. An unknown option name in
-    ``start`` or ``after`` raises ``ValueError`` here.
+    Or built in: :meth:`builtin` (the paper's sets, by name, optionally with
+    their hand-written expert top level), :meth:`random` (random OOIs), any set
+    :meth:`without_oois`, and any set with observation filters
+    (:meth:`only_in`, an experiment file's ``[agents.in]``). An unknown option
+    name in ``start`` or ``after`` raises ``ValueError`` here.
     """
 
     def __init__(self, options: Sequence[Option], start: Sequence[str] | None = None,
@@ -168,16 +170,17 @@ class OptionSet:
         self.after = None if after is None else {k: list(v) for k, v in after.items()}
         self._core: Any = None
         self._builtin: dict | None = None
+        self._in: dict[str, list[str]] | None = None
 
     @classmethod
     def _resolved(cls, core: Any, builtin: dict) -> "OptionSet":
         self = cls.__new__(cls)
         self.options, self.start, self.after = [], None, None
-        self._core, self._builtin = core, builtin
+        self._core, self._builtin, self._in = core, builtin, None
         return self
 
     @classmethod
-    def builtin(cls, name: str, **env_params: Any) -> "OptionSet":
+    def builtin(cls, name: str, expert: bool = False, **env_params: Any) -> "OptionSet":
         """The paper's option set ``name`` with its designed OOIs.
 
         ``treemaze-14``, ``treemaze-8``, ``treemaze-4``, ``object-gathering-12``,
@@ -185,9 +188,57 @@ class OptionSet:
         ``alternate-2`` of a pomdp (``file=``, ``max_steps=``). ``env_params``
         are the environment's parameters where the set depends on them (the
         TreeMaze's ``corridor`` and ``height``).
+
+        With ``expert=True``, the set comes with the paper's hand-written top
+        level (an experiment file's ``top_level = "expert"``), over the options
+        it runs on: a :class:`ooi.Learner` of it follows that top level instead
+        of learning one, in ``learn`` and ``act``. ``object-gathering-12`` and
+        ``khepera-12`` have one; it reads the observation's index (Khepera's
+        QR reading), so ``act`` from a Khepera ``Box`` observation cannot
+        follow it, while ``learn`` on ``ooi/Khepera-v0`` (in Rust) can. An
+        expert set takes neither :meth:`without_oois` nor :meth:`only_in`.
         """
-        core = _core.OptionSetCore.builtin(name, json.dumps(env_params))
-        return cls._resolved(core, {"builtin": name, "params": env_params, "without_oois": False})
+        if not isinstance(expert, bool):
+            raise TypeError(f"expert: expected a bool, found {expert!r}")
+        core = _core.OptionSetCore.builtin(name, json.dumps(env_params), expert)
+        d = {"builtin": name, "params": env_params, "without_oois": False}
+        if expert:
+            d["expert"] = True
+        return cls._resolved(core, d)
+
+    @property
+    def expert(self) -> bool:
+        """Whether the set comes with a built-in expert top level (``builtin(..., expert=True)``)."""
+        return bool(self._core is not None and self._core.expert)
+
+    def only_in(self, observations: Mapping[str, Sequence[Any]]) -> "OptionSet":
+        """The same set, where option ``name`` may start only in the observations listed for it.
+
+        As an experiment file's ``[agents.in]``: ``{"G1": ["x3", 5]}`` lets
+        ``G1`` start only in the observations labelled ``x3`` and of index 5,
+        on top of its OOIs (after which options it may start). Observations are
+        labels (a built-in set's environment's, or the ``observation_labels``
+        given to the :class:`ooi.Learner` / :class:`ooi.OptionsEnv`) or
+        indices. Only for discrete observations. Unknown names and
+        observations raise ``ValueError`` (for a set of :class:`Option`, when
+        the learner resolves it).
+        """
+        if not isinstance(observations, Mapping):
+            raise TypeError(f"observations: expected a dict option -> [observations], found {type(observations).__name__}")
+        if self.expert:
+            raise ValueError("only_in: the expert runs on the designed OOIs")
+        filters: dict[str, list[str]] = {}
+        for name, listed in observations.items():
+            if not isinstance(name, str):
+                raise TypeError(f"observations: expected option names (str) as keys, found {name!r}")
+            if isinstance(listed, str):
+                raise TypeError(f"observations[{name!r}]: expected a list of observations, found the str {listed!r}")
+            filters[name] = [str(_label(x, "observation", f"observations[{name!r}]")) for x in listed]
+        if self._core is not None and self._core.labels_known:
+            self._core.only_in(list(filters.items()))  # checked now; applied when resolved
+        out = self._copy()
+        out._in = {**(self._in or {}), **filters}
+        return out
 
     @classmethod
     def random(cls, n: int, n_actions: int, seed: int = 0) -> "OptionSet":
@@ -196,10 +247,19 @@ class OptionSet:
         return cls._resolved(core, {"random": [int(n), int(n_actions), int(seed)], "without_oois": False})
 
     def without_oois(self) -> "OptionSet":
-        """The same options, every one allowed to start anywhere, after anything."""
+        """The same options, every one allowed to start anywhere, after anything (an experiment file's
+        ``oois = "none"``); observation filters of :meth:`only_in` still apply."""
         if self._core is not None:
-            return OptionSet._resolved(self._core.without_oois(), {**self._builtin, "without_oois": True})
-        return OptionSet(self.options)
+            out = OptionSet._resolved(self._core.without_oois(), {**self._builtin, "without_oois": True})
+        else:
+            out = OptionSet(self.options)
+        out._in = self._in
+        return out
+
+    def _copy(self) -> "OptionSet":
+        out = OptionSet.__new__(OptionSet)
+        out.__dict__.update(self.__dict__)
+        return out
 
     @property
     def names(self) -> list[str]:
@@ -210,9 +270,10 @@ class OptionSet:
         return len(self.names)
 
     def __repr__(self) -> str:
+        filters = "" if not self._in else f", only_in={self._in!r}"
         if self._builtin is not None:
-            return f"OptionSet({self._builtin})"
-        return f"OptionSet({self.options!r}, start={self.start!r}, after={self.after!r})"
+            return f"OptionSet({self._builtin}{filters})"
+        return f"OptionSet({self.options!r}, start={self.start!r}, after={self.after!r}{filters})"
 
     def _resolve(self, n_actions: int, n_observations: int | None,
                  observation_labels: Sequence[str] | None = None,
@@ -220,6 +281,11 @@ class OptionSet:
         """The Rust set over an env of these sizes (and labels), checked."""
         if self._core is not None:
             core = self._core
+            if self._in:
+                # A built-in set's own environment's labels, else (a random set) the env's, or indices.
+                labels = None if core.labels_known else list(observation_labels) if observation_labels is not None \
+                    else [str(i) for i in range(n_observations or 0)]
+                core = core.only_in(list(self._in.items()), labels)
         else:
             obs_labels = list(observation_labels) if observation_labels is not None else (
                 [str(i) for i in range(n_observations)] if n_observations is not None else [])
@@ -231,24 +297,32 @@ class OptionSet:
             after = None if self.after is None else list(self.after.items())
             core = _core.OptionSetCore.build([o._spec() for o in self.options], after, self.start,
                                              obs_labels, act_labels, n_observations is not None)
+            if self._in:
+                core = core.only_in(list(self._in.items()), obs_labels)
         core.check(n_actions, n_observations)
         return core
 
     def _describe(self) -> dict | None:
         """A JSON-able description to rebuild the set from, or None if it holds callables."""
         if self._builtin is not None:
-            return dict(self._builtin)
-        opts = [o._describe() for o in self.options]
-        if any(o is None for o in opts):
-            return None
-        return {"options": opts, "start": self.start, "after": self.after}
+            d = dict(self._builtin)
+        else:
+            opts = [o._describe() for o in self.options]
+            if any(o is None for o in opts):
+                return None
+            d = {"options": opts, "start": self.start, "after": self.after}
+        if self._in:
+            d["only_in"] = self._in
+        return d
 
     @classmethod
     def _from_description(cls, d: dict) -> "OptionSet":
         if "builtin" in d:
-            s = cls.builtin(d["builtin"], **d.get("params", {}))
+            s = cls.builtin(d["builtin"], bool(d.get("expert", False)), **d.get("params", {}))
         elif "random" in d:
             s = cls.random(*d["random"])
         else:
-            return cls([Option(o["name"], o["policy"], o["ends"]) for o in d["options"]], start=d["start"], after=d["after"])
-        return s.without_oois() if d.get("without_oois") else s
+            s = cls([Option(o["name"], o["policy"], o["ends"]) for o in d["options"]], start=d["start"], after=d["after"])
+        if d.get("without_oois"):
+            s = s.without_oois()
+        return s.only_in(d["only_in"]) if d.get("only_in") else s

@@ -9,7 +9,7 @@ use crate::pyenv::{read_observation, take_pending, ObsKind, PyEnv};
 use indicatif::{ProgressBar, ProgressStyle};
 use numpy::{IntoPyArray, PyArray1};
 use ooi::experiment::results::{Weights, WEIGHTS_FORMAT};
-use ooi::options::Choice;
+use ooi::options::{Choice, FixedTopLevel};
 use ooi::task::parse_params;
 use ooi::{Environment, LearnError, Learner, LearnerConfig, Observation, Rng};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
@@ -32,6 +32,8 @@ pub struct LearnerCore {
     previous: Option<usize>,
     obs: Observation,
     probabilities: Vec<f32>,
+    /// The fixed top level (the built-in expert), which `act` follows too.
+    expert: Option<FixedTopLevel>,
 }
 
 fn learn_error(e: LearnError) -> PyErr {
@@ -127,8 +129,12 @@ impl LearnerCore {
                 .map_err(|e| PyValueError::new_err(format!("options: {e}")))?;
             options.set.check_successors(n_observations).map_err(|e| PyValueError::new_err(format!("options: {e}")))?;
             let mut rng = Rng::seed_from_u64(seed);
-            let learner = Learner::new(options.set.clone(), kind.n_features(), config, &mut rng);
+            let mut learner = Learner::new(options.set.clone(), kind.n_features(), config, &mut rng);
+            if let Some(mu) = &options.expert {
+                learner = learner.with_fixed_top_level(mu.clone());
+            }
             Ok(LearnerCore {
+                expert: options.expert.clone(),
                 probabilities: vec![0.0; options.set.n_outputs()],
                 learner,
                 rng,
@@ -153,6 +159,13 @@ impl LearnerCore {
         progress: bool,
     ) -> PyResult<Bound<'py, PyArray1<f32>>> {
         let mut rust_env = env.task().environment();
+        if let (Some(n), Some(m)) = (rust_env.n_observations(), self.kind.n_observations()) {
+            if n == m && rust_env.n_features() != n {
+                // Object gathering's Rust feature is its one "seen" bit; from
+                // Python its `Discrete` observation is one-hot, as `act` reads it.
+                rust_env = Box::new(OneHot { buf: Observation::for_env(rust_env.as_ref()), inner: rust_env, n });
+            }
+        }
         if rust_env.n_features() != self.kind.n_features()
             || rust_env.n_actions() != self.n_actions
             || rust_env.n_observations() != self.kind.n_observations()
@@ -226,7 +239,28 @@ impl LearnerCore {
                         ),
                     }));
                 }
-                let k = if allowed == 1 {
+                let forced = match (&self.expert, option) {
+                    (Some(mu), None) => match mu.choose(self.obs.index, self.previous) {
+                        Some(o) if mask.get(o).is_some_and(|&m| m > 0.0) => Some(o),
+                        chosen => {
+                            return Err(PyValueError::new_err(format!(
+                                "the expert top level chose {} in observation {:?} after {:?}, which the OOIs do not allow{}",
+                                chosen.map_or("no option".into(), |o| format!("`{}`", options.options()[o].name)),
+                                self.obs.index,
+                                self.previous.map(|p| options.options()[p].name.clone()),
+                                if self.obs.index.is_none() {
+                                    " (it reads the observation's index, which a Box observation from Python lacks)"
+                                } else {
+                                    ""
+                                }
+                            )))
+                        }
+                    },
+                    _ => None,
+                };
+                let k = if let Some(o) = forced {
+                    o
+                } else if allowed == 1 {
                     mask.iter().position(|&m| m > 0.0).expect("one allowed output")
                 } else {
                     self.learner.policy(&self.obs, option, self.previous, &mut self.probabilities);
@@ -290,6 +324,57 @@ impl LearnerCore {
             return Err(PyValueError::new_err(format!("path: format `{}`, expected `{WEIGHTS_FORMAT}`", w.format)));
         }
         self.learner.load_weights(&w.actor, &w.critic).map_err(|e| PyValueError::new_err(format!("path: {e}")))
+    }
+}
+
+/// A discrete environment whose features are not one-hot (object gathering),
+/// seen through the one-hot encoding of its observation index, as a
+/// `Discrete` observation space is from Python: the same episodes, the same
+/// draws from the RNG.
+struct OneHot {
+    inner: Box<dyn Environment>,
+    buf: Observation,
+    n: usize,
+}
+
+impl OneHot {
+    fn encode(&self, obs: &mut Observation) {
+        obs.set_one_hot(self.buf.index.unwrap_or(0));
+    }
+}
+
+impl Environment for OneHot {
+    fn name(&self) -> &'static str {
+        self.inner.name()
+    }
+    fn n_features(&self) -> usize {
+        self.n
+    }
+    fn n_actions(&self) -> usize {
+        self.inner.n_actions()
+    }
+    fn n_observations(&self) -> Option<usize> {
+        Some(self.n)
+    }
+    fn reset(&mut self, rng: &mut Rng, observation: &mut Observation) {
+        self.inner.reset(rng, &mut self.buf);
+        self.encode(observation);
+    }
+    fn observation_label(&self, index: usize) -> String {
+        self.inner.observation_label(index)
+    }
+    fn action_label(&self, action: usize) -> String {
+        self.inner.action_label(action)
+    }
+    fn step(
+        &mut self,
+        action: usize,
+        rng: &mut Rng,
+        observation: &mut Observation,
+    ) -> Result<ooi::Step, ooi::env::EnvError> {
+        let s = self.inner.step(action, rng, &mut self.buf)?;
+        self.encode(observation);
+        Ok(s)
     }
 }
 

@@ -5,7 +5,7 @@
 use crate::pyenv::PyController;
 use crate::{guard, toml_table};
 use ooi::experiment::options_file::{Labels, OptionSpec};
-use ooi::options::{ControllerRef, InitiationSet, OptionPolicy, Termination};
+use ooi::options::{ControllerRef, FixedTopLevel, InitiationSet, OptionPolicy, Termination};
 use ooi::task::TaskKinds;
 use ooi::{Observation, OptionSet, Rng};
 use pyo3::exceptions::PyValueError;
@@ -21,6 +21,12 @@ pub struct OptionSetCore {
     pub set: OptionSet,
     /// Whether some option calls Python (the learner then keeps the GIL).
     pub python: bool,
+    /// The built-in expert top level the set comes with (`top_level =
+    /// "expert"` of the experiment files), if asked for.
+    pub expert: Option<FixedTopLevel>,
+    /// The observation labels of the built-in environment a built-in set
+    /// belongs to (empty for a continuous one); `None` for other sets.
+    pub labels: Option<Vec<String>>,
 }
 
 fn value(json: &str, what: &str) -> PyResult<toml::Value> {
@@ -130,25 +136,42 @@ impl OptionSetCore {
             };
             let set = OptionSet::new(n_actions, options, initiation)
                 .map_err(|e| PyValueError::new_err(format!("options: {e}")))?;
-            Ok(OptionSetCore { set, python })
+            Ok(OptionSetCore { set, python, expert: None, labels: None })
         })
     }
 
     /// The built-in option set `name` of the first built-in environment
-    /// that has it, with that environment's parameters `params` (JSON).
+    /// that has it, with that environment's parameters `params` (JSON); with
+    /// `expert`, the set the environment's built-in expert top level runs on,
+    /// and that top level (`top_level = "expert"` of the experiment files).
     #[staticmethod]
-    fn builtin(name: &str, params: &str) -> PyResult<OptionSetCore> {
+    #[pyo3(signature = (name, params, expert=false))]
+    fn builtin(name: &str, params: &str, expert: bool) -> PyResult<OptionSetCore> {
         guard("OptionSet.builtin", || {
             let kinds = TaskKinds::built_in();
             let mut known = Vec::new();
+            let mut experts = Vec::new();
             for kind in kinds.names() {
                 let mut table = toml_table(params, "parameters")?;
                 table.insert("kind".into(), toml::Value::String(kind.into()));
                 let Ok(task) = kinds.build(table) else { continue };
-                if let Some(set) = task.option_set(name) {
-                    return Ok(OptionSetCore { set, python: false });
+                let labels = || Some(Labels::of(task.environment().as_ref()).observations);
+                if expert {
+                    if let Some((set, mu)) = task.expert(name) {
+                        return Ok(OptionSetCore { set, python: false, expert: Some(mu), labels: labels() });
+                    }
+                } else if let Some(set) = task.option_set(name) {
+                    return Ok(OptionSetCore { set, python: false, expert: None, labels: labels() });
                 }
-                known.extend(task.option_set_names());
+                let names = task.option_set_names();
+                experts.extend(names.iter().filter(|n| task.expert(n).is_some()).cloned());
+                known.extend(names);
+            }
+            if expert && known.iter().any(|n| n == name) {
+                return Err(PyValueError::new_err(format!(
+                    "expert: option set `{name}` has no built-in expert; the sets with one are: {}",
+                    experts.join(", ")
+                )));
             }
             Err(PyValueError::new_err(format!(
                 "name: unknown option set `{name}`; the built-in sets are: {} (and alternate-2 of a pomdp, with file=…, max_steps=…)",
@@ -165,12 +188,66 @@ impl OptionSetCore {
             return Err(PyValueError::new_err("n and n_actions: must be at least 1"));
         }
         let set = OptionSet::random_oois(n, n_actions, &mut Rng::seed_from_u64(seed));
-        Ok(OptionSetCore { set, python: false })
+        Ok(OptionSetCore { set, python: false, expert: None, labels: None })
     }
 
     /// The same options without OOIs.
-    fn without_oois(&self) -> OptionSetCore {
-        OptionSetCore { set: self.set.without_oois(), python: self.python }
+    fn without_oois(&self) -> PyResult<OptionSetCore> {
+        if self.expert.is_some() {
+            return Err(PyValueError::new_err("without_oois: the expert runs on the designed OOIs"));
+        }
+        Ok(OptionSetCore { set: self.set.without_oois(), ..self.clone() })
+    }
+
+    /// The set with observation filters, as an experiment file's
+    /// `[agents.in]`: option `name` may start only in the observations
+    /// listed for it (labels, or indices as text), on top of its OOIs.
+    /// `observation_labels` are the env's (default: those of the built-in
+    /// environment a built-in set belongs to).
+    #[pyo3(signature = (filters, observation_labels=None))]
+    fn only_in(
+        &self,
+        filters: Vec<(String, Vec<String>)>,
+        observation_labels: Option<Vec<String>>,
+    ) -> PyResult<OptionSetCore> {
+        if self.expert.is_some() {
+            return Err(PyValueError::new_err("only_in: the expert runs on the designed OOIs"));
+        }
+        let observations = observation_labels.or_else(|| self.labels.clone()).ok_or_else(|| {
+            PyValueError::new_err("only_in: the observations' labels are unknown; pass observation_labels")
+        })?;
+        let labels = Labels { observations, actions: Vec::new() };
+        let mut initiation = self.set.initiation_sets().to_vec();
+        for (name, listed) in &filters {
+            let at = format!("only_in[{name:?}]");
+            let j = self.set.find(name).ok_or_else(|| {
+                let names: Vec<&str> = self.set.options().iter().map(|o| o.name.as_str()).collect();
+                PyValueError::new_err(format!(
+                    "{at}: no option is named `{name}`; the options are: {}",
+                    names.join(", ")
+                ))
+            })?;
+            let mut allowed = vec![false; labels.observations.len()];
+            for label in listed {
+                allowed[labels.observation(label).map_err(|m| PyValueError::new_err(format!("{at}: {m}")))?] = true;
+            }
+            initiation[j].observations = Some(allowed);
+        }
+        let set = OptionSet::new(self.set.n_actions(), self.set.options().to_vec(), initiation)
+            .map_err(|e| PyValueError::new_err(format!("only_in: {e}")))?;
+        Ok(OptionSetCore { set, ..self.clone() })
+    }
+
+    /// Whether the set comes with the built-in expert top level.
+    #[getter]
+    fn expert(&self) -> bool {
+        self.expert.is_some()
+    }
+    /// Whether the set knows its environment's observation labels (a
+    /// built-in set), which `only_in` then resolves against by default.
+    #[getter]
+    fn labels_known(&self) -> bool {
+        self.labels.is_some()
     }
 
     /// The options' names, in order.
