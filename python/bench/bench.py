@@ -3,9 +3,11 @@
     python python/bench/bench.py [--quick] [--ooi PATH-TO-ooi-BINARY]
 
 1. Vector env: env-steps/s of ``make_vec(..., "vector_entry_point")`` (N Rust
-   TreeMazes per call) against ``SyncVectorEnv`` over ``gym.make("ooi/TreeMaze-v0")``,
-   and against a pure-Python TreeMaze (below), both in ``SyncVectorEnv`` and
-   stepped by a bare Python loop (no wrappers, no batching: the fastest Python).
+   TreeMazes per call; fresh arrays, and with ``copy=False``) against
+   ``SyncVectorEnv`` over ``gym.make("ooi/TreeMaze-v0")``, and against a
+   pure-Python TreeMaze (below), both in ``SyncVectorEnv`` and stepped by a
+   bare Python loop (no wrappers, no batching: the fastest Python). Every loop
+   drops each step's results, as training does; each figure is the best of 5.
 2. Learning on a built-in env from Python (``Learner.learn``) against ``ooi run``
    on the same agent (treemaze ooi-14, one thread).
 3. Per-step overhead of the learner's crossing into a Python env: the pure-Python
@@ -95,6 +97,10 @@ def vector(n_envs: int, steps: int, repeats: int = 5) -> dict:
     vec.reset(seed=0)
     t_vec = timed(stepping(vec, rows), repeats)
 
+    own = gym.make_vec("ooi/TreeMaze-v0", num_envs=n_envs, vectorization_mode="vector_entry_point", copy=False)
+    own.reset(seed=0)
+    t_own = timed(stepping(own, rows), repeats)
+
     sync = gym.vector.SyncVectorEnv([lambda: gym.make("ooi/TreeMaze-v0") for _ in range(n_envs)])
     sync.reset(seed=0)
     sync_steps = max(steps // 20, 10)
@@ -129,6 +135,9 @@ def vector(n_envs: int, steps: int, repeats: int = 5) -> dict:
         "ratio_vs_sync_vector_env": t_sync / t_vec,
         "ratio_vs_pure_python_sync_vector_env": t_py_sync / t_vec,
         "ratio_vs_pure_python_loop": t_py / t_vec,
+        # copy=False: the core's own buffers, overwritten by every step (not Gymnasium's default).
+        "ooi_vector_copy_false_steps_per_s": total / t_own,
+        "ratio_copy_false_vs_pure_python_loop": t_py / t_own,
     }
 
 
