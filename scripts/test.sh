@@ -11,7 +11,6 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo test --profile ci --locked
 if [ "${1:-}" != "--rust" ]; then
-    # The wheel with the test profile's settings too (same results, faster build).
-    CARGO_PROFILE_RELEASE_LTO=false CARGO_PROFILE_RELEASE_CODEGEN_UNITS=16 CARGO_PROFILE_RELEASE_DEBUG=0 \
-        scripts/ci/python.sh
+    # The wheel builds with its own `wheel` profile (python/pyproject.toml).
+    scripts/ci/python.sh
 fi

@@ -1136,6 +1136,28 @@ mod tests {
         }
     }
 
+    /// An LSTM's `policy` reads each call as the next decision: the same
+    /// call twice answers from two states, and `reset_policy` starts over.
+    #[test]
+    fn lstm_policy_is_stateful_until_reset() {
+        for lstm_input in [LstmInput::Recurrent, LstmInput::Window] {
+            let mut rng = Rng::seed_from_u64(3);
+            let set = OptionSet::random_oois(4, 3, &mut rng);
+            let config = LearnerConfig { network: Network::Lstm, lstm_units: 6, lstm_input, ..Default::default() };
+            let mut l = Learner::new(set, 40, config, &mut rng);
+            let mut obs = Observation { features: vec![0.0; 40], index: Some(7) };
+            obs.features[7] = 1.0;
+            let m = l.options.n_outputs();
+            let (mut first, mut second, mut again) = (vec![0.0; m], vec![0.0; m], vec![0.0; m]);
+            l.policy(&obs, Some(1), None, &mut first);
+            l.policy(&obs, Some(1), None, &mut second);
+            l.reset_policy();
+            l.policy(&obs, Some(1), None, &mut again);
+            assert_ne!(first, second, "{lstm_input:?}: the second call reads the state the first left");
+            assert_eq!(first, again, "{lstm_input:?}: reset_policy starts from the zero state");
+        }
+    }
+
     /// Decisions are sampled with the policy's probabilities.
     #[test]
     fn sampling_follows_the_policy() {

@@ -28,6 +28,8 @@ LEARNER_CONFIG = {
     "lstm_units": 20,
     "lstm_input": "recurrent",
     "lstm_window": 30,
+    "lstm_gate": "sigmoid",
+    "lstm_recurrent_init": "glorot",
     "fixed_steps": "keep",
 }
 
@@ -137,7 +139,8 @@ class Learner:
 
         The learner keeps the hierarchy's state between calls: where no option
         runs, the top level picks one among those the OOIs allow, then the
-        option picks the action and whether it ends after it. Call
+        option picks the action and whether it ends after it. An LSTM learner
+        also carries its state from decision to decision, as in training. Call
         :meth:`begin_episode` after each ``reset``. ``greedy`` takes the most
         probable output instead of sampling. :attr:`current_option` is the
         option behind the action.
@@ -145,7 +148,7 @@ class Learner:
         return self._core.act(obs, bool(greedy))
 
     def begin_episode(self) -> None:
-        """Forgets the running and previous option (call it after ``env.reset()``)."""
+        """Forgets the running and previous option and an LSTM's state (call it after ``env.reset()``)."""
         self._core.begin_episode()
 
     @property

@@ -202,10 +202,12 @@ impl LearnerCore {
         Ok(returns.into_pyarray(py))
     }
 
-    /// Forgets the running option: the next `act` starts an episode.
+    /// Forgets the running option and an LSTM's state: the next `act`
+    /// starts an episode.
     fn begin_episode(&mut self) {
         self.current = None;
         self.previous = None;
+        self.learner.reset_policy();
     }
 
     /// The primitive action in observation `obs`: the top level picks an
@@ -258,10 +260,17 @@ impl LearnerCore {
                     },
                     _ => None,
                 };
-                let k = if let Some(o) = forced {
-                    o
-                } else if allowed == 1 {
-                    mask.iter().position(|&m| m > 0.0).expect("one allowed output")
+                let fixed = forced.or((allowed == 1).then(|| mask.iter().position(|&m| m > 0.0).expect("one")));
+                let k = if let Some(k) = fixed {
+                    // An LSTM's state moves through fixed decisions too, as
+                    // in training, but for the option steps that
+                    // `fixed_steps = "skip"` folds away.
+                    let config = self.learner.config();
+                    let folded = config.fixed_steps == ooi::agent::FixedSteps::Skip && option.is_some();
+                    if config.network == ooi::agent::Network::Lstm && !folded {
+                        self.learner.policy(&self.obs, option, self.previous, &mut self.probabilities);
+                    }
+                    k
                 } else {
                     self.learner.policy(&self.obs, option, self.previous, &mut self.probabilities);
                     if let Some(e) = take_pending() {

@@ -160,3 +160,26 @@ def test_wrappers_of_a_builtin_env_are_honoured():
     learner = ooi.Learner(ooi.OptionSet.builtin("treemaze-14"), env.observation_space, env.action_space, seed=1)
     # Through Python, the time limit cuts every episode at 5 steps of −0.1.
     assert np.allclose(learner.learn(env, episodes=20, progress=False), -0.5)
+
+
+def test_lstm_act_carries_its_state_and_begin_episode_resets_it():
+    # An LSTM learner acts from its state: the same greedy episode twice
+    # after begin_episode, from the same env seed.
+    env = gym.make("ooi/TreeMaze-v0")
+    options = ooi.OptionSet.builtin("treemaze-14").without_oois()
+    learner = ooi.Learner(options, env.observation_space, env.action_space, seed=3, network="lstm", lstm_units=8)
+    learner.learn(env, episodes=50, progress=False)
+
+    def episode():
+        obs, _ = env.reset(seed=11)
+        learner.begin_episode()
+        actions = []
+        for _ in range(40):
+            a = learner.act(obs, greedy=True)
+            actions.append(a)
+            obs, _, term, trunc, _ = env.step(a)
+            if term or trunc:
+                break
+        return actions
+
+    assert episode() == episode()
