@@ -296,8 +296,10 @@ impl Network for Recurrent {
 /// The padded steps start from the zero state on empty inputs, so their
 /// states are the same in every window: they are computed once per weights,
 /// as a chain at the start of the tape that each window continues from
-/// (a window with `p` pads starts from the chain's step `p − 1`). Their
-/// gradients gather from every window, and go through the chain once.
+/// (a window with `p` pads starts from the chain's step `p − 1`). For a
+/// backward pass every window of it stays on the tape after the chain, and
+/// one pass runs back through them all and then the chain, which gathers
+/// its gradient from every window.
 #[derive(Clone, Debug)]
 pub(super) struct Window {
     net: LstmNet,
@@ -305,6 +307,8 @@ pub(super) struct Window {
     tape: Tape,
     /// Steps of the padding chain on `tape`, valid for the current weights.
     padding: usize,
+    /// Windows are being pushed for one backward pass through them all.
+    backward: bool,
     order: Vec<u32>,
     out: Vec<f32>,
     /// The inputs of the inspected sequence.
@@ -314,7 +318,7 @@ pub(super) struct Window {
 impl Window {
     pub(super) fn new(net: LstmNet, width: usize) -> Window {
         let out = vec![0.0; net.head.n_out];
-        Window { tape: net.tape(), net, width, padding: 0, order: vec![], out, inspected: vec![] }
+        Window { tape: net.tape(), net, width, padding: 0, backward: false, order: vec![], out, inspected: vec![] }
     }
 
     /// The entries of the window ending at decision `e`, and its padding.
@@ -387,21 +391,24 @@ impl Network for Window {
             self.net.output(self.tape.h(t), out);
         }
     }
-    /// Runs the window again (the weights are those it acted with), then
-    /// back through it down to the padding chain.
+    /// Runs the window again (the weights are those it acted with) and
+    /// keeps it on the tape for `finish_backward`.
     fn backward(&mut self, trace: &Trace, e: usize, _: usize, dout: &[f32]) {
-        self.pad(self.width - 1);
+        if !self.backward {
+            self.pad(self.width - 1);
+            self.backward = true;
+        }
         let t = self.push_window(trace, e);
         self.net.backward_output(&mut self.tape, t, dout);
-        self.net.backward_to(&mut self.tape, self.padding);
     }
     fn finish_backward(&mut self) {
-        self.tape.truncate(self.padding);
         self.net.backward_to(&mut self.tape, 0);
+        self.backward = false;
         // The chain's gathered gradients are spent.
         self.forget_padding();
     }
     fn end_batch(&mut self) {
+        self.backward = false;
         self.forget_padding();
     }
     fn values(&mut self, trace: &Trace, values: &mut Vec<f32>) {
@@ -424,14 +431,11 @@ impl Network for Window {
             me.forget_padding();
             me.pad(pads);
             for &e in batch {
-                me.tape.truncate(me.padding);
                 let t = me.push_window(trace, e as usize);
                 me.net.output(me.tape.h(t), &mut me.out);
                 let dv = [scale * (me.out[0] - trace.ret[e as usize])];
                 me.net.backward_output(&mut me.tape, t, &dv);
-                me.net.backward_to(&mut me.tape, me.padding);
             }
-            me.tape.truncate(me.padding);
             me.net.backward_to(&mut me.tape, 0);
         });
         self.order = order;

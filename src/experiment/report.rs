@@ -74,6 +74,9 @@ pub struct AgentLine {
     pub level: (f64, f64),
     /// The published level, if the experiment file gives one.
     pub published: Option<Published>,
+    /// The highest point of the mean curve over runs, smoothed as the
+    /// authors' plots (every 64th episode, exponential moving average 0.9).
+    pub peak: f64,
     /// CPU seconds of its runs.
     pub seconds: f64,
 }
@@ -91,10 +94,13 @@ impl AgentLine {
         (se > 0.0).then(|| (self.level.0 - p.level) / se)
     }
 
-    /// Whether the level is within the published tolerance.
+    /// Whether the level (and the peak, where one was published) is within
+    /// the published tolerance.
     pub fn within(&self) -> Option<bool> {
         let p = self.comparable()?;
-        Some((self.level.0 - p.level).abs() <= p.tolerance?)
+        let tolerance = p.tolerance?;
+        let peak = p.peak.is_none_or(|peak| (self.peak - peak).abs() <= tolerance);
+        Some((self.level.0 - p.level).abs() <= tolerance && peak)
     }
 }
 
@@ -105,7 +111,7 @@ pub struct ExperimentPart {
     pub name: String,
     /// One line.
     pub description: String,
-    /// Wall seconds of this reproduction's run (0 when all was resumed).
+    /// Wall seconds spent on it, summed over the reproductions that resumed it.
     pub wall_seconds: f64,
     /// Its agents.
     pub agents: Vec<AgentLine>,
@@ -121,6 +127,22 @@ fn level(record: &RunRecord, at: Option<usize>) -> f64 {
         }
         _ => record.final_mean(),
     }
+}
+
+/// The highest point of the mean return over runs (over the episodes all of
+/// them have), taken every 64th episode and smoothed by an exponential
+/// moving average of 0.9, as the authors' plots.
+pub fn smoothed_peak(runs: &[RunRecord]) -> f64 {
+    let n = runs.iter().map(|r| r.returns.len()).min().unwrap_or(0);
+    let mut ema: Option<f64> = None;
+    let mut peak = f64::NEG_INFINITY;
+    for i in (0..n).step_by(64) {
+        let mean = runs.iter().map(|r| r.returns[i] as f64).sum::<f64>() / runs.len() as f64;
+        let e = ema.map_or(mean, |e| 0.9 * e + 0.1 * mean);
+        ema = Some(e);
+        peak = peak.max(e);
+    }
+    peak
 }
 
 /// The report's part for the results directory `dir` of `exp`.
@@ -140,6 +162,7 @@ pub fn part(exp: &Experiment, dir: &Path, wall_seconds: f64) -> Result<Experimen
                 runs: levels.len(),
                 episodes: loaded.manifest.agent_episodes.get(i).copied().unwrap_or(loaded.manifest.episodes),
                 level: mean_std(&levels),
+                peak: smoothed_peak(&loaded.runs[i]),
                 published,
                 seconds: loaded.meta[i].iter().map(|m| m.seconds).sum(),
             }
@@ -170,9 +193,20 @@ pub fn reproduce(options: &ReproduceOptions) -> Result<Vec<ExperimentPart>, Repr
         if options.progress {
             eprintln!("{}: {}", exp.name, exp.description);
         }
+        // Wall time adds up over the invocations that resumed this
+        // experiment, so that the report tells what it cost in all.
+        let spent_file = dir.join("reproduce-seconds.txt");
+        let before: f64 = match options.resume {
+            true => std::fs::read_to_string(&spent_file).ok().and_then(|t| t.trim().parse().ok()).unwrap_or(0.0),
+            false => 0.0,
+        };
         let start = Instant::now();
         run(&exp, &run_options).map_err(|source| ReproduceError::Run { experiment: exp.name.clone(), source })?;
-        let part = part(&exp, &dir, start.elapsed().as_secs_f64()).map_err(ReproduceError::Results)?;
+        let wall = before + start.elapsed().as_secs_f64();
+        std::fs::write(&spent_file, format!("{wall:.1}\n")).map_err(|e| {
+            ReproduceError::Results(format!("{}: could not write the wall time: {e}", spent_file.display()))
+        })?;
+        let part = part(&exp, &dir, wall).map_err(ReproduceError::Results)?;
         parts.push(part);
         // Written after every experiment, so an interrupted reproduction
         // still has the report of what finished.
@@ -189,9 +223,9 @@ fn minutes(seconds: f64) -> String {
     }
 }
 
-/// The table rows of one part: (agent, episodes, level, published, Δ/SE,
-/// within, CPU).
-fn rows(part: &ExperimentPart) -> Vec<[String; 7]> {
+/// The table rows of one part: (agent, episodes, level, peak, published,
+/// Δ/SE, within, CPU).
+fn rows(part: &ExperimentPart) -> Vec<[String; 8]> {
     part.agents
         .iter()
         .map(|a| {
@@ -202,7 +236,8 @@ fn rows(part: &ExperimentPart) -> Vec<[String; 7]> {
                     None => String::new(),
                 };
                 let tol = p.tolerance.map_or(String::new(), |t| format!(" ± {t}"));
-                format!("{}{tol}{at}", p.level)
+                let peak = p.peak.map_or(String::new(), |peak| format!("; peak {peak}"));
+                format!("{}{tol}{at}{peak}", p.level)
             });
             let se = a.difference_in_se().map_or("–".to_string(), |d| format!("{d:+.1}"));
             let within = match a.within() {
@@ -214,6 +249,7 @@ fn rows(part: &ExperimentPart) -> Vec<[String; 7]> {
                 a.name.clone(),
                 a.episodes.to_string(),
                 format!("{:.2} ± {:.2} ({} runs)", a.level.0, a.level.1, a.runs),
+                format!("{:.2}", a.peak),
                 published,
                 se,
                 within,
@@ -223,7 +259,7 @@ fn rows(part: &ExperimentPart) -> Vec<[String; 7]> {
         .collect()
 }
 
-const HEADER: [&str; 7] = ["agent", "episodes", "level ± std", "published", "Δ / SE", "within", "CPU"];
+const HEADER: [&str; 8] = ["agent", "episodes", "level ± std", "peak", "published", "Δ / SE", "within", "CPU"];
 
 /// `report.md`.
 pub fn markdown(parts: &[ExperimentPart]) -> String {
@@ -232,8 +268,10 @@ pub fn markdown(parts: &[ExperimentPart]) -> String {
     let _ = writeln!(
         s,
         "{} experiments, {} of wall time. Level: mean over runs of each run's mean return over the last 10% of \
-         its episodes (or of the 10% before the published level's episode); Δ / SE: the difference from the \
-         published level in standard errors over runs; within: inside the published level's tolerance.\n",
+         its episodes (or of the 10% before the published level's episode); peak: the highest point of the mean \
+         curve, smoothed as the authors' plots (every 64th episode, moving average 0.9); Δ / SE: the difference \
+         of the level from the published level in standard errors over runs; within: the level (and the peak, \
+         where one was published) inside the published tolerance.\n",
         parts.len(),
         minutes(total)
     );
@@ -308,13 +346,30 @@ pub fn write(parts: &[ExperimentPart], out: &Path) -> Result<(), results::IoErro
 mod tests {
     use super::*;
 
+    /// The peak of the smoothed mean: every 64th episode, EMA 0.9, by hand.
+    #[test]
+    fn smoothed_peak_follows_the_authors_smoothing() {
+        let record = |f: fn(usize) -> f32| RunRecord { returns: (0..192).map(f).collect(), lengths: vec![1; 192] };
+        // Two runs; their means at episodes 0, 64, 128 are 0, 10, 0.
+        let runs = [record(|i| if i == 64 { 20.0 } else { 0.0 }), record(|_| 0.0)];
+        // EMA: 0, 0.9·0 + 0.1·10 = 1, 0.9·1 + 0 = 0.9.
+        assert!((smoothed_peak(&runs) - 1.0).abs() < 1e-12);
+    }
+
     fn line(level: (f64, f64), runs: usize, published: Option<(f64, Option<f64>)>) -> AgentLine {
         AgentLine {
             name: "a".into(),
             runs,
             episodes: 100,
             level,
-            published: published.map(|(level, tolerance)| Published { level, at: None, tolerance, source: "".into() }),
+            published: published.map(|(level, tolerance)| Published {
+                level,
+                at: None,
+                tolerance,
+                peak: None,
+                source: "".into(),
+            }),
+            peak: level.0,
             seconds: 1.0,
         }
     }
@@ -327,6 +382,13 @@ mod tests {
         assert_eq!(a.within(), Some(true));
         assert_eq!(line((7.8, 0.5), 20, Some((8.18, Some(0.3)))).within(), Some(false));
         assert_eq!(line((7.8, 0.5), 20, Some((8.18, None))).within(), None);
+        // A published peak must be met too.
+        let mut b = line((6.0, 1.0), 20, Some((6.7, Some(2.0))));
+        b.published.as_mut().unwrap().peak = Some(11.7);
+        b.peak = 9.0;
+        assert_eq!(b.within(), Some(false), "peak 9.0 against 11.7 ± 2");
+        b.peak = 10.0;
+        assert_eq!(b.within(), Some(true));
         assert_eq!(line((7.8, 0.0), 20, Some((8.18, None))).difference_in_se(), None);
         assert_eq!(line((7.8, 0.5), 20, None).difference_in_se(), None);
     }
@@ -350,7 +412,7 @@ mod tests {
             agents: vec![line((8.0, 0.5), 20, Some((8.18, Some(0.3)))), line((1.0, 0.5), 20, Some((2.0, Some(0.3))))],
         };
         let md = markdown(std::slice::from_ref(&part));
-        assert!(md.contains("| a | 100 | 8.00 ± 0.50 (20 runs) | 8.18 ± 0.3 | -1.6 | yes | 1 s |"), "{md}");
+        assert!(md.contains("| a | 100 | 8.00 ± 0.50 (20 runs) | 8.00 | 8.18 ± 0.3 | -1.6 | yes | 1 s |"), "{md}");
         assert!(md.contains("| **no** |"), "{md}");
         assert!(md.contains("wall time 2.1 min"), "{md}");
         let dir = tempfile::tempdir().unwrap();

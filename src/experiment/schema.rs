@@ -166,6 +166,12 @@ pub struct Published {
     /// How far from it a reproduction still counts as reproducing it.
     #[serde(default)]
     pub tolerance: Option<f64>,
+    /// The published curve's highest point, where it rises and falls back
+    /// (the DuplicatedInput LSTM): compared, within the same tolerance, with
+    /// the highest point of the mean curve smoothed as the authors' plots
+    /// (every 64th episode, exponential moving average 0.9).
+    #[serde(default)]
+    pub peak: Option<f64>,
     /// Where the number comes from.
     #[serde(default)]
     pub source: String,
@@ -174,7 +180,9 @@ pub struct Published {
 impl<'de> serde::Deserialize<'de> for PublishedField {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         Ok(PublishedField(match PublishedSpec::deserialize(d)? {
-            PublishedSpec::Level(level) => Published { level, at: None, tolerance: None, source: String::new() },
+            PublishedSpec::Level(level) => {
+                Published { level, at: None, tolerance: None, peak: None, source: String::new() }
+            }
             PublishedSpec::Full(p) => p,
         }))
     }
@@ -778,11 +786,11 @@ mod tests {
         let e = parse("[[agents]]\nname = \"a\"\noptions = \"treemaze-4\"\npublished = 1.5\n[[agents]]\nname = \"b\"\noptions = \"treemaze-4\"\npublished = { level = 2, at = 5, tolerance = 0.5, source = \"x\" }\n").unwrap();
         assert_eq!(
             e.agents[0].published,
-            Some(Published { level: 1.5, at: None, tolerance: None, source: String::new() })
+            Some(Published { level: 1.5, at: None, tolerance: None, peak: None, source: String::new() })
         );
         assert_eq!(
             e.agents[1].published,
-            Some(Published { level: 2.0, at: Some(5), tolerance: Some(0.5), source: "x".into() })
+            Some(Published { level: 2.0, at: Some(5), tolerance: Some(0.5), peak: None, source: "x".into() })
         );
         assert!(parse("[[agents]]\nname = \"a\"\noptions = \"treemaze-4\"\npublished = { lvl = 2 }\n").is_err());
     }
