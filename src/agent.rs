@@ -1293,8 +1293,12 @@ mod tests {
 
     /// Central differences in f64 (ε = 1e-6) of `loss` at `params`.
     fn numeric_gradient_f64(params: &[f32], loss: impl Fn(&[f64]) -> f64) -> Vec<f64> {
+        numeric_gradient(params, 1e-6, loss)
+    }
+
+    /// Central differences of `loss` at `params` with step `eps`.
+    fn numeric_gradient(params: &[f32], eps: f64, loss: impl Fn(&[f64]) -> f64) -> Vec<f64> {
         let mut p: Vec<f64> = params.iter().map(|&x| x as f64).collect();
-        let eps = 1e-6;
         (0..p.len())
             .map(|i| {
                 let keep = p[i];
@@ -1483,19 +1487,9 @@ mod tests {
                 }
                 total / (n * m) as f64
             };
-            let mut p = actor_params;
-            let eps = 2e-3;
-            let numeric: Vec<f64> = (0..p.len())
-                .map(|i| {
-                    let keep = p[i];
-                    p[i] = keep + eps;
-                    let up = loss(&p);
-                    p[i] = keep - eps;
-                    let down = loss(&p);
-                    p[i] = keep;
-                    (up - down) / (2.0 * eps as f64)
-                })
-                .collect();
+            let numeric = numeric_gradient(&actor_params, 2e-3, |p: &[f64]| {
+                loss(&p.iter().map(|&x| x as f32).collect::<Vec<f32>>())
+            });
             // The LSTM runs in f32 here: differences of f32 losses over
             // 2ε = 4e-3 have a noise floor near 1e-4 of the largest gradient.
             let what = format!("{normalisation:?} {lstm_input:?} {lstm_gate:?}");
@@ -1572,19 +1566,7 @@ mod tests {
             };
             // f32 forward passes: a wider step and looser tolerances than
             // the memoryless critic's f64 check.
-            let mut p: Vec<f64> = before.iter().map(|&x| x as f64).collect();
-            let eps = 2e-3;
-            let numeric: Vec<f64> = (0..p.len())
-                .map(|i| {
-                    let keep = p[i];
-                    p[i] = keep + eps;
-                    let up = loss(&p);
-                    p[i] = keep - eps;
-                    let down = loss(&p);
-                    p[i] = keep;
-                    (up - down) / (2.0 * eps)
-                })
-                .collect();
+            let numeric = numeric_gradient(&before, 2e-3, loss);
             assert_gradients_match(&format!("critic {lstm_input:?}"), &analytic, &numeric, 2e-2, 3e-4);
         }
     }

@@ -64,6 +64,25 @@ pub(super) trait Network: std::fmt::Debug + Send + Sync {
     fn inspect(&mut self, input: &SparseInput, out: &mut [f32]);
 }
 
+/// The methods every network implements alike over its `net` (an `Mlp` or
+/// an `LstmNet`, both with flat `params` and `grads`).
+macro_rules! shared {
+    () => {
+        fn clone_box(&self) -> Box<dyn Network> {
+            Box::new(self.clone())
+        }
+        fn params(&self) -> &[f32] {
+            &self.net.params
+        }
+        fn grads(&self) -> &[f32] {
+            &self.net.grads
+        }
+        fn zero_grad(&mut self) {
+            self.net.zero_grad();
+        }
+    };
+}
+
 impl Clone for Box<dyn Network> {
     fn clone(&self) -> Self {
         self.clone_box()
@@ -113,20 +132,9 @@ impl Memoryless {
 }
 
 impl Network for Memoryless {
-    fn clone_box(&self) -> Box<dyn Network> {
-        Box::new(self.clone())
-    }
-    fn params(&self) -> &[f32] {
-        &self.net.params
-    }
+    shared!();
     fn params_mut(&mut self) -> &mut [f32] {
         &mut self.net.params
-    }
-    fn grads(&self) -> &[f32] {
-        &self.net.grads
-    }
-    fn zero_grad(&mut self) {
-        self.net.zero_grad();
     }
     fn adam_step(&mut self, adam: &mut Adam) {
         adam.step(&mut self.net.params, &mut self.net.grads);
@@ -206,20 +214,9 @@ impl Recurrent {
 }
 
 impl Network for Recurrent {
-    fn clone_box(&self) -> Box<dyn Network> {
-        Box::new(self.clone())
-    }
-    fn params(&self) -> &[f32] {
-        &self.net.params
-    }
+    shared!();
     fn params_mut(&mut self) -> &mut [f32] {
         &mut self.net.params
-    }
-    fn grads(&self) -> &[f32] {
-        &self.net.grads
-    }
-    fn zero_grad(&mut self) {
-        self.net.zero_grad();
     }
     fn adam_step(&mut self, adam: &mut Adam) {
         adam.step(&mut self.net.params, &mut self.net.grads);
@@ -361,21 +358,10 @@ impl Window {
 }
 
 impl Network for Window {
-    fn clone_box(&self) -> Box<dyn Network> {
-        Box::new(self.clone())
-    }
-    fn params(&self) -> &[f32] {
-        &self.net.params
-    }
+    shared!();
     fn params_mut(&mut self) -> &mut [f32] {
         self.forget_padding();
         &mut self.net.params
-    }
-    fn grads(&self) -> &[f32] {
-        &self.net.grads
-    }
-    fn zero_grad(&mut self) {
-        self.net.zero_grad();
     }
     fn adam_step(&mut self, adam: &mut Adam) {
         adam.step(&mut self.net.params, &mut self.net.grads);
