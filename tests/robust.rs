@@ -194,26 +194,26 @@ fn mutate(seed: &str, rng: &mut impl Rng) -> String {
     lines.join("\n")
 }
 
-/// TreeMaze with a learning rate so large that one run of the LSTM agent
-/// (run 2, at episode 14) goes non-finite; the other five finish.
+/// A learning rate so large that every run of the LSTM agent goes
+/// non-finite in its first update (the critic's ten epochs of Adam steps of
+/// 1e38 overflow), while the expert, which learns nothing, finishes.
 const DIVERGING: &str = r#"
 name = "div"
-runs = 3
+runs = 2
 episodes = 60
 seed = 1
 [environment]
-kind = "treemaze"
-corridor = 3
-height = 2
+kind = "object-gathering"
 [learner]
-hidden = 8
-learning_rate = 300
+learning_rate = 1e38
 [[agents]]
-name = "a"
-options = "treemaze-14"
+name = "expert"
+options = "object-gathering-12"
+top_level = "expert"
 [[agents]]
 name = "lstm"
-options = "treemaze-4"
+options = "object-gathering-12"
+oois = "none"
 network = "lstm"
 lstm_units = 4
 "#;
@@ -227,31 +227,35 @@ fn a_diverging_run_is_reported_and_the_others_finish() {
     let e = stderr(&o);
     assert_eq!(o.status.code(), Some(3), "{e}");
     assert!(
-        e.contains("1 run(s) stopped")
-            && e.contains("agent `lstm`, run 2, episode 14: the policy's output is not finite"),
+        e.contains("2 run(s) stopped")
+            && e.contains("agent `lstm`, run 0, episode 0: the value network is not finite")
+            && e.contains("agent `lstm`, run 1, episode 0: the value network is not finite"),
         "{e}"
     );
     assert_eq!(e.trim_end().lines().count(), 1, "{e}");
     let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(stdout.contains("trained 6,"), "{stdout}");
+    assert!(stdout.contains("trained 4,"), "{stdout}");
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(
         summary["failed"],
-        serde_json::json!([{"agent": "lstm", "run": 2, "episode": 14, "what": "the policy's output"}])
+        serde_json::json!([
+            {"agent": "lstm", "run": 0, "episode": 0, "what": "the value network"},
+            {"agent": "lstm", "run": 1, "episode": 0, "what": "the value network"}
+        ])
     );
-    assert_eq!(summary["partial"], "5 of 6 runs");
-    for (agent, k) in [("a", 0), ("a", 1), ("a", 2), ("lstm", 0), ("lstm", 1)] {
-        assert!(out.join(format!("runs/{agent}/run-{k}.csv")).exists(), "{agent} {k}");
+    assert_eq!(summary["partial"], "2 of 4 runs");
+    for k in 0..2 {
+        assert!(out.join(format!("runs/expert/run-{k}.csv")).exists(), "expert {k}");
+        assert!(!out.join(format!("runs/lstm/run-{k}.csv")).exists());
+        assert!(out.join(format!("runs/lstm/run-{k}.failed.json")).exists());
     }
-    assert!(!out.join("runs/lstm/run-2.csv").exists());
-    assert!(out.join("runs/lstm/run-2.failed.json").exists());
     assert!(summary["agents"][0]["final_mean"].as_f64().unwrap().is_finite());
     // Resumed: nothing is trained again (a failed run would fail again), and
     // the status still says that a run failed.
     let o = ooi(&["run", &file, "-q", "--resume", "--out", out.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
-    assert!(String::from_utf8_lossy(&o.stdout).contains("trained 0, found finished 6"));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("trained 0, found finished 4"));
 }
 
 /// Files that must not change when a run is interrupted and resumed.

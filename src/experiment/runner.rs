@@ -252,7 +252,20 @@ pub fn run_shared(exp: &Experiment, options: &RunOptions, workers: &Workers) -> 
         .filter(|(i, _)| workers.shard.is_none_or(|s| s.owns(*i)))
         .map(|(_, pair)| pair)
         .collect();
-    let jobs: Vec<(usize, usize)> = mine.iter().copied().filter(|&(a, k)| !done(a, k)).collect();
+    let mut jobs: Vec<(usize, usize)> = mine.iter().copied().filter(|&(a, k)| !done(a, k)).collect();
+    // Longest first (by a rough cost per episode), so that the last runs to
+    // finish are short ones and no core idles long at the end. Only the
+    // order changes: every run has its own seed.
+    let cost = |a: usize| {
+        let l = &exp.agents[a].learner;
+        let per_episode = match (l.network, l.lstm_input) {
+            (crate::agent::Network::Mlp, _) => 1.0,
+            (crate::agent::Network::Lstm, crate::agent::LstmInput::Recurrent) => 5.0,
+            (crate::agent::Network::Lstm, crate::agent::LstmInput::Window) => 100.0,
+        };
+        episodes_of(a) as f64 * per_episode
+    };
+    jobs.sort_by(|x, y| cost(y.0).total_cmp(&cost(x.0)));
     // A finished run's claim means nothing (the CSV is the done marker): a
     // worker killed between landing the CSV and releasing its claim left
     // it behind. Releasing is harmless if its worker is about to.
@@ -279,9 +292,19 @@ pub fn run_shared(exp: &Experiment, options: &RunOptions, workers: &Workers) -> 
         .num_threads(options.jobs)
         .build()
         .map_err(|e| RunError::Invalid(format!("could not start {} threads: {e}", options.jobs)))?;
-    let outcome: Result<(), RunError> =
-        pool.install(|| {
-            jobs.par_iter().try_for_each(|&(a, k)| {
+    // Each thread takes the next job in that order until none is left (or
+    // one failed).
+    let next = AtomicUsize::new(0);
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    let threads = pool.current_num_threads();
+    let outcome: Result<(), RunError> = pool.install(|| {
+        (0..threads).into_par_iter().try_for_each(|_| loop {
+            let i = next.fetch_add(1, Ordering::Relaxed);
+            if i >= jobs.len() || stop.load(Ordering::Relaxed) {
+                return Ok(());
+            }
+            let (a, k) = jobs[i];
+            let job = || -> Result<(), RunError> {
                 let name = &all[a];
                 let episodes = episodes_of(a);
                 let claim_path = results::run_claim(out, name, k);
@@ -312,8 +335,13 @@ pub fn run_shared(exp: &Experiment, options: &RunOptions, workers: &Workers) -> 
                 claim::release(&claim_path);
                 trained.fetch_add(1, Ordering::Relaxed);
                 Ok(())
-            })
-        });
+            };
+            if let Err(e) = job() {
+                stop.store(true, Ordering::Relaxed);
+                return Err(e);
+            }
+        })
+    });
     bar.finish_and_clear();
     outcome?;
     let loaded = results::load(out).map_err(RunError::Results)?;
