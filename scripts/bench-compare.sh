@@ -2,19 +2,25 @@
 # Training speed of two ooi binaries on the same agents, in one run of this
 # script, alternating so that both see the same machine:
 #
-#     scripts/bench-compare.sh OLD-ooi NEW-ooi [EPISODES] [REPEATS]
+#     scripts/bench-compare.sh OLD-ooi NEW-ooi [EPISODES] [REPEATS] [EXPERIMENT:AGENT ...]
 #
 # For each (experiment, agent) below, each binary trains one run of EPISODES
 # episodes on one thread, REPEATS times (alternating old, new); the best CPU
 # time (user + system, from /usr/bin/time) of each is kept, and the ratio
 # old / new printed. Same seed, so both train the same kind of episodes (an
 # LSTM's episodes change once the numbers do, so its lengths are printed).
+# EXPERIMENT is a built-in name or a file both binaries can read; by default
+# the agents below. Khepera runs a tenth of EPISODES.
 set -euo pipefail
 old=$1 new=$2 episodes=${3:-3000} repeats=${4:-3}
 agents=(
   "treemaze lstm-14" "object-gathering lstm" "duplicated-input lstm" "khepera lstm"
   "treemaze ooi-14" "object-gathering ooi" "duplicated-input ooi"
 )
+if [ $# -gt 4 ]; then
+  agents=()
+  for spec in "${@:5}"; do agents+=("${spec%%:*} ${spec#*:}"); done
+fi
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 cpu() { # binary experiment agent episodes -> "seconds mean-length"
@@ -29,7 +35,7 @@ printf '%-18s %-9s %9s %9s %7s %9s %9s\n' experiment agent "old s" "new s" ratio
 for spec in "${agents[@]}"; do
   set -- $spec
   n=$episodes
-  [ "$1" = khepera ] && n=$((episodes / 10))
+  case $1 in *khepera*) n=$((episodes / 10)) ;; esac
   best_old=1e9 best_new=1e9
   for _ in $(seq "$repeats"); do
     read -r t lo < <(cpu "$old" "$1" "$2" "$n")
