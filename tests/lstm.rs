@@ -2,7 +2,7 @@
 //! T-maze whose cue is seen only at the start, which no memoryless policy
 //! can solve.
 
-use ooi::agent::Network;
+use ooi::agent::{Gate, LstmInput, Network, RecurrentInit};
 use ooi::env::EnvError;
 use ooi::options::{InitiationSet, OptionDef, OptionPolicy, OptionSet, Termination};
 use ooi::{Environment, Learner, LearnerConfig, Observation, Rng, Step};
@@ -69,9 +69,12 @@ fn primitive_actions(n: usize) -> OptionSet {
 }
 
 fn train(network: Network, episodes: usize, seed: u64) -> f32 {
+    train_with(LearnerConfig { network, ..Default::default() }, episodes, seed)
+}
+
+fn train_with(config: LearnerConfig, episodes: usize, seed: u64) -> f32 {
     let mut env = TMaze { cue: 0, position: 0, t: 0 };
     let mut rng = Rng::seed_from_u64(seed);
-    let config = LearnerConfig { network, ..Default::default() };
     let mut l = Learner::new(primitive_actions(3), 4, config, &mut rng);
     let returns: Vec<f32> = (0..episodes).map(|_| l.run_episode(&mut env, &mut rng).unwrap().ret).collect();
     returns[episodes - 500..].iter().sum::<f32>() / 500.0
@@ -90,4 +93,21 @@ fn lstm_learns_a_t_maze_that_a_memoryless_policy_cannot() {
     assert!(lstm >= 0.95, "LSTM: {lstm} (chance 0)");
     let mlp = train(Network::Mlp, 4_000, 3);
     assert!(mlp <= 0.2, "memoryless: {mlp}, above its bound 0");
+}
+
+/// The published LSTM (a stateless LSTM over a zero-padded window of the
+/// last 30 decisions, Keras 2's hard-sigmoid gates and orthogonal recurrent
+/// weights) learns the same T-maze: the cue is in every window up to the
+/// junction. Chance and bound as above.
+#[test]
+fn the_published_window_lstm_learns_the_t_maze_too() {
+    let config = LearnerConfig {
+        network: Network::Lstm,
+        lstm_input: LstmInput::Window,
+        lstm_gate: Gate::HardSigmoid,
+        lstm_recurrent_init: RecurrentInit::Orthogonal,
+        ..Default::default()
+    };
+    let window = train_with(config, 12_000, 3);
+    assert!(window >= 0.95, "window LSTM: {window} (chance 0)");
 }
