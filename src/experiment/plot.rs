@@ -104,11 +104,19 @@ where
         }
     }
     // Published levels of the agents drawn, in their colours.
-    let levels: Vec<(usize, &str, f64)> = published
+    // A published peak is drawn as sparser dots, at its level.
+    let levels: Vec<(usize, String, f64, usize)> = published
         .iter()
-        .filter_map(|(name, p)| Some((curves.iter().position(|c| &c.name == name)?, name.as_str(), p.level)))
+        .filter_map(|(name, p)| {
+            let i = curves.iter().position(|c| &c.name == name)?;
+            let level = (i, format!("{name} published {}", p.level), p.level, 120);
+            Some(
+                std::iter::once(level).chain(p.peak.map(|peak| (i, format!("{name} published peak {peak}"), peak, 40))),
+            )
+        })
+        .flatten()
         .collect();
-    for &o in m.optimum.map(|o| o as f64).iter().chain(levels.iter().map(|(_, _, l)| l)) {
+    for &o in m.optimum.map(|o| o as f64).iter().chain(levels.iter().map(|(_, _, l, _)| l)) {
         lo = lo.min(o);
         hi = hi.max(o);
     }
@@ -170,13 +178,13 @@ where
             .label(format!("optimum {o:.1}"))
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(1)));
     }
-    for &(i, name, level) in &levels {
+    for (i, label, level, n) in levels {
         let colour = COLOURS[i % COLOURS.len()].to_rgba();
-        let dots = (0..120).map(move |k| {
-            let a = x_max * k as f64 / 120.0;
+        let dots = (0..n).map(move |k| {
+            let a = x_max * k as f64 / n as f64;
             PathElement::new(vec![(a, level), (a + x_max / 480.0, level)], colour.stroke_width(2))
         });
-        chart.draw_series(dots).map_err(e)?.label(format!("{name} published {level}")).legend(move |(x, y)| {
+        chart.draw_series(dots).map_err(e)?.label(label).legend(move |(x, y)| {
             // Dotted, as on the chart: three short dashes.
             EmptyElement::at((x, y))
                 + PathElement::new(vec![(0, 0), (4, 0)], colour.stroke_width(2))
