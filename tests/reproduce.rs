@@ -29,6 +29,11 @@ fn reproduce_runs_every_experiment_and_reports_against_the_published_levels() {
     // The plots draw each published level, with a legend entry.
     let svg = std::fs::read_to_string(out.join("treemaze/plot.svg")).unwrap();
     assert!(svg.contains("ooi-14 published 8.18"), "{svg}");
+    // And a published peak, which the report compares too.
+    let svg = std::fs::read_to_string(out.join("duplicated-input/plot.svg")).unwrap();
+    assert!(svg.contains("lstm published peak 11.7") && svg.contains("lstm published 6.7"), "{svg}");
+    assert!(md.contains("| 6.7 ± 2; peak 11.7 |"), "{md}");
+    assert!(out.join("treemaze/reproduce-seconds.txt").exists());
     // Resuming finds everything finished and rewrites the same report.
     let o = Command::new(env!("CARGO_BIN_EXE_ooi"))
         .args(["reproduce", "--runs", "1", "--episodes", "20", "-q", "--resume", "--out", out.to_str().unwrap()])
