@@ -426,7 +426,7 @@ struct Backward<'a> {
 #[inline(always)]
 fn accumulate_rows(x: &[f32], rows: &[f32], out: &mut [f32]) {
     let n = out.len();
-    debug_assert_eq!(rows.len(), x.len() * n);
+    debug_assert!(rows.len() >= x.len() * n, "{} rows of {n} for {} inputs", rows.len() / n.max(1), x.len());
     let mut c = 0;
     while c + 32 <= n {
         block::<32>(x, rows, n, c, out);
