@@ -1,11 +1,19 @@
-"""The quickstart of docs/python.md runs as written."""
+"""The quickstart of docs/python.md and of the README runs as written."""
 
 import pathlib
 import re
 
 import pytest
 
-DOC = pathlib.Path(__file__).resolve().parents[2] / "docs" / "python.md"
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+DOC = ROOT / "docs" / "python.md"
+README = ROOT / "README.md"
+
+
+@pytest.mark.skipif(not README.exists(), reason="the README is not beside the package")
+def test_the_readme_has_the_same_quickstart():
+    quickstart = lambda path: re.search(r"```python\n(.*?)```", path.read_text(), re.S).group(1)
+    assert quickstart(README) == quickstart(DOC)
 
 
 @pytest.mark.skipif(not DOC.exists(), reason="docs/python.md is not beside the package")
