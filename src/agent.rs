@@ -29,6 +29,11 @@
 //!    one full-batch Adam step on the actor loss
 //!    `−1/(N·M) Σ_e (R_e − V_e) log(y_e[k_e] + 1e-8)` over all N decisions of
 //!    the batch and the M = 2(|O|+|A|) outputs (Keras' mean), then the critic.
+//!
+//! The policy and value networks are one of three kinds behind one trait
+//! (`agent/network.rs`): the paper's memoryless tanh layer, an LSTM whose
+//! state runs through the episode, or the published code's LSTM over a
+//! window of the last decisions. Nothing here branches on which.
 
 use crate::env::{EnvError, Environment, Observation};
 use crate::nn::{dot, sigmoid, Adam, AdamConfig, Lstm, LstmNet, Mlp};
