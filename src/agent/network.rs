@@ -31,6 +31,9 @@ pub(super) trait Network: std::fmt::Debug + Send + Sync {
     fn zero_grad(&mut self);
     /// One Adam step over the gradients (which it zeroes).
     fn adam_step(&mut self, adam: &mut Adam);
+    /// The weights changed (an Adam step, or overwritten): forget what was
+    /// computed with the old ones.
+    fn weights_changed(&mut self) {}
     /// (inputs, hidden units, outputs).
     fn shape(&self) -> (usize, usize, usize);
 
@@ -79,6 +82,14 @@ macro_rules! shared {
         }
         fn zero_grad(&mut self) {
             self.net.zero_grad();
+        }
+        fn params_mut(&mut self) -> &mut [f32] {
+            self.weights_changed();
+            &mut self.net.params
+        }
+        fn adam_step(&mut self, adam: &mut Adam) {
+            adam.step(&mut self.net.params, &mut self.net.grads);
+            self.weights_changed();
         }
     };
 }
@@ -133,12 +144,6 @@ impl Memoryless {
 
 impl Network for Memoryless {
     shared!();
-    fn params_mut(&mut self) -> &mut [f32] {
-        &mut self.net.params
-    }
-    fn adam_step(&mut self, adam: &mut Adam) {
-        adam.step(&mut self.net.params, &mut self.net.grads);
-    }
     fn shape(&self) -> (usize, usize, usize) {
         (self.net.n_in(), self.net.n_hidden(), self.net.n_out())
     }
@@ -193,6 +198,8 @@ pub(super) struct Recurrent {
     state: u32,
     /// One episode at a time, for the values and the fit.
     scratch: Tape,
+    /// The batch's episodes, shuffled by the fit.
+    episodes: Vec<std::ops::Range<usize>>,
     inspected: Tape,
     out: Vec<f32>,
 }
@@ -200,7 +207,15 @@ pub(super) struct Recurrent {
 impl Recurrent {
     pub(super) fn new(net: LstmNet) -> Recurrent {
         let out = vec![0.0; net.head.n_out];
-        Recurrent { tape: net.tape(), scratch: net.tape(), inspected: net.tape(), state: ZERO_STATE, net, out }
+        Recurrent {
+            tape: net.tape(),
+            scratch: net.tape(),
+            episodes: vec![],
+            inspected: net.tape(),
+            state: ZERO_STATE,
+            net,
+            out,
+        }
     }
 
     /// Steps `tape` from the zero state over `range` of the batch.
@@ -215,12 +230,6 @@ impl Recurrent {
 
 impl Network for Recurrent {
     shared!();
-    fn params_mut(&mut self) -> &mut [f32] {
-        &mut self.net.params
-    }
-    fn adam_step(&mut self, adam: &mut Adam) {
-        adam.step(&mut self.net.params, &mut self.net.grads);
-    }
     fn shape(&self) -> (usize, usize, usize) {
         (self.net.lstm.n_in, self.net.lstm.units, self.net.head.n_out)
     }
@@ -258,7 +267,9 @@ impl Network for Recurrent {
     }
     /// Whole episodes, shuffled, one Adam step each, through each by BPTT.
     fn fit(&mut self, trace: &Trace, config: &LearnerConfig, adam: &mut Adam, rng: &mut Rng) {
-        let mut episodes: Vec<_> = trace.episodes().collect();
+        let mut episodes = std::mem::take(&mut self.episodes);
+        episodes.clear();
+        episodes.extend(trace.episodes());
         for _ in 0..config.critic_epochs {
             episodes.shuffle(rng);
             for range in &episodes {
@@ -273,6 +284,7 @@ impl Network for Recurrent {
                 self.adam_step(adam);
             }
         }
+        self.episodes = episodes;
     }
     fn reset_inspection(&mut self) {
         self.inspected.clear();
@@ -293,10 +305,10 @@ impl Network for Recurrent {
 /// The padded steps start from the zero state on empty inputs, so their
 /// states are the same in every window: they are computed once per weights,
 /// as a chain at the start of the tape that each window continues from
-/// (a window with `p` pads starts from the chain's step `p − 1`). For a
-/// backward pass every window of it stays on the tape after the chain, and
-/// one pass runs back through them all and then the chain, which gathers
-/// its gradient from every window.
+/// (a window with `p` pads starts from the chain's step `p − 1`). The
+/// windows of the actor's sampled decisions stay on the tape from acting,
+/// so the update's one backward pass runs through them all and then the
+/// chain, which gathers its gradient from every window.
 #[derive(Clone, Debug)]
 pub(super) struct Window {
     net: LstmNet,
@@ -304,8 +316,9 @@ pub(super) struct Window {
     tape: Tape,
     /// Steps of the padding chain on `tape`, valid for the current weights.
     padding: usize,
-    /// Windows are being pushed for one backward pass through them all.
-    backward: bool,
+    /// The last step of each sampled decision's window, kept on `tape` from
+    /// acting (the actor's weights do not change until the update).
+    kept: Vec<u32>,
     order: Vec<u32>,
     out: Vec<f32>,
     /// The inputs of the inspected sequence.
@@ -315,7 +328,7 @@ pub(super) struct Window {
 impl Window {
     pub(super) fn new(net: LstmNet, width: usize) -> Window {
         let out = vec![0.0; net.head.n_out];
-        Window { tape: net.tape(), net, width, padding: 0, backward: false, order: vec![], out, inspected: vec![] }
+        Window { tape: net.tape(), net, width, padding: 0, kept: vec![], order: vec![], out, inspected: vec![] }
     }
 
     /// The entries of the window ending at decision `e`, and its padding.
@@ -325,17 +338,17 @@ impl Window {
         (first..e + 1, self.width - (e + 1 - first))
     }
 
-    /// A tape holding the padding chain of `pads` steps and nothing else.
+    /// A tape starting with the padding chain of `pads` steps (built anew,
+    /// on an empty tape, if it has another length).
     fn pad(&mut self, pads: usize) {
         if self.padding != pads {
-            self.tape.clear();
+            self.forget_padding();
             let mut t = ZERO_STATE;
             for _ in 0..pads {
                 t = self.net.push(&mut self.tape, &[], t);
             }
             self.padding = pads;
         }
-        self.tape.truncate(self.padding);
     }
 
     /// Pushes the window ending at `e` after the padding chain; returns its
@@ -350,51 +363,42 @@ impl Window {
         t
     }
 
-    /// The weights changed: the padding chain is stale.
+    /// Empties the tape: the padding chain and the kept windows.
     fn forget_padding(&mut self) {
         self.tape.clear();
+        self.kept.clear();
         self.padding = 0;
     }
 }
 
 impl Network for Window {
     shared!();
-    fn params_mut(&mut self) -> &mut [f32] {
-        self.forget_padding();
-        &mut self.net.params
-    }
-    fn adam_step(&mut self, adam: &mut Adam) {
-        adam.step(&mut self.net.params, &mut self.net.grads);
+    /// The padding chain, and the windows acted with, are stale.
+    fn weights_changed(&mut self) {
         self.forget_padding();
     }
     fn shape(&self) -> (usize, usize, usize) {
         (self.net.lstm.n_in, self.net.lstm.units, self.net.head.n_out)
     }
+    /// Each sampled decision's window stays on the tape after the padding
+    /// chain, for the backward pass through them all.
     fn act(&mut self, trace: &Trace, e: usize, out: Option<&mut [f32]>) {
         if let Some(out) = out {
             self.pad(self.width - 1);
             let t = self.push_window(trace, e);
+            self.kept.push(t);
             self.net.output(self.tape.h(t), out);
         }
     }
-    /// Runs the window again (the weights are those it acted with) and
-    /// keeps it on the tape for `finish_backward`.
-    fn backward(&mut self, trace: &Trace, e: usize, _: usize, dout: &[f32]) {
-        if !self.backward {
-            self.pad(self.width - 1);
-            self.backward = true;
-        }
-        let t = self.push_window(trace, e);
-        self.net.backward_output(&mut self.tape, t, dout);
+    fn backward(&mut self, _: &Trace, _: usize, slot: usize, dout: &[f32]) {
+        self.net.backward_output(&mut self.tape, self.kept[slot], dout);
     }
     fn finish_backward(&mut self) {
         self.net.backward_to(&mut self.tape, 0);
-        self.backward = false;
         // The chain's gathered gradients are spent.
         self.forget_padding();
     }
     fn end_batch(&mut self) {
-        self.backward = false;
         self.forget_padding();
     }
     fn values(&mut self, trace: &Trace, values: &mut Vec<f32>) {
