@@ -418,6 +418,18 @@ struct Backward<'a> {
     dc: &'a [f32],
 }
 
+/// `f` over the input, forget and output gates of `z` (`[i, f, g, o]`).
+#[inline(always)]
+fn sigmoid_gates(z: &mut [f32], u: usize, f: impl Fn(f32) -> f32) {
+    // Two loops: a chained iterator compiled to a scalar loop here.
+    for v in &mut z[..2 * u] {
+        *v = f(*v);
+    }
+    for v in &mut z[3 * u..] {
+        *v = f(*v);
+    }
+}
+
 /// `out += Σ_j x_j rows[j]`, `rows` holding `x.len()` rows of
 /// `out.len()`: a matrix-vector product whose partial sums stay in
 /// registers, 32 outputs at a time across all rows (a row-by-row `axpy`
@@ -492,28 +504,13 @@ multiversion! {
             Gate::Sigmoid => {
                 // σ(x) = (1 + tanh(x / 2)) / 2 for the input, forget and
                 // output gates, so that one vectorised tanh serves all four.
-                for v in &mut z[..2 * u] {
-                    *v *= 0.5;
-                }
-                for v in &mut z[3 * u..] {
-                    *v *= 0.5;
-                }
+                sigmoid_gates(z, u, |v| v * 0.5);
                 tanh_in_place(z);
-                for v in &mut z[..2 * u] {
-                    *v = 0.5 + 0.5 * *v;
-                }
-                for v in &mut z[3 * u..] {
-                    *v = 0.5 + 0.5 * *v;
-                }
+                sigmoid_gates(z, u, |v| 0.5 + 0.5 * v);
             }
             Gate::HardSigmoid => {
                 tanh_in_place(&mut z[2 * u..3 * u]);
-                for v in &mut z[..2 * u] {
-                    *v = (0.2 * *v + 0.5).clamp(0.0, 1.0);
-                }
-                for v in &mut z[3 * u..] {
-                    *v = (0.2 * *v + 0.5).clamp(0.0, 1.0);
-                }
+                sigmoid_gates(z, u, |v| (0.2 * v + 0.5).clamp(0.0, 1.0));
             }
         }
         let (if_, rest) = z.split_at(2 * u);
@@ -907,11 +904,10 @@ mod tests {
     /// Keras 2's hard sigmoid, with its slope and clipping.
     #[test]
     fn hard_sigmoid_gates_are_clipped_lines() {
-        let mut l = Lstm { gate: Gate::HardSigmoid, ..Lstm::new(1, 1, 0) };
+        let l = Lstm { gate: Gate::HardSigmoid, ..Lstm::new(1, 1, 0) };
         let mut p = vec![0.0; l.size()];
-        // W = [0.5, 1, 2, 3] for the input; b = 0; R = 0.
+        // W = [1, 2, 0.5, −20] (gates i, f, g, o) for the one input; b = 0.
         p[..4].copy_from_slice(&[1.0, 2.0, 0.5, -20.0]);
-        l.recurrent_init = RecurrentInit::Glorot;
         let mut tape = Tape::new(1);
         let t = tape.push(&l, &p, &[(0, 1.0)], ZERO_STATE);
         let gates = &tape.gates[..4];
