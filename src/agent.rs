@@ -615,6 +615,16 @@ impl Learner {
         v[0]
     }
 
+    /// Whether a decision with one allowed output (a fixed one) in `option`
+    /// (`None`: the top level) still moves the networks' state, as in
+    /// training: an LSTM steps at every decision, but for the option steps
+    /// that `fixed_steps = "skip"` folds into the decision before them. For
+    /// callers that act step by step through [`Learner::policy`].
+    pub fn fixed_decision_moves_state(&self, option: Option<usize>) -> bool {
+        let folded = option.is_some() && self.config.fixed_steps == FixedSteps::Skip;
+        self.config.network == Network::Lstm && !folded
+    }
+
     /// What a top-level decision's input carries besides the observation:
     /// nothing, but for an LSTM that skips the fixed steps, which would
     /// otherwise never see which option ran: it reads the one that just ended.
@@ -1345,6 +1355,25 @@ mod tests {
         checked
     }
 
+    /// The gradient the critic's `fit` applied, read back from its step:
+    /// with β1 = β2 = 0, ε = lr = 1, one Adam step moves each parameter by
+    /// −g / (|g| + 1). `l.config` must make the fit one step.
+    fn critic_fit_gradient(l: &mut Learner, rng: &mut Rng) -> Vec<f32> {
+        let sgd = AdamConfig { learning_rate: 1.0, beta1: 0.0, beta2: 0.0, epsilon: 1.0 };
+        l.critic_adam = Adam::new(l.critic_params().len(), sgd);
+        let before = l.critic_params().to_vec();
+        let trace = l.trace.clone();
+        l.critic.fit(&trace, &l.config, &mut l.critic_adam, rng);
+        before
+            .iter()
+            .zip(l.critic_params())
+            .map(|(b, a)| {
+                let step = (*a as f64 - *b as f64) as f32;
+                -step / (1.0 - step.abs())
+            })
+            .collect()
+    }
+
     /// The critic's gradient of the value loss (mean squared error to the
     /// returns over a minibatch) against central differences in f64. With
     /// β1 = β2 = 0, ε = lr = 1, one Adam step moves each parameter by
@@ -1360,21 +1389,10 @@ mod tests {
         assert!(n > 10);
         l.config.critic_epochs = 1;
         l.config.critic_batch = n;
-        let sgd = AdamConfig { learning_rate: 1.0, beta1: 0.0, beta2: 0.0, epsilon: 1.0 };
-        l.critic_adam = Adam::new(l.critic_params().len(), sgd);
         let before = critic_mlp(&l);
         let returns = l.trace.ret.clone();
         let inputs: Vec<Vec<(u32, f32)>> = (0..n).map(|e| l.trace.input(e).to_vec()).collect();
-        l.critic.fit(&l.trace, &l.config, &mut l.critic_adam, &mut rng);
-        let analytic: Vec<f32> = before
-            .params
-            .iter()
-            .zip(l.critic_params())
-            .map(|(b, a)| {
-                let step = (*a as f64 - *b as f64) as f32;
-                -step / (1.0 - step.abs())
-            })
-            .collect();
+        let analytic = critic_fit_gradient(&mut l, &mut rng);
         let loss = |params: &[f64]| -> f64 {
             let se: f64 = (0..n).map(|e| (mlp_f64(&before, params, &inputs[e])[0] - returns[e] as f64).powi(2)).sum();
             se / n as f64
@@ -1529,22 +1547,12 @@ mod tests {
             }
             let n = l.trace.len();
             l.config.critic_batch = n;
-            let sgd = AdamConfig { learning_rate: 1.0, beta1: 0.0, beta2: 0.0, epsilon: 1.0 };
-            l.critic_adam = Adam::new(l.critic_params().len(), sgd);
             let before = l.critic_params().to_vec();
             let (n_in, units, _) = l.actor_shape();
             let layer = Lstm::new(n_in, units, 0);
             let head = crate::nn::Dense::new(units, 1, layer.size());
             let trace = l.trace.clone();
-            l.critic.fit(&trace, &l.config, &mut l.critic_adam, &mut rng);
-            let analytic: Vec<f32> = before
-                .iter()
-                .zip(l.critic_params())
-                .map(|(b, a)| {
-                    let step = (*a as f64 - *b as f64) as f32;
-                    -step / (1.0 - step.abs())
-                })
-                .collect();
+            let analytic = critic_fit_gradient(&mut l, &mut rng);
             let loss = |params: &[f64]| -> f64 {
                 let p: Vec<f32> = params.iter().map(|&x| x as f32).collect();
                 let value = |inputs: Vec<&SparseInput>| {

@@ -262,12 +262,8 @@ impl LearnerCore {
                 };
                 let fixed = forced.or((allowed == 1).then(|| mask.iter().position(|&m| m > 0.0).expect("one")));
                 let k = if let Some(k) = fixed {
-                    // An LSTM's state moves through fixed decisions too, as
-                    // in training, but for the option steps that
-                    // `fixed_steps = "skip"` folds away.
-                    let config = self.learner.config();
-                    let folded = config.fixed_steps == ooi::agent::FixedSteps::Skip && option.is_some();
-                    if config.network == ooi::agent::Network::Lstm && !folded {
+                    // An LSTM's state moves through fixed decisions too.
+                    if self.learner.fixed_decision_moves_state(option) {
                         self.learner.policy(&self.obs, option, self.previous, &mut self.probabilities);
                     }
                     k
