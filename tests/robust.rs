@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 mod common;
-use common::{ooi, stderr, write};
+use common::{ooi, run_files, stderr, write};
 
 const HEAD: &str = "name = \"t\"\nruns = 1\nepisodes = 5\n";
 
@@ -260,16 +260,8 @@ fn a_diverging_run_is_reported_and_the_others_finish() {
 
 /// Files that must not change when a run is interrupted and resumed.
 fn result_files(out: &Path) -> Vec<(PathBuf, Vec<u8>)> {
-    let mut files = vec![];
-    for agent in std::fs::read_dir(out.join("runs")).unwrap() {
-        for f in std::fs::read_dir(agent.unwrap().path()).unwrap() {
-            let p = f.unwrap().path();
-            let name = p.file_name().unwrap().to_str().unwrap().to_string();
-            if name.ends_with(".csv") || name.ends_with(".weights.json") || name.ends_with(".behaviour.json") {
-                files.push((p.strip_prefix(out).unwrap().to_path_buf(), std::fs::read(&p).unwrap()));
-            }
-        }
-    }
+    let mut files: Vec<(PathBuf, Vec<u8>)> =
+        run_files(out).into_iter().map(|p| (p.clone(), std::fs::read(out.join(p)).unwrap())).collect();
     files.push(("curves.csv".into(), std::fs::read(out.join("curves.csv")).unwrap()));
     // The summary without its timing field.
     let mut s: serde_json::Value =

@@ -5,27 +5,10 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 mod common;
-use common::{ooi, write, SMALL};
+use common::{ooi, run_files, write, SMALL};
 
 fn text(o: &Output) -> String {
     format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
-}
-
-/// Every file of every run that must be byte-identical wherever it was
-/// trained: CSV, weights, behaviour (the metadata holds training seconds).
-fn run_files(out: &Path) -> Vec<PathBuf> {
-    let mut files = vec![];
-    for agent in std::fs::read_dir(out.join("runs")).unwrap() {
-        for f in std::fs::read_dir(agent.unwrap().path()).unwrap() {
-            let p = f.unwrap().path();
-            let name = p.file_name().unwrap().to_str().unwrap().to_string();
-            if name.ends_with(".csv") || name.ends_with(".weights.json") || name.ends_with(".behaviour.json") {
-                files.push(p.strip_prefix(out).unwrap().to_path_buf());
-            }
-        }
-    }
-    files.sort();
-    files
 }
 
 fn assert_same_runs(a: &Path, b: &Path) {

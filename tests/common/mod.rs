@@ -48,3 +48,21 @@ name = "flat"
 options = "treemaze-8"
 oois = "none"
 "#;
+
+/// Every file of every run that must be byte-identical wherever and however
+/// it was trained: CSV, weights, behaviour (the metadata holds training
+/// seconds), relative to `out`, sorted.
+pub fn run_files(out: &Path) -> Vec<std::path::PathBuf> {
+    let mut files = vec![];
+    for agent in std::fs::read_dir(out.join("runs")).unwrap() {
+        for f in std::fs::read_dir(agent.unwrap().path()).unwrap() {
+            let p = f.unwrap().path();
+            let name = p.file_name().unwrap().to_str().unwrap().to_string();
+            if name.ends_with(".csv") || name.ends_with(".weights.json") || name.ends_with(".behaviour.json") {
+                files.push(p.strip_prefix(out).unwrap().to_path_buf());
+            }
+        }
+    }
+    files.sort();
+    files
+}
