@@ -19,20 +19,20 @@ fn reproduce_runs_every_experiment_and_reports_against_the_published_levels() {
     }
     // Every agent with a published level has it beside its own, with its
     // tolerance; after 20 episodes none is reproduced.
-    assert!(md.contains("| ooi-14 | 20 | ") && md.contains("| 8.18 ± 0.3 |"), "{md}");
-    assert!(md.contains("| 0.4 ± 2 at 30000 (not reached) | – | – |"), "{md}");
-    assert!(md.contains("| 20.7 ± 1 |"), "{md}");
+    assert!(md.contains("| ooi-14 | 20 | ") && md.contains("| 8.14 ± 0.3 (std 0.02, 8 runs) |"), "{md}");
+    assert!(md.contains("| 0.63 ± 2 at 29280 (not reached) (std 1.61, 8 runs) | – | – |"), "{md}");
+    assert!(md.contains("| 20.7 ± 1 (8 runs) |"), "{md}");
     assert!(md.contains("| **no** |"), "{md}");
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     assert_eq!(html.matches("<svg").count(), 5, "every plot embedded");
     assert!(!html.contains("src=\"http"), "self-contained");
     // The plots draw each published level, with a legend entry.
     let svg = std::fs::read_to_string(out.join("treemaze/plot.svg")).unwrap();
-    assert!(svg.contains("ooi-14 published 8.18"), "{svg}");
+    assert!(svg.contains("ooi-14 published 8.14"), "{svg}");
     // And a published peak, which the report compares too.
     let svg = std::fs::read_to_string(out.join("duplicated-input/plot.svg")).unwrap();
     assert!(svg.contains("lstm published peak 11.7") && svg.contains("lstm published 6.7"), "{svg}");
-    assert!(md.contains("| 6.7 ± 2; peak 11.7 |"), "{md}");
+    assert!(md.contains("| 6.7 ± 2; peak 11.7 (6 runs) |"), "{md}");
     assert!(out.join("treemaze/reproduce-seconds.txt").exists());
     // Resuming finds everything finished and rewrites the same report.
     let o = Command::new(env!("CARGO_BIN_EXE_ooi"))

@@ -75,10 +75,26 @@ pub struct AgentLine {
     /// The published level, if the experiment file gives one.
     pub published: Option<Published>,
     /// The highest point of the mean curve over runs, smoothed as the
-    /// authors' plots (every 64th episode, exponential moving average 0.9).
-    pub peak: f64,
+    /// authors' plots (see [`smoothed_peak`]); `None` under 64 episodes.
+    pub peak: Option<f64>,
+    /// The peaks of the means over as many runs as the published curve
+    /// averaged, where it averaged fewer than were run here.
+    pub subset_peaks: Option<Spread>,
     /// CPU seconds of its runs.
     pub seconds: f64,
+}
+
+/// How a statistic spreads over subsets of `k` runs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Spread {
+    /// Runs per subset.
+    pub k: usize,
+    /// Median over the subsets.
+    pub median: f64,
+    /// 10th percentile.
+    pub low: f64,
+    /// 90th percentile.
+    pub high: f64,
 }
 
 impl AgentLine {
@@ -87,11 +103,21 @@ impl AgentLine {
         self.published.as_ref().filter(|p| p.at.is_none_or(|at| at <= self.episodes))
     }
 
-    /// (mean − published) / standard error over runs.
+    /// (mean − published) / the standard error of that difference,
+    /// √(σ²/runs + σₚ²/published runs), σₚ the published runs' standard
+    /// deviation or, unknown, this one's; just σ/√runs when the file does
+    /// not say how many runs were published.
     pub fn difference_in_se(&self) -> Option<f64> {
         let p = self.comparable()?;
-        let se = self.level.1 / (self.runs as f64).sqrt();
+        let published = p.runs.map_or(0.0, |k| p.std.unwrap_or(self.level.1).powi(2) / k as f64);
+        let se = (self.level.1.powi(2) / self.runs as f64 + published).sqrt();
         (se > 0.0).then(|| (self.level.0 - p.level) / se)
+    }
+
+    /// The peak to set beside the published one: the median peak over
+    /// subsets of as many runs as were published, else the peak of all.
+    fn comparable_peak(&self) -> Option<f64> {
+        self.subset_peaks.map(|s| s.median).or(self.peak)
     }
 
     /// Whether the level (and the peak, where one was published) is within
@@ -99,7 +125,8 @@ impl AgentLine {
     pub fn within(&self) -> Option<bool> {
         let p = self.comparable()?;
         let tolerance = p.tolerance?;
-        let peak = p.peak.is_none_or(|peak| (self.peak - peak).abs() <= tolerance);
+        let peak =
+            p.peak.is_none_or(|peak| self.comparable_peak().is_some_and(|ours| (ours - peak).abs() <= tolerance));
         Some((self.level.0 - p.level).abs() <= tolerance && peak)
     }
 }
@@ -129,20 +156,95 @@ fn level(record: &RunRecord, at: Option<usize>) -> f64 {
     }
 }
 
-/// The highest point of the mean return over runs (over the episodes all of
-/// them have), taken every 64th episode and smoothed by an exponential
-/// moving average of 0.9, as the authors' plots.
-pub fn smoothed_peak(runs: &[RunRecord]) -> f64 {
-    let n = runs.iter().map(|r| r.returns.len()).min().unwrap_or(0);
+/// A run's returns as the authors' plotting script (`avg_stats.py`) read
+/// them: every 64th line of the run's file (episodes 63, 127, … counted
+/// from 0), a return below −3 read as 0; over its first `n` episodes.
+fn sampled(record: &RunRecord, n: usize) -> Vec<f64> {
+    record.returns[..n].iter().skip(63).step_by(64).map(|&r| if r < -3.0 { 0.0 } else { r as f64 }).collect()
+}
+
+/// The highest point of the mean of `series`, smoothed by an exponential
+/// moving average of 0.9; `None` for empty series.
+fn peak_of_mean(series: &[&[f64]]) -> Option<f64> {
+    let n = series.first()?.len();
     let mut ema: Option<f64> = None;
-    let mut peak = f64::NEG_INFINITY;
-    for i in (0..n).step_by(64) {
-        let mean = runs.iter().map(|r| r.returns[i] as f64).sum::<f64>() / runs.len() as f64;
+    let mut peak: Option<f64> = None;
+    for i in 0..n {
+        let mean = series.iter().map(|s| s[i]).sum::<f64>() / series.len() as f64;
         let e = ema.map_or(mean, |e| 0.9 * e + 0.1 * mean);
         ema = Some(e);
-        peak = peak.max(e);
+        peak = Some(peak.map_or(e, |p: f64| p.max(e)));
     }
     peak
+}
+
+fn sampled_runs(runs: &[RunRecord]) -> Vec<Vec<f64>> {
+    let n = runs.iter().map(|r| r.returns.len()).min().unwrap_or(0);
+    runs.iter().map(|r| sampled(r, n)).collect()
+}
+
+/// The highest point of the mean return over runs (over the episodes all of
+/// them have), as the authors' plots drew it: [`sampled`], then an
+/// exponential moving average of 0.9 over the mean of the runs. `None` when
+/// the runs are shorter than 64 episodes.
+pub fn smoothed_peak(runs: &[RunRecord]) -> Option<f64> {
+    let series = sampled_runs(runs);
+    peak_of_mean(&series.iter().map(Vec::as_slice).collect::<Vec<_>>())
+}
+
+/// Subsets of a report's runs looked at: all of them when there are at
+/// most this many, else this many drawn with a fixed seed.
+const SUBSETS: usize = 1000;
+
+/// The spread of [`smoothed_peak`] over subsets of `k` of the runs: what a
+/// curve averaging `k` runs would have shown. `None` unless `0 < k <` runs.
+pub fn subset_peaks(runs: &[RunRecord], k: usize) -> Option<Spread> {
+    use rand::{Rng as _, SeedableRng};
+    let n = runs.len();
+    if k == 0 || k >= n {
+        return None;
+    }
+    let series = sampled_runs(runs);
+    let mut peaks = Vec::new();
+    let mut peak = |subset: &[usize]| {
+        if let Some(p) = peak_of_mean(&subset.iter().map(|&i| series[i].as_slice()).collect::<Vec<_>>()) {
+            peaks.push(p);
+        }
+    };
+    // C(n, k), capped: whether every subset can be looked at.
+    let mut count = 1.0f64;
+    for i in 0..k {
+        count = count * (n - i) as f64 / (i + 1) as f64;
+    }
+    if count <= SUBSETS as f64 {
+        // Every subset, in lexicographic order.
+        let mut subset: Vec<usize> = (0..k).collect();
+        loop {
+            peak(&subset);
+            let Some(i) = (0..k).rev().find(|&i| subset[i] < n - k + i) else { break };
+            subset[i] += 1;
+            for j in i + 1..k {
+                subset[j] = subset[j - 1] + 1;
+            }
+        }
+    } else {
+        let mut rng = crate::Rng::seed_from_u64(0);
+        let mut order: Vec<usize> = (0..n).collect();
+        for _ in 0..SUBSETS {
+            // The first k of a partial Fisher–Yates shuffle.
+            for i in 0..k {
+                let j = rng.random_range(i..n);
+                order.swap(i, j);
+            }
+            peak(&order[..k]);
+        }
+    }
+    if peaks.is_empty() {
+        return None;
+    }
+    peaks.sort_by(f64::total_cmp);
+    let quantile = |f: f64| peaks[(f * (peaks.len() - 1) as f64).round() as usize];
+    Some(Spread { k, median: quantile(0.5), low: quantile(0.1), high: quantile(0.9) })
 }
 
 /// The report's part for the results directory `dir` of `exp`.
@@ -163,6 +265,10 @@ pub fn part(exp: &Experiment, dir: &Path, wall_seconds: f64) -> Result<Experimen
                 episodes: loaded.manifest.agent_episodes.get(i).copied().unwrap_or(loaded.manifest.episodes),
                 level: mean_std(&levels),
                 peak: smoothed_peak(&loaded.runs[i]),
+                subset_peaks: published
+                    .as_ref()
+                    .filter(|p| p.peak.is_some())
+                    .and_then(|p| subset_peaks(&loaded.runs[i], p.runs?)),
                 published,
                 seconds: loaded.meta[i].iter().map(|m| m.seconds).sum(),
             }
@@ -237,7 +343,12 @@ fn rows(part: &ExperimentPart) -> Vec<[String; 8]> {
                 };
                 let tol = p.tolerance.map_or(String::new(), |t| format!(" ± {t}"));
                 let peak = p.peak.map_or(String::new(), |peak| format!("; peak {peak}"));
-                format!("{}{tol}{at}{peak}", p.level)
+                let runs = match (p.runs, p.std) {
+                    (Some(k), Some(std)) => format!(" (std {std}, {k} runs)"),
+                    (Some(k), None) => format!(" ({k} runs)"),
+                    _ => String::new(),
+                };
+                format!("{}{tol}{at}{peak}{runs}", p.level)
             });
             let se = a.difference_in_se().map_or("–".to_string(), |d| format!("{d:+.1}"));
             let within = match a.within() {
@@ -249,7 +360,13 @@ fn rows(part: &ExperimentPart) -> Vec<[String; 8]> {
                 a.name.clone(),
                 a.episodes.to_string(),
                 format!("{:.2} ± {:.2} ({} runs)", a.level.0, a.level.1, a.runs),
-                format!("{:.2}", a.peak),
+                match (a.peak, a.subset_peaks) {
+                    (None, _) => "–".to_string(),
+                    (Some(peak), None) => format!("{peak:.2}"),
+                    (Some(peak), Some(s)) => {
+                        format!("{peak:.2}; means of {} runs: {:.2} ({:.2}–{:.2})", s.k, s.median, s.low, s.high)
+                    }
+                },
                 published,
                 se,
                 within,
@@ -269,9 +386,12 @@ pub fn markdown(parts: &[ExperimentPart]) -> String {
         s,
         "{} experiments, {} of wall time. Level: mean over runs of each run's mean return over the last 10% of \
          its episodes (or of the 10% before the published level's episode); peak: the highest point of the mean \
-         curve, smoothed as the authors' plots (every 64th episode, moving average 0.9); Δ / SE: the difference \
-         of the level from the published level in standard errors over runs; within: the level (and the peak, \
-         where one was published) inside the published tolerance.\n",
+         curve, smoothed as the authors' plots (every 64th episode, a return below −3 read as 0, moving average \
+         0.9), and where the published curve averaged fewer runs, the median (10th–90th percentile) of the peaks \
+         of means over that many of these runs, which is what is compared; Δ / SE: the difference of the level \
+         from the published level in standard errors of that difference (over these runs, and over the published \
+         runs where their number is known); within: the level (and the peak, where one was published) inside \
+         the published tolerance.\n",
         parts.len(),
         minutes(total)
     );
@@ -346,14 +466,66 @@ pub fn write(parts: &[ExperimentPart], out: &Path) -> Result<(), results::IoErro
 mod tests {
     use super::*;
 
-    /// The peak of the smoothed mean: every 64th episode, EMA 0.9, by hand.
+    fn record(n: usize, f: impl Fn(usize) -> f32) -> RunRecord {
+        RunRecord { returns: (0..n).map(f).collect(), lengths: vec![1; n] }
+    }
+
+    /// The peak of the smoothed mean, as the authors' `avg_stats.py`, by hand.
     #[test]
     fn smoothed_peak_follows_the_authors_smoothing() {
-        let record = |f: fn(usize) -> f32| RunRecord { returns: (0..192).map(f).collect(), lengths: vec![1; 192] };
-        // Two runs; their means at episodes 0, 64, 128 are 0, 10, 0.
-        let runs = [record(|i| if i == 64 { 20.0 } else { 0.0 }), record(|_| 0.0)];
+        // Two runs; the script reads episodes 63, 127, 191 (every 64th line).
+        // Their means there are 0, 10, 0; episode 0's 50 is never read.
+        let runs =
+            [record(192, |i| [0.0, 50.0, 20.0][(i == 0) as usize + 2 * (i == 127) as usize]), record(192, |_| 0.0)];
         // EMA: 0, 0.9·0 + 0.1·10 = 1, 0.9·1 + 0 = 0.9.
-        assert!((smoothed_peak(&runs) - 1.0).abs() < 1e-12);
+        assert!((smoothed_peak(&runs).unwrap() - 1.0).abs() < 1e-12);
+        // A return below −3 is read as 0 (−3 itself is kept): means 0, 0, −1.5.
+        let low = [
+            record(192, |i| {
+                if i == 127 {
+                    -10.0
+                } else if i == 191 {
+                    -3.0
+                } else {
+                    0.0
+                }
+            }),
+            record(192, |_| 0.0),
+        ];
+        assert_eq!(sampled(&low[0], 192), [0.0, 0.0, -3.0]);
+        assert!((smoothed_peak(&low).unwrap() - 0.0).abs() < 1e-12);
+        assert_eq!(smoothed_peak(&[record(63, |_| 1.0)]), None, "under 64 episodes no point is read");
+    }
+
+    /// Every subset when there are few, by hand: three runs whose sampled
+    /// curves are constant 0, 3 and 6; pairs average 1.5, 3 and 4.5.
+    #[test]
+    fn subset_peaks_are_the_peaks_of_means_over_k_runs() {
+        let runs: Vec<RunRecord> = [0.0, 3.0, 6.0].iter().map(|&v| record(640, move |_| v)).collect();
+        let pairs = subset_peaks(&runs, 2).unwrap();
+        assert_eq!(pairs.k, 2);
+        assert!((pairs.median - 3.0).abs() < 1e-12 && (pairs.low - 1.5).abs() < 1e-12, "{pairs:?}");
+        assert!((pairs.high - 4.5).abs() < 1e-12, "{pairs:?}");
+        let single = subset_peaks(&runs, 1).unwrap();
+        assert_eq!((single.low, single.median, single.high), (0.0, 3.0, 6.0));
+        assert_eq!(subset_peaks(&runs, 3), None, "not fewer runs than were run");
+        assert_eq!(subset_peaks(&runs, 0), None);
+        // Many subsets (C(20, 6) = 38,760): drawn with a fixed seed, so the
+        // same each time. Run r scores 20 at the sampled episode 2r + 1 only,
+        // so a mean over 6 runs rises to 20/6 at 6 of the 20 spikes where the
+        // mean of all rises to 1 at each: its smoothed peak is higher.
+        let spread: Vec<RunRecord> =
+            (0..20).map(|r| record(64 * 41, move |i| if i == 63 + 64 * (2 * r + 1) { 20.0 } else { 0.0 })).collect();
+        let a = subset_peaks(&spread, 6).unwrap();
+        assert_eq!(Some(a), subset_peaks(&spread, 6));
+        let all = smoothed_peak(&spread).unwrap();
+        // All: x ← 0.81 x + 0.1 over 20 spikes, just under 0.1 / 0.19.
+        assert!(all > 0.5 && all < 0.1 / 0.19, "{all}");
+        assert!(a.median > all, "{a:?} against {all}");
+        // At least one spike of 20/6, at most six in a row.
+        let one = 0.1 * 20.0 / 6.0;
+        assert!(a.low >= one - 1e-12, "{a:?}");
+        assert!(a.high <= one * (1.0 - 0.81f64.powi(6)) / 0.19 + 1e-12, "{a:?}");
     }
 
     fn line(level: (f64, f64), runs: usize, published: Option<(f64, Option<f64>)>) -> AgentLine {
@@ -367,9 +539,12 @@ mod tests {
                 at: None,
                 tolerance,
                 peak: None,
+                runs: None,
+                std: None,
                 source: "".into(),
             }),
-            peak: level.0,
+            peak: Some(level.0),
+            subset_peaks: None,
             seconds: 1.0,
         }
     }
@@ -385,10 +560,28 @@ mod tests {
         // A published peak must be met too.
         let mut b = line((6.0, 1.0), 20, Some((6.7, Some(2.0))));
         b.published.as_mut().unwrap().peak = Some(11.7);
-        b.peak = 9.0;
+        b.peak = Some(9.0);
         assert_eq!(b.within(), Some(false), "peak 9.0 against 11.7 ± 2");
-        b.peak = 10.0;
+        b.peak = Some(10.0);
         assert_eq!(b.within(), Some(true));
+        b.peak = None;
+        assert_eq!(b.within(), Some(false), "no peak to compare");
+        // Where the published curve averaged 6 runs, the median peak of
+        // 6-run means is what is compared.
+        b.peak = Some(9.0);
+        b.subset_peaks = Some(Spread { k: 6, median: 10.6, low: 8.7, high: 12.7 });
+        assert_eq!(b.within(), Some(true), "10.6 against 11.7 ± 2");
+        b.subset_peaks = Some(Spread { k: 6, median: 9.6, low: 8.7, high: 12.7 });
+        assert_eq!(b.within(), Some(false), "9.6 against 11.7 ± 2");
+        // The published mean's error counts when its runs are known:
+        // SE = 1.0 · √(1/20 + 1/8).
+        b.published.as_mut().unwrap().runs = Some(8);
+        let se = (1.0f64 / 20.0 + 1.0 / 8.0).sqrt();
+        assert!((b.difference_in_se().unwrap() - (6.0 - 6.7) / se).abs() < 1e-12);
+        // And their own spread where it is known: √(1/20 + 2²/8).
+        b.published.as_mut().unwrap().std = Some(2.0);
+        let se = (1.0f64 / 20.0 + 4.0 / 8.0).sqrt();
+        assert!((b.difference_in_se().unwrap() - (6.0 - 6.7) / se).abs() < 1e-12);
         assert_eq!(line((7.8, 0.0), 20, Some((8.18, None))).difference_in_se(), None);
         assert_eq!(line((7.8, 0.5), 20, None).difference_in_se(), None);
     }

@@ -142,8 +142,8 @@ pub struct AgentSpec {
     pub published: Option<PublishedField>,
 }
 
-/// A published level: `published = 8.18`, or `published = { level = 0.4,
-/// at = 30000, tolerance = 2, source = "…" }`.
+/// A published level: `published = 8.18`, or `published = { level = 0.63,
+/// at = 29280, tolerance = 2, runs = 8, std = 1.61, source = "…" }`.
 #[derive(Clone, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
 #[serde(untagged)]
 pub enum PublishedSpec {
@@ -172,6 +172,20 @@ pub struct Published {
     /// (every 64th episode, exponential moving average 0.9).
     #[serde(default)]
     pub peak: Option<f64>,
+    /// How many runs the published curve averages. The authors' repository
+    /// holds 8 runs per agent (6 for the DuplicatedInput LSTM), and its plot
+    /// scripts average the files present, although the paper says 20. With
+    /// it, the difference in standard errors counts the published mean's
+    /// error too, and a published peak is compared with the peaks of the
+    /// mean over that many of this reproduction's runs: the highest point of
+    /// a mean over few runs is biased upwards by their noise.
+    #[serde(default)]
+    pub runs: Option<usize>,
+    /// The standard deviation over the published runs of their levels,
+    /// where their data are known; else they are taken to spread as the
+    /// reproduction's runs.
+    #[serde(default)]
+    pub std: Option<f64>,
     /// Where the number comes from.
     #[serde(default)]
     pub source: String,
@@ -181,7 +195,7 @@ impl<'de> serde::Deserialize<'de> for PublishedField {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         Ok(PublishedField(match PublishedSpec::deserialize(d)? {
             PublishedSpec::Level(level) => {
-                Published { level, at: None, tolerance: None, peak: None, source: String::new() }
+                Published { level, at: None, tolerance: None, peak: None, runs: None, std: None, source: String::new() }
             }
             PublishedSpec::Full(p) => p,
         }))
@@ -763,8 +777,8 @@ mod tests {
         assert_eq!(e.agents[6].learner.network, crate::agent::Network::Lstm);
         assert_eq!(e.learner, LearnerConfig::default());
         let p = e.agents[0].published.as_ref().unwrap();
-        assert_eq!((p.level, p.tolerance, p.at), (8.18, Some(0.3), None));
-        assert_eq!(e.agents[6].published.as_ref().unwrap().at, Some(30000));
+        assert_eq!((p.level, p.tolerance, p.at, p.runs, p.std), (8.14, Some(0.3), None, Some(8), Some(0.02)));
+        assert_eq!(e.agents[6].published.as_ref().unwrap().at, Some(29280));
         assert!(e.agents[4].published.is_none());
         let levels = published_levels(&e.text);
         assert_eq!(levels.len(), 5);
@@ -786,11 +800,27 @@ mod tests {
         let e = parse("[[agents]]\nname = \"a\"\noptions = \"treemaze-4\"\npublished = 1.5\n[[agents]]\nname = \"b\"\noptions = \"treemaze-4\"\npublished = { level = 2, at = 5, tolerance = 0.5, source = \"x\" }\n").unwrap();
         assert_eq!(
             e.agents[0].published,
-            Some(Published { level: 1.5, at: None, tolerance: None, peak: None, source: String::new() })
+            Some(Published {
+                level: 1.5,
+                at: None,
+                tolerance: None,
+                peak: None,
+                runs: None,
+                std: None,
+                source: String::new()
+            })
         );
         assert_eq!(
             e.agents[1].published,
-            Some(Published { level: 2.0, at: Some(5), tolerance: Some(0.5), peak: None, source: "x".into() })
+            Some(Published {
+                level: 2.0,
+                at: Some(5),
+                tolerance: Some(0.5),
+                peak: None,
+                runs: None,
+                std: None,
+                source: "x".into()
+            })
         );
         assert!(parse("[[agents]]\nname = \"a\"\noptions = \"treemaze-4\"\npublished = { lvl = 2 }\n").is_err());
     }
