@@ -301,28 +301,79 @@ impl Tape {
 
 multiversion! {
     /// `dR += Σ_t h_prev(t) dz(t)ᵀ` over steps `stop..` that have a
-    /// previous state: row `j` of `dR` gathers in registers, 32 columns at
-    /// a time, over all steps (rather than an `axpy` into `dR` per step).
+    /// previous state: a tile of `dR` (4 rows × 16 columns, or smaller at
+    /// the edges) gathers in registers over all steps, rather than an
+    /// `axpy` into `dR` per step; each step's `dz` load then serves 4 rows.
+    /// Every element adds its terms in the same order (steps from the last
+    /// down), whatever the tile, so the bits do not depend on it.
     fn recurrent_gradient(layer: &Lstm, grads: &mut [f32], h: &[f32], prev: &[u32], dz: &[f32], stop: usize) {
         let u = layer.units;
-        let g4 = 4 * u;
         let gr = &mut grads[layer.r()];
-        for j in 0..u {
-            let row = &mut gr[j * g4..(j + 1) * g4];
-            let mut c = 0;
-            while c + 32 <= g4 {
-                outer_block::<32>(row, c, j, u, h, prev, dz, stop);
-                c += 32;
-            }
-            while c + 8 <= g4 {
-                outer_block::<8>(row, c, j, u, h, prev, dz, stop);
-                c += 8;
-            }
-            while c < g4 {
-                outer_block::<1>(row, c, j, u, h, prev, dz, stop);
-                c += 1;
+        let tape = Steps { h, prev, dz, stop, u };
+        let mut j = 0;
+        while j + 4 <= u {
+            tile_columns::<4>(gr, j, &tape);
+            j += 4;
+        }
+        while j < u {
+            tile_columns::<1>(gr, j, &tape);
+            j += 1;
+        }
+    }
+}
+
+/// What [`recurrent_gradient`] reads of a tape.
+#[derive(Clone, Copy)]
+struct Steps<'a> {
+    h: &'a [f32],
+    prev: &'a [u32],
+    dz: &'a [f32],
+    stop: usize,
+    u: usize,
+}
+
+/// Rows `j..j + R` of `dR`, across all its columns.
+#[inline(always)]
+fn tile_columns<const R: usize>(gr: &mut [f32], j: usize, s: &Steps<'_>) {
+    let g4 = 4 * s.u;
+    let mut c = 0;
+    while c + 16 <= g4 {
+        outer_tile::<R, 16>(gr, j, c, s);
+        c += 16;
+    }
+    while c + 8 <= g4 {
+        outer_tile::<R, 8>(gr, j, c, s);
+        c += 8;
+    }
+    while c < g4 {
+        outer_tile::<R, 1>(gr, j, c, s);
+        c += 1;
+    }
+}
+
+/// Rows `j..j + R`, columns `c..c + B` of `dR`, over the steps `stop..`.
+#[inline(always)]
+fn outer_tile<const R: usize, const B: usize>(gr: &mut [f32], j: usize, c: usize, s: &Steps<'_>) {
+    let g4 = 4 * s.u;
+    let mut acc = [[0.0f32; B]; R];
+    for (r, a) in acc.iter_mut().enumerate() {
+        a.copy_from_slice(&gr[(j + r) * g4 + c..(j + r) * g4 + c + B]);
+    }
+    for t in (s.stop..s.prev.len()).rev() {
+        let p = s.prev[t];
+        if p == ZERO_STATE {
+            continue;
+        }
+        let hp = &s.h[p as usize * s.u + j..p as usize * s.u + j + R];
+        let d = &s.dz[t * g4 + c..t * g4 + c + B];
+        for (a, &hj) in acc.iter_mut().zip(hp) {
+            for l in 0..B {
+                a[l] += hj * d[l];
             }
         }
+    }
+    for (r, a) in acc.iter().enumerate() {
+        gr[(j + r) * g4 + c..(j + r) * g4 + c + B].copy_from_slice(a);
     }
 }
 
@@ -378,35 +429,6 @@ fn dot8(r: &[f32], v: &[f32]) -> f32 {
     };
     let quarter = [half[0] + half[2], half[1] + half[3]];
     (quarter[0] + quarter[1]) + tail
-}
-
-/// Columns `c..c + B` of row `j` of `dR`, over the steps `stop..`.
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn outer_block<const B: usize>(
-    row: &mut [f32],
-    c: usize,
-    j: usize,
-    u: usize,
-    h: &[f32],
-    prev: &[u32],
-    dz: &[f32],
-    stop: usize,
-) {
-    let g4 = 4 * u;
-    let mut acc = [0.0f32; B];
-    acc.copy_from_slice(&row[c..c + B]);
-    for t in (stop..prev.len()).rev() {
-        if prev[t] == ZERO_STATE {
-            continue;
-        }
-        let hj = h[prev[t] as usize * u + j];
-        let d = &dz[t * g4 + c..t * g4 + c + B];
-        for l in 0..B {
-            acc[l] += hj * d[l];
-        }
-    }
-    row[c..c + B].copy_from_slice(&acc);
 }
 
 /// What one step's backward pass reads of the tape.
