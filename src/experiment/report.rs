@@ -80,6 +80,9 @@ pub struct AgentLine {
     /// The peaks of the means over as many runs as the published curve
     /// averaged, where it averaged fewer than were run here.
     pub subset_peaks: Option<Spread>,
+    /// At each point of the published curve, this reproduction's mean
+    /// curve smoothed the same way (`None` past its end).
+    pub curve: Vec<Option<f64>>,
     /// CPU seconds of its runs.
     pub seconds: f64,
 }
@@ -192,6 +195,24 @@ pub fn smoothed_peak(runs: &[RunRecord]) -> Option<f64> {
     peak_of_mean(&series.iter().map(Vec::as_slice).collect::<Vec<_>>())
 }
 
+/// The mean curve over runs smoothed as the authors' plots ([`sampled`],
+/// then the moving average), read at each of `episodes`: the last point at
+/// or before it, `None` before the first point or past the runs' end.
+pub fn smoothed_at(runs: &[RunRecord], episodes: &[usize]) -> Vec<Option<f64>> {
+    let series = sampled_runs(runs);
+    let n = series.first().map_or(0, Vec::len);
+    let mut curve = Vec::with_capacity(n);
+    let mut ema: Option<f64> = None;
+    for i in 0..n {
+        let mean = series.iter().map(|s| s[i]).sum::<f64>() / series.len() as f64;
+        let e = ema.map_or(mean, |e| 0.9 * e + 0.1 * mean);
+        ema = Some(e);
+        curve.push(e);
+    }
+    // Point i is episode 64(i + 1) counted from 1, as the script prints it.
+    episodes.iter().map(|&e| (e / 64).checked_sub(1).and_then(|i| curve.get(i).copied())).collect()
+}
+
 /// Subsets of a report's runs looked at: all of them when there are at
 /// most this many, else this many drawn with a fixed seed.
 const SUBSETS: usize = 1000;
@@ -265,6 +286,9 @@ pub fn part(exp: &Experiment, dir: &Path, wall_seconds: f64) -> Result<Experimen
                 episodes: loaded.manifest.agent_episodes.get(i).copied().unwrap_or(loaded.manifest.episodes),
                 level: mean_std(&levels),
                 peak: smoothed_peak(&loaded.runs[i]),
+                curve: published.as_ref().map_or(vec![], |p| {
+                    smoothed_at(&loaded.runs[i], &p.curve.iter().map(|&(e, _)| e).collect::<Vec<_>>())
+                }),
                 subset_peaks: published
                     .as_ref()
                     .filter(|p| p.peak.is_some())
@@ -378,6 +402,31 @@ fn rows(part: &ExperimentPart) -> Vec<[String; 8]> {
 
 const HEADER: [&str; 8] = ["agent", "episodes", "level ± std", "peak", "published", "Δ / SE", "within", "CPU"];
 
+/// One line per agent with a published curve: its points beside this
+/// reproduction's curve.
+fn curve_lines(part: &ExperimentPart) -> Vec<String> {
+    part.agents
+        .iter()
+        .filter_map(|a| {
+            let p = a.published.as_ref().filter(|p| !p.curve.is_empty())?;
+            let points: Vec<String> = p
+                .curve
+                .iter()
+                .zip(&a.curve)
+                .map(|(&(e, level), ours)| {
+                    let ours = ours.map_or("–".to_string(), |o| format!("{o:.2}"));
+                    format!("{}K {level} (here {ours})", e as f64 / 1000.0)
+                })
+                .collect();
+            Some(format!(
+                "{} along the published curve, both smoothed as the authors' plots: {}",
+                a.name,
+                points.join(", ")
+            ))
+        })
+        .collect()
+}
+
 /// `report.md`.
 pub fn markdown(parts: &[ExperimentPart]) -> String {
     let mut s = String::from("# Reproduction of Steckelmacher et al., AAAI 2018\n\n");
@@ -401,6 +450,9 @@ pub fn markdown(parts: &[ExperimentPart]) -> String {
         let _ = writeln!(s, "|{}", "---|".repeat(HEADER.len()));
         for row in rows(part) {
             let _ = writeln!(s, "| {} |", row.join(" | "));
+        }
+        for line in curve_lines(part) {
+            let _ = writeln!(s, "\n{line}");
         }
         let _ = writeln!(s, "\n![{}]({}/plot.png)\n", part.name, part.name);
     }
@@ -443,6 +495,9 @@ pub fn html(parts: &[ExperimentPart], out: &Path) -> String {
             let _ = writeln!(s, "<tr>{cells}</tr>");
         }
         let _ = writeln!(s, "</table>");
+        for line in curve_lines(part) {
+            let _ = writeln!(s, "<p>{}</p>", escape(&line));
+        }
         match std::fs::read_to_string(out.join(&part.name).join("plot.svg")) {
             // The SVG is drawn by this crate: no script, no external reference.
             Ok(svg) => s.push_str(svg.find("<svg").map_or("", |i| &svg[i..])),
@@ -541,10 +596,12 @@ mod tests {
                 peak: None,
                 runs: None,
                 std: None,
+                curve: vec![],
                 source: "".into(),
             }),
             peak: Some(level.0),
             subset_peaks: None,
+            curve: vec![],
             seconds: 1.0,
         }
     }
@@ -609,8 +666,29 @@ mod tests {
         assert!(md.contains("| **no** |"), "{md}");
         assert!(md.contains("wall time 2.1 min"), "{md}");
         let dir = tempfile::tempdir().unwrap();
-        let h = html(&[part], dir.path());
+        let h = html(std::slice::from_ref(&part), dir.path());
         assert!(h.contains("a &lt;b&gt; &amp; c") && h.contains("<td class=\"no\">no</td>"), "{h}");
         assert!(h.contains("(no plot:"), "{h}");
+        assert!(!md.contains("along the published curve"), "no curve given, no line");
+        // A published curve gets a line: its points beside this one's.
+        let mut b = line((8.0, 0.5), 20, Some((8.18, Some(0.3))));
+        b.published.as_mut().unwrap().curve = vec![(30000, 13.3), (200000, 20.0)];
+        b.curve = vec![Some(4.671), None];
+        let part = ExperimentPart { agents: vec![b], ..part };
+        let md = markdown(std::slice::from_ref(&part));
+        assert!(md.contains("a along the published curve, both smoothed as the authors' plots: 30K 13.3 (here 4.67), 200K 20 (here –)"), "{md}");
+        assert!(html(&[part], dir.path()).contains("30K 13.3 (here 4.67)"));
+    }
+
+    /// The smoothed curve at given episodes, by hand: points at episodes
+    /// 64, 128, 192 (counted from 1) of means 0, 10, 0 smooth to 0, 1, 0.9.
+    #[test]
+    fn smoothed_at_reads_the_last_point_before() {
+        let runs = [record(192, |i| if i == 127 { 20.0 } else { 0.0 }), record(192, |_| 0.0)];
+        let at = smoothed_at(&runs, &[10, 64, 127, 128, 191, 192, 1000]);
+        let want = [None, Some(0.0), Some(0.0), Some(1.0), Some(1.0), Some(0.9), None];
+        for (a, w) in at.iter().zip(want) {
+            assert_eq!(a.map(|v| (v * 1e9).round()), w.map(|v: f64| (v * 1e9).round()), "{at:?}");
+        }
     }
 }

@@ -186,6 +186,12 @@ pub struct Published {
     /// reproduction's runs.
     #[serde(default)]
     pub std: Option<f64>,
+    /// Points `[episode, level]` of the published mean curve, as plotted
+    /// (smoothed as the authors' plots): the report sets this
+    /// reproduction's curve, smoothed the same way, beside them, for the
+    /// pace of learning that an end level does not show.
+    #[serde(default)]
+    pub curve: Vec<(usize, f64)>,
     /// Where the number comes from.
     #[serde(default)]
     pub source: String,
@@ -194,9 +200,16 @@ pub struct Published {
 impl<'de> serde::Deserialize<'de> for PublishedField {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         Ok(PublishedField(match PublishedSpec::deserialize(d)? {
-            PublishedSpec::Level(level) => {
-                Published { level, at: None, tolerance: None, peak: None, runs: None, std: None, source: String::new() }
-            }
+            PublishedSpec::Level(level) => Published {
+                level,
+                at: None,
+                tolerance: None,
+                peak: None,
+                runs: None,
+                std: None,
+                curve: vec![],
+                source: String::new(),
+            },
             PublishedSpec::Full(p) => p,
         }))
     }
@@ -807,6 +820,7 @@ mod tests {
                 peak: None,
                 runs: None,
                 std: None,
+                curve: vec![],
                 source: String::new()
             })
         );
@@ -819,6 +833,7 @@ mod tests {
                 peak: None,
                 runs: None,
                 std: None,
+                curve: vec![],
                 source: "x".into()
             })
         );
