@@ -254,9 +254,13 @@ impl PomdpTask {
             let max = crate::task::MAX_EPISODE_STEPS;
             return Err(format!("max_steps must be from 1 to {max}, found {}", spec.max_steps));
         }
-        // A device or a huge file would be read whole before parsing.
+        // A device or a huge file would be read whole before parsing. A
+        // shipped name is never a path, whatever the working directory
+        // holds (`ooi reproduce --resume` run from its output directory
+        // finds the results directory `abab` there).
         const MAX_FILE_BYTES: u64 = 256 << 20;
-        if let Ok(meta) = std::fs::metadata(&spec.file) {
+        let shipped = crate::pomdp::BUILT_IN.iter().any(|(name, _)| *name == spec.file);
+        if let Some(meta) = std::fs::metadata(&spec.file).ok().filter(|_| !shipped) {
             if !meta.is_file() {
                 return Err(format!("file: {} is not a regular file", spec.file));
             }

@@ -303,3 +303,19 @@ options = "khepera-12"
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("observation_noise must be in [0, 1]"), "{}", stderr(&o));
 }
+
+/// A shipped POMDP's name is not a path: run from a directory holding an
+/// `abab` entry (as `ooi reproduce --resume` from its output directory, where
+/// the results directory `abab` is), the built-in `abab` still loads.
+#[test]
+fn shipped_pomdp_names_ignore_the_working_directory() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::create_dir(dir.path().join("abab")).unwrap();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_ooi"))
+        .args(["run", "abab", "-q", "--runs", "1", "--episodes", "3", "--out", "r"])
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(dir.path().join("r/runs/ooi/run-0.csv").exists());
+}
