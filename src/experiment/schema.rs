@@ -197,19 +197,26 @@ pub struct Published {
     pub source: String,
 }
 
+impl Published {
+    /// A level and nothing else known of it.
+    pub fn level(level: f64) -> Published {
+        Published {
+            level,
+            at: None,
+            tolerance: None,
+            peak: None,
+            runs: None,
+            std: None,
+            curve: vec![],
+            source: String::new(),
+        }
+    }
+}
+
 impl<'de> serde::Deserialize<'de> for PublishedField {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         Ok(PublishedField(match PublishedSpec::deserialize(d)? {
-            PublishedSpec::Level(level) => Published {
-                level,
-                at: None,
-                tolerance: None,
-                peak: None,
-                runs: None,
-                std: None,
-                curve: vec![],
-                source: String::new(),
-            },
+            PublishedSpec::Level(level) => Published::level(level),
             PublishedSpec::Full(p) => p,
         }))
     }
@@ -811,32 +818,16 @@ mod tests {
     #[test]
     fn a_published_level_is_a_number_or_a_table() {
         let e = parse("[[agents]]\nname = \"a\"\noptions = \"treemaze-4\"\npublished = 1.5\n[[agents]]\nname = \"b\"\noptions = \"treemaze-4\"\npublished = { level = 2, at = 5, tolerance = 0.5, source = \"x\" }\n").unwrap();
-        assert_eq!(
-            e.agents[0].published,
-            Some(Published {
-                level: 1.5,
-                at: None,
-                tolerance: None,
-                peak: None,
-                runs: None,
-                std: None,
-                curve: vec![],
-                source: String::new()
-            })
-        );
+        assert_eq!(e.agents[0].published, Some(Published::level(1.5)));
         assert_eq!(
             e.agents[1].published,
-            Some(Published {
-                level: 2.0,
-                at: Some(5),
-                tolerance: Some(0.5),
-                peak: None,
-                runs: None,
-                std: None,
-                curve: vec![],
-                source: "x".into()
-            })
+            Some(Published { at: Some(5), tolerance: Some(0.5), source: "x".into(), ..Published::level(2.0) })
         );
+        // The published runs, their spread and points of their curve.
+        let e = parse("[[agents]]\nname = \"a\"\noptions = \"treemaze-4\"\npublished = { level = 3, peak = 11.7, runs = 6, std = 1.5, curve = [[30000, 13.3], [40000, 17]] }\n").unwrap();
+        let p = e.agents[0].published.as_ref().unwrap();
+        assert_eq!((p.peak, p.runs, p.std), (Some(11.7), Some(6), Some(1.5)));
+        assert_eq!(p.curve, [(30000, 13.3), (40000, 17.0)]);
         assert!(parse("[[agents]]\nname = \"a\"\noptions = \"treemaze-4\"\npublished = { lvl = 2 }\n").is_err());
     }
 
