@@ -10,9 +10,11 @@
 //! 3. **Acting.** The top level picks an option; the option picks an action
 //!    and whether to end after it, until it ends; then the top level picks
 //!    again, among the options whose initiation set holds (x, previous
-//!    option). A decision with one allowed output (a fixed policy with a fixed
-//!    termination) is not sampled and never trains the policy: that is the
-//!    published code's "advantage 0" for hand-written options.
+//!    option). A decision with one allowed output in an option (a fixed
+//!    policy with a fixed termination) is not sampled and never trains the
+//!    policy: that is the published code's "advantage 0" for hand-written
+//!    options. A top-level decision with one option left is sampled and
+//!    trained as the others, as published ([`SingleOption`]).
 //! 4. **Trace.** Every decision, in the order it was made (a top-level choice
 //!    before the steps of its option), with the primitive reward it produced
 //!    (0 for choosing an option).
@@ -84,6 +86,31 @@ pub struct LearnerConfig {
     /// Whether the fixed steps of options are kept in the batch; see
     /// [`FixedSteps`].
     pub fixed_steps: FixedSteps,
+    /// A top-level decision whose initiation sets leave one option; see
+    /// [`SingleOption`].
+    pub single_option: SingleOption,
+}
+
+/// A top-level decision of a learned top level at which the initiation
+/// sets leave a single option (after ω2 in DuplicatedInput, which may not
+/// follow itself; after an option that only itself may follow).
+///
+/// The published code sampled and recorded it like any other decision: with
+/// the batch normalisation its masked sigmoid counts in the batch's sum and
+/// its advantage trains the network at that input, which the top level's
+/// other decisions in the same observation share (with the per-decision
+/// normalisation its gradient is zero).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SingleOption {
+    /// Recorded and trained as every other decision (the published code;
+    /// default: it reproduces the published DuplicatedInput curve).
+    #[default]
+    Train,
+    /// Taken without sampling; it never trains the policy, as a fixed
+    /// option's steps (this crate's rule before it was found to slow the
+    /// OOIs' learning of DuplicatedInput down by half).
+    Skip,
 }
 
 /// What becomes of an option's fixed steps (one allowed output: a fixed or
@@ -173,6 +200,7 @@ impl Default for LearnerConfig {
             lstm_gate: Gate::Sigmoid,
             lstm_recurrent_init: RecurrentInit::Glorot,
             fixed_steps: FixedSteps::Keep,
+            single_option: SingleOption::Train,
         }
     }
 }
@@ -727,7 +755,9 @@ impl Learner {
                             }
                         },
                     };
-                    let k = self.decide(obs, self.top_level_memory(previous), allowed, forced, rng)?;
+                    let lone = allowed == 1 && self.config.single_option == SingleOption::Skip;
+                    let sample = forced.is_none() && !lone;
+                    let k = self.decide(obs, self.top_level_memory(previous), sample, forced, rng)?;
                     self.trace.reward.push(0.0);
                     self.trace.discount.push(1.0);
                     match self.options.output(k).choice {
@@ -752,7 +782,7 @@ impl Learner {
                     let k = if fold {
                         self.mask.iter().position(|&m| m > 0.0).expect("one allowed output")
                     } else {
-                        self.decide(obs, Some(o), allowed, None, rng)?
+                        self.decide(obs, Some(o), allowed > 1, None, rng)?
                     };
                     let output = self.options.output(k);
                     let Choice::Action(a) = output.choice else { unreachable!("an option's mask only allows actions") };
@@ -786,13 +816,14 @@ impl Learner {
         }
     }
 
-    /// Chooses an output under `self.mask` (or takes `forced`, a fixed
-    /// policy's choice) and records the decision.
+    /// Samples an output under `self.mask` and records the decision, or,
+    /// unless `sample`, takes `forced` (a fixed policy's choice) or the one
+    /// allowed output, recorded as a decision that does not train the policy.
     fn decide(
         &mut self,
         obs: &Observation,
         option: Option<usize>,
-        allowed: usize,
+        sample: bool,
         forced: Option<usize>,
         rng: &mut Rng,
     ) -> Result<usize, LearnError> {
@@ -801,7 +832,7 @@ impl Learner {
         let e = t.len();
         t.inputs.extend_from_slice(&self.input);
         t.input_start.push(t.inputs.len() as u32);
-        if allowed == 1 || forced.is_some() {
+        if !sample {
             // A state evolves through fixed decisions too.
             self.actor.act(t, e, None);
             let k = forced.unwrap_or_else(|| self.mask.iter().position(|&m| m > 0.0).expect("one allowed output"));
@@ -1014,7 +1045,16 @@ mod tests {
             assert_eq!(l.trace.discount, [1.0, gamma, 1.0, gamma, 1.0, gamma]);
             assert_eq!(l.trace.reward, [0.0, 1.0, 0.0, 2.0, 0.0, 3.0]);
             assert_eq!(l.trace.ret, expected, "gamma {gamma}");
-            // Every decision here had one allowed output: none is sampled.
+            // Every decision here had one allowed output: the option's steps
+            // are not sampled; the top level's, with one option left, are
+            // (the published code), unless `single_option = "skip"`.
+            let sampled: Vec<bool> = l.trace.slot.iter().map(|&s| s != NO_SLOT).collect();
+            assert_eq!(sampled, [true, false, true, false, true, false]);
+            let config = LearnerConfig { single_option: SingleOption::Skip, ..config };
+            let mut l = Learner::new(one_step_option(), 1, config, &mut rng);
+            l.episodes = 1;
+            l.learns = true;
+            l.run_episode(&mut Chain(0), &mut rng).unwrap();
             assert!(l.trace.slot.iter().all(|&s| s == NO_SLOT));
         }
     }
@@ -1186,7 +1226,7 @@ mod tests {
         let n = 60_000;
         for _ in 0..n {
             let allowed = l.options.option_mask(0, Some(3), &mut l.mask);
-            let k = l.decide(&obs, Some(0), allowed, None, &mut rng).unwrap();
+            let k = l.decide(&obs, Some(0), allowed > 1, None, &mut rng).unwrap();
             counts[k] += 1;
         }
         for j in 0..m {

@@ -31,6 +31,7 @@ LEARNER_CONFIG = {
     "lstm_gate": "sigmoid",
     "lstm_recurrent_init": "glorot",
     "fixed_steps": "keep",
+    "single_option": "train",
 }
 
 
