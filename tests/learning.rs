@@ -175,16 +175,18 @@ fn learned_option_policies_and_terminations_solve_abab() {
 
 /// DuplicatedInput: with OOIs the two options learn the whole task (≈ 20
 /// at the longest tapes), without OOIs the same options only copy (≈ 3.5;
-/// published ≈ 3.8). Runs split: by 50,000 episodes seeds 2 and 3 of 1–4
-/// had learned it (19.5, 20.1), 1 and 4 had not (3.3, 4.1), as 2 of the
-/// published 20 runs never do; seed 3 learns by 35,000 (20.06). So this is
-/// a regression check on a seed known to learn, not a success rate. Chance
-/// (learning nothing): −0.22 with OOIs, −0.20 without.
+/// published ≈ 3.8). By 35,000 episodes seeds 1, 2, 4, 5 and 7 of 1–8 had
+/// learned it (21.6, 19.8, 21.6, 19.5, 21.6), 8 was on its way (10.8), 3
+/// and 6 had not (3.7, 3.6): the published curve is at 13–18 over 30–40K.
+/// (With `single_option = "skip"`, the rule before, only 2 of seeds 1–4 had
+/// by 50,000.) So this is a regression check on a seed known to learn, not
+/// a success rate. Chance (learning nothing): −0.22 with OOIs, −0.20
+/// without.
 #[test]
 fn duplicated_input_ooi_learns_what_no_ooi_cannot() {
-    let chance = level("duplicated-input", "ooi", untrained, 2_000, 500, 3);
-    let ooi = level("duplicated-input", "ooi", as_configured, 35_000, 2_500, 3);
-    let no_ooi = level("duplicated-input", "no-ooi", as_configured, 35_000, 2_500, 3);
+    let chance = level("duplicated-input", "ooi", untrained, 2_000, 500, 1);
+    let ooi = level("duplicated-input", "ooi", as_configured, 35_000, 2_500, 1);
+    let no_ooi = level("duplicated-input", "no-ooi", as_configured, 35_000, 2_500, 1);
     assert!(ooi >= 15.0, "ooi {ooi} (chance {chance})");
     assert!((2.0..=5.0).contains(&no_ooi), "no-ooi {no_ooi}: copies (≈ 3.5), no more (chance −0.20)");
 }
