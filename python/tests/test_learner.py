@@ -40,11 +40,16 @@ def abab(oois: bool) -> ooi.OptionSet:
 
 
 def test_python_env_with_python_options_oois_beat_no_oois():
+    # With OOIs every top-level decision after the first has one option left,
+    # which trains the network as in the published code (single_option="train");
+    # that learns this task more slowly than "skip": seeds 1-4 gave 8.70, 9.19,
+    # 10.0, 8.56 after 1 500 episodes (9.78, 9.55, 9.87, 9.73 with "skip") and
+    # 9.82, 9.96, 9.91, 8.74 after 3 000.
     env = Alternate()
     scores = {}
     for oois in (True, False):
         learner = ooi.Learner(abab(oois), env.observation_space, env.action_space, seed=1)
-        returns = learner.learn(env, episodes=1500, progress=False)
+        returns = learner.learn(env, episodes=3000, progress=False)
         scores[oois] = returns[-200:].mean()
     assert scores[True] >= 9.0, scores
     assert scores[False] < 5.0, scores
