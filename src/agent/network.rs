@@ -323,12 +323,24 @@ pub(super) struct Window {
     out: Vec<f32>,
     /// The inputs of the inspected sequence.
     inspected: Vec<Vec<(u32, f32)>>,
+    /// The inspected window's steps, reused from call to call.
+    inspect_tape: Tape,
 }
 
 impl Window {
     pub(super) fn new(net: LstmNet, width: usize) -> Window {
         let out = vec![0.0; net.head.n_out];
-        Window { tape: net.tape(), net, width, padding: 0, kept: vec![], order: vec![], out, inspected: vec![] }
+        Window {
+            tape: net.tape(),
+            inspect_tape: net.tape(),
+            net,
+            width,
+            padding: 0,
+            kept: vec![],
+            order: vec![],
+            out,
+            inspected: vec![],
+        }
     }
 
     /// The entries of the window ending at decision `e`, and its padding.
@@ -436,13 +448,14 @@ impl Network for Window {
     fn inspect(&mut self, input: &SparseInput, out: &mut [f32]) {
         self.inspected.push(input.to_vec());
         let n = self.inspected.len().min(self.width);
-        let mut tape = self.net.tape();
+        let tape = &mut self.inspect_tape;
+        tape.clear();
         let mut t = ZERO_STATE;
         for _ in n..self.width {
-            t = self.net.push(&mut tape, &[], t);
+            t = self.net.push(tape, &[], t);
         }
         for x in &self.inspected[self.inspected.len() - n..] {
-            t = self.net.push(&mut tape, x, t);
+            t = self.net.push(tape, x, t);
         }
         self.net.output(tape.h(t), out);
     }

@@ -166,49 +166,49 @@ fn sampled(record: &RunRecord, n: usize) -> Vec<f64> {
     record.returns[..n].iter().skip(63).step_by(64).map(|&r| if r < -3.0 { 0.0 } else { r as f64 }).collect()
 }
 
-/// The highest point of the mean of `series`, smoothed by an exponential
-/// moving average of 0.9; `None` for empty series.
-fn peak_of_mean(series: &[&[f64]]) -> Option<f64> {
-    let n = series.first()?.len();
+/// The mean of `series` smoothed by an exponential moving average of 0.9,
+/// started at the first mean, as the authors' script.
+fn smoothed_mean(series: &[&[f64]]) -> Vec<f64> {
+    let n = series.first().map_or(0, |s| s.len());
     let mut ema: Option<f64> = None;
-    let mut peak: Option<f64> = None;
-    for i in 0..n {
-        let mean = series.iter().map(|s| s[i]).sum::<f64>() / series.len() as f64;
-        let e = ema.map_or(mean, |e| 0.9 * e + 0.1 * mean);
-        ema = Some(e);
-        peak = Some(peak.map_or(e, |p: f64| p.max(e)));
-    }
-    peak
+    (0..n)
+        .map(|i| {
+            let mean = series.iter().map(|s| s[i]).sum::<f64>() / series.len() as f64;
+            let e = ema.map_or(mean, |e| 0.9 * e + 0.1 * mean);
+            ema = Some(e);
+            e
+        })
+        .collect()
 }
 
+/// The highest point of [`smoothed_mean`]; `None` for empty series.
+fn peak_of_mean(series: &[&[f64]]) -> Option<f64> {
+    smoothed_mean(series).into_iter().reduce(f64::max)
+}
+
+/// The mean curve over runs (over the episodes all of them have), smoothed
+/// as the authors' plots: [`sampled`], then [`smoothed_mean`].
+fn smoothed_curve(runs: &[RunRecord]) -> Vec<f64> {
+    let series = sampled_runs(runs);
+    smoothed_mean(&series.iter().map(Vec::as_slice).collect::<Vec<_>>())
+}
+
+/// Each run [`sampled`] over the episodes all of them have.
 fn sampled_runs(runs: &[RunRecord]) -> Vec<Vec<f64>> {
     let n = runs.iter().map(|r| r.returns.len()).min().unwrap_or(0);
     runs.iter().map(|r| sampled(r, n)).collect()
 }
 
-/// The highest point of the mean return over runs (over the episodes all of
-/// them have), as the authors' plots drew it: [`sampled`], then an
-/// exponential moving average of 0.9 over the mean of the runs. `None` when
-/// the runs are shorter than 64 episodes.
+/// The highest point of [`smoothed_curve`], as the authors' plots drew it;
+/// `None` when the runs are shorter than 64 episodes.
 pub fn smoothed_peak(runs: &[RunRecord]) -> Option<f64> {
-    let series = sampled_runs(runs);
-    peak_of_mean(&series.iter().map(Vec::as_slice).collect::<Vec<_>>())
+    smoothed_curve(runs).into_iter().reduce(f64::max)
 }
 
-/// The mean curve over runs smoothed as the authors' plots ([`sampled`],
-/// then the moving average), read at each of `episodes`: the last point at
-/// or before it, `None` before the first point or past the runs' end.
+/// [`smoothed_curve`] read at each of `episodes`: the last point at or
+/// before it, `None` before the first point or past the runs' end.
 pub fn smoothed_at(runs: &[RunRecord], episodes: &[usize]) -> Vec<Option<f64>> {
-    let series = sampled_runs(runs);
-    let n = series.first().map_or(0, Vec::len);
-    let mut curve = Vec::with_capacity(n);
-    let mut ema: Option<f64> = None;
-    for i in 0..n {
-        let mean = series.iter().map(|s| s[i]).sum::<f64>() / series.len() as f64;
-        let e = ema.map_or(mean, |e| 0.9 * e + 0.1 * mean);
-        ema = Some(e);
-        curve.push(e);
-    }
+    let curve = smoothed_curve(runs);
     // Point i is episode 64(i + 1) counted from 1, as the script prints it.
     episodes.iter().map(|&e| (e / 64).checked_sub(1).and_then(|i| curve.get(i).copied())).collect()
 }
@@ -530,20 +530,20 @@ mod tests {
     fn smoothed_peak_follows_the_authors_smoothing() {
         // Two runs; the script reads episodes 63, 127, 191 (every 64th line).
         // Their means there are 0, 10, 0; episode 0's 50 is never read.
-        let runs =
-            [record(192, |i| [0.0, 50.0, 20.0][(i == 0) as usize + 2 * (i == 127) as usize]), record(192, |_| 0.0)];
+        let first = record(192, |i| match i {
+            0 => 50.0,
+            127 => 20.0,
+            _ => 0.0,
+        });
+        let runs = [first, record(192, |_| 0.0)];
         // EMA: 0, 0.9·0 + 0.1·10 = 1, 0.9·1 + 0 = 0.9.
         assert!((smoothed_peak(&runs).unwrap() - 1.0).abs() < 1e-12);
         // A return below −3 is read as 0 (−3 itself is kept): means 0, 0, −1.5.
         let low = [
-            record(192, |i| {
-                if i == 127 {
-                    -10.0
-                } else if i == 191 {
-                    -3.0
-                } else {
-                    0.0
-                }
+            record(192, |i| match i {
+                127 => -10.0,
+                191 => -3.0,
+                _ => 0.0,
             }),
             record(192, |_| 0.0),
         ];

@@ -460,7 +460,12 @@ fn sigmoid_gates(z: &mut [f32], u: usize, f: impl Fn(f32) -> f32) {
 #[inline(always)]
 fn accumulate_rows(x: &[f32], rows: &[f32], out: &mut [f32]) {
     let n = out.len();
-    debug_assert!(rows.len() >= x.len() * n, "{} rows of {n} for {} inputs", rows.len() / n.max(1), x.len());
+    debug_assert!(
+        x.is_empty() || rows.len() == x.len() * n,
+        "{} rows of {n} for {} inputs",
+        rows.len() / n.max(1),
+        x.len()
+    );
     let mut c = 0;
     while c + 32 <= n {
         block::<32>(x, rows, n, c, out);
