@@ -198,6 +198,33 @@ pub struct Published {
 }
 
 impl Published {
+    /// Checks that every number is one the report can compute with (a
+    /// published mean of 0 runs would make its standard error infinite),
+    /// naming the first that is not.
+    pub fn check(&self) -> Result<(), String> {
+        let finite = |name: &str, v: f64| match v.is_finite() {
+            true => Ok(()),
+            false => Err(format!("{name} must be a number, found {v}")),
+        };
+        finite("level", self.level)?;
+        if let Some(t) = self.tolerance.filter(|t| !(t.is_finite() && *t >= 0.0)) {
+            return Err(format!("tolerance must be a number ≥ 0, found {t}"));
+        }
+        if let Some(p) = self.peak {
+            finite("peak", p)?;
+        }
+        if self.runs == Some(0) {
+            return Err("runs must be at least 1 (how many runs the published mean averages)".into());
+        }
+        if let Some(s) = self.std.filter(|s| !(s.is_finite() && *s >= 0.0)) {
+            return Err(format!("std must be a number ≥ 0, found {s}"));
+        }
+        for &(episode, level) in &self.curve {
+            finite(&format!("curve at episode {episode}"), level)?;
+        }
+        Ok(())
+    }
+
     /// A level and nothing else known of it.
     pub fn level(level: f64) -> Published {
         Published {
@@ -458,6 +485,9 @@ impl Experiment {
             }
             if let Some(e) = spec.episodes.filter(|e| !(1..=MAX_EPISODES).contains(e)) {
                 return Err(err(&at("episodes"), format!("must be from 1 to {MAX_EPISODES}, found {e}")));
+            }
+            if let Some(p) = &spec.published {
+                p.0.check().map_err(|m| err(&at("published"), m))?;
             }
             let learner = agent_learner(&file.learner, spec).map_err(|m| err(&at("lstm_units"), m))?;
             let set_name = match &spec.options {
@@ -829,6 +859,18 @@ mod tests {
         assert_eq!((p.peak, p.runs, p.std), (Some(11.7), Some(6), Some(1.5)));
         assert_eq!(p.curve, [(30000, 13.3), (40000, 17.0)]);
         assert!(parse("[[agents]]\nname = \"a\"\noptions = \"treemaze-4\"\npublished = { lvl = 2 }\n").is_err());
+        // Numbers the report could not compute with are refused, by name.
+        for (bad, says) in [
+            ("runs = 0", "`agents[0].published`: runs must be at least 1"),
+            ("std = -1", "`agents[0].published`: std must be a number ≥ 0, found -1"),
+            ("tolerance = -0.5", "`agents[0].published`: tolerance must be a number ≥ 0, found -0.5"),
+            ("curve = [[100, nan]]", "`agents[0].published`: curve at episode 100 must be a number, found NaN"),
+        ] {
+            let text =
+                format!("[[agents]]\nname = \"a\"\noptions = \"treemaze-4\"\npublished = {{ level = 3, {bad} }}\n");
+            let e = parse(&text).unwrap_err().to_string();
+            assert!(e.contains(says), "{bad}: {e}");
+        }
     }
 
     const BASE: &str = "name = \"t\"\nepisodes = 10\n[environment]\nkind = \"treemaze\"\n";
