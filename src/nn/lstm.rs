@@ -10,14 +10,15 @@
 //! row), `R` (`U` rows of `4U`), `b` (`4U`, the forget gate's initialised to
 //! 1 as Keras' `unit_forget_bias`).
 //!
-//! Written for batch 1 and `U` ≈ 20: a step is one bias copy, a row per
-//! non-zero input, `U` rows of `R`, and the activations as whole-vector
-//! loops (`σ(x) = (1 + tanh(x/2)) / 2` through [`tanh_in_place`]), which LLVM
-//! vectorises; libm's scalar `exp` and `tanh` were most of a step.
+//! Written for batch 1 and `U` ≈ 20: a step is the bias, a row per
+//! non-zero input and `U` rows of `R` summed in registers, then the
+//! activations as element-wise loops (`σ(x) = (1 + tanh(x/2)) / 2` through
+//! the crate's [`tanh`]), which LLVM vectorises; libm's scalar `exp` and
+//! `tanh` were most of a step.
 //! [`reference`] keeps the plain version the tests compare against.
 
 use super::simd::multiversion;
-use super::{axpy, tanh_in_place, SparseInput};
+use super::{axpy, tanh, SparseInput};
 use crate::Rng;
 use rand::Rng as _;
 
@@ -196,15 +197,11 @@ impl Tape {
         if n >= self.len() {
             return;
         }
-        let u = self.units;
+        // The float buffers keep their length (a high-water mark): a later
+        // step overwrites what it reads, and zeroes its gradients itself.
         self.prev.truncate(n);
         self.input_start.truncate(n + 1);
         self.inputs.truncate(self.input_start[n] as usize);
-        self.gates.truncate(4 * u * n);
-        self.dz.truncate(4 * u * n);
-        for v in [&mut self.c, &mut self.tanh_c, &mut self.h, &mut self.dh, &mut self.dc] {
-            v.truncate(u * n);
-        }
     }
 
     /// Removes every step.
@@ -239,11 +236,21 @@ impl Tape {
         self.prev.push(prev);
         self.inputs.extend_from_slice(x);
         self.input_start.push(self.inputs.len() as u32);
-        self.gates.resize(4 * u * (t + 1), 0.0);
-        self.dz.resize(4 * u * (t + 1), 0.0);
-        for v in [&mut self.c, &mut self.tanh_c, &mut self.h, &mut self.dh, &mut self.dc] {
-            v.resize(u * (t + 1), 0.0);
+        // Buffers grow only past their high-water mark, so that a tape
+        // cleared for every batch stops allocating and zero-filling; `step`
+        // writes all of the step's gates, `c`, `tanh c` and `h`, and its
+        // backward pass all of its `dz`, so only the gathered gradients of
+        // `h` and `c` need zeroing here.
+        if self.h.len() < u * (t + 1) {
+            let n = (u * (t + 1)).max(2 * self.h.len());
+            self.gates.resize(4 * n, 0.0);
+            self.dz.resize(4 * n, 0.0);
+            for v in [&mut self.c, &mut self.tanh_c, &mut self.h, &mut self.dh, &mut self.dc] {
+                v.resize(n, 0.0);
+            }
         }
+        self.dh[u * t..u * (t + 1)].fill(0.0);
+        self.dc[u * t..u * (t + 1)].fill(0.0);
         let (h_before, h) = self.h.split_at_mut(u * t);
         let (c_before, c) = self.c.split_at_mut(u * t);
         let (h_prev, c_prev): (&[f32], &[f32]) = match prev {
@@ -440,18 +447,6 @@ struct Backward<'a> {
     dc: &'a [f32],
 }
 
-/// `f` over the input, forget and output gates of `z` (`[i, f, g, o]`).
-#[inline(always)]
-fn sigmoid_gates(z: &mut [f32], u: usize, f: impl Fn(f32) -> f32) {
-    // Two loops: a chained iterator compiled to a scalar loop here.
-    for v in &mut z[..2 * u] {
-        *v = f(*v);
-    }
-    for v in &mut z[3 * u..] {
-        *v = f(*v);
-    }
-}
-
 /// `out += Σ_j x_j rows[j]`, `rows` holding `x.len()` rows of
 /// `out.len()`: a matrix-vector product whose partial sums stay in
 /// registers, 32 outputs at a time across all rows (a row-by-row `axpy`
@@ -514,52 +509,94 @@ multiversion! {
         let u = layer.units;
         let g4 = 4 * u;
         let z = &mut z[..g4];
-        z.copy_from_slice(&params[layer.b()]);
-        let w = &params[layer.w()];
-        for &(i, v) in x {
-            let row = &w[i as usize * g4..(i as usize + 1) * g4];
-            if v == 1.0 {
-                for (a, b) in z.iter_mut().zip(row) {
-                    *a += b;
-                }
-            } else {
-                axpy(v, row, z);
-            }
-        }
-        accumulate_rows(h_prev, &params[layer.r()], z);
+        gate_inputs(x, params, layer, h_prev, z);
+        // Each activation in one pass over its gates.
         match layer.gate {
             Gate::Sigmoid => {
                 // σ(x) = (1 + tanh(x / 2)) / 2 for the input, forget and
-                // output gates, so that one vectorised tanh serves all four.
-                sigmoid_gates(z, u, |v| v * 0.5);
-                tanh_in_place(z);
-                sigmoid_gates(z, u, |v| 0.5 + 0.5 * v);
+                // output gates: the vectorised tanh serves all four.
+                let sigma = |v: &mut f32| *v = 0.5 + 0.5 * tanh(*v * 0.5);
+                z[..2 * u].iter_mut().for_each(sigma);
+                z[2 * u..3 * u].iter_mut().for_each(|v| *v = tanh(*v));
+                z[3 * u..].iter_mut().for_each(sigma);
             }
             Gate::HardSigmoid => {
-                tanh_in_place(&mut z[2 * u..3 * u]);
-                sigmoid_gates(z, u, |v| (0.2 * v + 0.5).clamp(0.0, 1.0));
+                let hard = |v: &mut f32| *v = (0.2 * *v + 0.5).clamp(0.0, 1.0);
+                z[..2 * u].iter_mut().for_each(hard);
+                z[2 * u..3 * u].iter_mut().for_each(|v| *v = tanh(*v));
+                z[3 * u..].iter_mut().for_each(hard);
             }
         }
         let (if_, rest) = z.split_at(2 * u);
         let (g, o) = rest.split_at(u);
         let (i, f) = if_.split_at(u);
-        let c = &mut c[..u];
+        let (c, tanh_c, h) = (&mut c[..u], &mut tanh_c[..u], &mut h[..u]);
         if c_prev.is_empty() {
-            for ((c, i), g) in c.iter_mut().zip(i).zip(g.iter()) {
+            for ((c, i), g) in c.iter_mut().zip(i).zip(g) {
                 *c = i * g;
             }
         } else {
-            for ((((c, cp), f), i), g) in c.iter_mut().zip(c_prev).zip(f).zip(i).zip(g.iter()) {
+            for ((((c, cp), f), i), g) in c.iter_mut().zip(c_prev).zip(f).zip(i).zip(g) {
                 *c = f * cp + i * g;
             }
         }
-        let tanh_c = &mut tanh_c[..u];
-        tanh_c.copy_from_slice(c);
-        tanh_in_place(tanh_c);
-        for ((h, o), t) in h[..u].iter_mut().zip(o.iter()).zip(tanh_c.iter()) {
-            *h = o * t;
+        for (((h, t), c), o) in h.iter_mut().zip(tanh_c.iter_mut()).zip(c.iter()).zip(o) {
+            *t = tanh(*c);
+            *h = o * *t;
         }
     }
+}
+
+/// A step's gate inputs `z = b + W x + R h_prev`, `B` columns at a time
+/// with the partial sums in registers (one store per column instead of
+/// one per term). Each column adds its terms in the order `b`, the inputs
+/// in order, then `R`'s rows in order, whatever `B`.
+#[inline(always)]
+fn gate_inputs(x: &SparseInput, params: &[f32], layer: &Lstm, h_prev: &[f32], z: &mut [f32]) {
+    let (w, b, r) = (&params[layer.w()], &params[layer.b()], &params[layer.r()]);
+    let n = z.len();
+    debug_assert!(h_prev.is_empty() || r.len() == h_prev.len() * n);
+    let mut c = 0;
+    while c + 32 <= n {
+        gate_block::<32>(x, w, b, h_prev, r, c, z);
+        c += 32;
+    }
+    while c + 8 <= n {
+        gate_block::<8>(x, w, b, h_prev, r, c, z);
+        c += 8;
+    }
+    while c < n {
+        gate_block::<1>(x, w, b, h_prev, r, c, z);
+        c += 1;
+    }
+}
+
+#[inline(always)]
+fn gate_block<const B: usize>(
+    x: &SparseInput,
+    w: &[f32],
+    b: &[f32],
+    h_prev: &[f32],
+    r: &[f32],
+    c: usize,
+    z: &mut [f32],
+) {
+    let n = z.len();
+    let mut acc = [0.0f32; B];
+    acc.copy_from_slice(&b[c..c + B]);
+    for &(i, v) in x {
+        let row = &w[i as usize * n + c..i as usize * n + c + B];
+        for l in 0..B {
+            acc[l] += v * row[l];
+        }
+    }
+    for (j, &hj) in h_prev.iter().enumerate() {
+        let row = &r[j * n + c..j * n + c + B];
+        for l in 0..B {
+            acc[l] += hj * row[l];
+        }
+    }
+    z[c..c + B].copy_from_slice(&acc);
 }
 
 multiversion! {

@@ -90,6 +90,15 @@ pub fn axpy(alpha: f32, x: &[f32], y: &mut [f32]) {
 /// vectorises. Its error is within a few ulp of `tanhf` (tested below).
 #[inline(always)]
 pub fn tanh_in_place(v: &mut [f32]) {
+    for x in v.iter_mut() {
+        *x = tanh(*x);
+    }
+}
+
+/// The `tanh` of [`tanh_in_place`] for one element, for loops that fuse
+/// it with other element-wise work (LLVM vectorises them alike).
+#[inline(always)]
+pub fn tanh(x: f32) -> f32 {
     const CLAMP: f32 = 7.905_311;
     const A1: f32 = 4.893_524_6e-3;
     const A3: f32 = 6.372_619_3e-4;
@@ -102,13 +111,15 @@ pub fn tanh_in_place(v: &mut [f32]) {
     const B2: f32 = 2.268_434_6e-3;
     const B4: f32 = 1.185_347_1e-4;
     const B6: f32 = 1.198_258_4e-6;
-    for x in v.iter_mut() {
-        let t = x.clamp(-CLAMP, CLAMP);
-        let t2 = t * t;
-        let p = ((((((A13 * t2 + A11) * t2 + A9) * t2 + A7) * t2 + A5) * t2 + A3) * t2 + A1) * t;
-        let q = ((B6 * t2 + B4) * t2 + B2) * t2 + B0;
-        // Below 4e-4 tanh(x) = x to f32 precision; the ratio would round worse.
-        *x = if x.abs() < 4e-4 { *x } else { p / q };
+    let t = x.clamp(-CLAMP, CLAMP);
+    let t2 = t * t;
+    let p = ((((((A13 * t2 + A11) * t2 + A9) * t2 + A7) * t2 + A5) * t2 + A3) * t2 + A1) * t;
+    let q = ((B6 * t2 + B4) * t2 + B2) * t2 + B0;
+    // Below 4e-4 tanh(x) = x to f32 precision; the ratio would round worse.
+    if x.abs() < 4e-4 {
+        x
+    } else {
+        p / q
     }
 }
 
