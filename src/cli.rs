@@ -22,6 +22,21 @@ use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+/// `println!` to standard output that returns a write error instead of
+/// panicking on it: `ooi list | head` closes the pipe before the end.
+macro_rules! outln {
+    ($($arg:tt)*) => {
+        std::io::Write::write_fmt(&mut std::io::stdout().lock(), format_args!("{}\n", format_args!($($arg)*)))?
+    };
+}
+
+/// `print!` as [`outln!`], without the newline.
+macro_rules! out {
+    ($($arg:tt)*) => {
+        std::io::Write::write_fmt(&mut std::io::stdout().lock(), format_args!($($arg)*))?
+    };
+}
+
 /// Options with Option-Observation Initiation Sets (Steckelmacher et al.,
 /// AAAI 2018): train the paper's agents and reproduce its experiments.
 ///
@@ -236,6 +251,9 @@ pub fn main() -> ExitCode {
 pub fn main_with(kinds: TaskKinds) -> ExitCode {
     match real_main(&kinds) {
         Ok(()) => ExitCode::SUCCESS,
+        // The reader of our output went away (`ooi list | head`): what it
+        // read was right, and nobody is left to tell.
+        Err(e) if is_broken_pipe(&e) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {}", one_line(&e));
             match e.downcast_ref::<experiment::RunError>() {
@@ -248,6 +266,10 @@ pub fn main_with(kinds: TaskKinds) -> ExitCode {
 
 /// The exit status of `ooi run` when a run stopped on a non-finite value.
 pub const DIVERGED: u8 = 3;
+
+fn is_broken_pipe(e: &anyhow::Error) -> bool {
+    e.chain().any(|c| c.downcast_ref::<std::io::Error>().is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe))
+}
 
 /// The error and its causes on one line, each cause once: an error whose
 /// message already holds its cause's (an I/O error naming the path and the
@@ -279,15 +301,17 @@ fn real_main(kinds: &TaskKinds) -> Result<()> {
             let options = RunOptions { runs, episodes, seed, jobs, out: out.clone(), agents, resume, progress: !quiet };
             let workers = experiment::Workers { shard, stale_after: std::time::Duration::from_secs(stale_after) };
             let report = experiment::run_shared(&exp, &options, &workers)?;
-            print_summary(&report.summary);
-            println!("results in {}: summary.json, curves.csv, plot.png, plot.svg", out.display());
+            print_summary(&report.summary)?;
+            outln!("results in {}: summary.json, curves.csv, plot.png, plot.svg", out.display());
             let of = match shard {
                 Some(s) => format!("{} runs of shard {s}", report.runs),
                 None => format!("{} runs", report.runs),
             };
-            println!(
+            outln!(
                 "trained {}, found finished {}, left to other workers {} (of {of})",
-                report.trained, report.found, report.left
+                report.trained,
+                report.found,
+                report.left
             );
             // Every failed run of the directory, this worker's or not.
             if !report.summary.failed.is_empty() {
@@ -297,8 +321,8 @@ fn real_main(kinds: &TaskKinds) -> Result<()> {
         }
         Command::Merge { dirs, out } => {
             let summary = experiment::merge(&dirs, &out)?;
-            print_summary(&summary);
-            println!("merged {} directories into {}", dirs.len(), out.display());
+            print_summary(&summary)?;
+            outln!("merged {} directories into {}", dirs.len(), out.display());
             Ok(())
         }
         Command::Plot { results: dir } => {
@@ -307,20 +331,20 @@ fn real_main(kinds: &TaskKinds) -> Result<()> {
                 bail!("{}: no finished run to plot yet", dir.display());
             }
             let summary = loaded.write_all(&dir).map_err(anyhow::Error::msg)?;
-            print_summary(&summary);
-            println!("wrote {}", dir.join("plot.png").display());
+            print_summary(&summary)?;
+            outln!("wrote {}", dir.join("plot.png").display());
             Ok(())
         }
         Command::List => {
             for (name, _) in BUILT_IN {
                 let e = Experiment::load(name)?;
-                println!("{name}: {}", e.description);
-                println!("  {} runs × {} episodes, seed {}", e.runs, e.episodes, e.seed);
+                outln!("{name}: {}", e.description);
+                outln!("  {} runs × {} episodes, seed {}", e.runs, e.episodes, e.seed);
                 let agents: Vec<&str> = e.agents.iter().map(|a| a.name.as_str()).collect();
-                println!("  agents: {}", agents.join(", "));
-                println!("  option sets: {}", e.task.option_set_names().join(", "));
+                outln!("  agents: {}", agents.join(", "));
+                outln!("  option sets: {}", e.task.option_set_names().join(", "));
             }
-            println!("environment kinds for experiment files: {}", kinds.names().join(", "));
+            outln!("environment kinds for experiment files: {}", kinds.names().join(", "));
             Ok(())
         }
         Command::Bench { episodes } => bench(episodes),
@@ -336,13 +360,13 @@ fn real_main(kinds: &TaskKinds) -> Result<()> {
                 progress: !quiet,
             };
             let parts = report::reproduce(&options)?;
-            print!("{}", report::markdown(&parts).replace("](", &format!("]({}/", out.display())));
-            println!("wrote {} and {}", out.join("report.md").display(), out.join("report.html").display());
+            out!("{}", report::markdown(&parts).replace("](", &format!("]({}/", out.display())));
+            outln!("wrote {} and {}", out.join("report.md").display(), out.join("report.html").display());
             Ok(())
         }
         Command::Fsc { command: FscCommand::Reduce { fsc } } => {
             let fsc = ooi::fsc::Fsc::load(&fsc).map_err(anyhow::Error::msg)?;
-            print!("{}", fsc.reduce().describe(&|x| format!("observation {x}")));
+            out!("{}", fsc.reduce().describe(&|x| format!("observation {x}")));
             Ok(())
         }
         Command::Evaluate { pomdp, fsc } => {
@@ -352,8 +376,8 @@ fn real_main(kinds: &TaskKinds) -> Result<()> {
             let v = ooi::evaluate::evaluate_fsc(&model, &controller, auto)
                 .map_err(|e| anyhow::anyhow!("{fsc} on {pomdp}: {e}"))?;
             let r = ooi::evaluate::evaluate_options(&model, &controller.reduce(), auto).map_err(anyhow::Error::msg)?;
-            println!("fsc: {}", v.value);
-            println!("reduction: {}", r.value);
+            outln!("fsc: {}", v.value);
+            outln!("reduction: {}", r.value);
             // The method and residual on stderr: stdout stays two values.
             eprintln!("fsc: {v}");
             eprintln!("reduction: {r}");
@@ -361,7 +385,7 @@ fn real_main(kinds: &TaskKinds) -> Result<()> {
         }
         Command::Render { source, agent, run, episode, gif, out } => render(&source, &agent, run, episode, gif, out),
         Command::Explain { results: dir, agent, run } => {
-            print!("{}", ooi::explain::explain_with(&dir, &agent, run, kinds)?);
+            out!("{}", ooi::explain::explain_with(&dir, &agent, run, kinds)?);
             Ok(())
         }
     }
@@ -398,24 +422,25 @@ fn render(source: &str, agent: &str, run: usize, episode: usize, gif: bool, out:
         t.options.len()
     );
     let [svg, png] = render::write(&t, &title, &prefix).map_err(anyhow::Error::msg)?;
-    println!("{title}");
-    println!("wrote {} and {}", svg.display(), png.display());
+    outln!("{title}");
+    outln!("wrote {} and {}", svg.display(), png.display());
     if gif {
         let path = render::write_gif(&t, &title, &prefix).map_err(anyhow::Error::msg)?;
-        println!("wrote {}", path.display());
+        outln!("wrote {}", path.display());
     }
     Ok(())
 }
 
-fn print_summary(s: &results::Summary) {
-    println!("{}: {} runs × {} episodes, seed {}", s.experiment, s.runs, s.episodes, s.seed);
+fn print_summary(s: &results::Summary) -> Result<()> {
+    outln!("{}: {} runs × {} episodes, seed {}", s.experiment, s.runs, s.episodes, s.seed);
     if let Some(p) = &s.partial {
-        println!("partial: {p} finished here");
+        outln!("partial: {p} finished here");
     }
-    println!("{:<16} {:>10} {:>10} {:>14}", "agent", "final_mean", "final_std", "episodes/s");
+    outln!("{:<16} {:>10} {:>10} {:>14}", "agent", "final_mean", "final_std", "episodes/s");
     for a in &s.agents {
-        println!("{:<16} {:>10.3} {:>10.3} {:>14.0}", a.name, a.final_mean, a.final_std, a.episodes_per_second);
+        outln!("{:<16} {:>10.3} {:>10.3} {:>14.0}", a.name, a.final_mean, a.final_std, a.episodes_per_second);
     }
+    Ok(())
 }
 
 /// The experiments and agents `ooi bench` measures.
@@ -434,7 +459,7 @@ fn bench(episodes: usize) -> Result<()> {
     use rayon::prelude::*;
     let hidden = indicatif::ProgressBar::hidden();
     let threads = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
-    println!("training from scratch, {episodes} episodes per run, {threads} cores");
+    outln!("training from scratch, {episodes} episodes per run, {threads} cores");
     for (name, agent) in BENCHMARKS {
         let exp = Experiment::load(name)?;
         let a = exp.agents.iter().position(|x| x.name == agent).context("benchmark agent exists")?;
@@ -445,7 +470,7 @@ fn bench(episodes: usize) -> Result<()> {
         let (single, steps) = run(1)?;
         let all: Vec<(f64, f64)> = (0..threads).into_par_iter().map(|k| run(k as u64 + 1)).collect::<Result<_, _>>()?;
         let per_thread = all.iter().map(|x| x.0).sum::<f64>() / all.len() as f64;
-        println!(
+        outln!(
             "{name} {agent}: one thread {single:.0} episodes/s ({steps:.0} steps/s); \
              {threads} threads at once {per_thread:.0} episodes/s per thread ({:.2} of one thread alone)",
             per_thread / single

@@ -319,3 +319,20 @@ fn shipped_pomdp_names_ignore_the_working_directory() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(dir.path().join("r/runs/ooi/run-0.csv").exists());
 }
+
+/// `ooi list | head -1`: the reader closes the pipe before `ooi` writes
+/// (the subshell waits first), and `ooi` ends quietly with status 0
+/// instead of panicking on the broken pipe. The status and stderr of
+/// `ooi` come back on the shell's stderr, since a pipeline's status is
+/// its last command's.
+#[cfg(unix)]
+#[test]
+fn a_closed_output_pipe_ends_quietly() {
+    let o = std::process::Command::new("sh")
+        .args(["-c", r#"( sleep 0.5; "$0" list; echo "status $?" >&2 ) | true"#, env!("CARGO_BIN_EXE_ooi")])
+        .output()
+        .unwrap();
+    let err = stderr(&o);
+    assert!(err.contains("status 0"), "{err}");
+    assert!(!err.contains("panicked") && !err.contains("error"), "{err}");
+}
