@@ -97,9 +97,26 @@ impl Default for TaskKinds {
 }
 
 /// Reads `params` as the configuration `C`, with serde's messages (unknown
-/// fields, wrong types) as the error.
+/// fields, wrong types) as the error, naming the key whose value is wrong
+/// (`lstm_gate: unknown variant ...`).
+///
+/// The table goes through TOML text because a deserializer over a
+/// `toml::Value` loses where the error is; over text, its span lies on
+/// the offending key's line.
 pub fn parse_params<C: serde::de::DeserializeOwned>(params: toml::Table) -> Result<C, String> {
-    C::deserialize(toml::Value::Table(params)).map_err(|e| e.message().split_whitespace().collect::<Vec<_>>().join(" "))
+    let text = toml::to_string(&params).map_err(|e| format!("parameters: {e}"))?;
+    toml::from_str(&text).map_err(|e| {
+        let message = e.message().split_whitespace().collect::<Vec<_>>().join(" ");
+        let key = e.span().and_then(|span| {
+            let line = text[..span.start].rsplit('\n').next()?.to_owned() + text[span.start..].lines().next()?;
+            let (key, _) = line.split_once(" = ")?;
+            Some(key.trim().trim_matches('"').to_owned())
+        });
+        match key {
+            Some(key) if !message.contains(&format!("`{key}`")) => format!("{key}: {message}"),
+            _ => message,
+        }
+    })
 }
 
 impl TaskKinds {
@@ -303,6 +320,21 @@ mod tests {
 
     fn table(text: &str) -> toml::Table {
         text.parse().unwrap()
+    }
+
+    /// A wrong value is named by its key; a message that names its field
+    /// already (an unknown one) is left as serde wrote it.
+    #[test]
+    fn parameter_errors_name_the_key() {
+        use crate::agent::LearnerConfig;
+        let e = parse_params::<LearnerConfig>(table("hidden = 20\nlstm_gate = \"bad\"")).unwrap_err();
+        assert!(e.starts_with("lstm_gate: unknown variant `bad`"), "{e}");
+        let e = parse_params::<LearnerConfig>(table("hidden = \"wide\"")).unwrap_err();
+        assert!(e.starts_with("hidden: invalid type: string"), "{e}");
+        let e = parse_params::<LearnerConfig>(table("hiden = 20")).unwrap_err();
+        assert!(e.starts_with("unknown field `hiden`"), "{e}");
+        let c = parse_params::<LearnerConfig>(table("hidden = 20\nlstm_gate = \"hard-sigmoid\"")).unwrap();
+        assert_eq!((c.hidden, c.lstm_gate), (20, crate::nn::Gate::HardSigmoid));
     }
 
     #[test]

@@ -99,6 +99,10 @@ def test_bad_arguments_name_the_argument():
         ooi.Learner(ooi.OptionSet([ooi.Option("up")]), obs, act, hiden=10)
     with pytest.raises(ValueError, match="learning_rate"):
         ooi.Learner(ooi.OptionSet([ooi.Option("up")]), obs, act, learning_rate=-1.0)
+    with pytest.raises(ValueError, match="lstm_gate: unknown variant `hard`"):
+        ooi.Learner(ooi.OptionSet([ooi.Option("up")]), obs, act, network="lstm", lstm_gate="hard")
+    with pytest.raises(ValueError, match="hidden: invalid type: string"):
+        ooi.Learner(ooi.OptionSet([ooi.Option("up")]), obs, act, hidden="wide")
     with pytest.raises(ValueError, match="ends: unknown value 'sometimes'"):
         ooi.Option("up", ends="sometimes")
     with pytest.raises(ValueError, match="name: unknown option set `treemaze-15`"):
