@@ -221,10 +221,12 @@ enum Command {
     },
     /// Measure training speed (episodes per second per thread).
     ///
-    /// Trains TreeMaze `ooi-14`, object-gathering `ooi`, DuplicatedInput
-    /// `ooi` and Khepera `ooi` from scratch on one thread, then on every
-    /// thread at once (one run per thread), and prints episodes (and
-    /// primitive steps) per second per thread.
+    /// Trains the `ooi` agent of TreeMaze (`ooi-14`), object gathering,
+    /// DuplicatedInput and Khepera, then each one's LSTM (`lstm-14`,
+    /// `lstm`), from scratch on one thread, then on every thread at once
+    /// (one run per thread), and prints episodes (and primitive steps) per
+    /// second per thread. To compare two builds on the same machine, use
+    /// `scripts/bench-compare.sh OLD NEW`, which alternates them.
     Bench {
         /// Episodes per measured run.
         #[arg(long, default_value_t = 20000)]
