@@ -932,6 +932,37 @@ mod tests {
         }
     }
 
+    /// A cleared tape keeps the last batch's values in its buffers; a new
+    /// batch on it gives the gradient a fresh tape gives, bit for bit.
+    #[test]
+    fn a_cleared_tape_gives_a_fresh_tapes_gradient() {
+        fn batch(n: &mut LstmNet, tape: &mut Tape, seq: &[Vec<(u32, f32)>]) -> Vec<u32> {
+            n.zero_grad();
+            let mut prev = ZERO_STATE;
+            for x in seq {
+                prev = n.push(tape, x, prev);
+            }
+            let mut out = vec![0.0; n.head.n_out];
+            for t in 0..seq.len() as u32 {
+                n.output(tape.h(t), &mut out);
+                let dout: Vec<f32> = out.iter().map(|o| o - 0.3).collect();
+                n.backward_output(tape, t, &dout);
+            }
+            n.backward_to(tape, 0);
+            n.grads.iter().map(|g| g.to_bits()).collect()
+        }
+        let mut n = net(5, 4, 3, 3);
+        let seq = sequence();
+        let mut fresh = n.tape();
+        let want = batch(&mut n, &mut fresh, &seq);
+        let mut used = n.tape();
+        // A longer batch first, on other inputs: every buffer holds values.
+        let other: Vec<Vec<(u32, f32)>> = (0..11u32).map(|t| vec![(t % 5, 0.5 + t as f32 * 0.1)]).collect();
+        batch(&mut n, &mut used, &other);
+        used.clear();
+        assert_eq!(batch(&mut n, &mut used, &seq), want);
+    }
+
     #[test]
     fn truncating_keeps_earlier_steps_and_reuses_memory() {
         let n = net(5, 4, 2, 2);
