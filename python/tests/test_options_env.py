@@ -40,6 +40,9 @@ def test_masks_equal_the_rust_sets_over_random_masked_episodes():
         assert term, "OOIs lead every masked random episode to a leaf"
 
 
+# OptionsEnv is a wrapper, and the wrapper is what is checked here: the
+# checker's advice to check `env.unwrapped` instead does not apply.
+@pytest.mark.filterwarnings("ignore:.*is different from the unwrapped version:UserWarning")
 def test_python_options_on_a_python_env_and_the_checker():
     options = ooi.OptionSet([ooi.Option("A", policy=lambda obs: 0, ends="always"),
                              ooi.Option("B", policy={"*": 1}, ends="always")],
