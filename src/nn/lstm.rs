@@ -447,51 +447,6 @@ struct Backward<'a> {
     dc: &'a [f32],
 }
 
-/// `out += Σ_j x_j rows[j]`, `rows` holding `x.len()` rows of
-/// `out.len()`: a matrix-vector product whose partial sums stay in
-/// registers, 32 outputs at a time across all rows (a row-by-row `axpy`
-/// stores and reloads `out` at every row). Each output adds its terms in
-/// the order of `j`, as the `axpy`s did, whatever the vector width.
-#[inline(always)]
-fn accumulate_rows(x: &[f32], rows: &[f32], out: &mut [f32]) {
-    let n = out.len();
-    debug_assert!(
-        x.is_empty() || rows.len() == x.len() * n,
-        "{} rows of {n} for {} inputs",
-        rows.len() / n.max(1),
-        x.len()
-    );
-    let mut c = 0;
-    while c + 32 <= n {
-        block::<32>(x, rows, n, c, out);
-        c += 32;
-    }
-    while c + 8 <= n {
-        block::<8>(x, rows, n, c, out);
-        c += 8;
-    }
-    for k in c..n {
-        let mut acc = out[k];
-        for (j, &xj) in x.iter().enumerate() {
-            acc += xj * rows[j * n + k];
-        }
-        out[k] = acc;
-    }
-}
-
-#[inline(always)]
-fn block<const B: usize>(x: &[f32], rows: &[f32], n: usize, c: usize, out: &mut [f32]) {
-    let mut acc = [0.0f32; B];
-    acc.copy_from_slice(&out[c..c + B]);
-    for (j, &xj) in x.iter().enumerate() {
-        let r = &rows[j * n + c..j * n + c + B];
-        for l in 0..B {
-            acc[l] += xj * r[l];
-        }
-    }
-    out[c..c + B].copy_from_slice(&acc);
-}
-
 multiversion! {
     /// One step; `h_prev` and `c_prev` empty for the zero state.
     #[allow(clippy::too_many_arguments)]
@@ -509,7 +464,7 @@ multiversion! {
         let u = layer.units;
         let g4 = 4 * u;
         let z = &mut z[..g4];
-        gate_inputs(x, params, layer, h_prev, z);
+        affine(&params[layer.b()], x, &params[layer.w()], h_prev, &params[layer.r()], z);
         // Each activation in one pass over its gates.
         match layer.gate {
             Gate::Sigmoid => {
@@ -547,41 +502,43 @@ multiversion! {
     }
 }
 
-/// A step's gate inputs `z = b + W x + R h_prev`, `B` columns at a time
-/// with the partial sums in registers (one store per column instead of
-/// one per term). Each column adds its terms in the order `b`, the inputs
-/// in order, then `R`'s rows in order, whatever `B`.
+/// `out = b + W x + R h` for a sparse `x` (rows of `W`) and a dense `h`
+/// (rows of `R`), each row of `out.len()`: the LSTM's gate inputs, and with
+/// no `x` its head. `B` outputs at a time keep their partial sums in
+/// registers across all rows (a row-by-row `axpy` stores and reloads `out`
+/// at every row). Each output adds its terms in the order `b`, the inputs
+/// in order, then `R`'s rows in order, whatever `B` or the vector width.
 #[inline(always)]
-fn gate_inputs(x: &SparseInput, params: &[f32], layer: &Lstm, h_prev: &[f32], z: &mut [f32]) {
-    let (w, b, r) = (&params[layer.w()], &params[layer.b()], &params[layer.r()]);
-    let n = z.len();
-    debug_assert!(h_prev.is_empty() || r.len() == h_prev.len() * n);
+fn affine(b: &[f32], x: &SparseInput, w: &[f32], h: &[f32], r: &[f32], out: &mut [f32]) {
+    let n = out.len();
+    debug_assert!(b.len() == n && (h.is_empty() || r.len() == h.len() * n));
     let mut c = 0;
     while c + 32 <= n {
-        gate_block::<32>(x, w, b, h_prev, r, c, z);
+        affine_block::<32>(b, x, w, h, r, c, out);
         c += 32;
     }
     while c + 8 <= n {
-        gate_block::<8>(x, w, b, h_prev, r, c, z);
+        affine_block::<8>(b, x, w, h, r, c, out);
         c += 8;
     }
     while c < n {
-        gate_block::<1>(x, w, b, h_prev, r, c, z);
+        affine_block::<1>(b, x, w, h, r, c, out);
         c += 1;
     }
 }
 
+/// Outputs `c..c + B` of [`affine`].
 #[inline(always)]
-fn gate_block<const B: usize>(
+fn affine_block<const B: usize>(
+    b: &[f32],
     x: &SparseInput,
     w: &[f32],
-    b: &[f32],
-    h_prev: &[f32],
+    h: &[f32],
     r: &[f32],
     c: usize,
-    z: &mut [f32],
+    out: &mut [f32],
 ) {
-    let n = z.len();
+    let n = out.len();
     let mut acc = [0.0f32; B];
     acc.copy_from_slice(&b[c..c + B]);
     for &(i, v) in x {
@@ -590,13 +547,13 @@ fn gate_block<const B: usize>(
             acc[l] += v * row[l];
         }
     }
-    for (j, &hj) in h_prev.iter().enumerate() {
+    for (j, &hj) in h.iter().enumerate() {
         let row = &r[j * n + c..j * n + c + B];
         for l in 0..B {
             acc[l] += hj * row[l];
         }
     }
-    z[c..c + B].copy_from_slice(&acc);
+    out[c..c + B].copy_from_slice(&acc);
 }
 
 multiversion! {
@@ -741,8 +698,7 @@ multiversion! {
             head.forward_dense(params, h, out);
         } else {
             let w = head.offset..head.offset + head.n_in * head.n_out;
-            out.copy_from_slice(&params[w.end..w.end + head.n_out]);
-            accumulate_rows(h, &params[w], out);
+            affine(&params[w.end..w.end + head.n_out], &[], &[], h, &params[w], out);
         }
     }
 }
