@@ -23,18 +23,41 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 /// `println!` to standard output that returns a write error instead of
-/// panicking on it: `ooi list | head` closes the pipe before the end.
+/// panicking on it (see [`stdout_error`]).
 macro_rules! outln {
     ($($arg:tt)*) => {
-        std::io::Write::write_fmt(&mut std::io::stdout().lock(), format_args!("{}\n", format_args!($($arg)*)))?
+        out!("{}\n", format_args!($($arg)*))
     };
 }
 
 /// `print!` as [`outln!`], without the newline.
 macro_rules! out {
     ($($arg:tt)*) => {
-        std::io::Write::write_fmt(&mut std::io::stdout().lock(), format_args!($($arg)*))?
+        std::io::Write::write_fmt(&mut std::io::stdout().lock(), format_args!($($arg)*)).map_err(stdout_error)?
     };
+}
+
+/// Standard output's reader went away (`ooi list | head`): what it read
+/// was right, and nobody is left to tell.
+#[derive(Debug)]
+struct StdoutClosed;
+
+impl std::fmt::Display for StdoutClosed {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("standard output closed")
+    }
+}
+
+impl std::error::Error for StdoutClosed {}
+
+/// A write to standard output failed: [`StdoutClosed`] for a broken pipe,
+/// which ends the command quietly; any other error (a full disk behind a
+/// redirection) is reported as one.
+fn stdout_error(e: std::io::Error) -> anyhow::Error {
+    match e.kind() {
+        std::io::ErrorKind::BrokenPipe => StdoutClosed.into(),
+        _ => anyhow::Error::new(e).context("writing to standard output"),
+    }
 }
 
 /// Options with Option-Observation Initiation Sets (Steckelmacher et al.,
@@ -253,9 +276,7 @@ pub fn main() -> ExitCode {
 pub fn main_with(kinds: TaskKinds) -> ExitCode {
     match real_main(&kinds) {
         Ok(()) => ExitCode::SUCCESS,
-        // The reader of our output went away (`ooi list | head`): what it
-        // read was right, and nobody is left to tell.
-        Err(e) if is_broken_pipe(&e) => ExitCode::SUCCESS,
+        Err(e) if e.is::<StdoutClosed>() => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {}", one_line(&e));
             match e.downcast_ref::<experiment::RunError>() {
@@ -268,10 +289,6 @@ pub fn main_with(kinds: TaskKinds) -> ExitCode {
 
 /// The exit status of `ooi run` when a run stopped on a non-finite value.
 pub const DIVERGED: u8 = 3;
-
-fn is_broken_pipe(e: &anyhow::Error) -> bool {
-    e.chain().any(|c| c.downcast_ref::<std::io::Error>().is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe))
-}
 
 /// The error and its causes on one line, each cause once: an error whose
 /// message already holds its cause's (an I/O error naming the path and the

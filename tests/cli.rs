@@ -336,3 +336,15 @@ fn a_closed_output_pipe_ends_quietly() {
     assert!(err.contains("status 0"), "{err}");
     assert!(!err.contains("panicked") && !err.contains("error"), "{err}");
 }
+
+/// Any other failed write to standard output (a full disk behind a
+/// redirection, here `/dev/full`) is an error that says so, status 2: only
+/// a reader that went away ends quietly.
+#[cfg(target_os = "linux")]
+#[test]
+fn a_full_output_is_an_error() {
+    let full = std::fs::OpenOptions::new().write(true).open("/dev/full").unwrap();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_ooi")).arg("list").stdout(full).output().unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("error: writing to standard output: No space left on device"), "{}", stderr(&o));
+}
