@@ -107,10 +107,14 @@ pub fn parse_params<C: serde::de::DeserializeOwned>(params: toml::Table) -> Resu
     let text = toml::to_string(&params).map_err(|e| format!("parameters: {e}"))?;
     toml::from_str(&text).map_err(|e| {
         let message = e.message().split_whitespace().collect::<Vec<_>>().join(" ");
+        // The key on the span's line, under the `[table]` header above it
+        // (the serializer writes a nested table as one).
         let key = e.span().and_then(|span| {
-            let line = text[..span.start].rsplit('\n').next()?.to_owned() + text[span.start..].lines().next()?;
-            let (key, _) = line.split_once(" = ")?;
-            Some(key.trim().trim_matches('"').to_owned())
+            let (before, after) = text.split_at(span.start.min(text.len()));
+            let line = before.rsplit('\n').next()?.to_owned() + after.lines().next().unwrap_or("");
+            let key = line.split_once(" = ")?.0.trim().trim_matches('"');
+            let table = before.lines().rev().find_map(|l| l.strip_prefix('[')?.strip_suffix(']'));
+            Some(table.map_or(key.to_owned(), |t| format!("{t}.{key}")))
         });
         match key {
             Some(key) if !message.contains(&format!("`{key}`")) => format!("{key}: {message}"),
@@ -333,6 +337,22 @@ mod tests {
         assert!(e.starts_with("hidden: invalid type: string"), "{e}");
         let e = parse_params::<LearnerConfig>(table("hiden = 20")).unwrap_err();
         assert!(e.starts_with("unknown field `hiden`"), "{e}");
+        // A nested table's key is named with its table.
+        #[derive(serde::Deserialize, Debug)]
+        #[allow(dead_code)]
+        struct Outer {
+            size: u32,
+            inner: Inner,
+        }
+        #[derive(serde::Deserialize, Debug)]
+        #[allow(dead_code)]
+        struct Inner {
+            rate: f32,
+        }
+        let e = parse_params::<Outer>(table("size = 2\n[inner]\nrate = \"fast\"")).unwrap_err();
+        assert!(e.starts_with("inner.rate: invalid type: string"), "{e}");
+        let e = parse_params::<Outer>(table("size = -2\n[inner]\nrate = 1.0")).unwrap_err();
+        assert!(e.starts_with("size: invalid value"), "{e}");
         let c = parse_params::<LearnerConfig>(table("hidden = 20\nlstm_gate = \"hard-sigmoid\"")).unwrap();
         assert_eq!((c.hidden, c.lstm_gate), (20, crate::nn::Gate::HardSigmoid));
     }
