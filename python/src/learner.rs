@@ -8,13 +8,13 @@ use crate::optionset::OptionSetCore;
 use crate::pyenv::{read_observation, take_pending, ObsKind, PyEnv};
 use indicatif::{ProgressBar, ProgressStyle};
 use numpy::{IntoPyArray, PyArray1};
+use ooi::agent::Hierarchy;
 use ooi::experiment::results::{Weights, WEIGHTS_FORMAT};
-use ooi::options::{Choice, FixedTopLevel};
 use ooi::task::parse_params;
 use ooi::{Environment, LearnError, Learner, LearnerConfig, Observation, Rng};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use rand::{Rng as _, SeedableRng};
+use rand::SeedableRng;
 
 /// Episodes between two checks for Ctrl-C (and progress updates).
 const CHUNK: usize = 64;
@@ -28,12 +28,10 @@ pub struct LearnerCore {
     n_actions: usize,
     python: bool,
     config: LearnerConfig,
-    current: Option<usize>,
-    previous: Option<usize>,
+    /// The options as `act` runs them, step by step (the running option,
+    /// the one that ended last), apart from training's.
+    hierarchy: Hierarchy,
     obs: Observation,
-    probabilities: Vec<f32>,
-    /// The fixed top level (the built-in expert), which `act` follows too.
-    expert: Option<FixedTopLevel>,
 }
 
 fn learn_error(e: LearnError) -> PyErr {
@@ -134,16 +132,13 @@ impl LearnerCore {
                 learner = learner.with_fixed_top_level(mu.clone());
             }
             Ok(LearnerCore {
-                expert: options.expert.clone(),
-                probabilities: vec![0.0; options.set.n_outputs()],
+                hierarchy: learner.hierarchy().clone(),
                 learner,
                 rng,
                 kind,
                 n_actions,
                 python: options.python,
                 config,
-                current: None,
-                previous: None,
                 obs: Observation { features: vec![0.0; kind.n_features()], index: None },
             })
         })
@@ -205,86 +200,29 @@ impl LearnerCore {
     /// Forgets the running option and an LSTM's state: the next `act`
     /// starts an episode.
     fn begin_episode(&mut self) {
-        self.current = None;
-        self.previous = None;
+        self.hierarchy.start_episode(self.learner.episodes());
         self.learner.reset_policy();
     }
 
     /// The primitive action in observation `obs`: the top level picks an
     /// option where none runs, the option picks the action and whether it
-    /// ends after it. Sampled from the policy, or its most probable output
-    /// with `greedy`.
+    /// ends after it, run by the same hierarchy as training. Sampled from
+    /// the policy, or its most probable output with `greedy`.
     #[pyo3(signature = (obs, greedy=false))]
     fn act(&mut self, py: Python<'_>, obs: &Bound<'_, PyAny>, greedy: bool) -> PyResult<usize> {
         read_observation(py, self.kind, obs, &mut self.obs)?;
         guard("act", || {
-            let options = self.learner.options().clone();
-            let mut mask = vec![0.0; options.n_outputs()];
-            loop {
-                let option = self.current;
-                let allowed = match option {
-                    None => options.top_mask(self.obs.index, self.previous, &mut mask),
-                    Some(o) => options.option_mask_at(o, &self.obs, &mut mask),
-                };
-                if let Some(e) = take_pending() {
-                    return Err(e);
-                }
-                if allowed == 0 {
-                    return Err(PyValueError::new_err(match option {
-                        None => {
-                            format!("no option may start in observation {:?} after {:?}", self.obs.index, self.previous)
-                        }
-                        Some(o) => format!(
-                            "option `{}` has no action for observation {:?}",
-                            options.options()[o].name,
-                            self.obs.index
-                        ),
-                    }));
-                }
-                let forced = match (&self.expert, option) {
-                    (Some(mu), None) => match mu.choose(self.obs.index, self.previous) {
-                        Some(o) if mask.get(o).is_some_and(|&m| m > 0.0) => Some(o),
-                        chosen => {
-                            return Err(PyValueError::new_err(format!(
-                                "the expert top level chose {} in observation {:?} after {:?}, which the OOIs do not allow{}",
-                                chosen.map_or("no option".into(), |o| format!("`{}`", options.options()[o].name)),
-                                self.obs.index,
-                                self.previous.map(|p| options.options()[p].name.clone()),
-                                if self.obs.index.is_none() {
-                                    " (it reads the observation's index, which a Box observation from Python lacks)"
-                                } else {
-                                    ""
-                                }
-                            )))
-                        }
-                    },
-                    _ => None,
-                };
-                let fixed = forced.or((allowed == 1).then(|| mask.iter().position(|&m| m > 0.0).expect("one")));
-                let k = if let Some(k) = fixed {
-                    // An LSTM's state moves through fixed decisions too.
-                    if self.learner.fixed_decision_moves_state(option) {
-                        self.learner.policy(&self.obs, option, self.previous, &mut self.probabilities);
-                    }
-                    k
-                } else {
-                    self.learner.policy(&self.obs, option, self.previous, &mut self.probabilities);
-                    if let Some(e) = take_pending() {
-                        return Err(e);
-                    }
-                    pick(&self.probabilities, greedy, &mut self.rng)
-                };
-                let out = options.output(k);
-                match out.choice {
-                    Choice::Option(o) => self.current = Some(o),
-                    Choice::Action(a) => {
-                        if out.end {
-                            self.previous = self.current;
-                            self.current = None;
-                        }
-                        return Ok(a);
-                    }
-                }
+            let act = self.learner.act(&mut self.hierarchy, &self.obs, greedy, &mut self.rng);
+            // A Python controller's exception is the real cause.
+            if let Some(e) = take_pending() {
+                return Err(e);
+            }
+            match act {
+                Ok(act) => Ok(act.action),
+                Err(e @ LearnError::FixedTopLevel { .. }) if self.obs.index.is_none() => Err(PyValueError::new_err(
+                    format!("{e} (it reads the observation's index, which a Box observation from Python lacks)"),
+                )),
+                Err(e) => Err(learn_error(e)),
             }
         })
     }
@@ -292,12 +230,12 @@ impl LearnerCore {
     /// The option running (its index), if any.
     #[getter]
     fn current_option(&self) -> Option<usize> {
-        self.current
+        self.hierarchy.current()
     }
     /// The option that ended last in this episode, if any.
     #[getter]
     fn previous_option(&self) -> Option<usize> {
-        self.previous
+        self.hierarchy.previous()
     }
     /// Episodes trained so far.
     #[getter]
@@ -381,30 +319,4 @@ impl Environment for OneHot {
         self.encode(observation);
         Ok(s)
     }
-}
-
-/// Samples output `k` with probability `p[k]`, or takes the most probable.
-fn pick(p: &[f32], greedy: bool, rng: &mut Rng) -> usize {
-    if greedy {
-        let mut best = 0;
-        for (k, &v) in p.iter().enumerate() {
-            if v > p[best] {
-                best = k;
-            }
-        }
-        return best;
-    }
-    let u = rng.random::<f32>();
-    let mut acc = 0.0;
-    let mut last = 0;
-    for (k, &v) in p.iter().enumerate() {
-        if v > 0.0 {
-            last = k;
-            acc += v;
-            if u < acc {
-                return k;
-            }
-        }
-    }
-    last
 }

@@ -12,7 +12,8 @@
 //! sampled; the update then hands it one output gradient per sampled
 //! decision. The critic is fitted to the returns over the same batch.
 
-use super::{LearnerConfig, Trace, NO_SLOT};
+use super::trace::{Trace, NO_SLOT};
+use super::LearnerConfig;
 use crate::nn::{Adam, LstmNet, Mlp, SparseInput, Tape, ZERO_STATE};
 use crate::Rng;
 use rand::seq::SliceRandom;

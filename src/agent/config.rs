@@ -1,0 +1,191 @@
+//! The learner's hyperparameters: what an experiment file's `[learner]`
+//! table, `LearnerConfig` in Rust and `ooi.Learner(...)`'s keywords hold.
+
+pub use crate::nn::{Gate, RecurrentInit};
+
+/// The learner's hyperparameters; what an experiment file's `[learner]`
+/// table holds. Defaults are the paper's and the published code's.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LearnerConfig {
+    /// Hidden units of the policy and value networks (paper: 100).
+    pub hidden: usize,
+    /// Adam's learning rate, for both networks (paper: 0.001).
+    pub learning_rate: f32,
+    /// Episodes between two updates (published code: 10).
+    pub update_every: usize,
+    /// Discount of the returns (published code: 1; see the module docs).
+    pub gamma: f32,
+    /// Epochs of critic training per update (published code: 10).
+    pub critic_epochs: usize,
+    /// Minibatch size of critic training (published code: 10).
+    pub critic_batch: usize,
+    /// How the policy's masked sigmoids are normalised in the loss; see
+    /// [`Normalisation`].
+    pub normalisation: Normalisation,
+    /// The hidden layer of both networks: `"mlp"` (the paper's 100 tanh
+    /// units, `hidden`) or `"lstm"` (the paper's "LSTM over options",
+    /// `lstm_units` units, its state carried through the episode).
+    pub network: Network,
+    /// LSTM units (paper: 20).
+    pub lstm_units: usize,
+    /// How the LSTM is fed; see [`LstmInput`].
+    pub lstm_input: LstmInput,
+    /// Decisions in the window of `lstm_input = "window"` (published: 30).
+    pub lstm_window: usize,
+    /// The LSTM's input, forget and output gates: `"sigmoid"` or
+    /// `"hard-sigmoid"` (Keras 2's default, which the published code ran
+    /// with); see [`Gate`].
+    pub lstm_gate: Gate,
+    /// How the LSTM's recurrent weights start: `"glorot"` or `"orthogonal"`
+    /// (Keras' default); see [`RecurrentInit`].
+    pub lstm_recurrent_init: RecurrentInit,
+    /// Whether the fixed steps of options are kept in the batch; see
+    /// [`FixedSteps`].
+    pub fixed_steps: FixedSteps,
+    /// A top-level decision whose initiation sets leave one option; see
+    /// [`SingleOption`].
+    pub single_option: SingleOption,
+}
+
+/// A top-level decision of a learned top level at which the initiation
+/// sets leave a single option (after ω2 in DuplicatedInput, which may not
+/// follow itself; after an option that only itself may follow).
+///
+/// The published code sampled and recorded it like any other decision: with
+/// the batch normalisation its masked sigmoid counts in the batch's sum and
+/// its advantage trains the network at that input, which the top level's
+/// other decisions in the same observation share (with the per-decision
+/// normalisation its gradient is zero).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SingleOption {
+    /// Recorded and trained as every other decision (the published code;
+    /// default: it reproduces the published DuplicatedInput curve).
+    #[default]
+    Train,
+    /// Taken without sampling; it never trains the policy, as a fixed
+    /// option's steps (this crate's rule before it was found to slow the
+    /// OOIs' learning of DuplicatedInput down by half).
+    Skip,
+}
+
+/// What becomes of an option's fixed steps (one allowed output: a fixed or
+/// closed-loop policy with a fixed termination) in the batch.
+///
+/// They never train the policy. The published code still fed them to the
+/// value network and counted them in the loss's mean (`Keep`, the default:
+/// it reproduced the published curves). With closed-loop options of a
+/// hundred primitive steps that makes nearly every entry of the batch a
+/// fixed step, so `Skip` folds each one into the decision before it: its
+/// reward is added to that decision's (discounted per primitive step), and
+/// neither the critic nor an LSTM sees it. The LSTM then runs over the
+/// agent's decisions only: over options, as the paper's baseline is named.
+/// Since it no longer steps through an option (whose input carries the
+/// option's one-hot), its top-level input carries the one-hot of the option
+/// that just ended instead. A memoryless network's top-level input stays
+/// without it, as in the paper.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FixedSteps {
+    /// In the batch, as the published code (default).
+    #[default]
+    Keep,
+    /// Folded into the previous decision.
+    Skip,
+}
+
+/// How an LSTM network sees the episode.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LstmInput {
+    /// State carried through the episode, BPTT through the episode (default).
+    #[default]
+    Recurrent,
+    /// The published code's: a stateless LSTM reads the last `lstm_window`
+    /// decisions, zero-padded in front, at every decision.
+    Window,
+}
+
+/// The hidden layer of the policy and value networks.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Network {
+    /// One dense tanh layer: the memoryless networks of the paper.
+    #[default]
+    Mlp,
+    /// An LSTM layer stepped at every decision of an episode, its state
+    /// carried from the episode's start, trained by backpropagation through
+    /// the whole episode (the policy in one pass per update, the value in
+    /// `critic_epochs` passes over the episodes in shuffled order, one Adam
+    /// step per episode). The published code instead fed a zero-padded
+    /// window of the last 30 decisions to a stateless LSTM.
+    Lstm,
+}
+
+/// The denominator of `y = ŷ / Σ ŷ` in the actor loss.
+///
+/// While acting both are the paper's per-decision distribution. When
+/// learning, the published code computed the sum with `K.sum` over the
+/// whole batch tensor, so each decision's probability was divided by the sum
+/// over *every* sampled decision of the batch (`Batch`, the default: it is
+/// what reproduced the published curves). `Decision` divides by the
+/// decision's own sum, as the paper's equation reads.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Normalisation {
+    /// Over all sampled decisions of the batch (published code).
+    Batch,
+    /// Over each decision's outputs (paper).
+    Decision,
+}
+
+impl Default for LearnerConfig {
+    fn default() -> Self {
+        LearnerConfig {
+            hidden: 100,
+            learning_rate: 0.001,
+            update_every: 10,
+            gamma: 1.0,
+            critic_epochs: 10,
+            critic_batch: 10,
+            normalisation: Normalisation::Batch,
+            network: Network::Mlp,
+            lstm_units: 20,
+            lstm_input: LstmInput::Recurrent,
+            lstm_window: 30,
+            lstm_gate: Gate::Sigmoid,
+            lstm_recurrent_init: RecurrentInit::Glorot,
+            fixed_steps: FixedSteps::Keep,
+            single_option: SingleOption::Train,
+        }
+    }
+}
+
+impl LearnerConfig {
+    /// Checks ranges, naming the first field out of range. The upper
+    /// bounds keep every buffer the learner allocates from these sizes
+    /// within memory (a network's parameters, with the environment's inputs,
+    /// are bounded again by the experiment's validation).
+    pub fn check(&self) -> Result<(), String> {
+        for (name, v, max) in [
+            ("hidden", self.hidden, 10_000),
+            ("lstm_units", self.lstm_units, 1_000),
+            ("lstm_window", self.lstm_window, 10_000),
+            ("update_every", self.update_every, 100_000),
+            ("critic_epochs", self.critic_epochs, 10_000),
+            ("critic_batch", self.critic_batch, 1_000_000),
+        ] {
+            if v == 0 || v > max {
+                return Err(format!("{name} must be from 1 to {max}, found {v}"));
+            }
+        }
+        if !(self.learning_rate > 0.0 && self.learning_rate.is_finite()) {
+            return Err(format!("learning_rate must be a positive number, found {}", self.learning_rate));
+        }
+        if !(0.0..=1.0).contains(&self.gamma) {
+            return Err(format!("gamma must be in [0, 1], found {}", self.gamma));
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,320 @@
+//! Running options under OOIs: the layer between an environment and any
+//! learner.
+//!
+//! At every primitive step the hierarchy either continues the running
+//! option or, where none runs, lets the top level choose one among the
+//! options whose initiation set holds in (observation, option that just
+//! ended), ∅ at the start of an episode. The running option then picks an
+//! action and whether to end after it. Every choice with more than one
+//! allowed output is asked of a [`Policy`] (the learner's network, or a
+//! frozen copy for evaluation); the others are taken here and only told to
+//! it:
+//! - the choice of a fixed top level (the paper's expert), checked against
+//!   the initiation sets;
+//! - an option's step with one allowed output (a fixed policy with a fixed
+//!   termination): the published code's "advantage 0" for hand-written
+//!   options;
+//! - a top-level choice with one option left, under `single_option =
+//!   "skip"` ([`SingleOption`]); by default it is sampled, as published.
+//!
+//! The hierarchy knows nothing of networks: what a policy records of a
+//! decision, and how it learns, is the learner's (`reinforce.rs`).
+
+use super::{LearnError, SingleOption};
+use crate::env::Observation;
+use crate::options::{Choice, FixedTopLevel, OptionPolicy, OptionSet, Termination};
+use crate::Rng;
+
+/// Where a decision is made.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct At {
+    /// The running option; `None` for the top level.
+    pub option: Option<usize>,
+    /// The option that ended last in this episode (`None`: ∅, none yet).
+    pub previous: Option<usize>,
+}
+
+/// What the hierarchy asks of a policy.
+pub trait Policy {
+    /// Chooses one output of [`OptionSet::output`]'s layout at `observation`,
+    /// among those `mask` allows (`> 0`, at least two).
+    fn sample(&mut self, observation: &Observation, at: At, mask: &[f32], rng: &mut Rng) -> Result<usize, LearnError>;
+    /// Output `k` was taken without sampling (forced by a fixed top level,
+    /// or the one the mask allows): the policy may record it or move a
+    /// state, as training does.
+    fn take(&mut self, observation: &Observation, at: At, k: usize);
+}
+
+/// One decision of the hierarchy, as [`Hierarchy::log_decisions`] records it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Decision {
+    /// The top level started `option` in `observation` after `previous`
+    /// (`None`: ∅, the start of the episode).
+    Top {
+        /// The observation's index, where it has one.
+        observation: Option<usize>,
+        /// The option that just ended.
+        previous: Option<usize>,
+        /// The option started.
+        option: usize,
+    },
+    /// Inside `option`, primitive `action` in `observation`, then ending the
+    /// option (`end`) or not.
+    Step {
+        /// The running option.
+        option: usize,
+        /// The observation's index, where it has one.
+        observation: Option<usize>,
+        /// The primitive action.
+        action: usize,
+        /// The option ends after this step.
+        end: bool,
+    },
+}
+
+/// A primitive action of the running option.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Act {
+    /// The option that chose it.
+    pub option: usize,
+    /// The primitive action.
+    pub action: usize,
+    /// The option ends after this step.
+    pub end: bool,
+    /// It was the policy's choice, not taken without sampling.
+    pub sampled: bool,
+}
+
+/// Options, their initiation sets and the top level, run step by step.
+#[derive(Clone, Debug)]
+pub struct Hierarchy {
+    options: OptionSet,
+    /// A hand-written top level (the expert), or `None` to ask the policy.
+    top_level: Option<FixedTopLevel>,
+    single_option: SingleOption,
+    current: Option<usize>,
+    previous: Option<usize>,
+    /// The episode's index, for errors.
+    episode: usize,
+    mask: Vec<f32>,
+    /// The option of every primitive step, while logging (for rendering).
+    option_log: Option<Vec<usize>>,
+    /// Every decision, while logging (for `ooi explain` by behaviour).
+    decision_log: Option<Vec<Decision>>,
+}
+
+impl Hierarchy {
+    /// The hierarchy of `options`, with a learned top level.
+    pub fn new(options: OptionSet, single_option: SingleOption) -> Hierarchy {
+        Hierarchy {
+            mask: vec![0.0; options.n_outputs()],
+            options,
+            top_level: None,
+            single_option,
+            current: None,
+            previous: None,
+            episode: 0,
+            option_log: None,
+            decision_log: None,
+        }
+    }
+
+    /// Replaces the learned top level by a fixed one (the paper's expert).
+    pub fn with_fixed_top_level(mut self, top_level: FixedTopLevel) -> Hierarchy {
+        self.top_level = Some(top_level);
+        self
+    }
+
+    /// The option set.
+    pub fn options(&self) -> &OptionSet {
+        &self.options
+    }
+
+    /// Whether the top level is fixed.
+    pub fn fixed_top_level(&self) -> bool {
+        self.top_level.is_some()
+    }
+
+    /// Whether any decision is the policy's to learn: an option's policy or
+    /// termination, or the top level's choice when it is not fixed and has
+    /// more than one option. A fully fixed agent (the expert) learns nothing.
+    pub fn learns(&self) -> bool {
+        let options_learn = self
+            .options
+            .options()
+            .iter()
+            .any(|o| matches!(o.policy, OptionPolicy::Learned { .. }) || o.termination == Termination::Learned);
+        options_learn || (self.top_level.is_none() && self.options.n_options() > 1)
+    }
+
+    /// Starts episode `episode` (its index, for errors): no option runs, none
+    /// has ended.
+    pub fn start_episode(&mut self, episode: usize) {
+        self.episode = episode;
+        self.current = None;
+        self.previous = None;
+    }
+
+    /// The running option, if any.
+    pub fn current(&self) -> Option<usize> {
+        self.current
+    }
+
+    /// The option that ended last in this episode, if any.
+    pub fn previous(&self) -> Option<usize> {
+        self.previous
+    }
+
+    /// The next primitive action at `observation`: the top level first
+    /// starts an option where none runs; the option then acts and, if it
+    /// ends after this step, the next call asks the top level again.
+    pub fn act<P: Policy>(
+        &mut self,
+        observation: &Observation,
+        policy: &mut P,
+        rng: &mut Rng,
+    ) -> Result<Act, LearnError> {
+        let option = match self.current {
+            Some(o) => o,
+            None => {
+                let o = self.choose_option(observation, policy, rng)?;
+                self.current = Some(o);
+                o
+            }
+        };
+        let at = At { option: Some(option), previous: self.previous };
+        let allowed = self.options.option_mask_at(option, observation, &mut self.mask);
+        if allowed == 0 {
+            return Err(LearnError::Uncovered {
+                episode: self.episode,
+                option: self.options.options()[option].name.clone(),
+                observation: observation.index,
+            });
+        }
+        let sampled = allowed > 1;
+        let k = if sampled {
+            policy.sample(observation, at, &self.mask, rng)?
+        } else {
+            let k = self.only_allowed();
+            policy.take(observation, at, k);
+            k
+        };
+        let output = self.options.output(k);
+        let Choice::Action(action) = output.choice else { unreachable!("an option's mask only allows actions") };
+        if let Some(log) = &mut self.decision_log {
+            log.push(Decision::Step { option, observation: observation.index, action, end: output.end });
+        }
+        if let Some(log) = &mut self.option_log {
+            log.push(option);
+        }
+        if output.end {
+            self.previous = Some(option);
+            self.current = None;
+        }
+        Ok(Act { option, action, end: output.end, sampled })
+    }
+
+    /// The top level's choice among the options allowed after `previous`.
+    fn choose_option<P: Policy>(
+        &mut self,
+        observation: &Observation,
+        policy: &mut P,
+        rng: &mut Rng,
+    ) -> Result<usize, LearnError> {
+        let previous = self.previous;
+        let at = At { option: None, previous };
+        let allowed = self.options.top_mask(observation.index, previous, &mut self.mask);
+        if allowed == 0 {
+            return Err(LearnError::NoOptionAvailable {
+                episode: self.episode,
+                after: match previous {
+                    None => "at the start of the episode".into(),
+                    Some(p) => format!("after option `{}` ends", self.options.options()[p].name),
+                },
+                observation: observation.index,
+            });
+        }
+        let k = if let Some(fixed) = &self.top_level {
+            let k = match fixed.choose(observation.index, previous) {
+                Some(o) if self.mask.get(o).is_some_and(|&m| m > 0.0) => o,
+                chosen => {
+                    return Err(LearnError::FixedTopLevel {
+                        episode: self.episode,
+                        chosen: chosen.map(|o| self.options.options()[o].name.clone()),
+                        observation: observation.index,
+                    })
+                }
+            };
+            policy.take(observation, at, k);
+            k
+        } else if allowed == 1 && self.single_option == SingleOption::Skip {
+            let k = self.only_allowed();
+            policy.take(observation, at, k);
+            k
+        } else {
+            policy.sample(observation, at, &self.mask, rng)?
+        };
+        let Choice::Option(option) = self.options.output(k).choice else {
+            unreachable!("the top-level mask only allows options")
+        };
+        if let Some(log) = &mut self.decision_log {
+            log.push(Decision::Top { observation: observation.index, previous, option });
+        }
+        Ok(option)
+    }
+
+    fn only_allowed(&self) -> usize {
+        self.mask.iter().position(|&m| m > 0.0).expect("one allowed output")
+    }
+
+    /// Starts (`true`) or stops logging the option behind every primitive
+    /// step, read with [`Hierarchy::take_option_log`]. Logging changes
+    /// nothing else: same seed, same episodes.
+    pub fn log_options(&mut self, on: bool) {
+        self.option_log = on.then(Vec::new);
+    }
+
+    /// The options logged since the last call, one per primitive step.
+    pub fn take_option_log(&mut self) -> Vec<usize> {
+        self.option_log.as_mut().map(std::mem::take).unwrap_or_default()
+    }
+
+    /// Starts (`true`) or stops logging every decision, read with
+    /// [`Hierarchy::take_decision_log`]. Logging changes nothing else.
+    pub fn log_decisions(&mut self, on: bool) {
+        self.decision_log = on.then(Vec::new);
+    }
+
+    /// The decisions logged since the last call, in the order they were made.
+    pub fn take_decision_log(&mut self) -> Vec<Decision> {
+        self.decision_log.as_mut().map(std::mem::take).unwrap_or_default()
+    }
+}
+
+/// Output `k` with probability `p[k]` (`p` sums to 1), or the most probable
+/// with `greedy`: how a frozen policy acts for evaluation.
+pub fn pick(p: &[f32], greedy: bool, rng: &mut Rng) -> usize {
+    use rand::Rng as _;
+    if greedy {
+        let mut best = 0;
+        for (k, &v) in p.iter().enumerate() {
+            if v > p[best] {
+                best = k;
+            }
+        }
+        return best;
+    }
+    let u = rng.random::<f32>();
+    let mut acc = 0.0;
+    let mut last = 0;
+    for (k, &v) in p.iter().enumerate() {
+        if v > 0.0 {
+            last = k;
+            acc += v;
+            if u < acc {
+                return k;
+            }
+        }
+    }
+    last
+}

@@ -1,0 +1,600 @@
+//! The paper's learner (section "Learning Algorithm"), in four rooms: its
+//! hyperparameters (`config.rs`), the trace of a batch (`trace.rs`), the
+//! [`Hierarchy`] that runs options under OOIs and asks a policy for each
+//! stochastic decision (`hierarchy.rs`), and the learning rule
+//! (`reinforce.rs`: returns, baseline, update). What it does, top to bottom:
+//!
+//! 1. **Inputs.** `x ++ ω`: the observation's features and the one-hot
+//!    current option (all zeros at the top level).
+//! 2. **Policy.** One network for the top level and every option:
+//!    `y = σ(W2 tanh(W1 x + b1) + b2) ∘ mask / 1ᵀ(σ(…) ∘ mask)` over the
+//!    `2(|O|+|A|)` outputs of [`OptionSet::output`]; the mask comes from the
+//!    initiation sets (top level) or the option's allowed actions and
+//!    termination (inside an option).
+//! 3. **Acting.** The top level picks an option; the option picks an action
+//!    and whether to end after it, until it ends; then the top level picks
+//!    again, among the options whose initiation set holds (x, previous
+//!    option). A decision with one allowed output in an option (a fixed
+//!    policy with a fixed termination) is not sampled and never trains the
+//!    policy: that is the published code's "advantage 0" for hand-written
+//!    options. A top-level decision with one option left is sampled and
+//!    trained as the others, as published ([`SingleOption`]).
+//! 4. **Trace.** Every decision, in the order it was made (a top-level choice
+//!    before the steps of its option), with the primitive reward it produced
+//!    (0 for choosing an option).
+//! 5. **Returns.** `R_e = r_e + γ R_{e+1}` over primitive steps; a top-level
+//!    choice shares the return of the step it precedes. With γ = 1 (the
+//!    default, as in the published code) `R_e` is the sum of the entry's
+//!    reward and all later ones. The paper writes the discounted sum
+//!    `Σ_{τ≥t} γ^τ r_τ`; γ < 1 gives the usual `γ^(τ−t)` form of it.
+//! 6. **Baseline.** A separate network `V(x, ω)` of the same shape with a
+//!    linear scalar output, trained on the Monte-Carlo returns by mean squared
+//!    error, in shuffled minibatches of 10 for 10 epochs per update (Keras'
+//!    `fit`, as published). The advantage `R − V` uses V before that training.
+//! 7. **Update.** Every `update_every` episodes (the first after episode 0),
+//!    one full-batch Adam step on the actor loss
+//!    `−1/(N·M) Σ_e (R_e − V_e) log(y_e[k_e] + 1e-8)` over all N decisions of
+//!    the batch and the M = 2(|O|+|A|) outputs (Keras' mean), then the critic.
+//!
+//! The policy and value networks are one of three kinds behind one trait
+//! (`agent/network.rs`): the paper's memoryless tanh layer, an LSTM whose
+//! state runs through the episode, or the published code's LSTM over a
+//! window of the last decisions. Nothing here branches on which.
+
+mod config;
+mod hierarchy;
+mod network;
+mod reinforce;
+mod trace;
+
+pub use config::{FixedSteps, Gate, LearnerConfig, LstmInput, Network, Normalisation, RecurrentInit, SingleOption};
+pub use hierarchy::{pick, Act, At, Decision, Hierarchy, Policy};
+
+use crate::env::{EnvError, Environment, Observation};
+use crate::nn::{sigmoid, Adam, AdamConfig, Lstm, LstmNet, Mlp};
+use crate::options::{FixedTopLevel, OptionSet};
+use crate::Rng;
+use rand::Rng as _;
+use trace::{Trace, NO_SLOT};
+
+/// Why an episode or an update could not go on.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum LearnError {
+    /// The environment refused an action.
+    #[error(transparent)]
+    Env(#[from] EnvError),
+    /// No initiation set holds: the option set is missing a successor.
+    #[error("episode {episode}: no option may start {after} in observation {observation:?}; the OOIs must allow at least one")]
+    NoOptionAvailable {
+        /// Episode index.
+        episode: usize,
+        /// "after option `x` ends" or "at the start of the episode".
+        after: String,
+        /// The observation's index.
+        observation: Option<usize>,
+    },
+    /// A fixed policy or termination table does not cover the observation.
+    #[error("episode {episode}: option `{option}` has no action or termination for observation {observation:?}")]
+    Uncovered {
+        /// Episode index.
+        episode: usize,
+        /// The option.
+        option: String,
+        /// The observation's index.
+        observation: Option<usize>,
+    },
+    /// The fixed top-level policy has no choice here, or one the OOIs forbid.
+    #[error("episode {episode}: the fixed top-level policy picks {chosen:?} in observation {observation:?}, which the initiation sets do not allow")]
+    FixedTopLevel {
+        /// Episode index.
+        episode: usize,
+        /// The option it picked, if any.
+        chosen: Option<String>,
+        /// The observation's index.
+        observation: Option<usize>,
+    },
+    /// Training diverged.
+    #[error("episode {episode}: {what} is not finite; training diverged (try a smaller learning_rate)")]
+    NonFinite {
+        /// Episode index.
+        episode: usize,
+        /// What was not finite.
+        what: &'static str,
+    },
+}
+
+/// Weights of another shape than the learner's networks.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "the weights have {actor} actor and {critic} critic parameters, this agent needs {needs_actor} and {needs_critic}"
+)]
+pub struct WeightsMismatch {
+    /// Actor parameters given.
+    pub actor: usize,
+    /// Critic parameters given.
+    pub critic: usize,
+    /// Actor parameters of this learner.
+    pub needs_actor: usize,
+    /// Critic parameters of this learner.
+    pub needs_critic: usize,
+}
+
+/// One finished episode.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Episode {
+    /// Undiscounted sum of rewards.
+    pub ret: f32,
+    /// Primitive steps.
+    pub length: usize,
+}
+
+/// Diagnostics of the last update, for profiling learning.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct UpdateStats {
+    /// Decisions in the batch (N).
+    pub decisions: usize,
+    /// Of which sampled from the network.
+    pub learned: usize,
+    /// Mean advantage R − V over learned decisions.
+    pub mean_advantage: f32,
+    /// Mean |R − V| over learned decisions.
+    pub mean_abs_advantage: f32,
+    /// Mean entropy (nats) of the sampled distributions.
+    pub entropy: f32,
+    /// L2 norm of the actor's gradient.
+    pub actor_grad_norm: f32,
+    /// Critic mean squared error before its training.
+    pub critic_loss: f32,
+}
+
+/// The paper's agent: a policy network over options and actions with OOI
+/// masks, a value baseline, policy gradient with Adam.
+#[derive(Clone, Debug)]
+pub struct Learner {
+    config: LearnerConfig,
+    /// The options, their initiation sets and the top level, run under OOIs.
+    hierarchy: Hierarchy,
+    /// Whether anything is learned at all (not so for a fully fixed agent,
+    /// whose updates are skipped).
+    learns: bool,
+    n_features: usize,
+    /// The policy network `y(x, ω)` and the value network `V(x, ω)`: two
+    /// networks of the configured kind, behind one trait (`network.rs`).
+    actor: Box<dyn network::Network>,
+    critic: Box<dyn network::Network>,
+    actor_adam: Adam,
+    critic_adam: Adam,
+    trace: Trace,
+    episodes: usize,
+    last_update: UpdateStats,
+    // Scratch, reused at every step.
+    observation: Observation,
+    input: Vec<(u32, f32)>,
+    out: Vec<f32>,
+    mask: Vec<f32>,
+    dout: Vec<f32>,
+    advantages: Vec<f32>,
+}
+
+impl Learner {
+    /// A learner for `options` over observations of `n_features` features.
+    pub fn new(options: OptionSet, n_features: usize, config: LearnerConfig, rng: &mut Rng) -> Learner {
+        let n_in = n_features + options.n_options();
+        let m = options.n_outputs();
+        let layer = Lstm {
+            gate: config.lstm_gate,
+            recurrent_init: config.lstm_recurrent_init,
+            ..Lstm::new(n_in, config.lstm_units, 0)
+        };
+        let (actor, critic): (Box<dyn network::Network>, Box<dyn network::Network>) =
+            match (config.network, config.lstm_input) {
+                (Network::Mlp, _) => (
+                    Box::new(network::Memoryless::new(Mlp::new(n_in, config.hidden, m, rng))),
+                    Box::new(network::Memoryless::new(Mlp::new(n_in, config.hidden, 1, rng))),
+                ),
+                (Network::Lstm, LstmInput::Recurrent) => (
+                    Box::new(network::Recurrent::new(LstmNet::with_layer(layer, m, rng))),
+                    Box::new(network::Recurrent::new(LstmNet::with_layer(layer, 1, rng))),
+                ),
+                (Network::Lstm, LstmInput::Window) => (
+                    Box::new(network::Window::new(LstmNet::with_layer(layer, m, rng), config.lstm_window)),
+                    Box::new(network::Window::new(LstmNet::with_layer(layer, 1, rng), config.lstm_window)),
+                ),
+            };
+        let adam = AdamConfig { learning_rate: config.learning_rate, ..AdamConfig::default() };
+        let hierarchy = Hierarchy::new(options, config.single_option);
+        Learner {
+            learns: hierarchy.learns(),
+            actor_adam: Adam::new(actor.params().len(), adam),
+            critic_adam: Adam::new(critic.params().len(), adam),
+            actor,
+            critic,
+            config,
+            n_features,
+            trace: Trace::new(),
+            episodes: 0,
+            last_update: UpdateStats::default(),
+            observation: Observation { features: vec![0.0; n_features], index: None },
+            input: Vec::with_capacity(n_in),
+            out: vec![0.0; m],
+            mask: vec![0.0; m],
+            dout: vec![0.0; m],
+            advantages: Vec::new(),
+            hierarchy,
+        }
+    }
+
+    /// The policy network's parameters (flat, as `nn` lays them out).
+    pub fn actor_params(&self) -> &[f32] {
+        self.actor.params()
+    }
+
+    /// The value network's parameters.
+    pub fn critic_params(&self) -> &[f32] {
+        self.critic.params()
+    }
+
+    /// (inputs, hidden units, outputs) of the policy network.
+    pub fn actor_shape(&self) -> (usize, usize, usize) {
+        self.actor.shape()
+    }
+
+    /// Replaces the networks' parameters (saved by a run, see
+    /// `experiment::results::Weights`); the sizes must match.
+    pub fn load_weights(&mut self, actor: &[f32], critic: &[f32]) -> Result<(), WeightsMismatch> {
+        let (na, nc) = (self.actor_params().len(), self.critic_params().len());
+        if actor.len() != na || critic.len() != nc {
+            return Err(WeightsMismatch {
+                actor: actor.len(),
+                critic: critic.len(),
+                needs_actor: na,
+                needs_critic: nc,
+            });
+        }
+        self.actor.params_mut().copy_from_slice(actor);
+        self.critic.params_mut().copy_from_slice(critic);
+        Ok(())
+    }
+
+    /// Replaces the learned top level by a fixed one (the paper's expert).
+    pub fn with_fixed_top_level(mut self, top_level: FixedTopLevel) -> Learner {
+        self.hierarchy = self.hierarchy.with_fixed_top_level(top_level);
+        self.learns = self.hierarchy.learns();
+        self
+    }
+
+    /// The option set.
+    pub fn options(&self) -> &OptionSet {
+        self.hierarchy.options()
+    }
+    /// The hierarchy the learner trains in: clone it to act step by step
+    /// with [`Learner::act`].
+    pub fn hierarchy(&self) -> &Hierarchy {
+        &self.hierarchy
+    }
+    /// The learner's hyperparameters.
+    pub fn config(&self) -> &LearnerConfig {
+        &self.config
+    }
+    /// Episodes run so far.
+    pub fn episodes(&self) -> usize {
+        self.episodes
+    }
+    /// Diagnostics of the last update.
+    pub fn last_update(&self) -> UpdateStats {
+        self.last_update
+    }
+
+    /// Starts (`true`) or stops logging the option behind every primitive
+    /// step of training, read with [`Learner::take_option_log`]. Logging
+    /// changes nothing else: same seed, same episodes.
+    pub fn log_options(&mut self, on: bool) {
+        self.hierarchy.log_options(on);
+    }
+
+    /// The options logged since the last call, one per primitive step.
+    pub fn take_option_log(&mut self) -> Vec<usize> {
+        self.hierarchy.take_option_log()
+    }
+
+    /// Starts (`true`) or stops logging every decision of training, read
+    /// with [`Learner::take_decision_log`]. Logging changes nothing else.
+    pub fn log_decisions(&mut self, on: bool) {
+        self.hierarchy.log_decisions(on);
+    }
+
+    /// The decisions logged since the last call, in the order they were made.
+    pub fn take_decision_log(&mut self) -> Vec<Decision> {
+        self.hierarchy.take_decision_log()
+    }
+
+    /// A copy that acts with the current policy and learns nothing: its
+    /// episodes leave its networks as they are (for evaluation and
+    /// `ooi explain`).
+    pub fn frozen(&self) -> Learner {
+        let mut copy = self.clone();
+        copy.learns = false;
+        copy.forget_batch();
+        copy
+    }
+
+    /// Starts a new sequence of [`Learner::policy`] (and [`Learner::act`])
+    /// calls: an LSTM's state goes back to zero, as at the start of an
+    /// episode.
+    pub fn reset_policy(&mut self) {
+        self.actor.reset_inspection();
+        self.critic.reset_inspection();
+    }
+
+    /// The policy's distribution over outputs at `observation` in `option`
+    /// (`None`: the top level, which also needs `previous`), written to
+    /// `probabilities`. For inspection and tests.
+    ///
+    /// A memoryless network answers each call alone. An LSTM reads each
+    /// call as the next decision of one sequence, begun by
+    /// [`Learner::reset_policy`] (so the same call twice answers twice, from
+    /// two states); with `fixed_steps = "skip"` its top-level input carries
+    /// `previous`, as in training.
+    pub fn policy(
+        &mut self,
+        observation: &Observation,
+        option: Option<usize>,
+        previous: Option<usize>,
+        probabilities: &mut [f32],
+    ) {
+        match option {
+            None => self.hierarchy.options().top_mask(observation.index, previous, &mut self.mask),
+            Some(o) => self.hierarchy.options().option_mask_at(o, observation, &mut self.mask),
+        };
+        let mut frozen = Frozen { learner: self, greedy: false };
+        frozen.probabilities(observation, At { option, previous }, None, probabilities);
+    }
+
+    /// The next primitive action at `observation` of the frozen policy, run
+    /// step by step in `hierarchy` (a clone of [`Learner::hierarchy`], begun
+    /// with [`Hierarchy::start_episode`] and [`Learner::reset_policy`] at
+    /// each episode's start): each stochastic decision is sampled from the
+    /// policy, or its most probable output with `greedy`; an LSTM's state
+    /// moves through the fixed decisions as in training. Learns nothing.
+    pub fn act(
+        &mut self,
+        hierarchy: &mut Hierarchy,
+        observation: &Observation,
+        greedy: bool,
+        rng: &mut Rng,
+    ) -> Result<Act, LearnError> {
+        hierarchy.act(observation, &mut Frozen { learner: self, greedy }, rng)
+    }
+
+    /// The value network's estimate at `observation` in `option` (the
+    /// baseline of the policy gradient); an LSTM's as [`Learner::policy`].
+    pub fn value(&mut self, observation: &Observation, option: Option<usize>) -> f32 {
+        set_input(&mut self.input, self.n_features, observation, option);
+        let mut v = [0.0];
+        self.critic.inspect(&self.input, &mut v);
+        v[0]
+    }
+
+    /// Runs one episode, learning from it (every `update_every` episodes).
+    ///
+    /// Sets this thread's floating-point mode first
+    /// ([`crate::nn::flush_subnormals`]), so that every caller, `ooi run` or
+    /// a library user, gets the same numbers.
+    pub fn run_episode(&mut self, env: &mut dyn Environment, rng: &mut Rng) -> Result<Episode, LearnError> {
+        crate::nn::flush_subnormals();
+        let first = self.trace.len();
+        self.trace.episode_start.push(first);
+        self.actor.start_episode();
+        self.hierarchy.start_episode(self.episodes);
+        let mut obs = std::mem::take(&mut self.observation);
+        env.reset(rng, &mut obs);
+        let result = self.act_episode(env, rng, &mut obs);
+        self.observation = obs;
+        let episode = result?;
+        self.learn_from_episode(first, rng)?;
+        self.episodes += 1;
+        Ok(episode)
+    }
+
+    /// Empties the batch and what the networks kept of it.
+    fn forget_batch(&mut self) {
+        self.trace.clear();
+        self.actor.end_batch();
+        self.critic.end_batch();
+    }
+
+    /// The episode's steps through the hierarchy, every decision and reward
+    /// recorded in the trace.
+    fn act_episode(
+        &mut self,
+        env: &mut dyn Environment,
+        rng: &mut Rng,
+        obs: &mut Observation,
+    ) -> Result<Episode, LearnError> {
+        let gamma = self.config.gamma;
+        let mut episode = Episode { ret: 0.0, length: 0 };
+        loop {
+            let mut recording = Recording {
+                actor: self.actor.as_mut(),
+                trace: &mut self.trace,
+                input: &mut self.input,
+                out: &mut self.out,
+                n_features: self.n_features,
+                config: &self.config,
+                episode: self.episodes,
+                folded: false,
+            };
+            let act = self.hierarchy.act(obs, &mut recording, rng)?;
+            let folded = recording.folded;
+            let step = env.step(act.action, rng, obs)?;
+            let t = &mut self.trace;
+            if folded {
+                let e = t.len() - 1;
+                t.reward[e] += t.discount[e] * step.reward;
+                t.discount[e] *= gamma;
+            } else {
+                t.reward.push(step.reward);
+                t.discount.push(gamma);
+            }
+            episode.ret += step.reward;
+            episode.length += 1;
+            if step.done() {
+                return Ok(episode);
+            }
+        }
+    }
+}
+
+/// What a decision's input carries besides the observation: the running
+/// option's one-hot inside an option; at the top level nothing, but for an
+/// LSTM that skips the fixed steps, which would otherwise never see which
+/// option ran: it reads the one that just ended.
+fn input_option(config: &LearnerConfig, at: At) -> Option<usize> {
+    let memory = config.fixed_steps == FixedSteps::Skip && config.network == Network::Lstm;
+    at.option.or(if memory { at.previous } else { None })
+}
+
+/// `x ++ ω`, sparse: the observation's non-zero features and the option's
+/// one-hot.
+fn set_input(input: &mut Vec<(u32, f32)>, n_features: usize, observation: &Observation, option: Option<usize>) {
+    input.clear();
+    for (i, &v) in observation.features.iter().enumerate() {
+        if v != 0.0 {
+            input.push((i as u32, v));
+        }
+    }
+    if let Some(o) = option {
+        input.push(((n_features + o) as u32, 1.0));
+    }
+}
+
+/// The actor as the hierarchy's policy in training: every decision is
+/// recorded in the trace, the sampled ones with their masked sigmoids.
+struct Recording<'a> {
+    actor: &'a mut dyn network::Network,
+    trace: &'a mut Trace,
+    input: &'a mut Vec<(u32, f32)>,
+    out: &'a mut [f32],
+    n_features: usize,
+    config: &'a LearnerConfig,
+    episode: usize,
+    /// The last decision was an option's fixed step folded into the
+    /// decision before it (`fixed_steps = "skip"`): it has no entry.
+    folded: bool,
+}
+
+impl Recording<'_> {
+    /// A new entry of the trace for the decision at `at`; returns its index.
+    fn record(&mut self, observation: &Observation, at: At) -> usize {
+        set_input(self.input, self.n_features, observation, input_option(self.config, at));
+        let t = &mut *self.trace;
+        let e = t.len();
+        t.inputs.extend_from_slice(self.input);
+        t.input_start.push(t.inputs.len() as u32);
+        if at.option.is_none() {
+            // Choosing an option earns nothing and is not discounted.
+            t.reward.push(0.0);
+            t.discount.push(1.0);
+        }
+        e
+    }
+}
+
+impl Policy for Recording<'_> {
+    fn sample(&mut self, observation: &Observation, at: At, mask: &[f32], rng: &mut Rng) -> Result<usize, LearnError> {
+        self.folded = false;
+        let e = self.record(observation, at);
+        let t = &mut *self.trace;
+        self.actor.act(t, e, Some(self.out));
+        let slot = t.yhat.len() / self.out.len();
+        let mut sum = 0.0f32;
+        for (z, m) in self.out.iter_mut().zip(mask) {
+            *z = if *m > 0.0 { sigmoid(*z) } else { 0.0 };
+            sum += *z;
+        }
+        if !(sum > 0.0 && sum.is_finite()) {
+            return Err(LearnError::NonFinite { episode: self.episode, what: "the policy's output" });
+        }
+        let u = rng.random::<f32>() * sum;
+        let mut acc = 0.0;
+        let mut k = 0;
+        for (j, &y) in self.out.iter().enumerate() {
+            if y > 0.0 {
+                k = j;
+                acc += y;
+                if u < acc {
+                    break;
+                }
+            }
+        }
+        t.chosen.push(k as u32);
+        t.slot.push(slot as u32);
+        t.yhat.extend_from_slice(self.out);
+        Ok(k)
+    }
+
+    fn take(&mut self, observation: &Observation, at: At, k: usize) {
+        self.folded = at.option.is_some() && self.config.fixed_steps == FixedSteps::Skip;
+        if self.folded {
+            debug_assert!(self.trace.len() > 0, "an option's step follows the top-level choice that started it");
+            return;
+        }
+        let e = self.record(observation, at);
+        // A state evolves through fixed decisions too.
+        self.actor.act(self.trace, e, None);
+        self.trace.chosen.push(k as u32);
+        self.trace.slot.push(NO_SLOT);
+    }
+}
+
+/// The actor as the hierarchy's policy apart from training (`ooi explain`,
+/// Python's `act`): read through [`network::Network::inspect`], nothing
+/// recorded.
+struct Frozen<'a> {
+    learner: &'a mut Learner,
+    greedy: bool,
+}
+
+impl Frozen<'_> {
+    /// The masked, normalised sigmoids at `at` into `probabilities`, with
+    /// `mask` (or the learner's own scratch mask, already set).
+    fn probabilities(&mut self, observation: &Observation, at: At, mask: Option<&[f32]>, probabilities: &mut [f32]) {
+        let l = &mut *self.learner;
+        set_input(&mut l.input, l.n_features, observation, input_option(&l.config, at));
+        l.actor.inspect(&l.input, &mut l.out);
+        let mask = mask.unwrap_or(&l.mask);
+        let mut sum = 0.0;
+        for ((p, z), m) in probabilities.iter_mut().zip(&l.out).zip(mask) {
+            *p = sigmoid(*z) * m;
+            sum += *p;
+        }
+        for p in probabilities.iter_mut() {
+            *p /= sum;
+        }
+    }
+}
+
+impl Policy for Frozen<'_> {
+    fn sample(&mut self, observation: &Observation, at: At, mask: &[f32], rng: &mut Rng) -> Result<usize, LearnError> {
+        let mut p = std::mem::take(&mut self.learner.dout);
+        self.probabilities(observation, at, Some(mask), &mut p);
+        let k = pick(&p, self.greedy, rng);
+        self.learner.dout = p;
+        Ok(k)
+    }
+
+    fn take(&mut self, observation: &Observation, at: At, _: usize) {
+        // An LSTM's state moves through the fixed decisions that training
+        // records (all but the option steps that `fixed_steps = "skip"`
+        // folds); a memoryless network has nothing to move.
+        let l = &mut *self.learner;
+        let folded = at.option.is_some() && l.config.fixed_steps == FixedSteps::Skip;
+        if l.config.network == Network::Lstm && !folded {
+            set_input(&mut l.input, l.n_features, observation, input_option(&l.config, at));
+            l.actor.inspect(&l.input, &mut l.out);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,71 @@
+//! The trace of a batch of episodes: every decision in the order it was
+//! made (a top-level choice before the steps of its option), its network
+//! input, the output taken, its reward and discount, and what acting kept
+//! for the update. Flat vectors, so that a batch costs no allocation per
+//! decision once they have grown.
+
+/// Decisions of the current batch of episodes, flat.
+#[derive(Default, Debug, Clone)]
+pub(super) struct Trace {
+    /// `input_start[e]..input_start[e+1]` indexes `inputs`.
+    pub(super) input_start: Vec<u32>,
+    /// The network inputs `x ++ ω`, sparse, of every decision.
+    pub(super) inputs: Vec<(u32, f32)>,
+    /// The output taken at each decision.
+    pub(super) chosen: Vec<u32>,
+    /// `R_e = reward[e] + discount[e] · R_{e+1}`: a primitive step has its
+    /// reward and γ, a top-level choice 0 and 1; a folded fixed step adds its
+    /// reward to the entry before it and multiplies that entry's discount.
+    pub(super) reward: Vec<f32>,
+    pub(super) discount: Vec<f32>,
+    /// Slot in `yhat` of a sampled decision, `u32::MAX` if fixed.
+    pub(super) slot: Vec<u32>,
+    /// Masked sigmoids of sampled decisions, kept from acting: the actor's
+    /// weights do not change until the update.
+    pub(super) yhat: Vec<f32>,
+    /// The return of each decision, once its episode has ended.
+    pub(super) ret: Vec<f32>,
+    /// Where each episode of the batch starts.
+    pub(super) episode_start: Vec<usize>,
+}
+
+impl Trace {
+    /// An empty trace.
+    pub(super) fn new() -> Trace {
+        Trace { input_start: vec![0], ..Trace::default() }
+    }
+    pub(super) fn len(&self) -> usize {
+        self.chosen.len()
+    }
+    pub(super) fn input(&self, e: usize) -> &[(u32, f32)] {
+        &self.inputs[self.input_start[e] as usize..self.input_start[e + 1] as usize]
+    }
+    pub(super) fn clear(&mut self) {
+        self.input_start.truncate(1);
+        self.inputs.clear();
+        self.chosen.clear();
+        self.reward.clear();
+        self.discount.clear();
+        self.slot.clear();
+        self.yhat.clear();
+        self.ret.clear();
+        self.episode_start.clear();
+    }
+    /// The entries of each episode of the batch.
+    pub(super) fn episodes(&self) -> impl Iterator<Item = std::ops::Range<usize>> + '_ {
+        let ends = self.episode_start.iter().skip(1).copied().chain([self.len()]);
+        self.episode_start.iter().zip(ends).map(|(&s, e)| s..e).filter(|r| !r.is_empty())
+    }
+    /// Where the episode of entry `e` starts.
+    pub(super) fn episode_of(&self, e: usize) -> usize {
+        let i = self.episode_start.partition_point(|&s| s <= e);
+        if i == 0 {
+            0
+        } else {
+            self.episode_start[i - 1]
+        }
+    }
+}
+
+/// The `slot` of a decision that was not sampled.
+pub(super) const NO_SLOT: u32 = u32::MAX;
