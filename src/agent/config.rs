@@ -8,6 +8,9 @@ pub use crate::nn::{Gate, RecurrentInit};
 #[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct LearnerConfig {
+    /// The learning rule: `"reinforce"` (the paper's policy gradient with a
+    /// baseline, `reinforce.rs`) or `"ppo"` (`ppo.rs`); see [`Algorithm`].
+    pub algorithm: Algorithm,
     /// Hidden units of the policy and value networks (paper: 100).
     pub hidden: usize,
     /// Adam's learning rate, for both networks (paper: 0.001).
@@ -46,6 +49,84 @@ pub struct LearnerConfig {
     /// A top-level decision whose initiation sets leave one option; see
     /// [`SingleOption`].
     pub single_option: SingleOption,
+    /// PPO's settings (`algorithm = "ppo"` only; unset, [`Ppo::default`]'s):
+    /// the clipping range ε of the surrogate (0.2).
+    pub clip: Option<f32>,
+    /// PPO: passes over each rollout (10).
+    pub epochs: Option<usize>,
+    /// PPO: decisions per minibatch (64); with an LSTM, whole episodes are
+    /// grouped until they hold this many.
+    pub minibatch: Option<usize>,
+    /// PPO: λ of the GAE(λ) advantages (0.95).
+    pub gae_lambda: Option<f32>,
+    /// PPO: weight of the entropy bonus (0.0).
+    pub entropy: Option<f32>,
+    /// PPO: weight of the value loss (0.5).
+    pub value_coef: Option<f32>,
+    /// PPO: the gradients of both networks are scaled together to this
+    /// L2 norm at most (0.5).
+    pub max_grad_norm: Option<f32>,
+    /// PPO: decisions per update (2048); the update waits for the episode
+    /// that reaches it to end.
+    pub rollout: Option<usize>,
+    /// PPO: environments stepped side by side in one run (1).
+    pub envs: Option<usize>,
+}
+
+/// The learning rule over the hierarchy's decisions.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Algorithm {
+    /// The paper's: Monte-Carlo returns, a value baseline fitted to them, one
+    /// policy-gradient step every `update_every` episodes (default).
+    #[default]
+    Reinforce,
+    /// Proximal policy optimisation (Schulman et al. 2017) over the same
+    /// joint network and OOI masks: the clipped surrogate on each sampled
+    /// decision's probability, GAE(λ) advantages from the value network,
+    /// epochs of shuffled minibatches per rollout.
+    Ppo,
+}
+
+/// PPO's settings, resolved: [`LearnerConfig`]'s PPO keys or these
+/// defaults (those of Stable-Baselines3 and CleanRL, which a PPO user
+/// expects).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Ppo {
+    /// Clipping range ε.
+    pub clip: f32,
+    /// Passes over each rollout.
+    pub epochs: usize,
+    /// Decisions per minibatch.
+    pub minibatch: usize,
+    /// GAE's λ.
+    pub gae_lambda: f32,
+    /// Entropy bonus weight.
+    pub entropy: f32,
+    /// Value loss weight.
+    pub value_coef: f32,
+    /// Largest L2 norm of the gradient of both networks.
+    pub max_grad_norm: f32,
+    /// Decisions per update.
+    pub rollout: usize,
+    /// Environments side by side.
+    pub envs: usize,
+}
+
+impl Default for Ppo {
+    fn default() -> Self {
+        Ppo {
+            clip: 0.2,
+            epochs: 10,
+            minibatch: 64,
+            gae_lambda: 0.95,
+            entropy: 0.0,
+            value_coef: 0.5,
+            max_grad_norm: 0.5,
+            rollout: 2048,
+            envs: 1,
+        }
+    }
 }
 
 /// A top-level decision of a learned top level at which the initiation
@@ -158,6 +239,16 @@ impl Default for LearnerConfig {
             lstm_recurrent_init: RecurrentInit::Glorot,
             fixed_steps: FixedSteps::Keep,
             single_option: SingleOption::Train,
+            algorithm: Algorithm::Reinforce,
+            clip: None,
+            epochs: None,
+            minibatch: None,
+            gae_lambda: None,
+            entropy: None,
+            value_coef: None,
+            max_grad_norm: None,
+            rollout: None,
+            envs: None,
         }
     }
 }
@@ -186,6 +277,85 @@ impl LearnerConfig {
         if !(0.0..=1.0).contains(&self.gamma) {
             return Err(format!("gamma must be in [0, 1], found {}", self.gamma));
         }
+        self.check_ppo()
+    }
+
+    /// The PPO keys that are set, by name.
+    fn ppo_keys(&self) -> impl Iterator<Item = &'static str> {
+        [
+            ("clip", self.clip.is_some()),
+            ("epochs", self.epochs.is_some()),
+            ("minibatch", self.minibatch.is_some()),
+            ("gae_lambda", self.gae_lambda.is_some()),
+            ("entropy", self.entropy.is_some()),
+            ("value_coef", self.value_coef.is_some()),
+            ("max_grad_norm", self.max_grad_norm.is_some()),
+            ("rollout", self.rollout.is_some()),
+            ("envs", self.envs.is_some()),
+        ]
+        .into_iter()
+        .filter_map(|(name, set)| set.then_some(name))
+    }
+
+    fn check_ppo(&self) -> Result<(), String> {
+        if self.algorithm != Algorithm::Ppo {
+            return match self.ppo_keys().next() {
+                Some(key) => Err(format!(
+                    "{key} is a PPO setting, but the algorithm is \"reinforce\"; set algorithm = \"ppo\" or remove {key}"
+                )),
+                None => Ok(()),
+            };
+        }
+        let p = self.ppo();
+        for (name, v, max) in [
+            ("epochs", p.epochs, 10_000),
+            ("minibatch", p.minibatch, 1_000_000),
+            ("rollout", p.rollout, 10_000_000),
+            ("envs", p.envs, 1),
+        ] {
+            if v == 0 || v > max {
+                return Err(format!("{name} must be from 1 to {max}, found {v}"));
+            }
+        }
+        if p.minibatch > p.rollout {
+            return Err(format!(
+                "minibatch must be at most rollout ({}), found {}: a minibatch is part of a rollout",
+                p.rollout, p.minibatch
+            ));
+        }
+        if !(p.clip > 0.0 && p.clip.is_finite()) {
+            return Err(format!("clip must be a positive number, found {}", p.clip));
+        }
+        if !(0.0..=1.0).contains(&p.gae_lambda) {
+            return Err(format!("gae_lambda must be in [0, 1], found {}", p.gae_lambda));
+        }
+        for (name, v) in [("entropy", p.entropy), ("value_coef", p.value_coef)] {
+            if !(v >= 0.0 && v.is_finite()) {
+                return Err(format!("{name} must be a number ≥ 0, found {v}"));
+            }
+        }
+        if p.max_grad_norm.is_nan() || p.max_grad_norm <= 0.0 {
+            return Err(format!(
+                "max_grad_norm must be a positive number (inf: no clipping), found {}",
+                p.max_grad_norm
+            ));
+        }
         Ok(())
+    }
+
+    /// PPO's settings: the keys set, the others [`Ppo::default`]'s.
+    pub fn ppo(&self) -> Ppo {
+        let d = Ppo::default();
+        Ppo {
+            clip: self.clip.unwrap_or(d.clip),
+            epochs: self.epochs.unwrap_or(d.epochs),
+            minibatch: self.minibatch.unwrap_or(d.minibatch),
+            gae_lambda: self.gae_lambda.unwrap_or(d.gae_lambda),
+            entropy: self.entropy.unwrap_or(d.entropy),
+            value_coef: self.value_coef.unwrap_or(d.value_coef),
+            max_grad_norm: self.max_grad_norm.unwrap_or(d.max_grad_norm),
+            rollout: self.rollout.unwrap_or(d.rollout),
+            envs: self.envs.unwrap_or(d.envs),
+        }
     }
 }

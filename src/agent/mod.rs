@@ -44,10 +44,13 @@
 mod config;
 mod hierarchy;
 mod network;
+mod ppo;
 mod reinforce;
 mod trace;
 
-pub use config::{FixedSteps, Gate, LearnerConfig, LstmInput, Network, Normalisation, RecurrentInit, SingleOption};
+pub use config::{
+    Algorithm, FixedSteps, Gate, LearnerConfig, LstmInput, Network, Normalisation, Ppo, RecurrentInit, SingleOption,
+};
 pub use hierarchy::{pick, Act, At, Decision, Hierarchy, Policy};
 
 use crate::env::{EnvError, Environment, Observation};
@@ -145,6 +148,11 @@ pub struct UpdateStats {
     pub actor_grad_norm: f32,
     /// Critic mean squared error before its training.
     pub critic_loss: f32,
+    /// PPO: the fraction of sampled decisions whose ratio was clipped, over
+    /// the update's epochs.
+    pub clip_fraction: f32,
+    /// PPO: the mean of `ρ − 1 − log ρ` (an estimate of KL(π_old ‖ π)).
+    pub approx_kl: f32,
 }
 
 /// The paper's agent: a policy network over options and actions with OOI
@@ -391,7 +399,10 @@ impl Learner {
         let result = self.act_episode(env, rng, &mut obs);
         self.observation = obs;
         let episode = result?;
-        self.learn_from_episode(first, rng)?;
+        match self.config.algorithm {
+            Algorithm::Reinforce => self.learn_from_episode(first, rng)?,
+            Algorithm::Ppo => self.ppo_after_episode(rng)?,
+        }
         self.episodes += 1;
         Ok(episode)
     }

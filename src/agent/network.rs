@@ -18,6 +18,10 @@ use crate::nn::{Adam, LstmNet, Mlp, SparseInput, Tape, ZERO_STATE};
 use crate::Rng;
 use rand::seq::SliceRandom;
 
+/// `grad(e, output, dout)`: the gradient of a loss with respect to the
+/// output at decision `e`, written to `dout`.
+pub(super) type OutputGrad<'a> = dyn FnMut(usize, &[f32], &mut [f32]) + 'a;
+
 /// One of the learner's two networks, as the learner uses it.
 pub(super) trait Network: std::fmt::Debug + Send + Sync {
     /// A boxed copy.
@@ -61,6 +65,17 @@ pub(super) trait Network: std::fmt::Debug + Send + Sync {
     /// `critic_epochs` passes over shuffled minibatches.
     fn fit(&mut self, trace: &Trace, config: &LearnerConfig, adam: &mut Adam, rng: &mut Rng);
 
+    /// The output at every decision of the batch, in order, with the current
+    /// weights: `f(e, output)` (PPO's old values).
+    fn evaluate(&mut self, trace: &Trace, f: &mut dyn FnMut(usize, &[f32]));
+    /// One minibatch of a loss over the outputs at `entries` (sorted; for an
+    /// LSTM, whole episodes): at each, `grad(e, output, dout)` writes the
+    /// loss's gradient with respect to the output, which is accumulated into
+    /// the gradients (no step is taken).
+    fn train_entries(&mut self, trace: &Trace, entries: &[u32], grad: &mut OutputGrad);
+    /// Multiplies the accumulated gradients by `s` (gradient-norm clipping).
+    fn scale_grads(&mut self, s: f32);
+
     /// Starts a sequence of [`Network::inspect`] calls.
     fn reset_inspection(&mut self) {}
     /// The output at the next decision of the inspected sequence, on
@@ -91,6 +106,11 @@ macro_rules! shared {
         fn adam_step(&mut self, adam: &mut Adam) {
             adam.step(&mut self.net.params, &mut self.net.grads);
             self.weights_changed();
+        }
+        fn scale_grads(&mut self, s: f32) {
+            for g in &mut self.net.grads {
+                *g *= s;
+            }
         }
     };
 }
@@ -182,6 +202,23 @@ impl Network for Memoryless {
             }
         });
         self.order = order;
+    }
+    fn evaluate(&mut self, trace: &Trace, f: &mut dyn FnMut(usize, &[f32])) {
+        let mut out = vec![0.0; self.net.n_out()];
+        for e in 0..trace.len() {
+            self.net.forward(trace.input(e), &mut self.h, &mut out);
+            f(e, &out);
+        }
+    }
+    fn train_entries(&mut self, trace: &Trace, entries: &[u32], grad: &mut OutputGrad) {
+        let n = self.net.n_out();
+        let (mut out, mut dout) = (vec![0.0; n], vec![0.0; n]);
+        for &e in entries {
+            let input = trace.input(e as usize);
+            self.net.forward(input, &mut self.h, &mut out);
+            grad(e as usize, &out, &mut dout);
+            self.net.backward(input, &self.h, &dout, &mut self.dh);
+        }
     }
     fn inspect(&mut self, input: &SparseInput, out: &mut [f32]) {
         self.net.forward(input, &mut self.h, out);
@@ -286,6 +323,34 @@ impl Network for Recurrent {
             }
         }
         self.episodes = episodes;
+    }
+    fn evaluate(&mut self, trace: &Trace, f: &mut dyn FnMut(usize, &[f32])) {
+        for range in trace.episodes() {
+            let start = range.start;
+            Self::run(&self.net, &mut self.scratch, trace, range.clone());
+            for e in range {
+                self.net.output(self.scratch.h((e - start) as u32), &mut self.out);
+                f(e, &self.out);
+            }
+        }
+    }
+    /// Each episode among `entries` from the zero state, by BPTT through it.
+    fn train_entries(&mut self, trace: &Trace, entries: &[u32], grad: &mut OutputGrad) {
+        let mut dout = vec![0.0; self.out.len()];
+        let mut rest = entries;
+        while let Some(&first) = rest.first() {
+            let range = trace.episode_range(first as usize);
+            debug_assert_eq!(range.start, first as usize, "an LSTM trains on whole episodes");
+            let len = range.len().min(rest.len());
+            Self::run(&self.net, &mut self.scratch, trace, range.start..range.start + len);
+            for t in 0..len {
+                self.net.output(self.scratch.h(t as u32), &mut self.out);
+                grad(range.start + t, &self.out, &mut dout);
+                self.net.backward_output(&mut self.scratch, t as u32, &dout);
+            }
+            self.net.backward_to(&mut self.scratch, 0);
+            rest = &rest[len..];
+        }
     }
     fn reset_inspection(&mut self) {
         self.inspected.clear();
@@ -442,6 +507,29 @@ impl Network for Window {
             me.net.backward_to(&mut me.tape, 0);
         });
         self.order = order;
+    }
+    fn evaluate(&mut self, trace: &Trace, f: &mut dyn FnMut(usize, &[f32])) {
+        self.pad(self.width - 1);
+        for e in 0..trace.len() {
+            self.tape.truncate(self.padding);
+            let t = self.push_window(trace, e);
+            self.net.output(self.tape.h(t), &mut self.out);
+            f(e, &self.out);
+        }
+    }
+    fn train_entries(&mut self, trace: &Trace, entries: &[u32], grad: &mut OutputGrad) {
+        let mut dout = vec![0.0; self.out.len()];
+        let pads = entries.iter().map(|&e| self.window(trace, e as usize).1).max().unwrap_or(0);
+        self.forget_padding();
+        self.pad(pads);
+        for &e in entries {
+            let t = self.push_window(trace, e as usize);
+            self.net.output(self.tape.h(t), &mut self.out);
+            grad(e as usize, &self.out, &mut dout);
+            self.net.backward_output(&mut self.tape, t, &dout);
+        }
+        self.net.backward_to(&mut self.tape, 0);
+        self.forget_padding();
     }
     fn reset_inspection(&mut self) {
         self.inspected.clear();

@@ -635,32 +635,34 @@ fn lstm_critic_fit_matches_finite_differences() {
     }
 }
 
+/// One observation, two actions: action 0 earns 1, action 1 nothing.
+struct Bandit;
+impl Environment for Bandit {
+    fn name(&self) -> &'static str {
+        "bandit"
+    }
+    fn n_features(&self) -> usize {
+        1
+    }
+    fn n_actions(&self) -> usize {
+        2
+    }
+    fn n_observations(&self) -> Option<usize> {
+        Some(1)
+    }
+    fn reset(&mut self, _: &mut Rng, o: &mut Observation) {
+        o.set_one_hot(0);
+    }
+    fn step(&mut self, a: usize, _: &mut Rng, o: &mut Observation) -> Result<Step, EnvError> {
+        o.set_one_hot(0);
+        Ok(Step { reward: if a == 0 { 1.0 } else { 0.0 }, terminated: true, truncated: false })
+    }
+}
+
 /// A one-step bandit: option `a` earns 1, option `b` earns 0. The policy
 /// must come to prefer `a` and the baseline must predict its return.
 #[test]
 fn learns_a_bandit_and_its_baseline() {
-    struct Bandit;
-    impl Environment for Bandit {
-        fn name(&self) -> &'static str {
-            "bandit"
-        }
-        fn n_features(&self) -> usize {
-            1
-        }
-        fn n_actions(&self) -> usize {
-            2
-        }
-        fn n_observations(&self) -> Option<usize> {
-            Some(1)
-        }
-        fn reset(&mut self, _: &mut Rng, o: &mut Observation) {
-            o.set_one_hot(0);
-        }
-        fn step(&mut self, a: usize, _: &mut Rng, o: &mut Observation) -> Result<Step, EnvError> {
-            o.set_one_hot(0);
-            Ok(Step { reward: if a == 0 { 1.0 } else { 0.0 }, terminated: true, truncated: false })
-        }
-    }
     let fixed = |name: &str, a| OptionDef {
         name: name.into(),
         policy: OptionPolicy::Fixed(vec![a]),
@@ -708,4 +710,80 @@ fn no_option_available_is_an_error_not_a_panic() {
     let mut l = Learner::new(set, 1, LearnerConfig::default(), &mut rng);
     let e = l.run_episode(&mut Chain(0), &mut rng).unwrap_err();
     assert!(e.to_string().contains("no option may start after option `o` ends"), "{e}");
+}
+
+/// PPO's advantages on a hand-worked episode: six decisions (choice, step,
+/// choice, step, choice, step), rewards 1, 2, 3 at the steps. A choice
+/// followed by its option's step is no time step (λ = 1 there); each
+/// advantage is the explicit sum `Σ_l (Π_{i<l} d_{e+i} λ_{e+i}) δ_{e+l}`.
+#[test]
+fn gae_advantages_are_the_discounted_sum_of_td_errors() {
+    let (gamma, lambda) = (0.9f32, 0.8f32);
+    let mut rng = Rng::seed_from_u64(0);
+    let config = LearnerConfig {
+        gamma,
+        algorithm: Algorithm::Ppo,
+        gae_lambda: Some(lambda),
+        rollout: Some(1000),
+        ..Default::default()
+    };
+    let mut l = Learner::new(one_step_option(), 1, config, &mut rng);
+    l.learns = true; // one fixed option learns nothing, but keep the trace to look at
+    l.run_episode(&mut Chain(0), &mut rng).unwrap();
+    assert_eq!(l.trace.len(), 6, "the rollout is not full: no update yet");
+    let mut values = [0.0f32; 6];
+    l.critic.evaluate(&l.trace, &mut |e, v| values[e] = v[0]);
+    assert!(values.iter().all(|&v| v != 0.0));
+    let (mut advantages, mut targets) = (vec![0.0; 6], vec![0.0; 6]);
+    l.gae(&mut advantages, &mut targets);
+    let reward = [0.0f64, 1.0, 0.0, 2.0, 0.0, 3.0];
+    let d = [1.0, gamma, 1.0, gamma, 1.0, gamma];
+    let lam = [1.0, lambda, 1.0, lambda, 1.0, lambda];
+    let value = |e: usize| if e < 6 { values[e] as f64 } else { 0.0 };
+    let delta = |e: usize| reward[e] + d[e] as f64 * value(e + 1) - value(e);
+    for e in 0..6 {
+        let (mut expected, mut weight) = (0.0f64, 1.0f64);
+        for l in e..6 {
+            expected += weight * delta(l);
+            weight *= (d[l] * lam[l]) as f64;
+        }
+        assert!((advantages[e] as f64 - expected).abs() < 1e-5, "entry {e}: {} against {expected}", advantages[e]);
+        assert!((targets[e] as f64 - expected - value(e)).abs() < 1e-5, "entry {e}: the target is A + V");
+    }
+}
+
+/// PPO is deterministic (same seed, same weights) and learns the bandit:
+/// option `a` earns 1, `b` nothing.
+#[test]
+fn ppo_learns_a_bandit_and_repeats_itself() {
+    let fixed = |name: &str, a| OptionDef {
+        name: name.into(),
+        policy: OptionPolicy::Fixed(vec![a]),
+        termination: Termination::Always,
+    };
+    let set = OptionSet::new(2, vec![fixed("a", 0), fixed("b", 1)], vec![InitiationSet::everywhere(2); 2]).unwrap();
+    let config = LearnerConfig {
+        algorithm: Algorithm::Ppo,
+        rollout: Some(64),
+        minibatch: Some(16),
+        epochs: Some(4),
+        ..Default::default()
+    };
+    let train = || {
+        let mut rng = Rng::seed_from_u64(2);
+        let mut l = Learner::new(set.clone(), 1, config, &mut rng);
+        for _ in 0..600 {
+            l.run_episode(&mut Bandit, &mut rng).unwrap();
+        }
+        l
+    };
+    let (mut l, again) = (train(), train());
+    assert_eq!(l.actor_params(), again.actor_params());
+    assert_eq!(l.critic_params(), again.critic_params());
+    let stats = l.last_update();
+    assert!(stats.decisions >= 64 && stats.learned * 2 == stats.decisions, "{stats:?}");
+    let obs = Observation { features: vec![1.0], index: Some(0) };
+    let mut p = vec![0.0; 8];
+    l.policy(&obs, None, None, &mut p);
+    assert!(p[0] > 0.9, "P(a) = {}", p[0]);
 }

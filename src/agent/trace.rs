@@ -56,6 +56,12 @@ impl Trace {
         let ends = self.episode_start.iter().skip(1).copied().chain([self.len()]);
         self.episode_start.iter().zip(ends).map(|(&s, e)| s..e).filter(|r| !r.is_empty())
     }
+    /// The entries of the episode of entry `e`.
+    pub(super) fn episode_range(&self, e: usize) -> std::ops::Range<usize> {
+        let i = self.episode_start.partition_point(|&s| s <= e);
+        let end = self.episode_start.get(i).copied().unwrap_or(self.len());
+        self.episode_of(e)..end
+    }
     /// Where the episode of entry `e` starts.
     pub(super) fn episode_of(&self, e: usize) -> usize {
         let i = self.episode_start.partition_point(|&s| s <= e);

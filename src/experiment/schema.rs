@@ -114,6 +114,15 @@ pub struct AgentSpec {
     /// the environment has one).
     #[serde(default = "default_top_level")]
     pub top_level: String,
+    /// `"reinforce"` or `"ppo"`: this agent's learning rule, overriding
+    /// `[learner]`.
+    #[serde(default)]
+    pub algorithm: Option<crate::agent::Algorithm>,
+    /// Any `[learner]` keys for this agent alone (`[agents.learner]`),
+    /// over the file's `[learner]`; the shorthands here (`algorithm`,
+    /// `network`, …) apply after it.
+    #[serde(default)]
+    pub learner: Option<toml::Table>,
     /// `"mlp"` (default) or `"lstm"`: the hidden layer of this agent's
     /// networks, overriding `[learner]`.
     #[serde(default)]
@@ -489,7 +498,7 @@ impl Experiment {
             if let Some(p) = &spec.published {
                 p.0.check().map_err(|m| err(&at("published"), m))?;
             }
-            let learner = agent_learner(&file.learner, spec).map_err(|m| err(&at("lstm_units"), m))?;
+            let learner = agent_learner(&file.learner, spec).map_err(|(f, m)| err(&at(f), m))?;
             let set_name = match &spec.options {
                 toml::Value::String(name) => Some(name.as_str()),
                 toml::Value::Array(_) => None,
@@ -747,15 +756,51 @@ pub fn toml_error(e: &toml::de::Error, text: &str) -> String {
             let before = &text[..span.start.min(text.len())];
             let line = before.matches('\n').count() + 1;
             let column = before.rsplit('\n').next().unwrap_or("").chars().count() + 1;
-            format!("line {line}, column {column}: {what}")
+            match key_at(text, span.start) {
+                Some(key) if !what.contains(&format!("`{}`", key.rsplit('.').next().unwrap_or(""))) => {
+                    format!("line {line}, column {column}: {key}: {what}")
+                }
+                _ => format!("line {line}, column {column}: {what}"),
+            }
         }
         None => what,
     }
 }
 
-/// The experiment's hyperparameters with an agent's overrides.
-fn agent_learner(base: &LearnerConfig, spec: &AgentSpec) -> Result<LearnerConfig, String> {
+/// The key of the `key = value` line holding byte `at`, under its table
+/// (`learner.algorithm`, `agents[1].network`), if the line is one.
+fn key_at(text: &str, at: usize) -> Option<String> {
+    let at = at.min(text.len());
+    let start = text[..at].rfind('\n').map_or(0, |i| i + 1);
+    let line = text[start..].lines().next()?;
+    let key = line.split_once('=')?.0.trim().trim_matches('"');
+    if key.is_empty() || key.starts_with('[') || key.starts_with('#') || key.contains(' ') {
+        return None;
+    }
+    let headers: Vec<&str> = text[..start].lines().map(str::trim).filter(|l| l.starts_with('[')).collect();
+    let Some(header) = headers.last() else { return Some(key.to_owned()) };
+    let table = match header.strip_prefix("[[").and_then(|h| h.split(']').next()) {
+        Some(name) => {
+            let index = headers.iter().filter(|h| h.starts_with(&format!("[[{name}]]"))).count() - 1;
+            format!("{name}[{index}]")
+        }
+        None => header.trim_start_matches('[').split(']').next()?.to_owned(),
+    };
+    Some(format!("{table}.{key}"))
+}
+
+/// The experiment's hyperparameters with an agent's overrides; errors as
+/// (field, message).
+fn agent_learner(base: &LearnerConfig, spec: &AgentSpec) -> Result<LearnerConfig, (&'static str, String)> {
     let mut config = *base;
+    if let Some(keys) = &spec.learner {
+        let mut table = toml::Table::try_from(base).map_err(|e| ("learner", e.to_string()))?;
+        table.extend(keys.clone());
+        config = crate::task::parse_params(table).map_err(|m| ("learner", m))?;
+    }
+    if let Some(a) = spec.algorithm {
+        config.algorithm = a;
+    }
     if let Some(n) = spec.network {
         config.network = n;
     }
@@ -771,7 +816,13 @@ fn agent_learner(base: &LearnerConfig, spec: &AgentSpec) -> Result<LearnerConfig
     if let Some(r) = spec.lstm_recurrent_init {
         config.lstm_recurrent_init = r;
     }
-    config.check()?;
+    config.check().map_err(|m| {
+        // The agent's own key the message names, else its learner table.
+        let named = ["algorithm", "network", "lstm_units", "lstm_input", "lstm_gate", "lstm_recurrent_init"]
+            .into_iter()
+            .find(|k| m.split_whitespace().next() == Some(k));
+        (named.unwrap_or("learner"), m)
+    })?;
     Ok(config)
 }
 
@@ -843,6 +894,11 @@ mod tests {
         let e = parse("[[agents]]\nname = \"a\"\noptions = \"treemaze-4\"\nhiden = 3\n").unwrap_err();
         assert!(e.message.starts_with("line 8, column 1: unknown field `hiden`, expected one of"), "{e}");
         assert_eq!(e.to_string().lines().count(), 1, "{e}");
+        // A wrong value is named by its key, under its table.
+        let e = parse("[[agents]]\nname = \"a\"\noptions = \"treemaze-4\"\n[[agents]]\nname = \"b\"\noptions = \"treemaze-4\"\nnetwork = \"rnn\"\n").unwrap_err();
+        assert!(e.message.starts_with("line 11, column 11: agents[1].network: unknown variant `rnn`"), "{e}");
+        let e = Experiment::parse("name = \"t\"\n[learner]\nalgorithm = \"sarsa\"\n", "x.toml").unwrap_err();
+        assert!(e.message.contains("learner.algorithm: unknown variant `sarsa`, expected `reinforce` or `ppo`"), "{e}");
     }
 
     #[test]

@@ -1,0 +1,335 @@
+//! PPO over options (Schulman et al. 2017), on the same joint network, the
+//! same OOI masks and the same trace as the paper's learner, so that OOIs
+//! mean the same thing under both rules. Top to bottom:
+//!
+//! 1. **Rollout.** Whole episodes are run through the hierarchy until the
+//!    trace holds at least `rollout` decisions; every sampled decision keeps
+//!    its masked sigmoids `ŷ = σ(z) ∘ mask` from acting, so its old
+//!    probability `π_old(k) = ŷ_k / Σ ŷ` (normalised per decision).
+//! 2. **Advantages.** GAE(λ) over each episode's decisions, from the value
+//!    network `V(x, ω)` before the update: `δ_e = r_e + d_e V_{e+1} − V_e`,
+//!    `A_e = δ_e + d_e λ_e A_{e+1}`, 0 past the episode's end (an episode
+//!    cut at `max_steps` is taken as ended, as the paper's returns do).
+//!    `d_e` is the entry's discount (γ per primitive step it holds, 1 for a
+//!    top-level choice). A top-level choice holds no primitive step when its
+//!    option's first step follows it in the trace: it is not a time step, so
+//!    `λ_e = 1` there (its advantage is `V_{e+1} − V_e + A_{e+1}`), λ
+//!    elsewhere. The value targets are `A_e + V_e`.
+//! 3. **Epochs.** `epochs` passes over the rollout in shuffled minibatches of
+//!    `minibatch` decisions (an LSTM: whole episodes, from the zero state,
+//!    grouped until they hold `minibatch` decisions). In each minibatch the
+//!    sampled decisions' advantages are normalised (mean 0, std 1, as
+//!    Stable-Baselines3 does), then one Adam step on each network over
+//!    `L = −mean min(ρ A, clip(ρ, 1 ± ε) A) − c_H mean H(π) + c_V mean (V − R)²`
+//!    with `ρ = π(k) / π_old(k)`, the gradients of both networks scaled
+//!    together to `max_grad_norm` at most. Decisions taken without sampling
+//!    (fixed steps, a fixed top level) train only the value network.
+//!
+//! Gradients through `π_j = ŷ_j / S`: `∂ log π_k / ∂z_j = (δ_jk − π_j)(1 − ŷ_j)`
+//! and `∂H / ∂z_j = −π_j (1 − ŷ_j)(log π_j + H)` over the allowed `j`, zero
+//! where masked. An output whose sigmoid was 0 while acting (masked, or
+//! underflowed: it could not be sampled) stays masked in the update.
+
+use super::trace::NO_SLOT;
+use super::{LearnError, Learner, UpdateStats};
+use crate::nn::{dot, sigmoid};
+use crate::options::Choice;
+use crate::Rng;
+use rand::seq::SliceRandom;
+
+impl Learner {
+    /// After an episode: an update once the rollout holds `rollout`
+    /// decisions.
+    pub(super) fn ppo_after_episode(&mut self, rng: &mut Rng) -> Result<(), LearnError> {
+        if !self.learns {
+            self.forget_batch();
+        } else if self.trace.len() >= self.config.ppo().rollout {
+            self.ppo_update(rng)?;
+        }
+        Ok(())
+    }
+
+    /// GAE(λ) advantages and value targets of every decision of the rollout,
+    /// from the value network's current outputs.
+    pub(super) fn gae(&mut self, advantages: &mut [f32], targets: &mut [f32]) {
+        let lambda = self.config.ppo().gae_lambda;
+        let values = targets;
+        self.critic.evaluate(&self.trace, &mut |e, v| values[e] = v[0]);
+        let t = &self.trace;
+        let is_option =
+            |e: usize| matches!(self.hierarchy.options().output(t.chosen[e] as usize).choice, Choice::Option(_));
+        for range in t.episodes() {
+            let (mut next_value, mut next_advantage) = (0.0f32, 0.0f32);
+            let end = range.end;
+            for e in range.rev() {
+                let d = t.discount[e];
+                let delta = t.reward[e] + d * next_value - values[e];
+                let holds_no_step = is_option(e) && e + 1 < end && !is_option(e + 1);
+                let l = if holds_no_step { 1.0 } else { lambda };
+                next_advantage = delta + d * l * next_advantage;
+                next_value = values[e];
+                advantages[e] = next_advantage;
+            }
+        }
+        for (v, a) in values.iter_mut().zip(advantages.iter()) {
+            *v += *a;
+        }
+    }
+
+    /// The minibatches of one epoch, shuffled: single decisions, or whole
+    /// episodes for a recurrent network.
+    fn minibatches(&self, whole_episodes: bool, rng: &mut Rng) -> Vec<Vec<u32>> {
+        let size = self.config.ppo().minibatch;
+        if whole_episodes {
+            let mut episodes: Vec<_> = self.trace.episodes().collect();
+            episodes.shuffle(rng);
+            let mut batches = vec![];
+            let mut batch: Vec<u32> = vec![];
+            for range in episodes {
+                batch.extend(range.start as u32..range.end as u32);
+                if batch.len() >= size {
+                    batches.push(std::mem::take(&mut batch));
+                }
+            }
+            if !batch.is_empty() {
+                batches.push(batch);
+            }
+            batches
+        } else {
+            let mut order: Vec<u32> = (0..self.trace.len() as u32).collect();
+            order.shuffle(rng);
+            order.chunks(size).map(|c| c.to_vec()).collect()
+        }
+    }
+
+    /// One PPO update on the rollout, then clears it.
+    fn ppo_update(&mut self, rng: &mut Rng) -> Result<(), LearnError> {
+        let p = self.config.ppo();
+        let n = self.trace.len();
+        let m = self.out.len();
+        let (mut advantages, mut targets) = (vec![0.0f32; n], vec![0.0f32; n]);
+        self.gae(&mut advantages, &mut targets);
+        let mut stats = UpdateStats { decisions: n, ..Default::default() };
+        {
+            let t = &self.trace;
+            let sampled: Vec<usize> = (0..n).filter(|&e| t.slot[e] != NO_SLOT).collect();
+            stats.learned = sampled.len();
+            for &e in &sampled {
+                stats.mean_advantage += advantages[e];
+                stats.mean_abs_advantage += advantages[e].abs();
+            }
+            let mut values = vec![0.0f32; n];
+            self.critic.evaluate(t, &mut |e, v| values[e] = v[0]);
+            let sq: f64 = (0..n).map(|e| ((values[e] - targets[e]) as f64).powi(2)).sum();
+            stats.critic_loss = (sq / n as f64) as f32;
+        }
+        if stats.learned > 0 {
+            stats.mean_advantage /= stats.learned as f32;
+            stats.mean_abs_advantage /= stats.learned as f32;
+        }
+        let whole_episodes =
+            self.config.network == super::Network::Lstm && self.config.lstm_input == super::LstmInput::Recurrent;
+        let mut normalised = vec![0.0f32; n];
+        let (mut clipped, mut kl, mut entropy, mut counted) = (0usize, 0.0f64, 0.0f64, 0usize);
+        for _ in 0..p.epochs {
+            for batch in self.minibatches(whole_episodes, rng) {
+                let t = &self.trace;
+                let n_sampled = normalise(t, &batch, &advantages, &mut normalised);
+                let (c_pi, c_h) = (1.0 / n_sampled.max(1) as f32, p.entropy / n_sampled.max(1) as f32);
+                self.actor.train_entries(t, &batch, &mut |e, z, dout| {
+                    dout.fill(0.0);
+                    let slot = t.slot[e];
+                    if slot == NO_SLOT {
+                        return;
+                    }
+                    let old = &t.yhat[slot as usize * m..(slot as usize + 1) * m];
+                    let d = Surrogate { clip: p.clip, c_pi, c_h }.gradient(
+                        z,
+                        old,
+                        t.chosen[e] as usize,
+                        normalised[e],
+                        dout,
+                    );
+                    clipped += d.clipped as usize;
+                    kl += (d.ratio - 1.0 - d.ratio.ln()) as f64;
+                    entropy += d.entropy as f64;
+                    counted += 1;
+                });
+                let c_v = p.value_coef * 2.0 / batch.len() as f32;
+                self.critic.train_entries(t, &batch, &mut |e, v, dv| dv[0] = c_v * (v[0] - targets[e]));
+                let (ga, gc) = (self.actor.grads(), self.critic.grads());
+                let norm = (dot(ga, ga) + dot(gc, gc)).sqrt();
+                if !norm.is_finite() {
+                    self.actor.zero_grad();
+                    self.critic.zero_grad();
+                    return Err(LearnError::NonFinite { episode: self.episodes, what: "the PPO gradient" });
+                }
+                stats.actor_grad_norm = dot(ga, ga).sqrt();
+                if norm > p.max_grad_norm {
+                    let s = p.max_grad_norm / (norm + 1e-6);
+                    self.actor.scale_grads(s);
+                    self.critic.scale_grads(s);
+                }
+                if n_sampled > 0 {
+                    self.actor.adam_step(&mut self.actor_adam);
+                } else {
+                    self.actor.zero_grad();
+                }
+                self.critic.adam_step(&mut self.critic_adam);
+            }
+        }
+        if !self.actor.params().iter().chain(self.critic.params()).all(|w| w.is_finite()) {
+            return Err(LearnError::NonFinite { episode: self.episodes, what: "the networks' weights" });
+        }
+        if counted > 0 {
+            stats.entropy = (entropy / counted as f64) as f32;
+            stats.clip_fraction = clipped as f32 / counted as f32;
+            stats.approx_kl = (kl / counted as f64) as f32;
+        }
+        self.last_update = stats;
+        self.forget_batch();
+        Ok(())
+    }
+}
+
+/// The advantages of the sampled decisions of `batch`, normalised to mean 0
+/// and standard deviation 1 over them (left as they are for one); returns
+/// how many there are.
+fn normalise(t: &super::trace::Trace, batch: &[u32], advantages: &[f32], out: &mut [f32]) -> usize {
+    let sampled = || batch.iter().map(|&e| e as usize).filter(|&e| t.slot[e] != NO_SLOT);
+    let n = sampled().count();
+    if n == 0 {
+        return 0;
+    }
+    let mean = sampled().map(|e| advantages[e] as f64).sum::<f64>() / n as f64;
+    let (mean, std) = if n > 1 {
+        let var = sampled().map(|e| (advantages[e] as f64 - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+        (mean, var.sqrt())
+    } else {
+        (0.0, 1.0 - 1e-8)
+    };
+    for e in sampled() {
+        out[e] = ((advantages[e] as f64 - mean) / (std + 1e-8)) as f32;
+    }
+    n
+}
+
+/// PPO's loss at one sampled decision, `−c_π min(ρ A, clip(ρ, 1 ± ε) A) − c_H H(π)`,
+/// as a function of the actor's outputs `z`.
+#[derive(Clone, Copy, Debug)]
+struct Surrogate {
+    clip: f32,
+    /// The surrogate's weight: 1 / (sampled decisions in the minibatch).
+    c_pi: f32,
+    /// The entropy bonus' weight over the same count.
+    c_h: f32,
+}
+
+/// What [`Surrogate::gradient`] saw.
+#[derive(Clone, Copy, Debug)]
+struct SurrogateStep {
+    ratio: f32,
+    clipped: bool,
+    entropy: f32,
+}
+
+impl Surrogate {
+    /// Writes `∂loss/∂z` to `dout` for output `k` taken with advantage `a`,
+    /// where `old` are the masked sigmoids it was sampled from.
+    fn gradient(&self, z: &[f32], old: &[f32], k: usize, a: f32, dout: &mut [f32]) -> SurrogateStep {
+        let old_pk = old[k] / old.iter().sum::<f32>();
+        let mut sum = 0.0f32;
+        for (d, (&z, &o)) in dout.iter_mut().zip(z.iter().zip(old)) {
+            // ŷ_j, kept in dout until the gradient overwrites it.
+            *d = if o > 0.0 { sigmoid(z) } else { 0.0 };
+            sum += *d;
+        }
+        let mut h = 0.0f32;
+        for &y in dout.iter() {
+            if y > 0.0 {
+                let p = y / sum;
+                h -= p * p.ln();
+            }
+        }
+        let ratio = dout[k] / sum / old_pk;
+        let clipped = (a > 0.0 && ratio > 1.0 + self.clip) || (a < 0.0 && ratio < 1.0 - self.clip);
+        // ∂loss/∂ log π_k of the surrogate.
+        let g = if clipped { 0.0 } else { -a * ratio * self.c_pi };
+        for (j, d) in dout.iter_mut().enumerate() {
+            let y = *d;
+            if y > 0.0 {
+                let p = y / sum;
+                let delta = if j == k { 1.0 } else { 0.0 };
+                *d = (1.0 - y) * (g * (delta - p) + self.c_h * p * (p.ln() + h));
+            }
+        }
+        SurrogateStep { ratio, clipped, entropy: h }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng as _, SeedableRng};
+
+    /// The loss of [`Surrogate`] from its definition, in f64.
+    fn loss(s: Surrogate, z: &[f64], old: &[f32], k: usize, a: f64) -> f64 {
+        let yhat: Vec<f64> =
+            z.iter().zip(old).map(|(&z, &o)| if o > 0.0 { 1.0 / (1.0 + (-z).exp()) } else { 0.0 }).collect();
+        let sum: f64 = yhat.iter().sum();
+        let p: Vec<f64> = yhat.iter().map(|y| y / sum).collect();
+        let old_sum: f64 = old.iter().map(|&o| o as f64).sum();
+        let ratio = p[k] / (old[k] as f64 / old_sum);
+        let eps = s.clip as f64;
+        let surrogate = (ratio * a).min(ratio.clamp(1.0 - eps, 1.0 + eps) * a);
+        let h: f64 = -p.iter().filter(|&&p| p > 0.0).map(|p| p * p.ln()).sum::<f64>();
+        -(s.c_pi as f64) * surrogate - s.c_h as f64 * h
+    }
+
+    /// The gradient against central differences of the loss, inside and
+    /// outside the clipping range, with masked outputs, for both signs of
+    /// the advantage.
+    #[test]
+    fn surrogate_gradient_matches_finite_differences() {
+        let mut rng = Rng::seed_from_u64(5);
+        let s = Surrogate { clip: 0.2, c_pi: 0.25, c_h: 0.01 };
+        let (mut inside, mut outside) = (0, 0);
+        for case in 0..200 {
+            let m = 6;
+            let old: Vec<f32> = (0..m).map(|j| if j == 2 { 0.0 } else { rng.random_range(0.05..0.95f32) }).collect();
+            let k = [0, 1, 3, 4, 5][case % 5];
+            let z: Vec<f32> = old
+                .iter()
+                .map(|&o| if o > 0.0 { (o / (1.0 - o)).ln() } else { 0.0 } + rng.random_range(-0.6..0.6f32))
+                .collect();
+            let a = if case % 2 == 0 { 1.3 } else { -0.7 };
+            let mut dout = vec![0.0; m];
+            let step = s.gradient(&z, &old, k, a, &mut dout);
+            if step.clipped {
+                outside += 1;
+            } else {
+                inside += 1;
+            }
+            assert_eq!(dout[2], 0.0, "a masked output has no gradient");
+            let z64: Vec<f64> = z.iter().map(|&v| v as f64).collect();
+            for j in 0..m {
+                let h = 1e-5;
+                let (mut up, mut down) = (z64.clone(), z64.clone());
+                up[j] += h;
+                down[j] -= h;
+                let numeric = (loss(s, &up, &old, k, a as f64) - loss(s, &down, &old, k, a as f64)) / (2.0 * h);
+                // Skip the kink of the clipping, where the derivative jumps.
+                let r = step.ratio as f64;
+                if (r - 1.2).abs() < 1e-3 || (r - 0.8).abs() < 1e-3 {
+                    continue;
+                }
+                assert!(
+                    (dout[j] as f64 - numeric).abs() < 1e-4 + 1e-3 * numeric.abs(),
+                    "case {case}, output {j}: {} against {numeric}",
+                    dout[j]
+                );
+            }
+        }
+        assert!(inside > 20 && outside > 20, "both regions checked: {inside} inside, {outside} clipped");
+    }
+}
