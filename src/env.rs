@@ -144,6 +144,32 @@ pub struct CheckReport {
     pub steps: usize,
 }
 
+/// Most primitive steps an episode of a built-in environment may be given
+/// (`max_steps`): an episode's trace is held in memory until its update.
+pub const MAX_EPISODE_STEPS: usize = 1_000_000;
+
+/// A `max_steps` parameter outside `1..=`[`MAX_EPISODE_STEPS`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("max_steps must be from 1 to {MAX_EPISODE_STEPS}, found {0}")]
+pub struct MaxStepsError(pub usize);
+
+impl From<MaxStepsError> for String {
+    fn from(e: MaxStepsError) -> String {
+        e.to_string()
+    }
+}
+
+/// Checks an environment's time limit `max_steps`: from 1 to
+/// [`MAX_EPISODE_STEPS`]. The one range check of every built-in
+/// environment's parameters (and of a `.pomdp` task's).
+pub fn check_max_steps(max_steps: usize) -> Result<(), MaxStepsError> {
+    if (1..=MAX_EPISODE_STEPS).contains(&max_steps) {
+        Ok(())
+    } else {
+        Err(MaxStepsError(max_steps))
+    }
+}
+
 /// Episodes [`check`] plays, and the steps after which an episode that has
 /// not ended is reported.
 pub const CHECK_EPISODES: usize = 10;

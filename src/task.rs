@@ -40,9 +40,9 @@ use crate::{option_sets, Environment};
 use std::fmt;
 use std::sync::Arc;
 
-/// Most primitive steps an episode of a built-in environment may be given
-/// (`max_steps`): an episode's trace is held in memory until its update.
-pub const MAX_EPISODE_STEPS: usize = 1_000_000;
+/// The limit of a task's `max_steps`, as of an environment's: see
+/// [`crate::env::check_max_steps`].
+pub use crate::env::MAX_EPISODE_STEPS;
 
 /// An environment factory and what its designer knows of it.
 ///
@@ -271,10 +271,7 @@ pub struct PomdpTask {
 impl PomdpTask {
     /// Reads the model of `spec`.
     pub fn from_spec(spec: PomdpSpec) -> Result<PomdpTask, String> {
-        if !(1..=crate::task::MAX_EPISODE_STEPS).contains(&spec.max_steps) {
-            let max = crate::task::MAX_EPISODE_STEPS;
-            return Err(format!("max_steps must be from 1 to {max}, found {}", spec.max_steps));
-        }
+        crate::env::check_max_steps(spec.max_steps)?;
         // A device or a huge file would be read whole before parsing. A
         // shipped name is never a path, whatever the working directory
         // holds (`ooi reproduce --resume` run from its output directory

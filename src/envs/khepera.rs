@@ -88,10 +88,7 @@ impl Default for KheperaConfig {
 impl KheperaConfig {
     /// Checks the parameters.
     pub fn check(&self) -> Result<(), String> {
-        if !(1..=crate::task::MAX_EPISODE_STEPS).contains(&self.max_steps) {
-            let max = crate::task::MAX_EPISODE_STEPS;
-            return Err(format!("max_steps must be from 1 to {max}, found {}", self.max_steps));
-        }
+        crate::env::check_max_steps(self.max_steps)?;
         for (name, v) in [("observation_noise", self.observation_noise), ("motion_noise", self.motion_noise)] {
             if !(0.0..=1.0).contains(&v) {
                 return Err(format!("{name} must be in [0, 1], found {v}"));

@@ -55,10 +55,7 @@ impl Default for ObjectGatheringConfig {
 impl ObjectGatheringConfig {
     /// Checks the parameters.
     pub fn check(&self) -> Result<(), String> {
-        if !(1..=crate::task::MAX_EPISODE_STEPS).contains(&self.max_steps) {
-            let max = crate::task::MAX_EPISODE_STEPS;
-            return Err(format!("max_steps must be from 1 to {max}, found {}", self.max_steps));
-        }
+        crate::env::check_max_steps(self.max_steps)?;
         Ok(())
     }
 }

@@ -132,10 +132,7 @@ impl TreeMazeConfig {
                 self.corridor, self.height
             ));
         }
-        if !(1..=crate::task::MAX_EPISODE_STEPS).contains(&self.max_steps) {
-            let max = crate::task::MAX_EPISODE_STEPS;
-            return Err(format!("max_steps must be from 1 to {max}, found {}", self.max_steps));
-        }
+        crate::env::check_max_steps(self.max_steps)?;
         Ok(())
     }
 
