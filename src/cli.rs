@@ -349,7 +349,8 @@ fn real_main(kinds: &TaskKinds) -> Result<()> {
             if loaded.runs.iter().all(|r| r.is_empty()) {
                 bail!("{}: no finished run to plot yet", dir.display());
             }
-            let summary = loaded.write_all(&dir).map_err(anyhow::Error::msg)?;
+            let summary = loaded.write_records(&dir).map_err(anyhow::Error::msg)?;
+            experiment::plot::write_plots(&loaded, &dir).map_err(anyhow::Error::msg)?;
             print_summary(&summary)?;
             outln!("wrote {}", dir.join("plot.png").display());
             Ok(())

@@ -161,7 +161,9 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Summary, MergeError> {
         write_atomic(&results::run_csv(out, &agent, k), &read(&csv)?).map_err(io)?;
     }
     let loaded = results::load(out).map_err(MergeError::Io)?;
-    loaded.write_all(out).map_err(MergeError::Io)
+    let summary = loaded.write_records(out).map_err(MergeError::Io)?;
+    super::plot::write_plots(&loaded, out).map_err(MergeError::Io)?;
+    Ok(summary)
 }
 
 fn same_dir(a: &Path, b: &Path) -> bool {

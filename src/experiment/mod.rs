@@ -8,6 +8,7 @@
 //! the number of threads. Results are written as they finish and never
 //! overwritten ([`results`]); [`plot`] draws the mean curves with a band.
 
+pub mod behaviour;
 pub mod claim;
 pub mod merge;
 pub mod options_file;
@@ -22,8 +23,6 @@ pub mod shard;
 pub use merge::{merge, MergeError};
 /// The old name of [`train_run`], kept for callers of 0.1.
 pub use runner::train_run as train_run_for_bench;
-pub use runner::{
-    new_learner, run, run_seed, run_shared, train_run, Report, RunError, RunOptions, Workers, MAX_EPISODES, MAX_RUNS,
-};
-pub use schema::{Agent, AgentOptions, Experiment, ExperimentError};
+pub use runner::{new_learner, run, run_seed, run_shared, train_run, Report, RunError, RunOptions, Workers};
+pub use schema::{Agent, AgentOptions, Experiment, ExperimentError, MAX_EPISODES, MAX_RUNS};
 pub use shard::Shard;

@@ -138,7 +138,7 @@ pub fn run_weights(out: &Path, agent: &str, run: usize) -> PathBuf {
     out.join("runs").join(agent).join(format!("run-{run}.weights.json"))
 }
 
-/// Path of what a run's trained policy did ([`crate::explain::Behaviour`]).
+/// Path of what a run's trained policy did ([`super::behaviour::Behaviour`]).
 pub fn run_behaviour(out: &Path, agent: &str, run: usize) -> PathBuf {
     out.join("runs").join(agent).join(format!("run-{run}.behaviour.json"))
 }
@@ -380,13 +380,13 @@ impl Loaded {
         Ok(())
     }
 
-    /// Writes `curves.csv`, `summary.json`, `plot.svg` and `plot.png`.
-    pub fn write_all(&self, out: &Path) -> Result<Summary, String> {
+    /// Writes `curves.csv` and `summary.json`, the records drawn from the
+    /// runs; the plots are drawn from them by [`super::plot::write_plots`].
+    pub fn write_records(&self, out: &Path) -> Result<Summary, String> {
         let summary = self.summary();
         write_atomic_with(&out.join("curves.csv"), |w| self.write_curves(w)).map_err(|e| e.to_string())?;
         let json = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
         write_atomic(&out.join("summary.json"), json.as_bytes()).map_err(|e| e.to_string())?;
-        super::plot::write_plots(self, out)?;
         Ok(summary)
     }
 }

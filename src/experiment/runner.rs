@@ -2,9 +2,10 @@
 //! ([`Shard`]), and workers sharing one directory through claims
 //! ([`super::claim`]).
 
+use super::behaviour::Behaviour;
 use super::claim::{self, Outcome};
 use super::results::{self, write_atomic, FailedRun, Manifest, RunMeta, RunRecord, Summary, Weights};
-use super::schema::Experiment;
+use super::schema::{Experiment, MAX_EPISODES, MAX_RUNS};
 use super::shard::Shard;
 use crate::{LearnError, Learner, Rng};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -14,12 +15,6 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
-
-/// Most runs per agent an experiment may ask for.
-pub const MAX_RUNS: usize = 100_000;
-/// Most episodes per run (a run's record and CSV grow with them: about 8
-/// bytes and 20 bytes an episode).
-pub const MAX_EPISODES: usize = 10_000_000;
 
 /// How this worker shares the experiment with others: its shard, and when
 /// another worker's claim on a run counts as abandoned.
@@ -345,7 +340,8 @@ pub fn run_shared(exp: &Experiment, options: &RunOptions, workers: &Workers) -> 
     bar.finish_and_clear();
     outcome?;
     let loaded = results::load(out).map_err(RunError::Results)?;
-    let summary = loaded.write_all(out).map_err(RunError::Results)?;
+    let summary = loaded.write_records(out).map_err(RunError::Results)?;
+    super::plot::write_plots(&loaded, out).map_err(RunError::Results)?;
     let mut failed = failed.into_inner().expect("not poisoned");
     failed.sort_by(|x, y| (&x.agent, x.run).cmp(&(&y.agent, y.run)));
     Ok(Report {
@@ -397,7 +393,7 @@ fn train_and_write(
     let json = serde_json::to_string(&weights).expect("serialisable");
     write_atomic(&results::run_weights(out, name, k), json.as_bytes())?;
     // What the trained policy does, for `ooi explain` by any reader.
-    let behaviour = crate::explain::Behaviour::record(&learner, exp.task.environment().as_mut(), s)
+    let behaviour = Behaviour::record(&learner, exp.task.environment().as_mut(), s)
         .map_err(|source| RunError::Learn { agent: name.into(), run: k, source })?;
     let json = serde_json::to_string(&behaviour).expect("serialisable");
     write_atomic(&results::run_behaviour(out, name, k), json.as_bytes())?;

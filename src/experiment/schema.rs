@@ -445,7 +445,6 @@ impl Experiment {
                 format!("must be non-empty letters, digits, - or _ (it names a directory), found {:?}", file.name),
             ));
         }
-        use super::runner::{MAX_EPISODES, MAX_RUNS};
         if !(1..=MAX_RUNS).contains(&file.runs) {
             return Err(err("runs", format!("must be from 1 to {MAX_RUNS}, found {}", file.runs)));
         }
@@ -632,6 +631,12 @@ impl Experiment {
         self.environment.get("kind").and_then(|k| k.as_str()).unwrap_or("")
     }
 }
+
+/// Most runs per agent an experiment may ask for.
+pub const MAX_RUNS: usize = 100_000;
+/// Most episodes per run (a run's record and CSV grow with them: about 8
+/// bytes and 20 bytes an episode).
+pub const MAX_EPISODES: usize = 10_000_000;
 
 /// Most options an agent may have (`random-N`, `[[options]]`).
 pub const MAX_OPTIONS: usize = 1_000;
