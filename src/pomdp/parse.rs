@@ -1,38 +1,8 @@
-//! Explicit finite POMDPs ⟨S, A, Ω, T, O, R, γ, b₀⟩, read from the `.pomdp`
-//! file format of Cassandra (pomdp.org), and run as an [`Environment`].
-//!
-//! The reader accepts the whole format: `discount`, `values: reward|cost`,
-//! `states`/`actions`/`observations` as a count or a list of names, `start:`
-//! as a distribution, `uniform`, a state, or `include:`/`exclude:` lists, and
-//! `T:`/`O:`/`R:` entries as single entries, rows, whole matrices, `identity`
-//! or `uniform`, with `*` wildcards; `#` starts a comment. Later entries
-//! overwrite earlier ones. Errors name the line and what was expected.
-//!
-//! Beyond the format's page, it accepts what the classic files contain
-//! (docs/pomdp-format.md lists it): `values: rewards`/`costs`; a colon
-//! before the value of a single entry (`T: a : s : s' : 0.5`); and rows of
-//! T and O, and b₀, that sum to 1 within [`SUM_TOLERANCE`] (files printed
-//! with 6 decimals sum to 0.999999 or 1.000008), which are divided by their
-//! sum. Rows within [`EXACT_SUM`] of 1, the rounding of exact decimals in
-//! f64, are kept as written, so such files read bit for bit as before.
-//!
-//! **Storage.** T and O are sparse rows ([`SparseRows`]) and R is stored at
-//! the level the file gives it ([`Rewards`]: by (a, s), (a, s, s′) or
-//! (a, s, s′, x)), so memory follows the entries the file sets, not
-//! |A|·|S|²·|Ω|: Pineau's Tag (870 states) takes a few hundred kilobytes. The
-//! remaining limits ([`MAX_ENTRIES`], [`MAX_ROWS`]) are on what the file
-//! sets, and their messages say so.
-//!
-//! **As an environment.** The state starts from b₀; the first observation is
-//! drawn from `O(· | s₀, a₀)` with a₀ the first action (the format has no
-//! separate initial observation; for the many files whose observations do not
-//! depend on the action this is the start state's own observation). Each
-//! step samples `s' ~ T(s, a, ·)`, `x' ~ O(a, s', ·)`, and pays `R(a, s, s', x')`.
-//! Episodes never terminate; they are truncated after `max_steps` steps.
+//! Reading the `.pomdp` format: a tokenizer, a parser with one function
+//! per section (preamble, `start`, `T`/`O`, `R`), the checks that rows are
+//! distributions, and the shipped files.
 
-use crate::env::{EnvError, Environment, Observation, Step};
-use crate::Rng;
-use rand::Rng as _;
+use super::model::{Pomdp, Rewards, SparseRows};
 use std::collections::HashMap;
 use std::fmt;
 use std::ops::Range;
@@ -55,29 +25,6 @@ pub const MAX_ENTRIES: u64 = 1 << 25;
 /// The most (action, state) pairs: each needs its own row of T and of O, so
 /// the file implies at least that many entries.
 pub const MAX_ROWS: u64 = 1 << 21;
-
-/// An explicit POMDP.
-///
-/// T is stored as the rows `a·|S| + s` of a [`SparseRows`] over s′, O as the
-/// rows `a·|S| + s′` over x; every row is a distribution. Read them with
-/// [`Pomdp::transitions`], [`Pomdp::observation_probabilities`] and
-/// [`Pomdp::reward`].
-#[derive(Clone, Debug, PartialEq)]
-pub struct Pomdp {
-    /// State names.
-    pub states: Vec<String>,
-    /// Action names.
-    pub actions: Vec<String>,
-    /// Observation names.
-    pub observations: Vec<String>,
-    /// γ.
-    pub discount: f64,
-    /// b₀, a distribution over states.
-    pub start: Vec<f64>,
-    t: SparseRows,
-    o: SparseRows,
-    r: Rewards,
-}
 
 /// A problem in a `.pomdp` file: the line, and what was expected.
 #[derive(Clone, Debug, PartialEq)]
@@ -151,187 +98,200 @@ impl From<LoadError> for String {
     }
 }
 
-/// Rows of probabilities in compressed form (CSR): row `i` holds the
-/// non-zero entries `index[offsets[i]..offsets[i + 1]]`, sorted, with their
-/// values, and `sums[i]` is their sum in that order.
-#[derive(Clone, Debug, PartialEq)]
-pub struct SparseRows {
-    offsets: Vec<usize>,
-    index: Vec<u32>,
-    value: Vec<f64>,
-    sums: Vec<f64>,
+/// The POMDP files shipped with the crate: (name, text).
+pub const BUILT_IN: [(&str, &str); 3] = [
+    ("tiger", include_str!("../../pomdps/tiger.pomdp")),
+    ("load-unload", include_str!("../../pomdps/load-unload.pomdp")),
+    ("abab", include_str!("../../pomdps/abab.pomdp")),
+];
+
+/// A shipped POMDP by name, or a `.pomdp` file by path; errors name the file
+/// and keep the line.
+pub fn load(name_or_path: &str) -> Result<Pomdp, LoadError> {
+    if let Some((_, text)) = BUILT_IN.iter().find(|(n, _)| *n == name_or_path) {
+        return Pomdp::parse(text).map_err(|error| LoadError::BuiltIn { name: name_or_path.into(), error });
+    }
+    let text = std::fs::read_to_string(name_or_path).map_err(|error| LoadError::Unreadable {
+        path: name_or_path.into(),
+        shipped: BUILT_IN.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", "),
+        error,
+    })?;
+    Pomdp::parse(&text).map_err(|error| LoadError::Parse { path: name_or_path.into(), error })
 }
 
-impl SparseRows {
-    /// Compresses rows of (column, value) pairs sorted by column; zeros are
-    /// dropped.
-    fn from_rows(rows: &[Vec<(u32, f64)>]) -> SparseRows {
-        let n: usize = rows.iter().map(|r| r.iter().filter(|e| e.1 != 0.0).count()).sum();
-        let mut m = SparseRows {
-            offsets: Vec::with_capacity(rows.len() + 1),
-            index: Vec::with_capacity(n),
-            value: Vec::with_capacity(n),
-            sums: Vec::with_capacity(rows.len()),
+/// The declarations before the first entry.
+struct Preamble {
+    discount: f64,
+    /// `values: cost`: every reward is negated.
+    cost: bool,
+    states: Vec<String>,
+    actions: Vec<String>,
+    observations: Vec<String>,
+}
+
+/// What the entries set, as they are read.
+struct Entries {
+    t: Table,
+    o: Table,
+    r: Rewards,
+    /// b₀ and the line of its `start:` (0 without one: uniform).
+    start: (Vec<f64>, usize),
+}
+
+impl Pomdp {
+    /// Reads a `.pomdp` file's text: the preamble, then the entries of T, O,
+    /// R and b₀, then the check that every row is a distribution.
+    pub fn parse(text: &str) -> Result<Pomdp, PomdpError> {
+        let mut p = Parser { tokens: tokenize(text), at: 0, last_line: 1, entries: 0 };
+        let pre = parse_preamble(&mut p)?;
+        let (ns, na) = (pre.states.len(), pre.actions.len());
+        let names = (
+            Names::new(&pre.actions, "action"),
+            Names::new(&pre.states, "state"),
+            Names::new(&pre.observations, "observation"),
+        );
+        let mut entries = Entries {
+            t: Table::new(na * ns),
+            o: Table::new(na * ns),
+            r: Rewards::new(na, ns),
+            start: (vec![1.0 / ns as f64; ns], 0),
         };
-        m.offsets.push(0);
-        for row in rows {
-            for &(j, v) in row.iter().filter(|e| e.1 != 0.0) {
-                m.index.push(j);
-                m.value.push(v);
-            }
-            m.offsets.push(m.index.len());
-            m.sums.push(m.value[m.offsets[m.offsets.len() - 2]..].iter().sum());
-        }
-        m
-    }
-
-    /// Number of rows.
-    pub fn n_rows(&self) -> usize {
-        self.sums.len()
-    }
-
-    /// Number of stored (non-zero) entries.
-    pub fn n_entries(&self) -> usize {
-        self.value.len()
-    }
-
-    /// The non-zero `(column, value)` of row `i`, by column.
-    pub fn row(&self, i: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
-        let r = self.offsets[i]..self.offsets[i + 1];
-        self.index[r.clone()].iter().map(|&j| j as usize).zip(self.value[r].iter().copied())
-    }
-
-    /// Entry (i, j), 0 when not stored.
-    pub fn get(&self, i: usize, j: usize) -> f64 {
-        let r = self.offsets[i]..self.offsets[i + 1];
-        match self.index[r.clone()].binary_search(&(j as u32)) {
-            Ok(k) => self.value[r.start + k],
-            Err(_) => 0.0,
-        }
-    }
-
-    /// Samples a column of row `i` with probability proportional to its
-    /// value: the arithmetic of [`sample_index`] on the dense row (zeros add
-    /// nothing to the sum or the running total), so a seed gives the same
-    /// draws as with dense rows, in time proportional to the non-zeros.
-    #[inline]
-    pub fn sample(&self, i: usize, rng: &mut Rng) -> usize {
-        let (a, b) = (self.offsets[i], self.offsets[i + 1]);
-        let u: f64 = rng.random::<f64>() * self.sums[i];
-        let mut acc = 0.0;
-        for k in a..b {
-            acc += self.value[k];
-            if u < acc {
-                return self.index[k] as usize;
-            }
-        }
-        // Rounding left u at the total: the last non-zero, as sample_index.
-        if b > a {
-            self.index[b - 1] as usize
-        } else {
-            0
-        }
+        parse_entries(&mut p, &names, if pre.cost { -1.0 } else { 1.0 }, &mut entries)?;
+        drop(names);
+        let Entries { t, o, r, start: (start, start_line) } = entries;
+        let start = check_start(start, start_line)?;
+        let Preamble { discount, states, actions, observations, .. } = pre;
+        let t = t.finish(&|i| format!("T: action `{}`, state `{}`", actions[i / ns], states[i % ns]))?;
+        let o = o.finish(&|i| format!("O: action `{}`, end state `{}`", actions[i / ns], states[i % ns]))?;
+        Ok(Pomdp { states, actions, observations, discount, start, t, o, r })
     }
 }
 
-/// R(a, s, s′, x), stored at the level the file gives it. For each (a, s) a
-/// value for every (s′, x), overridden for the end states listed in
-/// `ends[a·|S| + s]` (sorted by s′), each of which may override single
-/// observations. A file that writes `R: a : s : * : * v` stores one number
-/// for (a, s); `R: a : s : s' : x v` one override. Later entries overwrite
-/// earlier ones as in the format: a wider entry clears the narrower
-/// overrides it covers.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Rewards {
-    n_states: usize,
-    base: Vec<f64>,
-    ends: Vec<Vec<EndReward>>,
+/// The preamble: `discount`, `values`, `states`, `actions` and
+/// `observations`, in any order, before the first `T`/`O`/`R`/`start`; each
+/// but `values` is required, and |A|·|S| is held to [`MAX_ROWS`].
+fn parse_preamble(p: &mut Parser) -> Result<Preamble, PomdpError> {
+    let (mut discount, mut cost, mut states, mut actions, mut observations) = (None, false, None, None, None);
+    while let Some(t) = p.peek() {
+        let key = t.text;
+        match key {
+            "discount" | "values" | "states" | "actions" | "observations" => {
+                p.next("a keyword")?;
+                p.colon()?;
+            }
+            _ => break,
+        }
+        match key {
+            "discount" => discount = Some(parse_discount(p)?),
+            "values" => cost = parse_values(p)?,
+            "states" => states = Some(p.names("state")?),
+            "actions" => actions = Some(p.names("action")?),
+            _ => observations = Some(p.names("observation")?),
+        }
+    }
+    let missing = |what: &str| PomdpError { line: 0, message: format!("the preamble has no `{what}:` line") };
+    // In this order: the first missing line is the one named.
+    let states = states.ok_or_else(|| missing("states"))?;
+    let actions = actions.ok_or_else(|| missing("actions"))?;
+    let observations = observations.ok_or_else(|| missing("observations"))?;
+    let discount = discount.ok_or_else(|| missing("discount"))?;
+    let (ns, na) = (states.len(), actions.len());
+    let pairs = (na as u64) * (ns as u64);
+    if pairs > MAX_ROWS {
+        return Err(PomdpError {
+            line: 0,
+            message: format!(
+                "{na} actions and {ns} states make {pairs} (action, state) pairs, each of which needs \
+                 its own rows of T and O, so at least as many entries; at most {MAX_ROWS} are supported"
+            ),
+        });
+    }
+    Ok(Preamble { discount, cost, states, actions, observations })
 }
 
-#[derive(Clone, Debug, PartialEq)]
-struct EndReward {
-    end: u32,
-    /// For every observation not in `by_observation`.
-    value: f64,
-    /// Sorted by observation.
-    by_observation: Vec<(u32, f64)>,
+/// `discount: γ`, with γ in [0, 1].
+fn parse_discount(p: &mut Parser) -> Result<f64, PomdpError> {
+    let d = p.number("a discount")?;
+    if !(0.0..=1.0).contains(&d) {
+        return Err(PomdpError { line: p.last_line, message: format!("discount must be in [0, 1], found {d}") });
+    }
+    Ok(d)
 }
 
-impl Rewards {
-    fn new(n_actions: usize, n_states: usize) -> Rewards {
-        Rewards { n_states, base: vec![0.0; n_actions * n_states], ends: vec![vec![]; n_actions * n_states] }
+/// `values: reward|cost`: whether the values are costs.
+fn parse_values(p: &mut Parser) -> Result<bool, PomdpError> {
+    let v = p.next("`reward` or `cost`")?;
+    // The plurals are not on the format's page but are in classic files.
+    match v.text {
+        "reward" | "rewards" => Ok(false),
+        "cost" | "costs" => Ok(true),
+        other => Err(PomdpError { line: v.line, message: format!("expected `reward` or `cost`, found `{other}`") }),
     }
+}
 
-    /// R(a, s, s′, x).
-    #[inline]
-    pub fn get(&self, a: usize, s: usize, s2: usize, x: usize) -> f64 {
-        let i = a * self.n_states + s;
-        let ends = &self.ends[i];
-        if ends.is_empty() {
-            return self.base[i];
-        }
-        match ends.binary_search_by_key(&(s2 as u32), |e| e.end) {
-            Ok(k) => {
-                let e = &ends[k];
-                match e.by_observation.binary_search_by_key(&(x as u32), |o| o.0) {
-                    Ok(j) => e.by_observation[j].1,
-                    Err(_) => e.value,
-                }
+/// The entries after the preamble, `start`, `T`, `O` and `R`, in any order
+/// (later ones overwrite earlier ones), until the end of the file.
+fn parse_entries(p: &mut Parser, names: &(Names, Names, Names), sign: f64, e: &mut Entries) -> Result<(), PomdpError> {
+    while let Some(tok) = p.peek() {
+        let tok = tok.clone();
+        match tok.text {
+            "start" => {
+                p.next("start")?;
+                e.start = (parse_start(p, &names.1)?, tok.line);
             }
-            Err(_) => self.base[i],
-        }
-    }
-
-    /// Numbers stored: one per (a, s), per override of an end state, and per
-    /// override of an observation.
-    pub fn n_entries(&self) -> usize {
-        self.base.len() + self.ends.iter().flatten().map(|e| 1 + e.by_observation.len()).sum::<usize>()
-    }
-
-    /// `R: a : s : * : * v`.
-    fn set_all(&mut self, i: usize, v: f64) {
-        self.base[i] = v;
-        self.ends[i].clear();
-    }
-
-    /// The entry for end state `s2`, created with the (a, s) value.
-    fn end(&mut self, i: usize, s2: usize) -> &mut EndReward {
-        let ends = &mut self.ends[i];
-        let k = match ends.binary_search_by_key(&(s2 as u32), |e| e.end) {
-            Ok(k) => k,
-            Err(k) => {
-                ends.insert(k, EndReward { end: s2 as u32, value: self.base[i], by_observation: vec![] });
-                k
+            "T" => {
+                p.next("T")?;
+                p.colon()?;
+                let index = TableIndex {
+                    rows: (&names.1, "a start state"),
+                    columns: (&names.1, "an end state"),
+                    value: "a transition probability",
+                    identity: true,
+                };
+                parse_table(p, &names.0, index, &mut e.t)?;
             }
-        };
-        &mut ends[k]
-    }
-
-    /// `R: a : s : s' : * v`.
-    fn set_end(&mut self, i: usize, s2: usize, v: f64) {
-        let e = self.end(i, s2);
-        e.value = v;
-        e.by_observation.clear();
-    }
-
-    /// `R: a : s : s' : x v`.
-    fn set_entry(&mut self, i: usize, s2: usize, x: usize, v: f64) {
-        let e = self.end(i, s2);
-        match e.by_observation.binary_search_by_key(&(x as u32), |o| o.0) {
-            Ok(j) => e.by_observation[j].1 = v,
-            Err(j) => e.by_observation.insert(j, (x as u32, v)),
+            "O" => {
+                p.next("O")?;
+                p.colon()?;
+                let index = TableIndex {
+                    rows: (&names.1, "an end state"),
+                    columns: (&names.2, "an observation"),
+                    value: "an observation probability",
+                    identity: false,
+                };
+                parse_table(p, &names.0, index, &mut e.o)?;
+            }
+            "R" => {
+                p.next("R")?;
+                p.colon()?;
+                parse_r(p, (&names.0, &names.1, &names.2), sign, &mut e.r)?;
+            }
+            other => {
+                return Err(PomdpError {
+                    line: tok.line,
+                    message: format!("expected `T:`, `O:`, `R:` or `start:`, found `{other}`"),
+                })
+            }
         }
     }
+    Ok(())
+}
 
-    /// `R: a : s : s'` followed by one value per observation.
-    fn set_end_row(&mut self, i: usize, s2: usize, row: &[f64]) {
-        // A row of equal values is an (a, s, s′) entry: store it as one.
-        if row.iter().all(|&v| v == row[0]) {
-            return self.set_end(i, s2, row[0]);
+/// b₀ as read (from the `start:` on `line`), checked and renormalised as a
+/// row of T or O is.
+fn check_start(mut start: Vec<f64>, line: usize) -> Result<Vec<f64>, PomdpError> {
+    let sum: f64 = start.iter().sum();
+    match renormalise(sum) {
+        Some(1.0) => {}
+        Some(s) => start.iter_mut().for_each(|p| *p /= s),
+        None => {
+            return Err(PomdpError {
+                line,
+                message: format!("start: the distribution sums to {sum}, not 1 (within {SUM_TOLERANCE:e})"),
+            })
         }
-        let e = self.end(i, s2);
-        e.by_observation = row.iter().enumerate().map(|(x, &v)| (x as u32, v)).collect();
     }
+    Ok(start)
 }
 
 /// Rows of T or O while the file is read: sorted (column, value) pairs, and
@@ -757,188 +717,6 @@ fn parse_r(p: &mut Parser, names: (&Names, &Names, &Names), sign: f64, r: &mut R
     Ok(())
 }
 
-impl Pomdp {
-    /// Reads a `.pomdp` file's text.
-    pub fn parse(text: &str) -> Result<Pomdp, PomdpError> {
-        let mut p = Parser { tokens: tokenize(text), at: 0, last_line: 1, entries: 0 };
-        let mut discount = None;
-        let mut cost = false;
-        let mut states = None;
-        let mut actions = None;
-        let mut observations = None;
-        // The preamble: any order, before the first T/O/R/start.
-        while let Some(t) = p.peek() {
-            let key = t.text;
-            match key {
-                "discount" | "values" | "states" | "actions" | "observations" => {
-                    p.next("a keyword")?;
-                    p.colon()?;
-                }
-                _ => break,
-            }
-            match key {
-                "discount" => {
-                    let d = p.number("a discount")?;
-                    if !(0.0..=1.0).contains(&d) {
-                        return Err(PomdpError {
-                            line: p.last_line,
-                            message: format!("discount must be in [0, 1], found {d}"),
-                        });
-                    }
-                    discount = Some(d);
-                }
-                "values" => {
-                    let v = p.next("`reward` or `cost`")?;
-                    // The plurals are not on the format's page but are in
-                    // classic files.
-                    cost = match v.text {
-                        "reward" | "rewards" => false,
-                        "cost" | "costs" => true,
-                        other => {
-                            return Err(PomdpError {
-                                line: v.line,
-                                message: format!("expected `reward` or `cost`, found `{other}`"),
-                            })
-                        }
-                    };
-                }
-                "states" => states = Some(p.names("state")?),
-                "actions" => actions = Some(p.names("action")?),
-                _ => observations = Some(p.names("observation")?),
-            }
-        }
-        let missing = |what: &str| PomdpError { line: 0, message: format!("the preamble has no `{what}:` line") };
-        let states = states.ok_or_else(|| missing("states"))?;
-        let actions = actions.ok_or_else(|| missing("actions"))?;
-        let observations = observations.ok_or_else(|| missing("observations"))?;
-        let discount = discount.ok_or_else(|| missing("discount"))?;
-        let (ns, na) = (states.len(), actions.len());
-        let pairs = (na as u64) * (ns as u64);
-        if pairs > MAX_ROWS {
-            return Err(PomdpError {
-                line: 0,
-                message: format!(
-                    "{na} actions and {ns} states make {pairs} (action, state) pairs, each of which needs \
-                     its own rows of T and O, so at least as many entries; at most {MAX_ROWS} are supported"
-                ),
-            });
-        }
-        let names =
-            (Names::new(&actions, "action"), Names::new(&states, "state"), Names::new(&observations, "observation"));
-        let mut t = Table::new(na * ns);
-        let mut o = Table::new(na * ns);
-        let mut r = Rewards::new(na, ns);
-        let mut start = (vec![1.0 / ns as f64; ns], 0);
-        let sign = if cost { -1.0 } else { 1.0 };
-        while let Some(tok) = p.peek() {
-            let tok = tok.clone();
-            match tok.text {
-                "start" => {
-                    p.next("start")?;
-                    start = (parse_start(&mut p, &names.1)?, tok.line);
-                }
-                "T" => {
-                    p.next("T")?;
-                    p.colon()?;
-                    let index = TableIndex {
-                        rows: (&names.1, "a start state"),
-                        columns: (&names.1, "an end state"),
-                        value: "a transition probability",
-                        identity: true,
-                    };
-                    parse_table(&mut p, &names.0, index, &mut t)?;
-                }
-                "O" => {
-                    p.next("O")?;
-                    p.colon()?;
-                    let index = TableIndex {
-                        rows: (&names.1, "an end state"),
-                        columns: (&names.2, "an observation"),
-                        value: "an observation probability",
-                        identity: false,
-                    };
-                    parse_table(&mut p, &names.0, index, &mut o)?;
-                }
-                "R" => {
-                    p.next("R")?;
-                    p.colon()?;
-                    parse_r(&mut p, (&names.0, &names.1, &names.2), sign, &mut r)?;
-                }
-                other => {
-                    return Err(PomdpError {
-                        line: tok.line,
-                        message: format!("expected `T:`, `O:`, `R:` or `start:`, found `{other}`"),
-                    })
-                }
-            }
-        }
-        drop(names);
-        let (mut start, start_line) = start;
-        let sum: f64 = start.iter().sum();
-        match renormalise(sum) {
-            Some(1.0) => {}
-            Some(s) => start.iter_mut().for_each(|p| *p /= s),
-            None => {
-                return Err(PomdpError {
-                    line: start_line,
-                    message: format!("start: the distribution sums to {sum}, not 1 (within {SUM_TOLERANCE:e})"),
-                })
-            }
-        }
-        let t = t.finish(&|i| format!("T: action `{}`, state `{}`", actions[i / ns], states[i % ns]))?;
-        let o = o.finish(&|i| format!("O: action `{}`, end state `{}`", actions[i / ns], states[i % ns]))?;
-        Ok(Pomdp { states, actions, observations, discount, start, t, o, r })
-    }
-
-    /// T(s, a, ·): the non-zero `(s′, probability)`, by s′.
-    pub fn transitions(&self, s: usize, a: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
-        self.t.row(a * self.states.len() + s)
-    }
-
-    /// O(a, s′, ·): the non-zero `(x, probability)`, by x.
-    pub fn observation_probabilities(&self, a: usize, s2: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
-        self.o.row(a * self.states.len() + s2)
-    }
-
-    /// T(s, a, s′).
-    pub fn transition(&self, s: usize, a: usize, s2: usize) -> f64 {
-        self.t.get(a * self.states.len() + s, s2)
-    }
-
-    /// O(a, s′, x).
-    pub fn observation(&self, a: usize, s2: usize, x: usize) -> f64 {
-        self.o.get(a * self.states.len() + s2, x)
-    }
-
-    /// R(a, s, s′, x) (costs negated).
-    #[inline]
-    pub fn reward(&self, a: usize, s: usize, s2: usize, x: usize) -> f64 {
-        self.r.get(a, s, s2, x)
-    }
-
-    /// The stored tables: T's rows `a·|S| + s`, O's rows `a·|S| + s′`, R.
-    pub fn tables(&self) -> (&SparseRows, &SparseRows, &Rewards) {
-        (&self.t, &self.o, &self.r)
-    }
-
-    /// Numbers stored for T, O and R, the model's size in memory over 8 to
-    /// 12 bytes.
-    pub fn n_entries(&self) -> usize {
-        self.t.n_entries() + self.o.n_entries() + self.r.n_entries()
-    }
-
-    /// The non-zero `(s', x', T(s, a, s') · O(a, s', x'))` after `a` in `s`.
-    pub fn outcomes(&self, s: usize, a: usize) -> impl Iterator<Item = (usize, usize, f64)> + '_ {
-        self.transitions(s, a)
-            .flat_map(move |(s2, pt)| self.observation_probabilities(a, s2).map(move |(x, po)| (s2, x, pt * po)))
-    }
-
-    /// Expected immediate reward `R(s, a) = Σ_{s'} T Σ_x O R`.
-    pub fn expected_reward(&self, s: usize, a: usize) -> f64 {
-        self.outcomes(s, a).map(|(s2, x, p)| p * self.reward(a, s, s2, x)).sum()
-    }
-}
-
 fn parse_start(p: &mut Parser, states: &Names) -> Result<Vec<f64>, PomdpError> {
     let ns = states.len();
     let word = p.peek().map(|t| t.text.to_string());
@@ -997,112 +775,11 @@ fn lone_index(p: &Parser, ns: usize) -> bool {
     ns > 1 && integer && then_keyword
 }
 
-/// Samples an index with probability proportional to `weights`.
-pub fn sample_index(weights: &[f64], rng: &mut Rng) -> usize {
-    let u: f64 = rng.random::<f64>() * weights.iter().sum::<f64>();
-    let mut acc = 0.0;
-    let mut last = 0;
-    for (i, &w) in weights.iter().enumerate() {
-        if w > 0.0 {
-            acc += w;
-            last = i;
-            if u < acc {
-                return i;
-            }
-        }
-    }
-    last
-}
-
-/// A [`Pomdp`] as an environment.
-#[derive(Clone, Debug)]
-pub struct PomdpEnv {
-    model: std::sync::Arc<Pomdp>,
-    max_steps: usize,
-    state: usize,
-    t: usize,
-}
-
-impl PomdpEnv {
-    /// Runs `model`, truncating episodes after `max_steps` steps.
-    pub fn new(model: std::sync::Arc<Pomdp>, max_steps: usize) -> PomdpEnv {
-        PomdpEnv { model, max_steps, state: 0, t: 0 }
-    }
-    /// The model.
-    pub fn model(&self) -> &Pomdp {
-        &self.model
-    }
-}
-
-impl Environment for PomdpEnv {
-    fn name(&self) -> &'static str {
-        "pomdp"
-    }
-    fn n_features(&self) -> usize {
-        self.model.observations.len()
-    }
-    fn n_actions(&self) -> usize {
-        self.model.actions.len()
-    }
-    fn n_observations(&self) -> Option<usize> {
-        Some(self.model.observations.len())
-    }
-    fn observation_label(&self, index: usize) -> String {
-        self.model.observations.get(index).cloned().unwrap_or_else(|| "?".into())
-    }
-    fn action_label(&self, action: usize) -> String {
-        self.model.actions.get(action).cloned().unwrap_or_else(|| "?".into())
-    }
-    fn reset(&mut self, rng: &mut Rng, observation: &mut Observation) {
-        self.state = sample_index(&self.model.start, rng);
-        self.t = 0;
-        let x = self.model.o.sample(self.state, rng);
-        observation.set_one_hot(x);
-    }
-    fn step(&mut self, action: usize, rng: &mut Rng, observation: &mut Observation) -> Result<Step, EnvError> {
-        let n = self.model.actions.len();
-        if action >= n {
-            return Err(EnvError::ActionOutOfRange { env: "pomdp", action, n_actions: n });
-        }
-        if self.t >= self.max_steps {
-            return Err(EnvError::EpisodeOver { env: "pomdp" });
-        }
-        let m = &self.model;
-        let ns = m.states.len();
-        let next = m.t.sample(action * ns + self.state, rng);
-        let x = m.o.sample(action * ns + next, rng);
-        let reward = m.r.get(action, self.state, next, x) as f32;
-        self.state = next;
-        self.t += 1;
-        observation.set_one_hot(x);
-        Ok(Step { reward, terminated: false, truncated: self.t >= self.max_steps })
-    }
-}
-
-/// The POMDP files shipped with the crate: (name, text).
-pub const BUILT_IN: [(&str, &str); 3] = [
-    ("tiger", include_str!("../pomdps/tiger.pomdp")),
-    ("load-unload", include_str!("../pomdps/load-unload.pomdp")),
-    ("abab", include_str!("../pomdps/abab.pomdp")),
-];
-
-/// A shipped POMDP by name, or a `.pomdp` file by path; errors name the file
-/// and keep the line.
-pub fn load(name_or_path: &str) -> Result<Pomdp, LoadError> {
-    if let Some((_, text)) = BUILT_IN.iter().find(|(n, _)| *n == name_or_path) {
-        return Pomdp::parse(text).map_err(|error| LoadError::BuiltIn { name: name_or_path.into(), error });
-    }
-    let text = std::fs::read_to_string(name_or_path).map_err(|error| LoadError::Unreadable {
-        path: name_or_path.into(),
-        shipped: BUILT_IN.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", "),
-        error,
-    })?;
-    Pomdp::parse(&text).map_err(|error| LoadError::Parse { path: name_or_path.into(), error })
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::pomdp::sample_index;
+    use crate::Rng;
     use rand::SeedableRng;
 
     /// Row `T(s, a, ·)` written out densely.
