@@ -6,7 +6,7 @@
 //! Every built-in environment is a task here, and a user's crate provides its
 //! own the same way: implement [`Task`], register it with
 //! [`TaskKinds::with`], and the same runner, results directory, `--resume`,
-//! plots and `explain` serve it (see `examples/corridor.rs`, and
+//! plots and `explain` serve it (see `examples/lamp_corridor.rs`, and
 //! [`crate::cli::main_with`] for the whole command line over a user's kinds).
 //!
 //! ```
