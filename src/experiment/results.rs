@@ -123,35 +123,41 @@ pub fn mean_std(xs: &[f64]) -> (f64, f64) {
     (mean, var.sqrt())
 }
 
+/// Path of one of run `run`'s files: `<out>/runs/<agent>/run-<run><suffix>`.
+/// The one place the layout is written; the helpers below name the suffixes.
+pub fn run_file(out: &Path, agent: &str, run: usize, suffix: &str) -> PathBuf {
+    out.join("runs").join(agent).join(format!("run-{run}{suffix}"))
+}
+
 /// Path of a run's CSV.
 pub fn run_csv(out: &Path, agent: &str, run: usize) -> PathBuf {
-    out.join("runs").join(agent).join(format!("run-{run}.csv"))
+    run_file(out, agent, run, ".csv")
 }
 
 /// Path of a run's metadata.
 pub fn run_meta(out: &Path, agent: &str, run: usize) -> PathBuf {
-    out.join("runs").join(agent).join(format!("run-{run}.json"))
+    run_file(out, agent, run, ".json")
 }
 
 /// Path of a run's trained weights.
 pub fn run_weights(out: &Path, agent: &str, run: usize) -> PathBuf {
-    out.join("runs").join(agent).join(format!("run-{run}.weights.json"))
+    run_file(out, agent, run, ".weights.json")
 }
 
 /// Path of what a run's trained policy did ([`super::behaviour::Behaviour`]).
 pub fn run_behaviour(out: &Path, agent: &str, run: usize) -> PathBuf {
-    out.join("runs").join(agent).join(format!("run-{run}.behaviour.json"))
+    run_file(out, agent, run, ".behaviour.json")
 }
 
 /// Path of the record of a run that failed ([`FailedRun`]); like the CSV it
 /// marks the run as done (it would fail again, from the same seed).
 pub fn run_failed(out: &Path, agent: &str, run: usize) -> PathBuf {
-    out.join("runs").join(agent).join(format!("run-{run}.failed.json"))
+    run_file(out, agent, run, ".failed.json")
 }
 
 /// Path of the claim of the worker training a run (see `claim.rs`).
 pub fn run_claim(out: &Path, agent: &str, run: usize) -> PathBuf {
-    out.join("runs").join(agent).join(format!("run-{run}.claim"))
+    run_file(out, agent, run, ".claim")
 }
 
 /// A run stopped because a value went non-finite (NaN or infinite).

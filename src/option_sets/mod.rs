@@ -8,3 +8,14 @@ pub mod khepera;
 pub mod object_gathering;
 pub mod pomdp;
 pub mod treemaze;
+
+/// The options that may start after `name` ends, by name, for an
+/// observation without an index (`top_mask(None, …)`): the OOIs as the
+/// designs' tests read them.
+#[cfg(test)]
+pub(crate) fn followers(set: &crate::OptionSet, name: &str) -> Vec<String> {
+    let j = set.find(name).unwrap();
+    let mut mask = vec![0.0; set.n_outputs()];
+    set.top_mask(None, Some(j), &mut mask);
+    (0..set.n_options()).filter(|&i| mask[i] > 0.0).map(|i| set.options()[i].name.clone()).collect()
+}

@@ -98,13 +98,7 @@ pub fn expert_top_level(n_observations: usize, full: usize) -> FixedTopLevel {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn followers(set: &OptionSet, name: &str) -> Vec<String> {
-        let j = set.find(name).unwrap();
-        let mut mask = vec![0.0; set.n_outputs()];
-        set.top_mask(None, Some(j), &mut mask);
-        (0..set.n_options()).filter(|&i| mask[i] > 0.0).map(|i| set.options()[i].name.clone()).collect()
-    }
+    use crate::option_sets::followers;
 
     #[test]
     fn oois_are_the_published_ones() {
