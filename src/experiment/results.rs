@@ -123,35 +123,41 @@ pub fn mean_std(xs: &[f64]) -> (f64, f64) {
     (mean, var.sqrt())
 }
 
+/// Path of one of run `run`'s files: `<out>/runs/<agent>/run-<run><suffix>`.
+/// The one place the layout is written; the helpers below name the suffixes.
+pub fn run_file(out: &Path, agent: &str, run: usize, suffix: &str) -> PathBuf {
+    out.join("runs").join(agent).join(format!("run-{run}{suffix}"))
+}
+
 /// Path of a run's CSV.
 pub fn run_csv(out: &Path, agent: &str, run: usize) -> PathBuf {
-    out.join("runs").join(agent).join(format!("run-{run}.csv"))
+    run_file(out, agent, run, ".csv")
 }
 
 /// Path of a run's metadata.
 pub fn run_meta(out: &Path, agent: &str, run: usize) -> PathBuf {
-    out.join("runs").join(agent).join(format!("run-{run}.json"))
+    run_file(out, agent, run, ".json")
 }
 
 /// Path of a run's trained weights.
 pub fn run_weights(out: &Path, agent: &str, run: usize) -> PathBuf {
-    out.join("runs").join(agent).join(format!("run-{run}.weights.json"))
+    run_file(out, agent, run, ".weights.json")
 }
 
-/// Path of what a run's trained policy did ([`crate::explain::Behaviour`]).
+/// Path of what a run's trained policy did ([`super::behaviour::Behaviour`]).
 pub fn run_behaviour(out: &Path, agent: &str, run: usize) -> PathBuf {
-    out.join("runs").join(agent).join(format!("run-{run}.behaviour.json"))
+    run_file(out, agent, run, ".behaviour.json")
 }
 
 /// Path of the record of a run that failed ([`FailedRun`]); like the CSV it
 /// marks the run as done (it would fail again, from the same seed).
 pub fn run_failed(out: &Path, agent: &str, run: usize) -> PathBuf {
-    out.join("runs").join(agent).join(format!("run-{run}.failed.json"))
+    run_file(out, agent, run, ".failed.json")
 }
 
 /// Path of the claim of the worker training a run (see `claim.rs`).
 pub fn run_claim(out: &Path, agent: &str, run: usize) -> PathBuf {
-    out.join("runs").join(agent).join(format!("run-{run}.claim"))
+    run_file(out, agent, run, ".claim")
 }
 
 /// A run stopped because a value went non-finite (NaN or infinite).
@@ -380,13 +386,13 @@ impl Loaded {
         Ok(())
     }
 
-    /// Writes `curves.csv`, `summary.json`, `plot.svg` and `plot.png`.
-    pub fn write_all(&self, out: &Path) -> Result<Summary, String> {
+    /// Writes `curves.csv` and `summary.json`, the records drawn from the
+    /// runs; the plots are drawn from them by [`super::plot::write_plots`].
+    pub fn write_records(&self, out: &Path) -> Result<Summary, String> {
         let summary = self.summary();
         write_atomic_with(&out.join("curves.csv"), |w| self.write_curves(w)).map_err(|e| e.to_string())?;
         let json = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
         write_atomic(&out.join("summary.json"), json.as_bytes()).map_err(|e| e.to_string())?;
-        super::plot::write_plots(self, out)?;
         Ok(summary)
     }
 }
