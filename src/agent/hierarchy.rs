@@ -20,7 +20,8 @@
 //! The hierarchy knows nothing of networks: what a policy records of a
 //! decision, and how it learns, is the learner's (`reinforce.rs`).
 
-use super::{LearnError, SingleOption};
+use super::error::LearnError;
+use super::SingleOption;
 use crate::env::Observation;
 use crate::options::{Choice, FixedTopLevel, OptionPolicy, OptionSet, Termination};
 use crate::Rng;
