@@ -6,6 +6,7 @@ use super::*;
 use crate::envs::{TreeMaze, TreeMazeConfig};
 use crate::nn::{lstm_reference, SparseInput};
 use crate::options::{Choice, InitiationSet, OptionDef, OptionPolicy, Termination};
+use crate::env::EnvError;
 use crate::{Environment, Observation, Step};
 use rand::SeedableRng;
 
