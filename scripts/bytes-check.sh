@@ -24,8 +24,14 @@ runs=(
   "object-gathering-lstm|experiments/lstm/object-gathering-lstm.toml|1|600"
   "duplicated-input-lstm|experiments/lstm/duplicated-input-lstm.toml|1|1500"
   "tiger-random|$out/tiger-random.toml|2|800"
-  "cue-corridor|tests/data/cue-corridor.toml|2|600"
+  "cue-corridor|$out/cue-corridor.toml|2|600"
 )
+# The two user files run with the published quirks set, which were the
+# defaults before they learned a user's problem (docs/learner.md).
+quirks=$'[learner]\nnormalisation = "batch"\nsingle_option = "train"\n'
+sed '/^\[\[options\]\]/,$d' tests/data/cue-corridor.toml >"$out/cue-corridor.toml"
+printf '%s\n' "$quirks" >>"$out/cue-corridor.toml"
+sed -n '/^\[\[options\]\]/,$p' tests/data/cue-corridor.toml >>"$out/cue-corridor.toml"
 # A `.pomdp` file with random OOIs and learned options, with and without OOIs.
 cat >"$out/tiger-random.toml" <<EOT
 name = "tiger-random"
@@ -35,6 +41,7 @@ episodes = 800
 kind = "pomdp"
 file = "$PWD/pomdps/tiger.pomdp"
 max_steps = 20
+$quirks
 [[agents]]
 name = "random-ooi-4"
 options = "random-4"

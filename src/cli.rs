@@ -308,6 +308,22 @@ fn one_line(e: &anyhow::Error) -> String {
     line.replace('\n', " ")
 }
 
+/// What `ooi run` says once of a user's file: its learner and the settings
+/// that differ from the defaults, with the agents that differ from it.
+fn learner_line(exp: &Experiment) -> String {
+    let mut line = format!("learner: {}", exp.learner.describe());
+    let others: Vec<String> = exp
+        .agents
+        .iter()
+        .filter(|a| a.learner != exp.learner)
+        .map(|a| format!("{}: {}", a.name, a.learner.describe()))
+        .collect();
+    if !others.is_empty() {
+        line.push_str(&format!("; agents {}", others.join("; ")));
+    }
+    line
+}
+
 fn real_main(kinds: &TaskKinds) -> Result<()> {
     match Cli::parse().command {
         Command::Run { experiment, runs, episodes, seed, jobs, out, agents, resume, quiet, shard, stale_after } => {
@@ -320,6 +336,11 @@ fn real_main(kinds: &TaskKinds) -> Result<()> {
             let options = RunOptions { runs, episodes, seed, jobs, out: out.clone(), agents, resume, progress: !quiet };
             let workers = experiment::Workers { shard, stale_after: std::time::Duration::from_secs(stale_after) };
             let report = experiment::run_shared(&exp, &options, &workers)?;
+            // Said once, after a run that went through (an error, or runs
+            // that failed, stay the one line on stderr).
+            if report.summary.failed.is_empty() && !BUILT_IN.iter().any(|(name, _)| *name == experiment) {
+                eprintln!("{}", learner_line(&exp));
+            }
             print_summary(&report.summary)?;
             outln!("results in {}: summary.json, curves.csv, plot.png, plot.svg", out.display());
             let of = match shard {

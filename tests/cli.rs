@@ -348,3 +348,45 @@ fn a_full_output_is_an_error() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("error: writing to standard output: No space left on device"), "{}", stderr(&o));
 }
+
+/// A user's file: `ooi run` says once which learner and which settings
+/// other than the defaults it used, and an agent's own.
+#[test]
+fn a_users_file_is_told_its_learner() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = SMALL.replace("oois = \"none\"", "oois = \"none\"\nalgorithm = \"ppo\"\n[agents.learner]\nrollout = 64");
+    let file = write(dir.path(), "small.toml", &text);
+    let out = dir.path().join("out");
+    let o = ooi(&["run", file.as_str(), "-q", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let lines: Vec<String> = stderr(&o).lines().filter(|l| l.starts_with("learner:")).map(String::from).collect();
+    assert_eq!(
+        lines,
+        ["learner: reinforce (hidden = 16); agents flat: ppo (hidden = 16, rollout = 64)"],
+        "{}",
+        stderr(&o)
+    );
+}
+
+/// Bad PPO settings: status 2 and one line naming the field and what is
+/// allowed.
+#[test]
+fn bad_ppo_settings_exit_2_naming_the_field() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases = [
+        ("algorithm = \"sarsa\"", "learner.algorithm: unknown variant `sarsa`, expected `reinforce` or `ppo`"),
+        ("clip = 0.1", "clip is a PPO setting, but the algorithm is \"reinforce\""),
+        ("algorithm = \"ppo\"\nminibatch = 100\nrollout = 50", "minibatch must be at most rollout (50), found 100"),
+        ("algorithm = \"ppo\"\nclip = 0", "clip must be a positive number, found 0"),
+    ];
+    for (i, (keys, expected)) in cases.into_iter().enumerate() {
+        let text = SMALL.replace("hidden = 16", &format!("hidden = 16\n{keys}"));
+        let file = write(dir.path(), &format!("bad-{i}.toml"), &text);
+        let out = dir.path().join(format!("out-{i}"));
+        let o = ooi(&["run", file.as_str(), "-q", "--out", out.to_str().unwrap()]);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{keys}: {err}");
+        assert_eq!(err.lines().count(), 1, "{keys}: {err}");
+        assert!(err.contains(expected), "{keys}: expected {expected:?} in {err:?}");
+    }
+}

@@ -2,7 +2,7 @@
 //! T-maze whose cue is seen only at the start, which no memoryless policy
 //! can solve.
 
-use ooi::agent::{Gate, LstmInput, Network, RecurrentInit};
+use ooi::agent::{Gate, LstmInput, Network, Normalisation, RecurrentInit, SingleOption};
 use ooi::env::EnvError;
 use ooi::options::{InitiationSet, OptionDef, OptionPolicy, OptionSet, Termination};
 use ooi::{Environment, Learner, LearnerConfig, Observation, Rng, Step};
@@ -68,8 +68,14 @@ fn primitive_actions(n: usize) -> OptionSet {
     OptionSet::new(n, options, vec![InitiationSet::everywhere(n); n]).unwrap()
 }
 
+/// The learner as these tests were measured with: the published code's
+/// normalisation and single-option rule (the defaults before issue 22).
+fn published() -> LearnerConfig {
+    LearnerConfig { normalisation: Normalisation::Batch, single_option: SingleOption::Train, ..Default::default() }
+}
+
 fn train(network: Network, episodes: usize, seed: u64) -> f32 {
-    train_with(LearnerConfig { network, ..Default::default() }, episodes, seed)
+    train_with(LearnerConfig { network, ..published() }, episodes, seed)
 }
 
 fn train_with(config: LearnerConfig, episodes: usize, seed: u64) -> f32 {
@@ -106,7 +112,7 @@ fn the_published_window_lstm_learns_the_t_maze_too() {
         lstm_input: LstmInput::Window,
         lstm_gate: Gate::HardSigmoid,
         lstm_recurrent_init: RecurrentInit::Orthogonal,
-        ..Default::default()
+        ..published()
     };
     let window = train_with(config, 12_000, 3);
     assert!(window >= 0.95, "window LSTM: {window} (chance 0)");

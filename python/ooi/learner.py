@@ -1,4 +1,5 @@
-"""The paper's learner (policy gradient over options with OOI masks, a value baseline, Adam) for Python."""
+"""The learner over options with OOI masks for Python: the paper's policy gradient with a value baseline and Adam
+(``algorithm="reinforce"``, the default) or PPO (``algorithm="ppo"``), on the same network and masks."""
 
 from __future__ import annotations
 
@@ -15,24 +16,14 @@ from .options import OptionSet
 
 __all__ = ["Learner", "LEARNER_CONFIG"]
 
-#: The learner's hyperparameters (``LearnerConfig``) and the paper's defaults.
-LEARNER_CONFIG = {
-    "hidden": 100,
-    "learning_rate": 0.001,
-    "update_every": 10,
-    "gamma": 1.0,
-    "critic_epochs": 10,
-    "critic_batch": 10,
-    "normalisation": "batch",
-    "network": "mlp",
-    "lstm_units": 20,
-    "lstm_input": "recurrent",
-    "lstm_window": 30,
-    "lstm_gate": "sigmoid",
-    "lstm_recurrent_init": "glorot",
-    "fixed_steps": "keep",
-    "single_option": "train",
-}
+#: The learner's hyperparameters (``LearnerConfig``) and their defaults, read
+#: from the Rust crate (one source): the paper's learner (``algorithm =
+#: "reinforce"``) with ``normalisation = "decision"`` and ``single_option =
+#: "skip"``, which learn a user's problem (the paper's experiment files set the
+#: published ``"batch"`` and ``"train"``), and PPO's settings (``algorithm =
+#: "ppo"`` only: ``clip``, ``epochs``, ``minibatch``, ``gae_lambda``,
+#: ``entropy``, ``value_coef``, ``max_grad_norm``, ``rollout``, ``envs``).
+LEARNER_CONFIG: dict[str, Any] = json.loads(_core.learner_defaults())
 
 
 def _space_sizes(observation_space: Any, action_space: Any) -> tuple[int, int | None, int]:
@@ -80,8 +71,13 @@ class Learner:
             (an ooi env's ``env.unwrapped.observation_labels``); by default the
             indices as strings.
         **config: ``LearnerConfig`` fields (see :data:`LEARNER_CONFIG` for the
-            names and the paper's defaults), e.g. ``hidden=100``,
-            ``learning_rate=0.001``, ``network="lstm"``.
+            names and the defaults), e.g. ``hidden=100``,
+            ``learning_rate=0.001``, ``network="lstm"``; ``algorithm="ppo"``
+            trains with PPO (its settings ``clip=0.2``, ``epochs=10``,
+            ``minibatch=64``, ``gae_lambda=0.95``, ``entropy=0.0``,
+            ``value_coef=0.5``, ``max_grad_norm=0.5``, ``rollout=2048`` apply
+            to it alone); with ``network="lstm"`` that is recurrent PPO with
+            the masks applied.
 
     Raises ``TypeError`` for a space the learner cannot use, ``ValueError`` for
     an option set that does not fit the spaces or a bad config value.

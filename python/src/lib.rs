@@ -60,6 +60,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(env::kinds, m)?)?;
     m.add_function(wrap_pyfunction!(pyenv::step_python_env, m)?)?;
     m.add_function(wrap_pyfunction!(run::run_experiment, m)?)?;
+    m.add_function(wrap_pyfunction!(learner::learner_defaults, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -4,7 +4,10 @@
 pub use crate::nn::{Gate, RecurrentInit};
 
 /// The learner's hyperparameters; what an experiment file's `[learner]`
-/// table holds. Defaults are the paper's and the published code's.
+/// table holds. Defaults are the paper's, but for two of the published
+/// code's quirks that its curves need and a user's problem does not
+/// (`normalisation = "decision"`, `single_option = "skip"`; the paper's
+/// experiment files set `"batch"` and `"train"`).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct LearnerConfig {
@@ -138,16 +141,23 @@ impl Default for Ppo {
 /// its advantage trains the network at that input, which the top level's
 /// other decisions in the same observation share (with the per-decision
 /// normalisation its gradient is zero).
+///
+/// The paper's experiment files set `"train"`, which reproduces the
+/// published DuplicatedInput curve. The default is `"skip"`: with the batch
+/// normalisation, a decision that cannot be otherwise still pushes the
+/// shared sum, and on a user's task whose OOIs leave one option (POPGym's
+/// RepeatFirst with `say-k` options that only follow themselves) the
+/// published pair stayed at the random level where either fix learned it.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum SingleOption {
-    /// Recorded and trained as every other decision (the published code;
-    /// default: it reproduces the published DuplicatedInput curve).
-    #[default]
+    /// Recorded and trained as every other decision (the published code and
+    /// the paper's experiment files).
     Train,
     /// Taken without sampling; it never trains the policy, as a fixed
-    /// option's steps (this crate's rule before it was found to slow the
-    /// OOIs' learning of DuplicatedInput down by half).
+    /// option's steps (default; it slows the OOIs' learning of
+    /// DuplicatedInput down by half against the published curve).
+    #[default]
     Skip,
 }
 
@@ -209,9 +219,10 @@ pub enum Network {
 /// While acting both are the paper's per-decision distribution. When
 /// learning, the published code computed the sum with `K.sum` over the
 /// whole batch tensor, so each decision's probability was divided by the sum
-/// over *every* sampled decision of the batch (`Batch`, the default: it is
-/// what reproduced the published curves). `Decision` divides by the
-/// decision's own sum, as the paper's equation reads.
+/// over *every* sampled decision of the batch (`Batch`: it is what
+/// reproduced the published curves, and the paper's experiment files set
+/// it). `Decision` divides by the decision's own sum, as the paper's
+/// equation reads (default: the gradient of each decision is then its own).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Normalisation {
@@ -230,7 +241,7 @@ impl Default for LearnerConfig {
             gamma: 1.0,
             critic_epochs: 10,
             critic_batch: 10,
-            normalisation: Normalisation::Batch,
+            normalisation: Normalisation::Decision,
             network: Network::Mlp,
             lstm_units: 20,
             lstm_input: LstmInput::Recurrent,
@@ -238,7 +249,7 @@ impl Default for LearnerConfig {
             lstm_gate: Gate::Sigmoid,
             lstm_recurrent_init: RecurrentInit::Glorot,
             fixed_steps: FixedSteps::Keep,
-            single_option: SingleOption::Train,
+            single_option: SingleOption::Skip,
             algorithm: Algorithm::Reinforce,
             clip: None,
             epochs: None,
@@ -341,6 +352,27 @@ impl LearnerConfig {
             ));
         }
         Ok(())
+    }
+
+    /// The learning rule and the settings that differ from the defaults, as
+    /// a user's file would write them: `ppo (clip = 0.1, hidden = 20)`, or
+    /// `reinforce (the defaults)`.
+    pub fn describe(&self) -> String {
+        let table = |c: &LearnerConfig| toml::Table::try_from(c).unwrap_or_default();
+        let (mine, defaults) = (table(self), table(&LearnerConfig::default()));
+        let changed: Vec<String> = mine
+            .iter()
+            .filter(|(k, v)| *k != "algorithm" && defaults.get(*k) != Some(*v))
+            .map(|(k, v)| format!("{k} = {v}"))
+            .collect();
+        let algorithm = match self.algorithm {
+            Algorithm::Reinforce => "reinforce",
+            Algorithm::Ppo => "ppo",
+        };
+        match changed.is_empty() {
+            true => format!("{algorithm} (the defaults)"),
+            false => format!("{algorithm} ({})", changed.join(", ")),
+        }
     }
 
     /// PPO's settings: the keys set, the others [`Ppo::default`]'s.

@@ -3,10 +3,10 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::*;
+use crate::env::EnvError;
 use crate::envs::{TreeMaze, TreeMazeConfig};
 use crate::nn::{lstm_reference, SparseInput};
 use crate::options::{Choice, InitiationSet, OptionDef, OptionPolicy, Termination};
-use crate::env::EnvError;
 use crate::{Environment, Observation, Step};
 use rand::SeedableRng;
 
@@ -45,7 +45,8 @@ fn one_step_option() -> OptionSet {
 fn returns_sum_later_rewards_and_discount_per_primitive_step() {
     for (gamma, expected) in [(1.0, [6.0, 6.0, 5.0, 5.0, 3.0, 3.0]), (0.5, [2.75, 2.75, 3.5, 3.5, 3.0, 3.0])] {
         let mut rng = Rng::seed_from_u64(0);
-        let config = LearnerConfig { gamma, update_every: 1000, ..Default::default() };
+        let config =
+            LearnerConfig { gamma, update_every: 1000, single_option: SingleOption::Train, ..Default::default() };
         let mut l = Learner::new(one_step_option(), 1, config, &mut rng);
         l.episodes = 1; // no update after this episode
         l.learns = true; // nothing is learned here, but keep the trace to look at
@@ -56,7 +57,8 @@ fn returns_sum_later_rewards_and_discount_per_primitive_step() {
         assert_eq!(l.trace.ret, expected, "gamma {gamma}");
         // Every decision here had one allowed output: the option's steps
         // are not sampled; the top level's, with one option left, are
-        // (the published code), unless `single_option = "skip"`.
+        // under `single_option = "train"` (the published code), not under
+        // the default "skip".
         let sampled: Vec<bool> = l.trace.slot.iter().map(|&s| s != NO_SLOT).collect();
         assert_eq!(sampled, [true, false, true, false, true, false]);
         let config = LearnerConfig { single_option: SingleOption::Skip, ..config };

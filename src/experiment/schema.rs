@@ -881,7 +881,13 @@ mod tests {
         assert_eq!(names, ["ooi-14", "ooi-8", "ooi-4", "no-ooi-14", "no-ooi-8", "no-ooi-4", "lstm-14"]);
         assert_eq!(e.agents[6].episodes, Some(100_000));
         assert_eq!(e.agents[6].learner.network, crate::agent::Network::Lstm);
-        assert_eq!(e.learner, LearnerConfig::default());
+        // The defaults, but for the published quirks the file sets.
+        let published = LearnerConfig {
+            normalisation: crate::agent::Normalisation::Batch,
+            single_option: crate::agent::SingleOption::Train,
+            ..LearnerConfig::default()
+        };
+        assert_eq!(e.learner, published);
         let p = e.agents[0].published.as_ref().unwrap();
         assert_eq!((p.level, p.tolerance, p.at, p.runs, p.std), (8.14, Some(0.3), None, Some(8), Some(0.02)));
         assert_eq!(e.agents[6].published.as_ref().unwrap().at, Some(29280));
