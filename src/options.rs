@@ -148,6 +148,67 @@ impl InitiationSet {
         };
         by_previous && by_observation
     }
+
+    /// The initiation sets of OOIs written by the options' `names`, as an
+    /// experiment file's `start` and `[agents.after]` and Python's
+    /// `OptionSet(after=, start=)` give them: option j may start after
+    /// option p ends iff `after` lists j under p, and may begin an episode
+    /// iff `start` lists it (every option when `start` is `None`). Every
+    /// option must be a key of `after`; no observation filter. Checked in
+    /// this order: `after` entry by entry (its key, then the names under
+    /// it), the options `after` misses, then `start`; the caller words the
+    /// error for its own fields.
+    pub fn named<'a>(
+        names: &[&str],
+        after: impl IntoIterator<Item = (&'a str, &'a [String])>,
+        start: Option<&[String]>,
+    ) -> Result<Vec<InitiationSet>, NamedOoiError> {
+        let n = names.len();
+        let find = |name: &str| names.iter().position(|o| *o == name);
+        let mut initiation: Vec<InitiationSet> = (0..n)
+            .map(|_| InitiationSet { at_start: start.is_none(), after: vec![false; n], observations: None })
+            .collect();
+        let mut listed = vec![false; n];
+        for (previous, nexts) in after {
+            let p = find(previous).ok_or_else(|| NamedOoiError::UnknownPrevious(previous.into()))?;
+            listed[p] = true;
+            for next in nexts {
+                let j = find(next)
+                    .ok_or_else(|| NamedOoiError::UnknownNext { previous: previous.into(), name: next.clone() })?;
+                initiation[j].after[p] = true;
+            }
+        }
+        if let Some(missing) = (0..n).find(|&j| !listed[j]) {
+            return Err(NamedOoiError::NotListed(names[missing].into()));
+        }
+        for s in start.unwrap_or(&[]) {
+            let j = find(s).ok_or_else(|| NamedOoiError::UnknownStart(s.clone()))?;
+            initiation[j].at_start = true;
+        }
+        Ok(initiation)
+    }
+}
+
+/// A wrong name in OOIs written by name ([`InitiationSet::named`]).
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum NamedOoiError {
+    /// A key of `after` names no option.
+    #[error("after: no option is named `{0}`")]
+    UnknownPrevious(String),
+    /// A name listed under `after[previous]` names no option.
+    #[error("after.{previous}: no option is named `{name}`")]
+    UnknownNext {
+        /// The key it is listed under.
+        previous: String,
+        /// The unknown name.
+        name: String,
+    },
+    /// A name in `start` names no option.
+    #[error("start: no option is named `{0}`")]
+    UnknownStart(String),
+    /// An option that is not a key of `after`.
+    #[error("after: option `{0}` is not listed")]
+    NotListed(String),
 }
 
 /// A problem with an option set, found when it is built or checked.
@@ -639,5 +700,28 @@ mod tests {
         assert_eq!(set.option_mask(3, None, &mut mask), 40);
         let again = OptionSet::random_oois(8, 20, &mut Rng::seed_from_u64(5));
         assert_eq!(set, again);
+    }
+
+    /// OOIs by name: who may follow whom, who may start, and each wrong
+    /// name found in the order a reader would fix it.
+    #[test]
+    fn named_oois_are_read_and_their_errors_ordered() {
+        let names = ["a", "b"];
+        let list = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+        let (to_b, to_ab) = (list(&["b"]), list(&["a", "b"]));
+        let sets = InitiationSet::named(&names, [("a", &to_b[..]), ("b", &to_ab[..])], Some(&list(&["a"]))).unwrap();
+        assert_eq!(sets[0], InitiationSet { at_start: true, after: vec![false, true], observations: None });
+        assert_eq!(sets[1], InitiationSet { at_start: false, after: vec![true, true], observations: None });
+        let all = InitiationSet::named(&names, [("a", &to_b[..]), ("b", &to_b[..])], None).unwrap();
+        assert!(all.iter().all(|i| i.at_start));
+        let e = |after: Vec<(&'static str, Vec<String>)>, start: &[&str]| {
+            let after: Vec<(&str, &[String])> = after.iter().map(|(p, n)| (*p, &n[..])).collect();
+            InitiationSet::named(&names, after, Some(&list(start))).unwrap_err()
+        };
+        assert_eq!(e(vec![("c", list(&["x"]))], &["y"]), NamedOoiError::UnknownPrevious("c".into()));
+        let next = NamedOoiError::UnknownNext { previous: "a".into(), name: "x".into() };
+        assert_eq!(e(vec![("a", list(&["x"]))], &["y"]), next);
+        assert_eq!(e(vec![("a", list(&["b"]))], &["y"]), NamedOoiError::NotListed("b".into()));
+        assert_eq!(e(vec![("a", list(&["b"])), ("b", list(&[]))], &["y"]), NamedOoiError::UnknownStart("y".into()));
     }
 }

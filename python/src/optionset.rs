@@ -5,7 +5,7 @@
 use crate::pyenv::PyController;
 use crate::{guard, toml_table};
 use ooi::experiment::options_file::{Labels, OptionSpec};
-use ooi::options::{ControllerRef, FixedTopLevel, InitiationSet, OptionPolicy, Termination};
+use ooi::options::{ControllerRef, FixedTopLevel, InitiationSet, NamedOoiError, OptionPolicy, Termination};
 use ooi::task::TaskKinds;
 use ooi::{Observation, OptionSet, Rng};
 use pyo3::exceptions::PyValueError;
@@ -94,15 +94,6 @@ impl OptionSetCore {
                 options.push(def);
             }
             let n = options.len();
-            let find = |what: &str, name: &str| {
-                options.iter().position(|o| o.name == name).ok_or_else(|| {
-                    let names: Vec<&str> = options.iter().map(|o| o.name.as_str()).collect();
-                    PyValueError::new_err(format!(
-                        "{what}: unknown option `{name}`; the options are: {}",
-                        names.join(", ")
-                    ))
-                })
-            };
             let initiation = match &after {
                 None => {
                     if start.is_some() {
@@ -110,28 +101,25 @@ impl OptionSetCore {
                     }
                     vec![InitiationSet::everywhere(n); n]
                 }
+                // The rule is the experiment file's (`InitiationSet::named`);
+                // the messages name Python's arguments.
                 Some(after) => {
-                    let mut init: Vec<InitiationSet> = (0..n)
-                        .map(|_| InitiationSet { at_start: start.is_none(), after: vec![false; n], observations: None })
-                        .collect();
-                    let mut listed = vec![false; n];
-                    for (previous, nexts) in after {
-                        let p = find("after", previous)?;
-                        listed[p] = true;
-                        for next in nexts {
-                            init[find(&format!("after[{previous:?}]"), next)?].after[p] = true;
-                        }
-                    }
-                    if let Some(missing) = (0..n).find(|&j| !listed[j]) {
-                        return Err(PyValueError::new_err(format!(
-                            "after: option `{}` is not listed; with `after`, list the options that may follow every option",
-                            options[missing].name
-                        )));
-                    }
-                    for s in start.iter().flatten() {
-                        init[find("start", s)?].at_start = true;
-                    }
-                    init
+                    let names: Vec<&str> = options.iter().map(|o| o.name.as_str()).collect();
+                    let unknown = |what: &str, name: &str| {
+                        PyValueError::new_err(format!(
+                            "{what}: unknown option `{name}`; the options are: {}",
+                            names.join(", ")
+                        ))
+                    };
+                    let by_name = after.iter().map(|(previous, nexts)| (previous.as_str(), nexts.as_slice()));
+                    InitiationSet::named(&names, by_name, start.as_deref()).map_err(|e| match e {
+                        NamedOoiError::UnknownPrevious(previous) => unknown("after", &previous),
+                        NamedOoiError::UnknownNext { previous, name } => unknown(&format!("after[{previous:?}]"), &name),
+                        NamedOoiError::UnknownStart(name) => unknown("start", &name),
+                        NamedOoiError::NotListed(name) => PyValueError::new_err(format!(
+                            "after: option `{name}` is not listed; with `after`, list the options that may follow every option"
+                        )),
+                    })?
                 }
             };
             let set = OptionSet::new(n_actions, options, initiation)

@@ -48,7 +48,7 @@
 //! environments, and a user's own with [`Experiment::parse_with`].
 
 use super::options_file::{Labels, OptionSpec};
-use crate::options::{FixedTopLevel, InitiationSet, OptionSet};
+use crate::options::{FixedTopLevel, InitiationSet, NamedOoiError, OptionSet};
 use crate::task::{Task, TaskKinds};
 use crate::LearnerConfig;
 use std::collections::BTreeMap;
@@ -787,32 +787,19 @@ fn custom_oois(
     start: Option<&[String]>,
 ) -> Result<OptionSet, (String, String)> {
     let names: Vec<&str> = designed.options().iter().map(|o| o.name.as_str()).collect();
-    let find = |field: String, name: &str| {
-        designed
-            .find(name)
-            .ok_or_else(|| (field, format!("no option is named `{name}`; the options are: {}", names.join(", "))))
+    let unknown = |field: String, name: &str| {
+        (field, format!("no option is named `{name}`; the options are: {}", names.join(", ")))
     };
-    let n = designed.n_options();
-    let mut initiation: Vec<InitiationSet> = (0..n)
-        .map(|_| InitiationSet { at_start: start.is_none(), after: vec![false; n], observations: None })
-        .collect();
-    for (previous, nexts) in after {
-        let p = find(format!("after.{previous}"), previous)?;
-        for next in nexts {
-            let j = find(format!("after.{previous}"), next)?;
-            initiation[j].after[p] = true;
-        }
-    }
-    if let Some(missing) = names.iter().find(|name| !after.contains_key(**name)) {
-        return Err((
+    let by_name = after.iter().map(|(previous, nexts)| (previous.as_str(), nexts.as_slice()));
+    let initiation = InitiationSet::named(&names, by_name, start).map_err(|e| match e {
+        NamedOoiError::UnknownPrevious(previous) => unknown(format!("after.{previous}"), &previous),
+        NamedOoiError::UnknownNext { previous, name } => unknown(format!("after.{previous}"), &name),
+        NamedOoiError::UnknownStart(name) => unknown("start".into(), &name),
+        NamedOoiError::NotListed(name) => (
             "after".into(),
-            format!("option `{missing}` is not listed; give every option the list of options that may follow it"),
-        ));
-    }
-    for s in start.unwrap_or(&[]) {
-        let j = find("start".into(), s)?;
-        initiation[j].at_start = true;
-    }
+            format!("option `{name}` is not listed; give every option the list of options that may follow it"),
+        ),
+    })?;
     OptionSet::new(designed.n_actions(), designed.options().to_vec(), initiation)
         .map_err(|e| ("after".into(), e.to_string()))
 }
