@@ -117,3 +117,20 @@ fn the_published_window_lstm_learns_the_t_maze_too() {
     let window = train_with(config, 12_000, 3);
     assert!(window >= 0.95, "window LSTM: {window} (chance 0)");
 }
+
+/// Recurrent PPO (`algorithm = "ppo"`, `network = "lstm"`: whole episodes
+/// from the zero state, BPTT through each) learns the T-maze; memoryless
+/// PPO stays at its bound 0. Measured (last 500 episodes, rollout 512): LSTM
+/// 0.93, 0.97, 0.96 after 2,000 episodes (seeds 1–3), 0.98, 1.00, 0.96
+/// after 8,000; memoryless 0.07, 0.06, 0.06 and 0.00, 0.03, 0.02.
+#[test]
+fn recurrent_ppo_learns_the_t_maze() {
+    use ooi::agent::Algorithm;
+    let ppo = LearnerConfig { algorithm: Algorithm::Ppo, rollout: Some(512), ..Default::default() };
+    for seed in [2, 3] {
+        let lstm = train_with(LearnerConfig { network: Network::Lstm, ..ppo }, 2000, seed);
+        assert!(lstm >= 0.9, "seed {seed}: recurrent PPO {lstm} (chance 0)");
+    }
+    let mlp = train_with(ppo, 2000, 2);
+    assert!(mlp <= 0.2, "memoryless PPO: {mlp}, above its bound 0");
+}

@@ -318,15 +318,18 @@ impl LearnerConfig {
             };
         }
         let p = self.ppo();
-        for (name, v, max) in [
-            ("epochs", p.epochs, 10_000),
-            ("minibatch", p.minibatch, 1_000_000),
-            ("rollout", p.rollout, 10_000_000),
-            ("envs", p.envs, 1),
-        ] {
+        for (name, v, max) in
+            [("epochs", p.epochs, 10_000), ("minibatch", p.minibatch, 1_000_000), ("rollout", p.rollout, 10_000_000)]
+        {
             if v == 0 || v > max {
                 return Err(format!("{name} must be from 1 to {max}, found {v}"));
             }
+        }
+        if p.envs != 1 {
+            return Err(format!(
+                "envs must be 1 for now, found {}: environments stepped side by side are not implemented yet (a rollout of several episodes, `rollout`, gives the same batches)",
+                p.envs
+            ));
         }
         if p.minibatch > p.rollout {
             return Err(format!(
