@@ -9,7 +9,7 @@ use common::{ooi, stderr, write, SMALL};
 /// Every run's CSV and weights file, in a fixed order.
 fn read_runs(out: &Path) -> Vec<(String, Vec<u8>)> {
     let mut files = vec![];
-    for agent in ["ooi", "flat"] {
+    for agent in ["ooi", "flat", "ppo"] {
         for k in 0..3 {
             for name in [format!("run-{k}.csv"), format!("run-{k}.weights.json")] {
                 let p = out.join("runs").join(agent).join(name);
@@ -23,7 +23,9 @@ fn read_runs(out: &Path) -> Vec<(String, Vec<u8>)> {
 #[test]
 fn jobs_1_and_2_give_identical_runs() {
     let dir = tempfile::tempdir().unwrap();
-    let file = write(dir.path(), "small.toml", SMALL);
+    // With a PPO agent too, whose updates come every 64 decisions.
+    let ppo = "\n[[agents]]\nname = \"ppo\"\noptions = \"treemaze-14\"\nalgorithm = \"ppo\"\n[agents.learner]\nrollout = 64\n";
+    let file = write(dir.path(), "small.toml", &format!("{SMALL}{ppo}"));
     let a = dir.path().join("a");
     let b = dir.path().join("b");
     let o = ooi(&["run", &file, "--jobs", "1", "-q", "--out", a.to_str().unwrap()]);
@@ -31,7 +33,7 @@ fn jobs_1_and_2_give_identical_runs() {
     let o = ooi(&["run", &file, "--jobs", "2", "-q", "--out", b.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     let (ra, rb) = (read_runs(&a), read_runs(&b));
-    assert_eq!(ra.len(), 12);
+    assert_eq!(ra.len(), 18);
     for ((pa, x), (_, y)) in ra.iter().zip(&rb) {
         assert_eq!(x, y, "{pa} differs between --jobs 1 and --jobs 2");
         if pa.ends_with(".csv") {
