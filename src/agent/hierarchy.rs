@@ -319,3 +319,112 @@ pub fn pick(p: &[f32], greedy: bool, rng: &mut Rng) -> usize {
     }
     last
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::options::{InitiationSet, OptionDef, OptionPolicy, Termination};
+    use rand::SeedableRng;
+
+    /// Answers from a script and keeps what it was asked and told.
+    #[derive(Default)]
+    struct Script {
+        answers: Vec<usize>,
+        asked: Vec<(At, Vec<usize>)>,
+        told: Vec<(At, usize)>,
+    }
+
+    impl Policy for Script {
+        fn sample(&mut self, _: &Observation, at: At, mask: &[f32], _: &mut Rng) -> Result<usize, LearnError> {
+            let allowed = (0..mask.len()).filter(|&j| mask[j] > 0.0).collect();
+            self.asked.push((at, allowed));
+            Ok(self.answers.remove(0))
+        }
+        fn take(&mut self, _: &Observation, at: At, k: usize) {
+            self.told.push((at, k));
+        }
+    }
+
+    /// Two options over two actions: `a` acts 0 and ends (one allowed
+    /// output), `b` learns its action and termination. `a` may start only
+    /// at the start and after `b`; `b` anywhere. Outputs: options 0–1 and
+    /// actions 2–3 to continue, then the same four (4–7) to end.
+    fn set() -> OptionSet {
+        let a = OptionDef { name: "a".into(), policy: OptionPolicy::Fixed(vec![0]), termination: Termination::Always };
+        let b = OptionDef {
+            name: "b".into(),
+            policy: OptionPolicy::Learned { allowed: vec![true, true] },
+            termination: Termination::Learned,
+        };
+        let init = vec![InitiationSet::after(2, &[1]), InitiationSet::everywhere(2)];
+        OptionSet::new(2, vec![a, b], init).unwrap()
+    }
+
+    /// A hand-worked episode: the top level picks `b` (asked among both),
+    /// `b` acts 1 and continues, then acts 0 and ends; after `b` the top level
+    /// picks `a` (asked: both allowed), `a` acts 0 without asking and ends;
+    /// after `a` only `b` may start: with `single_option = "train"` that lone
+    /// choice is still asked, with "skip" it is taken.
+    #[test]
+    fn a_hand_worked_episode() {
+        for single_option in [SingleOption::Train, SingleOption::Skip] {
+            let mut h = Hierarchy::new(set(), single_option);
+            let obs = Observation { features: vec![1.0], index: Some(0) };
+            let mut rng = Rng::seed_from_u64(0);
+            let lone_asked = single_option == SingleOption::Train;
+            let mut answers = vec![1, 3, 6, 0];
+            if lone_asked {
+                answers.push(1);
+            }
+            answers.push(2);
+            let mut p = Script { answers, ..Default::default() };
+            h.log_decisions(true);
+            h.start_episode(0);
+            let start = At { option: None, previous: None };
+            assert_eq!(h.act(&obs, &mut p, &mut rng).unwrap(), Act { option: 1, action: 1, end: false, sampled: true });
+            assert_eq!((h.current(), h.previous()), (Some(1), None));
+            assert_eq!(h.act(&obs, &mut p, &mut rng).unwrap(), Act { option: 1, action: 0, end: true, sampled: true });
+            assert_eq!((h.current(), h.previous()), (None, Some(1)));
+            assert_eq!(h.act(&obs, &mut p, &mut rng).unwrap(), Act { option: 0, action: 0, end: true, sampled: false });
+            assert_eq!(h.act(&obs, &mut p, &mut rng).unwrap(), Act { option: 1, action: 0, end: false, sampled: true });
+            let in_b = |previous| At { option: Some(1), previous };
+            let mut asked = vec![
+                (start, vec![0, 1]),
+                (in_b(None), vec![2, 3, 6, 7]),
+                (in_b(None), vec![2, 3, 6, 7]),
+                (At { option: None, previous: Some(1) }, vec![0, 1]),
+            ];
+            let mut told = vec![(At { option: Some(0), previous: Some(1) }, 6)];
+            let after_a = At { option: None, previous: Some(0) };
+            if lone_asked {
+                asked.push((after_a, vec![1]));
+            } else {
+                told.push((after_a, 1));
+            }
+            asked.push((in_b(Some(0)), vec![2, 3, 6, 7]));
+            assert_eq!(p.asked, asked, "{single_option:?}");
+            assert_eq!(p.told, told, "{single_option:?}");
+            let log = h.take_decision_log();
+            assert_eq!(log[0], Decision::Top { observation: Some(0), previous: None, option: 1 });
+            assert_eq!(log[4], Decision::Step { option: 0, observation: Some(0), action: 0, end: true });
+            assert_eq!(log.len(), 7, "four steps, three top-level choices");
+        }
+    }
+
+    /// A fixed top level is followed, told and checked against the OOIs.
+    #[test]
+    fn a_fixed_top_level_is_told_and_checked() {
+        let obs = Observation { features: vec![1.0], index: Some(0) };
+        let mut rng = Rng::seed_from_u64(0);
+        // Start with `a`; after `a`, `a` again, which the OOIs forbid.
+        let mu = FixedTopLevel { table: vec![vec![Some(0)], vec![Some(0)], vec![Some(1)]] };
+        let mut h = Hierarchy::new(set(), SingleOption::Train).with_fixed_top_level(mu);
+        let mut p = Script::default();
+        h.start_episode(3);
+        assert_eq!(h.act(&obs, &mut p, &mut rng).unwrap().option, 0);
+        assert_eq!(p.told[0], (At { option: None, previous: None }, 0));
+        assert!(p.asked.is_empty());
+        let e = h.act(&obs, &mut p, &mut rng).unwrap_err();
+        assert_eq!(e, LearnError::FixedTopLevel { episode: 3, chosen: Some("a".into()), observation: Some(0) });
+    }
+}
