@@ -120,6 +120,8 @@ pub struct Learner {
     input: Vec<(u32, f32)>,
     out: Vec<f32>,
     mask: Vec<f32>,
+    /// The policy's distribution while acting apart from training.
+    probabilities: Vec<f32>,
     dout: Vec<f32>,
     advantages: Vec<f32>,
 }
@@ -166,6 +168,7 @@ impl Learner {
             input: Vec::with_capacity(n_in),
             out: vec![0.0; m],
             mask: vec![0.0; m],
+            probabilities: vec![0.0; m],
             dout: vec![0.0; m],
             advantages: Vec::new(),
             hierarchy,
@@ -527,10 +530,10 @@ impl Frozen<'_> {
 
 impl Policy for Frozen<'_> {
     fn sample(&mut self, observation: &Observation, at: At, mask: &[f32], rng: &mut Rng) -> Result<usize, LearnError> {
-        let mut p = std::mem::take(&mut self.learner.dout);
+        let mut p = std::mem::take(&mut self.learner.probabilities);
         self.probabilities(observation, at, Some(mask), &mut p);
         let k = pick(&p, self.greedy, rng);
-        self.learner.dout = p;
+        self.learner.probabilities = p;
         Ok(k)
     }
 

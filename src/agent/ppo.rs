@@ -110,19 +110,15 @@ impl Learner {
         let (mut advantages, mut targets) = (vec![0.0f32; n], vec![0.0f32; n]);
         self.gae(&mut advantages, &mut targets);
         let mut stats = UpdateStats { decisions: n, ..Default::default() };
-        {
-            let t = &self.trace;
-            let sampled: Vec<usize> = (0..n).filter(|&e| t.slot[e] != NO_SLOT).collect();
-            stats.learned = sampled.len();
-            for &e in &sampled {
-                stats.mean_advantage += advantages[e];
-                stats.mean_abs_advantage += advantages[e].abs();
-            }
-            let mut values = vec![0.0f32; n];
-            self.critic.evaluate(t, &mut |e, v| values[e] = v[0]);
-            let sq: f64 = (0..n).map(|e| ((values[e] - targets[e]) as f64).powi(2)).sum();
-            stats.critic_loss = (sq / n as f64) as f32;
+        let t = &self.trace;
+        for e in (0..n).filter(|&e| t.slot[e] != NO_SLOT) {
+            stats.learned += 1;
+            stats.mean_advantage += advantages[e];
+            stats.mean_abs_advantage += advantages[e].abs();
         }
+        // The value network's error before the update: V − (A + V) = −A.
+        let sq: f64 = advantages.iter().map(|&a| (a as f64).powi(2)).sum();
+        stats.critic_loss = (sq / n as f64) as f32;
         if stats.learned > 0 {
             stats.mean_advantage /= stats.learned as f32;
             stats.mean_abs_advantage /= stats.learned as f32;
