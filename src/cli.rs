@@ -246,9 +246,11 @@ enum Command {
     ///
     /// Trains the `ooi` agent of TreeMaze (`ooi-14`), object gathering,
     /// DuplicatedInput and Khepera, then each one's LSTM (`lstm-14`,
-    /// `lstm`), from scratch on one thread, then on every thread at once
-    /// (one run per thread), and prints episodes (and primitive steps) per
-    /// second per thread. To compare two builds on the same machine, use
+    /// `lstm`), then TreeMaze's `ooi-14` and `ppo-ooi-14` of
+    /// experiments/ppo/treemaze-ppo.toml (the paper's learner against PPO, in
+    /// the same run), from scratch on one thread, then on every thread at
+    /// once (one run per thread), and prints episodes (and primitive steps)
+    /// per second per thread. To compare two builds on the same machine, use
     /// `scripts/bench-compare.sh OLD NEW`, which alternates them.
     Bench {
         /// Episodes per measured run.
@@ -485,7 +487,10 @@ fn print_summary(s: &results::Summary) -> Result<()> {
 }
 
 /// The experiments and agents `ooi bench` measures.
-const BENCHMARKS: [(&str, &str); 8] = [
+/// PPO's TreeMaze file, built in for `ooi bench`.
+const TREEMAZE_PPO: &str = include_str!("../experiments/ppo/treemaze-ppo.toml");
+
+const BENCHMARKS: [(&str, &str); 10] = [
     ("treemaze", "ooi-14"),
     ("object-gathering", "ooi"),
     ("duplicated-input", "ooi"),
@@ -494,6 +499,8 @@ const BENCHMARKS: [(&str, &str); 8] = [
     ("object-gathering", "lstm"),
     ("duplicated-input", "lstm"),
     ("khepera", "lstm"),
+    ("treemaze-ppo", "ooi-14"),
+    ("treemaze-ppo", "ppo-ooi-14"),
 ];
 
 fn bench(episodes: usize) -> Result<()> {
@@ -502,7 +509,10 @@ fn bench(episodes: usize) -> Result<()> {
     let threads = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
     outln!("training from scratch, {episodes} episodes per run, {threads} cores");
     for (name, agent) in BENCHMARKS {
-        let exp = Experiment::load(name)?;
+        let exp = match name {
+            "treemaze-ppo" => Experiment::parse(TREEMAZE_PPO, "experiments/ppo/treemaze-ppo.toml")?,
+            _ => Experiment::load(name)?,
+        };
         let a = exp.agents.iter().position(|x| x.name == agent).context("benchmark agent exists")?;
         let run = |seed: u64| {
             experiment::train_run(&exp, a, episodes, seed, &hidden)
