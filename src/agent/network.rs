@@ -62,8 +62,19 @@ pub(super) trait Network: std::fmt::Debug + Send + Sync {
     /// batch, in order, with the current weights.
     fn values(&mut self, trace: &Trace, values: &mut Vec<f32>);
     /// Fits the output to `trace.ret` by mean squared error, with Adam:
-    /// `critic_epochs` passes over shuffled minibatches.
-    fn fit(&mut self, trace: &Trace, config: &LearnerConfig, adam: &mut Adam, rng: &mut Rng);
+    /// `critic_epochs` passes over shuffled minibatches of `critic_batch`
+    /// decisions, one Adam step after each (Keras' `fit`).
+    fn fit(&mut self, trace: &Trace, config: &LearnerConfig, adam: &mut Adam, rng: &mut Rng) {
+        let mut order: Vec<u32> = (0..trace.len() as u32).collect();
+        for _ in 0..config.critic_epochs {
+            order.shuffle(rng);
+            for batch in order.chunks(config.critic_batch) {
+                let scale = 2.0 / batch.len() as f32;
+                self.train_entries(trace, batch, &mut |e, v, dv| dv[0] = scale * (v[0] - trace.ret[e]));
+                self.adam_step(adam);
+            }
+        }
+    }
 
     /// The output at every decision of the batch, in order, with the current
     /// weights: `f(e, output)` (PPO's old values).
@@ -121,29 +132,6 @@ impl Clone for Box<dyn Network> {
     }
 }
 
-/// Runs `f` over shuffled minibatches of the batch's entries, `epochs`
-/// times, with one Adam step after each (Keras' `fit`); `f` gets the
-/// entry and the loss scale `2 / minibatch size` of the mean squared error.
-fn minibatches<N: Network + ?Sized>(
-    net: &mut N,
-    order: &mut Vec<u32>,
-    n: usize,
-    config: &LearnerConfig,
-    adam: &mut Adam,
-    rng: &mut Rng,
-    mut f: impl FnMut(&mut N, &[u32], f32),
-) {
-    order.clear();
-    order.extend(0..n as u32);
-    for _ in 0..config.critic_epochs {
-        order.shuffle(rng);
-        for batch in order.chunks(config.critic_batch) {
-            f(net, batch, 2.0 / batch.len() as f32);
-            net.adam_step(adam);
-        }
-    }
-}
-
 /// The paper's network: one dense tanh layer.
 #[derive(Clone, Debug)]
 pub(super) struct Memoryless {
@@ -153,13 +141,14 @@ pub(super) struct Memoryless {
     kept: Vec<f32>,
     h: Vec<f32>,
     dh: Vec<f32>,
-    order: Vec<u32>,
+    out: Vec<f32>,
+    dout: Vec<f32>,
 }
 
 impl Memoryless {
     pub(super) fn new(net: Mlp) -> Memoryless {
-        let n = net.n_hidden();
-        Memoryless { net, kept: vec![], h: vec![0.0; n], dh: vec![0.0; n], order: vec![] }
+        let (n, m) = (net.n_hidden(), net.n_out());
+        Memoryless { net, kept: vec![], h: vec![0.0; n], dh: vec![0.0; n], out: vec![0.0; m], dout: vec![0.0; m] }
     }
 }
 
@@ -190,34 +179,18 @@ impl Network for Memoryless {
             }
         }
     }
-    fn fit(&mut self, trace: &Trace, config: &LearnerConfig, adam: &mut Adam, rng: &mut Rng) {
-        let mut order = std::mem::take(&mut self.order);
-        minibatches(self, &mut order, trace.len(), config, adam, rng, |me, batch, scale| {
-            let mut v = [0.0];
-            for &e in batch {
-                let input = trace.input(e as usize);
-                me.net.forward(input, &mut me.h, &mut v);
-                let dv = [scale * (v[0] - trace.ret[e as usize])];
-                me.net.backward(input, &me.h, &dv, &mut me.dh);
-            }
-        });
-        self.order = order;
-    }
     fn evaluate(&mut self, trace: &Trace, f: &mut dyn FnMut(usize, &[f32])) {
-        let mut out = vec![0.0; self.net.n_out()];
         for e in 0..trace.len() {
-            self.net.forward(trace.input(e), &mut self.h, &mut out);
-            f(e, &out);
+            self.net.forward(trace.input(e), &mut self.h, &mut self.out);
+            f(e, &self.out);
         }
     }
     fn train_entries(&mut self, trace: &Trace, entries: &[u32], grad: &mut OutputGrad) {
-        let n = self.net.n_out();
-        let (mut out, mut dout) = (vec![0.0; n], vec![0.0; n]);
         for &e in entries {
             let input = trace.input(e as usize);
-            self.net.forward(input, &mut self.h, &mut out);
-            grad(e as usize, &out, &mut dout);
-            self.net.backward(input, &self.h, &dout, &mut self.dh);
+            self.net.forward(input, &mut self.h, &mut self.out);
+            grad(e as usize, &self.out, &mut self.dout);
+            self.net.backward(input, &self.h, &self.dout, &mut self.dh);
         }
     }
     fn inspect(&mut self, input: &SparseInput, out: &mut [f32]) {
@@ -240,6 +213,7 @@ pub(super) struct Recurrent {
     episodes: Vec<std::ops::Range<usize>>,
     inspected: Tape,
     out: Vec<f32>,
+    dout: Vec<f32>,
 }
 
 impl Recurrent {
@@ -251,6 +225,7 @@ impl Recurrent {
             episodes: vec![],
             inspected: net.tape(),
             state: ZERO_STATE,
+            dout: out.clone(),
             net,
             out,
         }
@@ -308,17 +283,14 @@ impl Network for Recurrent {
         let mut episodes = std::mem::take(&mut self.episodes);
         episodes.clear();
         episodes.extend(trace.episodes());
+        let mut entries = vec![];
         for _ in 0..config.critic_epochs {
             episodes.shuffle(rng);
             for range in &episodes {
-                Self::run(&self.net, &mut self.scratch, trace, range.clone());
+                entries.clear();
+                entries.extend(range.start as u32..range.end as u32);
                 let scale = 2.0 / range.len() as f32;
-                for (t, e) in range.clone().enumerate() {
-                    self.net.output(self.scratch.h(t as u32), &mut self.out);
-                    let dv = [scale * (self.out[0] - trace.ret[e])];
-                    self.net.backward_output(&mut self.scratch, t as u32, &dv);
-                }
-                self.net.backward_to(&mut self.scratch, 0);
+                self.train_entries(trace, &entries, &mut |e, v, dv| dv[0] = scale * (v[0] - trace.ret[e]));
                 self.adam_step(adam);
             }
         }
@@ -336,7 +308,7 @@ impl Network for Recurrent {
     }
     /// Each episode among `entries` from the zero state, by BPTT through it.
     fn train_entries(&mut self, trace: &Trace, entries: &[u32], grad: &mut OutputGrad) {
-        let mut dout = vec![0.0; self.out.len()];
+        let mut dout = std::mem::take(&mut self.dout);
         let mut rest = entries;
         while let Some(&first) = rest.first() {
             let range = trace.episode_range(first as usize);
@@ -351,6 +323,7 @@ impl Network for Recurrent {
             self.net.backward_to(&mut self.scratch, 0);
             rest = &rest[len..];
         }
+        self.dout = dout;
     }
     fn reset_inspection(&mut self) {
         self.inspected.clear();
@@ -385,8 +358,8 @@ pub(super) struct Window {
     /// The last step of each sampled decision's window, kept on `tape` from
     /// acting (the actor's weights do not change until the update).
     kept: Vec<u32>,
-    order: Vec<u32>,
     out: Vec<f32>,
+    dout: Vec<f32>,
     /// The inputs of the inspected sequence.
     inspected: Vec<Vec<(u32, f32)>>,
     /// The inspected window's steps, reused from call to call.
@@ -403,7 +376,7 @@ impl Window {
             width,
             padding: 0,
             kept: vec![],
-            order: vec![],
+            dout: out.clone(),
             out,
             inspected: vec![],
         }
@@ -490,24 +463,6 @@ impl Network for Window {
             }
         }
     }
-    /// Windows as independent samples in shuffled minibatches, as Keras'
-    /// `fit`; each minibatch builds the padding chain its windows need.
-    fn fit(&mut self, trace: &Trace, config: &LearnerConfig, adam: &mut Adam, rng: &mut Rng) {
-        let mut order = std::mem::take(&mut self.order);
-        minibatches(self, &mut order, trace.len(), config, adam, rng, |me, batch, scale| {
-            let pads = batch.iter().map(|&e| me.window(trace, e as usize).1).max().unwrap_or(0);
-            me.forget_padding();
-            me.pad(pads);
-            for &e in batch {
-                let t = me.push_window(trace, e as usize);
-                me.net.output(me.tape.h(t), &mut me.out);
-                let dv = [scale * (me.out[0] - trace.ret[e as usize])];
-                me.net.backward_output(&mut me.tape, t, &dv);
-            }
-            me.net.backward_to(&mut me.tape, 0);
-        });
-        self.order = order;
-    }
     fn evaluate(&mut self, trace: &Trace, f: &mut dyn FnMut(usize, &[f32])) {
         self.pad(self.width - 1);
         for e in 0..trace.len() {
@@ -517,8 +472,10 @@ impl Network for Window {
             f(e, &self.out);
         }
     }
+    /// Windows as independent samples, as Keras' `fit`; the minibatch
+    /// builds the padding chain its windows need.
     fn train_entries(&mut self, trace: &Trace, entries: &[u32], grad: &mut OutputGrad) {
-        let mut dout = vec![0.0; self.out.len()];
+        let mut dout = std::mem::take(&mut self.dout);
         let pads = entries.iter().map(|&e| self.window(trace, e as usize).1).max().unwrap_or(0);
         self.forget_padding();
         self.pad(pads);
@@ -530,6 +487,7 @@ impl Network for Window {
         }
         self.net.backward_to(&mut self.tape, 0);
         self.forget_padding();
+        self.dout = dout;
     }
     fn reset_inspection(&mut self) {
         self.inspected.clear();
