@@ -448,21 +448,7 @@ impl Experiment {
         // TOML's messages give the line and column, and serde's list the
         // allowed fields and kinds.
         let file: ExperimentFile = toml::from_str(text).map_err(|e| err("", toml_error(&e, text)))?;
-        if file.name.is_empty() || !file.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_') {
-            return Err(err(
-                "name",
-                format!("must be non-empty letters, digits, - or _ (it names a directory), found {:?}", file.name),
-            ));
-        }
-        if !(1..=MAX_RUNS).contains(&file.runs) {
-            return Err(err("runs", format!("must be from 1 to {MAX_RUNS}, found {}", file.runs)));
-        }
-        if !(1..=MAX_EPISODES).contains(&file.episodes) {
-            return Err(err("episodes", format!("must be from 1 to {MAX_EPISODES}, found {}", file.episodes)));
-        }
-        if file.options.len() > MAX_OPTIONS {
-            return Err(err("options", format!("at most {MAX_OPTIONS} options, found {}", file.options.len())));
-        }
+        check_header(&file).map_err(|(f, m)| err(f, m))?;
         let task = kinds.build(file.environment.clone()).map_err(|m| err("environment", m))?;
         file.learner.check().map_err(|m| err("learner", m))?;
         if file.agents.is_empty() {
@@ -479,139 +465,15 @@ impl Experiment {
             defined.push(option);
         }
         let mut used = vec![false; defined.len()];
-        let mut agents = Vec::new();
+        let mut agents: Vec<Agent> = Vec::new();
+        let context =
+            AgentContext { file: &file, task: task.as_ref(), env: env.as_ref(), labels: &labels, defined: &defined };
         for (i, spec) in file.agents.iter().enumerate() {
-            let at = |f: &str| format!("agents[{i}].{f}");
-            if spec.name.is_empty() || !spec.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_') {
-                return Err(err(
-                    &at("name"),
-                    format!("must be non-empty letters, digits, - or _, found {:?}", spec.name),
-                ));
+            if agents.iter().any(|a| a.name == spec.name) && valid_name(&spec.name) {
+                return Err(err(&format!("agents[{i}].name"), format!("`{}` names two agents", spec.name)));
             }
-            if agents.iter().any(|a: &Agent| a.name == spec.name) {
-                return Err(err(&at("name"), format!("`{}` names two agents", spec.name)));
-            }
-            if let Some(e) = spec.episodes.filter(|e| !(1..=MAX_EPISODES).contains(e)) {
-                return Err(err(&at("episodes"), format!("must be from 1 to {MAX_EPISODES}, found {e}")));
-            }
-            if let Some(p) = &spec.published {
-                p.0.check().map_err(|m| err(&at("published"), m))?;
-            }
-            let learner = agent_learner(&file.learner, spec).map_err(|(f, m)| err(&at(f), m))?;
-            let set_name = match &spec.options {
-                toml::Value::String(name) => Some(name.as_str()),
-                toml::Value::Array(_) => None,
-                other => {
-                    let m = format!(
-                        "expected a built-in option set (a string) or a list of [[options]] names, found {other}"
-                    );
-                    return Err(err(&at("options"), m));
-                }
-            };
-            if let Some(n) = set_name.and_then(|s| s.strip_prefix("random-")) {
-                let n: usize = n.parse().ok().filter(|&n| (2..=MAX_OPTIONS).contains(&n)).ok_or_else(|| {
-                    err(&at("options"), format!("`random-{n}`: random-N needs a whole N from 2 to {MAX_OPTIONS}"))
-                })?;
-                check_network(env.n_features(), n, env.n_actions(), &learner).map_err(|m| err(&at("options"), m))?;
-                if spec.after.is_some()
-                    || spec.start.is_some()
-                    || spec.in_observations.is_some()
-                    || spec.top_level != "learned"
-                {
-                    let m = "random OOIs take no `after`, `start`, `in` or expert top level";
-                    return Err(err(&at("options"), m.into()));
-                }
-                let with_oois = match spec.oois.as_str() {
-                    "designed" => true,
-                    "none" => false,
-                    other => {
-                        let m = format!("unknown value `{other}`; use \"designed\" or \"none\"");
-                        return Err(err(&at("oois"), m));
-                    }
-                };
-                let options = AgentOptions::Random { n, n_actions: env.n_actions(), with_oois };
-                agents.push(Agent {
-                    name: spec.name.clone(),
-                    options,
-                    top_level: None,
-                    learner,
-                    episodes: spec.episodes,
-                    published: spec.published.clone().map(|p| p.0),
-                });
-                continue;
-            }
-            let designed = match set_name {
-                Some(name) => task.option_set(name).ok_or_else(|| {
-                    let known = task.option_set_names();
-                    let m = if known.is_empty() {
-                        format!("unknown option set `{name}`; this environment has no built-in set: define [[options]] and list them, options = [\"…\"]")
-                    } else {
-                        format!("unknown option set `{name}`; this environment has: {}", known.join(", "))
-                    };
-                    err(&at("options"), m)
-                })?,
-                None => {
-                    let names = labels_list(&spec.options).map_err(|m| err(&at("options"), m))?;
-                    file_options(&names, &defined, &mut used, task.as_ref(), env.n_actions())
-                        .map_err(|m| err(&at("options"), m))?
-                }
-            };
-            let options = match (spec.oois.as_str(), &spec.after) {
-                ("designed", None) => designed,
-                ("none", None) => designed.without_oois(),
-                ("designed", Some(after)) => {
-                    custom_oois(&designed, after, spec.start.as_deref()).map_err(|(f, m)| err(&at(&f), m))?
-                }
-                ("none", Some(_)) => {
-                    return Err(err(&at("after"), "is given but oois = \"none\"; remove one of them".into()))
-                }
-                (other, _) => {
-                    return Err(err(&at("oois"), format!("unknown value `{other}`; use \"designed\" or \"none\"")))
-                }
-            };
-            if spec.start.is_some() && spec.after.is_none() {
-                return Err(err(&at("start"), "only goes with `after`".into()));
-            }
-            let options = match &spec.in_observations {
-                None => options,
-                Some(filters) => observation_filters(&options, filters, &labels).map_err(|(f, m)| err(&at(&f), m))?,
-            };
-            let (options, top_level) = match spec.top_level.as_str() {
-                "learned" => (options, None),
-                "expert" => {
-                    if spec.oois != "designed" || spec.after.is_some() || spec.in_observations.is_some() {
-                        let m = "the expert runs on the designed OOIs; remove `oois`, `after` and `in`";
-                        return Err(err(&at("top_level"), m.into()));
-                    }
-                    let Some(name) = set_name else {
-                        let m = "the expert runs on a built-in option set; this agent lists [[options]]";
-                        return Err(err(&at("top_level"), m.into()));
-                    };
-                    let (set, mu) = task.expert(name).ok_or_else(|| {
-                        let m = format!("option set `{name}` has no built-in expert");
-                        err(&at("top_level"), m)
-                    })?;
-                    (set, Some(mu))
-                }
-                other => {
-                    let m = format!("unknown value `{other}`; use \"learned\" or \"expert\"");
-                    return Err(err(&at("top_level"), m));
-                }
-            };
-            options
-                .check_sizes(env.n_actions(), env.n_observations())
-                .map_err(|e| err(&at("options"), format!("{e} (does the option set fit this environment?)")))?;
-            check_network(env.n_features(), options.n_options(), env.n_actions(), &learner)
-                .map_err(|m| err(&at("options"), m))?;
-            options.check_successors(env.n_observations()).map_err(|e| err(&at("after"), e.to_string()))?;
-            agents.push(Agent {
-                name: spec.name.clone(),
-                options: AgentOptions::Set(options),
-                top_level,
-                learner,
-                episodes: spec.episodes,
-                published: spec.published.clone().map(|p| p.0),
-            });
+            let agent = context.agent(spec, &mut used).map_err(|(f, m)| err(&format!("agents[{i}].{f}"), m))?;
+            agents.push(agent);
         }
         let warnings = defined
             .iter()
@@ -638,6 +500,169 @@ impl Experiment {
     /// The environment's kind, as `[environment] kind` names it.
     pub fn kind(&self) -> &str {
         self.environment.get("kind").and_then(|k| k.as_str()).unwrap_or("")
+    }
+}
+
+/// A name that may name a directory: letters, digits, `-` or `_`.
+fn valid_name(name: &str) -> bool {
+    !name.is_empty() && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
+}
+
+/// The file's own keys: its name, runs, episodes and how many options.
+fn check_header(file: &ExperimentFile) -> Result<(), (&'static str, String)> {
+    if !valid_name(&file.name) {
+        let m = format!("must be non-empty letters, digits, - or _ (it names a directory), found {:?}", file.name);
+        return Err(("name", m));
+    }
+    if !(1..=MAX_RUNS).contains(&file.runs) {
+        return Err(("runs", format!("must be from 1 to {MAX_RUNS}, found {}", file.runs)));
+    }
+    if !(1..=MAX_EPISODES).contains(&file.episodes) {
+        return Err(("episodes", format!("must be from 1 to {MAX_EPISODES}, found {}", file.episodes)));
+    }
+    if file.options.len() > MAX_OPTIONS {
+        return Err(("options", format!("at most {MAX_OPTIONS} options, found {}", file.options.len())));
+    }
+    Ok(())
+}
+
+/// What each `[[agents]]` table is checked against; errors are (the field
+/// within the agent, message).
+struct AgentContext<'a> {
+    file: &'a ExperimentFile,
+    task: &'a dyn Task,
+    env: &'a dyn crate::Environment,
+    labels: &'a Labels,
+    /// The file's `[[options]]`.
+    defined: &'a [crate::OptionDef],
+}
+
+type AgentError = (String, String);
+
+fn at(field: &str) -> impl Fn(String) -> AgentError + '_ {
+    move |m| (field.to_owned(), m)
+}
+
+impl AgentContext<'_> {
+    /// One agent: its own keys, its learner, then its options (random, a
+    /// built-in set or the file's), OOIs, observation filters and top level.
+    fn agent(&self, spec: &AgentSpec, used: &mut [bool]) -> Result<Agent, AgentError> {
+        if !valid_name(&spec.name) {
+            return Err(at("name")(format!("must be non-empty letters, digits, - or _, found {:?}", spec.name)));
+        }
+        if let Some(e) = spec.episodes.filter(|e| !(1..=MAX_EPISODES).contains(e)) {
+            return Err(at("episodes")(format!("must be from 1 to {MAX_EPISODES}, found {e}")));
+        }
+        if let Some(p) = &spec.published {
+            p.0.check().map_err(at("published"))?;
+        }
+        let learner = agent_learner(&self.file.learner, spec).map_err(|(f, m)| (f.to_owned(), m))?;
+        let set_name = match &spec.options {
+            toml::Value::String(name) => Some(name.as_str()),
+            toml::Value::Array(_) => None,
+            other => {
+                let m =
+                    format!("expected a built-in option set (a string) or a list of [[options]] names, found {other}");
+                return Err(at("options")(m));
+            }
+        };
+        let agent = |options, top_level| Agent {
+            name: spec.name.clone(),
+            options,
+            top_level,
+            learner,
+            episodes: spec.episodes,
+            published: spec.published.clone().map(|p| p.0),
+        };
+        if let Some(n) = set_name.and_then(|s| s.strip_prefix("random-")) {
+            return Ok(agent(self.random(spec, n, &learner)?, None));
+        }
+        let (options, top_level) = self.options(spec, set_name, used)?;
+        let env = self.env;
+        options
+            .check_sizes(env.n_actions(), env.n_observations())
+            .map_err(|e| at("options")(format!("{e} (does the option set fit this environment?)")))?;
+        check_network(env.n_features(), options.n_options(), env.n_actions(), &learner).map_err(at("options"))?;
+        options.check_successors(env.n_observations()).map_err(|e| at("after")(e.to_string()))?;
+        Ok(agent(AgentOptions::Set(options), top_level))
+    }
+
+    /// `options = "random-N"`: N learned options with random OOIs.
+    fn random(&self, spec: &AgentSpec, n: &str, learner: &LearnerConfig) -> Result<AgentOptions, AgentError> {
+        let n: usize =
+            n.parse().ok().filter(|&n| (2..=MAX_OPTIONS).contains(&n)).ok_or_else(|| {
+                at("options")(format!("`random-{n}`: random-N needs a whole N from 2 to {MAX_OPTIONS}"))
+            })?;
+        let env = self.env;
+        check_network(env.n_features(), n, env.n_actions(), learner).map_err(at("options"))?;
+        if spec.after.is_some() || spec.start.is_some() || spec.in_observations.is_some() || spec.top_level != "learned"
+        {
+            return Err(at("options")("random OOIs take no `after`, `start`, `in` or expert top level".into()));
+        }
+        let with_oois = match spec.oois.as_str() {
+            "designed" => true,
+            "none" => false,
+            other => return Err(at("oois")(format!("unknown value `{other}`; use \"designed\" or \"none\""))),
+        };
+        Ok(AgentOptions::Random { n, n_actions: env.n_actions(), with_oois })
+    }
+
+    /// A built-in set or the file's options, with the agent's OOIs,
+    /// observation filters and top level.
+    fn options(
+        &self,
+        spec: &AgentSpec,
+        set_name: Option<&str>,
+        used: &mut [bool],
+    ) -> Result<(OptionSet, Option<FixedTopLevel>), AgentError> {
+        let task = self.task;
+        let designed = match set_name {
+            Some(name) => task.option_set(name).ok_or_else(|| {
+                let known = task.option_set_names();
+                let m = if known.is_empty() {
+                    format!("unknown option set `{name}`; this environment has no built-in set: define [[options]] and list them, options = [\"…\"]")
+                } else {
+                    format!("unknown option set `{name}`; this environment has: {}", known.join(", "))
+                };
+                at("options")(m)
+            })?,
+            None => {
+                let names = labels_list(&spec.options).map_err(at("options"))?;
+                file_options(&names, self.defined, used, task, self.env.n_actions()).map_err(at("options"))?
+            }
+        };
+        let options = match (spec.oois.as_str(), &spec.after) {
+            ("designed", None) => designed,
+            ("none", None) => designed.without_oois(),
+            ("designed", Some(after)) => custom_oois(&designed, after, spec.start.as_deref())?,
+            ("none", Some(_)) => return Err(at("after")("is given but oois = \"none\"; remove one of them".into())),
+            (other, _) => return Err(at("oois")(format!("unknown value `{other}`; use \"designed\" or \"none\""))),
+        };
+        if spec.start.is_some() && spec.after.is_none() {
+            return Err(at("start")("only goes with `after`".into()));
+        }
+        let options = match &spec.in_observations {
+            None => options,
+            Some(filters) => observation_filters(&options, filters, self.labels)?,
+        };
+        match spec.top_level.as_str() {
+            "learned" => Ok((options, None)),
+            "expert" => {
+                if spec.oois != "designed" || spec.after.is_some() || spec.in_observations.is_some() {
+                    let m = "the expert runs on the designed OOIs; remove `oois`, `after` and `in`";
+                    return Err(at("top_level")(m.into()));
+                }
+                let Some(name) = set_name else {
+                    let m = "the expert runs on a built-in option set; this agent lists [[options]]";
+                    return Err(at("top_level")(m.into()));
+                };
+                let (set, mu) = task
+                    .expert(name)
+                    .ok_or_else(|| at("top_level")(format!("option set `{name}` has no built-in expert")))?;
+                Ok((set, Some(mu)))
+            }
+            other => Err(at("top_level")(format!("unknown value `{other}`; use \"learned\" or \"expert\""))),
+        }
     }
 }
 
