@@ -202,18 +202,7 @@ pub fn run(exp: &Experiment, options: &RunOptions) -> Result<Summary, RunError> 
 /// claimed before it is trained so that workers sharing `options.out` never
 /// train one twice. Failed runs are in the report, not an error.
 pub fn run_shared(exp: &Experiment, options: &RunOptions, workers: &Workers) -> Result<Report, RunError> {
-    let runs = options.runs.unwrap_or(exp.runs);
-    let episodes = options.episodes.unwrap_or(exp.episodes);
-    let seed = options.seed.unwrap_or(exp.seed);
-    if runs == 0 || episodes == 0 {
-        return Err(RunError::Invalid("--runs and --episodes must be at least 1".into()));
-    }
-    if runs > MAX_RUNS {
-        return Err(RunError::Invalid(format!("--runs must be at most {MAX_RUNS}, found {runs}")));
-    }
-    if episodes > MAX_EPISODES {
-        return Err(RunError::Invalid(format!("--episodes must be at most {MAX_EPISODES}, found {episodes}")));
-    }
+    let (runs, episodes, seed) = check_counts(exp, options)?;
     let all: Vec<String> = exp.agents.iter().map(|a| a.name.clone()).collect();
     let chosen: Vec<usize> = match &options.agents {
         None => (0..exp.agents.len()).collect(),
@@ -248,19 +237,10 @@ pub fn run_shared(exp: &Experiment, options: &RunOptions, workers: &Workers) -> 
         .map(|(_, pair)| pair)
         .collect();
     let mut jobs: Vec<(usize, usize)> = mine.iter().copied().filter(|&(a, k)| !done(a, k)).collect();
-    // Longest first (by a rough cost per episode), so that the last runs to
-    // finish are short ones and no core idles long at the end. Only the
-    // order changes: every run has its own seed.
-    let cost = |a: usize| {
-        let l = &exp.agents[a].learner;
-        let per_episode = match (l.network, l.lstm_input) {
-            (crate::agent::Network::Mlp, _) => 1.0,
-            (crate::agent::Network::Lstm, crate::agent::LstmInput::Recurrent) => 5.0,
-            (crate::agent::Network::Lstm, crate::agent::LstmInput::Window) => 100.0,
-        };
-        episodes_of(a) as f64 * per_episode
-    };
-    jobs.sort_by(|x, y| cost(y.0).total_cmp(&cost(x.0)));
+    // Longest first, so that the last runs to finish are short ones and no
+    // core idles long at the end. Only the order changes: every run has its
+    // own seed.
+    jobs.sort_by(|x, y| cost(exp, episodes_of(y.0), y.0).total_cmp(&cost(exp, episodes_of(x.0), x.0)));
     // A finished run's claim means nothing (the CSV is the done marker): a
     // worker killed between landing the CSV and releasing its claim left
     // it behind. Releasing is harmless if its worker is about to.
@@ -270,19 +250,9 @@ pub fn run_shared(exp: &Experiment, options: &RunOptions, workers: &Workers) -> 
             claim::release(&path);
         }
     }
-    let found = AtomicUsize::new(mine.len() - jobs.len());
-    let trained = AtomicUsize::new(0);
-    let left = AtomicUsize::new(0);
-    let failed = Mutex::new(Vec::new());
+    let counts = Counts { found: AtomicUsize::new(mine.len() - jobs.len()), ..Counts::default() };
     let total: usize = jobs.iter().map(|&(a, _)| episodes_of(a)).sum();
-    let bar = if options.progress { ProgressBar::new(total as u64) } else { ProgressBar::hidden() };
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} episodes  {per_sec}  ETA {eta}  {msg}",
-        )
-        .expect("valid template"),
-    );
-    bar.set_message(format!("{} runs to do", jobs.len()));
+    let bar = progress_bar(total, options.progress, jobs.len());
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(options.jobs)
         .build()
@@ -299,39 +269,8 @@ pub fn run_shared(exp: &Experiment, options: &RunOptions, workers: &Workers) -> 
                 return Ok(());
             }
             let (a, k) = jobs[i];
-            let job = || -> Result<(), RunError> {
-                let name = &all[a];
-                let episodes = episodes_of(a);
-                let claim_path = results::run_claim(out, name, k);
-                let claimed = claim::try_claim(&claim_path, workers.stale_after).map_err(|source| {
-                    results::IoError { path: claim_path.clone(), what: "could not claim the run", source }
-                })?;
-                if let Outcome::Taken(_) = claimed {
-                    left.fetch_add(1, Ordering::Relaxed);
-                    bar.inc(episodes as u64);
-                    return Ok(());
-                }
-                // Finished by another worker between our look and our claim.
-                if done(a, k) {
-                    claim::release(&claim_path);
-                    found.fetch_add(1, Ordering::Relaxed);
-                    bar.inc(episodes as u64);
-                    return Ok(());
-                }
-                let result = train_and_write(exp, out, a, name, k, seed, episodes, &bar);
-                match result {
-                    Ok(None) => {}
-                    Ok(Some(f)) => failed.lock().expect("not poisoned").push(f),
-                    Err(e) => {
-                        claim::release(&claim_path);
-                        return Err(e);
-                    }
-                }
-                claim::release(&claim_path);
-                trained.fetch_add(1, Ordering::Relaxed);
-                Ok(())
-            };
-            if let Err(e) = job() {
+            let job = Job { exp, out, agent: a, name: &all[a], run: k, seed, episodes: episodes_of(a) };
+            if let Err(e) = job.run(workers, &done, &counts, &bar) {
                 stop.store(true, Ordering::Relaxed);
                 return Err(e);
             }
@@ -342,16 +281,125 @@ pub fn run_shared(exp: &Experiment, options: &RunOptions, workers: &Workers) -> 
     let loaded = results::load(out).map_err(RunError::Results)?;
     let summary = loaded.write_records(out).map_err(RunError::Results)?;
     super::plot::write_plots(&loaded, out).map_err(RunError::Results)?;
-    let mut failed = failed.into_inner().expect("not poisoned");
+    let mut failed = counts.failed.into_inner().expect("not poisoned");
     failed.sort_by(|x, y| (&x.agent, x.run).cmp(&(&y.agent, y.run)));
     Ok(Report {
         summary,
         runs: mine.len(),
-        trained: trained.into_inner(),
-        found: found.into_inner(),
-        left: left.into_inner(),
+        trained: counts.trained.into_inner(),
+        found: counts.found.into_inner(),
+        left: counts.left.into_inner(),
         failed,
     })
+}
+
+/// Runs, episodes and seed of the experiment as `options` override them,
+/// within their limits.
+fn check_counts(exp: &Experiment, options: &RunOptions) -> Result<(usize, usize, u64), RunError> {
+    let runs = options.runs.unwrap_or(exp.runs);
+    let episodes = options.episodes.unwrap_or(exp.episodes);
+    let seed = options.seed.unwrap_or(exp.seed);
+    if runs == 0 || episodes == 0 {
+        return Err(RunError::Invalid("--runs and --episodes must be at least 1".into()));
+    }
+    if runs > MAX_RUNS {
+        return Err(RunError::Invalid(format!("--runs must be at most {MAX_RUNS}, found {runs}")));
+    }
+    if episodes > MAX_EPISODES {
+        return Err(RunError::Invalid(format!("--episodes must be at most {MAX_EPISODES}, found {episodes}")));
+    }
+    Ok((runs, episodes, seed))
+}
+
+/// A rough cost of a run of agent `a`: its episodes times a weight per
+/// episode of its network and learning rule.
+fn cost(exp: &Experiment, episodes: usize, a: usize) -> f64 {
+    let l = &exp.agents[a].learner;
+    let per_episode = match (l.network, l.lstm_input) {
+        (crate::agent::Network::Mlp, _) => 1.0,
+        (crate::agent::Network::Lstm, crate::agent::LstmInput::Recurrent) => 5.0,
+        (crate::agent::Network::Lstm, crate::agent::LstmInput::Window) => 100.0,
+    };
+    // PPO's epochs over every rollout.
+    let rule = if l.algorithm == crate::agent::Algorithm::Ppo { 5.0 } else { 1.0 };
+    episodes as f64 * per_episode * rule
+}
+
+/// The bar over every episode to train, or a hidden one.
+fn progress_bar(total: usize, show: bool, jobs: usize) -> ProgressBar {
+    let bar = if show { ProgressBar::new(total as u64) } else { ProgressBar::hidden() };
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} episodes  {per_sec}  ETA {eta}  {msg}",
+        )
+        .expect("valid template"),
+    );
+    bar.set_message(format!("{jobs} runs to do"));
+    bar
+}
+
+/// What the workers of one `run_shared` counted.
+#[derive(Default)]
+struct Counts {
+    found: AtomicUsize,
+    trained: AtomicUsize,
+    left: AtomicUsize,
+    failed: Mutex<Vec<FailedRun>>,
+}
+
+/// Run `run` of one agent, as a worker takes it.
+struct Job<'a> {
+    exp: &'a Experiment,
+    out: &'a Path,
+    agent: usize,
+    name: &'a str,
+    run: usize,
+    seed: u64,
+    episodes: usize,
+}
+
+impl Job<'_> {
+    /// Claims the run, trains it unless another worker has it or has
+    /// finished it, and releases the claim.
+    fn run(
+        &self,
+        workers: &Workers,
+        done: &dyn Fn(usize, usize) -> bool,
+        counts: &Counts,
+        bar: &ProgressBar,
+    ) -> Result<(), RunError> {
+        let (a, k) = (self.agent, self.run);
+        let claim_path = results::run_claim(self.out, self.name, k);
+        let claimed = claim::try_claim(&claim_path, workers.stale_after).map_err(|source| results::IoError {
+            path: claim_path.clone(),
+            what: "could not claim the run",
+            source,
+        })?;
+        if let Outcome::Taken(_) = claimed {
+            counts.left.fetch_add(1, Ordering::Relaxed);
+            bar.inc(self.episodes as u64);
+            return Ok(());
+        }
+        // Finished by another worker between our look and our claim.
+        if done(a, k) {
+            claim::release(&claim_path);
+            counts.found.fetch_add(1, Ordering::Relaxed);
+            bar.inc(self.episodes as u64);
+            return Ok(());
+        }
+        let result = train_and_write(self.exp, self.out, a, self.name, k, self.seed, self.episodes, bar);
+        match result {
+            Ok(None) => {}
+            Ok(Some(f)) => counts.failed.lock().expect("not poisoned").push(f),
+            Err(e) => {
+                claim::release(&claim_path);
+                return Err(e);
+            }
+        }
+        claim::release(&claim_path);
+        counts.trained.fetch_add(1, Ordering::Relaxed);
+        Ok(())
+    }
 }
 
 /// Trains run `k` of agent `a` and writes its files, the CSV last; a run
