@@ -123,6 +123,11 @@ pub trait Environment: Send {
     }
     /// Applies `action` and writes the next observation.
     fn step(&mut self, action: usize, rng: &mut Rng, observation: &mut Observation) -> Result<Step, EnvError>;
+    /// The environment as a picture from above, if it can be drawn (`ooi
+    /// render`); `None` by default.
+    fn scene(&self) -> Option<&dyn crate::scene::Scene> {
+        None
+    }
 }
 
 /// What [`check`] found wrong with an environment.

@@ -10,7 +10,8 @@
 //!
 //! - [`Environment`] (module [`env`](mod@env)): a Gymnasium-shaped POMDP;
 //!   [`envs`] holds the paper's, and the robot task as a simulation with a
-//!   camera ([`envs::Khepera`]).
+//!   camera ([`envs::Khepera`]), which describes itself for a picture as a
+//!   [`scene::Scene`].
 //! - [`OptionDef`], [`InitiationSet`], [`OptionSet`] (module [`options`]): the
 //!   options ⟨π, I, β⟩ and the masks their initiation sets imply; an option's
 //!   policy may be a table, learned, or a closed-loop [`options::Controller`];
@@ -60,6 +61,7 @@ pub mod nn;
 pub mod option_sets;
 pub mod options;
 pub mod pomdp;
+pub mod scene;
 pub mod task;
 
 pub use agent::{Decision, Episode, LearnError, Learner, LearnerConfig};

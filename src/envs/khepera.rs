@@ -54,6 +54,7 @@
 
 use crate::env::{EnvError, Environment, Observation, Step};
 pub use crate::envs::object_gathering::Fill;
+use crate::scene::{self, Beyond, Colour, Layout, RewardMark, Scene};
 use crate::Rng;
 use rand::Rng as _;
 
@@ -102,9 +103,9 @@ impl KheperaConfig {
 }
 
 /// Arena width and height (m).
-pub const ARENA: (f32, f32) = (4.0, 3.0);
+const ARENA: (f32, f32) = (4.0, 3.0);
 /// Robot radius (m).
-pub const RADIUS: f32 = 0.065;
+const RADIUS: f32 = 0.065;
 /// Distance of one forward step (m).
 pub const FORWARD_STEP: f32 = 0.04;
 /// Angle of one turning step (rad).
@@ -140,7 +141,7 @@ pub const QR: usize = 9;
 
 /// A coloured panel on a wall.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Marker {
+pub(crate) struct Marker {
     /// Centre on the wall.
     pub centre: (f32, f32),
     /// Unit normal, into the room.
@@ -148,14 +149,14 @@ pub struct Marker {
 }
 
 /// The root, terminal A and terminal B, in colour order.
-pub const MARKERS: [Marker; 3] = [
+pub(crate) const MARKERS: [Marker; 3] = [
     Marker { centre: (0.0, 1.5), normal: (1.0, 0.0) },
     Marker { centre: (4.0, 0.6), normal: (-1.0, 0.0) },
     Marker { centre: (4.0, 2.4), normal: (-1.0, 0.0) },
 ];
 
 /// Wall segments: the four sides, then the wall between the terminals.
-pub const WALLS: [((f32, f32), (f32, f32)); 5] = [
+const WALLS: [((f32, f32), (f32, f32)); 5] = [
     ((0.0, 0.0), (4.0, 0.0)),
     ((4.0, 0.0), (4.0, 3.0)),
     ((4.0, 3.0), (0.0, 3.0)),
@@ -168,7 +169,7 @@ const INNER_WALLS: std::ops::Range<usize> = 4..5;
 
 /// The robot's pose: position (m) and heading (rad, 0 along +x).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Pose {
+pub(crate) struct Pose {
     /// x (m).
     pub x: f32,
     /// y (m).
@@ -206,8 +207,9 @@ impl Khepera {
         }
     }
 
-    /// The robot's pose.
-    pub fn pose(&self) -> Pose {
+    /// The robot's pose (its [`Scene::pose`] is the drawn copy).
+    #[cfg(test)]
+    pub(crate) fn pose(&self) -> Pose {
         self.pose
     }
 
@@ -229,7 +231,13 @@ impl Khepera {
     /// Places the robot and sets the task's state, then writes what it sees
     /// (for tests and option sweeps). A marker whose QR code is readable from
     /// `pose` counts as being visited, without reward.
-    pub fn set_state(&mut self, pose: Pose, objects: [u32; 2], emptyings_left: u32, observation: &mut Observation) {
+    pub(crate) fn set_state(
+        &mut self,
+        pose: Pose,
+        objects: [u32; 2],
+        emptyings_left: u32,
+        observation: &mut Observation,
+    ) {
         self.pose = pose;
         self.objects = objects;
         self.emptyings_left = emptyings_left;
@@ -448,9 +456,41 @@ fn segments_cross(p: (f32, f32), q: (f32, f32), a: (f32, f32), b: (f32, f32)) ->
     d1 * d2 <= 0.0 && d3 * d4 <= 0.0 && !(d1 == 0.0 && d2 == 0.0)
 }
 
+/// The markers as drawn: red, green, blue.
+const MARKER_COLOURS: [Colour; 3] = [[220, 30, 30], [30, 170, 50], [40, 80, 220]];
+
+impl Scene for Khepera {
+    fn layout(&self) -> Layout {
+        let markers = MARKERS
+            .iter()
+            .zip(MARKER_COLOURS)
+            .map(|(m, colour)| {
+                let tangent = (-m.normal.1 * PANEL.0 / 2.0, m.normal.0 * PANEL.0 / 2.0);
+                let segment = (
+                    (m.centre.0 - tangent.0, m.centre.1 - tangent.1),
+                    (m.centre.0 + tangent.0, m.centre.1 + tangent.1),
+                );
+                scene::Marker { segment, colour }
+            })
+            .collect();
+        // Arrivals: +2 at a full terminal, −2 at an empty one.
+        let rewards = vec![
+            RewardMark { when: Beyond::Above(1.0), colour: [0, 120, 0], label: "+2 (full)".into() },
+            RewardMark { when: Beyond::Below(-1.0), colour: [200, 0, 0], label: "−2 (empty)".into() },
+        ];
+        Layout { arena: ARENA, walls: WALLS.to_vec(), markers, agent_radius: RADIUS, rewards }
+    }
+    fn pose(&self) -> scene::Pose {
+        scene::Pose { x: self.pose.x, y: self.pose.y, heading: self.pose.theta }
+    }
+}
+
 impl Environment for Khepera {
     fn name(&self) -> &'static str {
         "khepera"
+    }
+    fn scene(&self) -> Option<&dyn Scene> {
+        Some(self)
     }
     fn n_features(&self) -> usize {
         19

@@ -1,6 +1,11 @@
 //! `ooi render`: a top-down picture of one Khepera episode, the robot's
 //! path coloured by the option that drove it.
 //!
+//! What is drawn is what the environment describes of itself as a
+//! [`Scene`]: its arena, walls and markers, the agent's size and pose, the
+//! rewards worth marking. This module knows no environment's internals; an
+//! environment without a scene cannot be rendered.
+//!
 //! The episode is *replayed*, not stored: run `k` of an agent is trained
 //! again from its seed ([`super::run_seed`]) up to episode `N`, which is
 //! recorded. Training is deterministic, so this is exactly the episode `N` of
@@ -13,7 +18,7 @@ use super::results::{self, write_atomic};
 use super::runner::{new_learner, run_seed};
 use super::schema::Experiment;
 use crate::env::{EnvError, Environment, Observation, Step};
-use crate::envs::khepera::{Khepera, Pose, ARENA, MARKERS, RADIUS, WALLS};
+use crate::scene::{Layout, Pose, Scene};
 use crate::Rng;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
@@ -21,6 +26,8 @@ use std::path::{Path, PathBuf};
 /// One recorded episode.
 #[derive(Clone, Debug)]
 pub struct Trajectory {
+    /// What does not move: the arena, its walls and markers.
+    pub layout: Layout,
     /// The robot's pose at the start and after every step.
     pub poses: Vec<Pose>,
     /// The option of every step.
@@ -33,7 +40,7 @@ pub struct Trajectory {
 
 /// Records the robot's poses and rewards while the learner acts.
 struct Recorder<'a> {
-    env: &'a mut Khepera,
+    env: &'a mut dyn Environment,
     poses: Vec<Pose>,
     rewards: Vec<f32>,
 }
@@ -53,11 +60,11 @@ impl Environment for Recorder<'_> {
     }
     fn reset(&mut self, rng: &mut Rng, observation: &mut Observation) {
         self.env.reset(rng, observation);
-        self.poses.push(self.env.pose());
+        self.poses.extend(self.env.scene().map(Scene::pose));
     }
     fn step(&mut self, action: usize, rng: &mut Rng, observation: &mut Observation) -> Result<Step, EnvError> {
         let step = self.env.step(action, rng, observation)?;
-        self.poses.push(self.env.pose());
+        self.poses.extend(self.env.scene().map(Scene::pose));
         self.rewards.push(step.reward);
         Ok(step)
     }
@@ -73,31 +80,29 @@ pub fn replay(
     episode: usize,
     progress: &indicatif::ProgressBar,
 ) -> Result<Trajectory, String> {
-    if exp.kind() != "khepera" {
+    let mut env = exp.task.environment();
+    let Some(layout) = env.scene().map(Scene::layout) else {
         return Err(format!("`{}` is not a khepera experiment: only the robot's arena can be rendered", exp.name));
-    }
-    let mut params = exp.environment.clone();
-    params.remove("kind");
-    let config: crate::envs::KheperaConfig = crate::task::parse_params(params)?;
+    };
     let names: Vec<&str> = exp.agents.iter().map(|a| a.name.as_str()).collect();
     let a = names
         .iter()
         .position(|&n| n == agent)
         .ok_or_else(|| format!("unknown agent `{agent}`; the experiment has: {}", names.join(", ")))?;
     crate::nn::flush_subnormals();
-    let mut env = Khepera::new(config);
-    let (mut learner, mut rng) = new_learner(exp, a, &env, run_seed(seed, agent, run));
+    let (mut learner, mut rng) = new_learner(exp, a, env.as_ref(), run_seed(seed, agent, run));
     let fail = |e: crate::LearnError| format!("agent `{agent}`, run {run}: {e}");
     progress.set_length(episode as u64 + 1);
     for _ in 0..episode {
-        learner.run_episode(&mut env, &mut rng).map_err(fail)?;
+        learner.run_episode(env.as_mut(), &mut rng).map_err(fail)?;
         progress.inc(1);
     }
     learner.log_options(true);
-    let mut recorder = Recorder { env: &mut env, poses: vec![], rewards: vec![] };
+    let mut recorder = Recorder { env: env.as_mut(), poses: vec![], rewards: vec![] };
     learner.run_episode(&mut recorder, &mut rng).map_err(fail)?;
     let (poses, rewards) = (recorder.poses, recorder.rewards);
     Ok(Trajectory {
+        layout,
         poses,
         rewards,
         options: learner.take_option_log(),
@@ -131,6 +136,10 @@ impl Source {
     }
 }
 
+fn rgb([r, g, b]: crate::scene::Colour) -> RGBColor {
+    RGBColor(r, g, b)
+}
+
 /// Options coloured in groups: reds for the root's, greens and blues for the
 /// terminals', greys for anything else.
 fn option_colour(name: &str, index: usize) -> RGBColor {
@@ -160,13 +169,15 @@ where
     DB::ErrorType: 'static,
 {
     let e = |x: DrawingAreaErrorKind<DB::ErrorType>| format!("drawing the arena: {x:?}");
+    let layout = &t.layout;
+    let arena = layout.arena;
     root.fill(&WHITE).map_err(e)?;
     let mut chart = ChartBuilder::on(root)
         .caption(title, ("sans-serif", 18))
         .margin(12)
         .x_label_area_size(34)
         .y_label_area_size(40)
-        .build_cartesian_2d(-0.05f32..ARENA.0 + 0.05, -0.05f32..ARENA.1 + 0.05)
+        .build_cartesian_2d(-0.05f32..arena.0 + 0.05, -0.05f32..arena.1 + 0.05)
         .map_err(e)?;
     chart
         .configure_mesh()
@@ -176,15 +187,12 @@ where
         .light_line_style(RGBColor(240, 240, 240))
         .draw()
         .map_err(e)?;
-    for &(a, b) in &WALLS {
+    for &(a, b) in &layout.walls {
         chart.draw_series(std::iter::once(PathElement::new(vec![a, b], BLACK.stroke_width(4)))).map_err(e)?;
     }
-    let marker_colours = [RGBColor(220, 30, 30), RGBColor(30, 170, 50), RGBColor(40, 80, 220)];
-    for (m, c) in MARKERS.iter().zip(marker_colours) {
-        let tangent = (-m.normal.1 * 0.15, m.normal.0 * 0.15);
-        let (p, q) =
-            ((m.centre.0 - tangent.0, m.centre.1 - tangent.1), (m.centre.0 + tangent.0, m.centre.1 + tangent.1));
-        chart.draw_series(std::iter::once(PathElement::new(vec![p, q], c.stroke_width(10)))).map_err(e)?;
+    for m in &layout.markers {
+        let (p, q) = m.segment;
+        chart.draw_series(std::iter::once(PathElement::new(vec![p, q], rgb(m.colour).stroke_width(10)))).map_err(e)?;
     }
     // The path, one polyline per stretch of one option.
     let mut start = 0;
@@ -207,20 +215,19 @@ where
         }
         start = end;
     }
-    // Arrivals: +2 at a full terminal, −2 at an empty one.
-    for (sign, colour, label) in [(1.0f32, RGBColor(0, 120, 0), "+2 (full)"), (-1.0, RGBColor(200, 0, 0), "−2 (empty)")]
-    {
+    for mark in &layout.rewards {
+        let colour = rgb(mark.colour);
         let points: Vec<(f32, f32)> = t.rewards[..upto]
             .iter()
             .enumerate()
-            .filter(|(_, &r)| r * sign > 1.0)
+            .filter(|(_, &r)| mark.when.holds(r))
             .map(|(i, _)| (t.poses[i + 1].x, t.poses[i + 1].y))
             .collect();
         if !points.is_empty() {
             chart
                 .draw_series(points.into_iter().map(|p| Circle::new(p, 6, colour.stroke_width(2))))
                 .map_err(e)?
-                .label(label)
+                .label(mark.label.as_str())
                 .legend(move |(x, y)| Circle::new((x + 8, y), 5, colour.stroke_width(2)));
         }
     }
@@ -228,13 +235,14 @@ where
     chart.draw_series(std::iter::once(Circle::new((start_pose.x, start_pose.y), 4, BLACK.filled()))).map_err(e)?;
     // The robot: its disc to scale and its heading.
     let p = t.poses[upto];
+    let radius = layout.agent_radius;
     let disc: Vec<(f32, f32)> = (0..=24)
         .map(|i| {
             let a = i as f32 * std::f32::consts::TAU / 24.0;
-            (p.x + RADIUS * a.cos(), p.y + RADIUS * a.sin())
+            (p.x + radius * a.cos(), p.y + radius * a.sin())
         })
         .collect();
-    let nose = (p.x + 1.8 * RADIUS * p.theta.cos(), p.y + 1.8 * RADIUS * p.theta.sin());
+    let nose = (p.x + 1.8 * radius * p.heading.cos(), p.y + 1.8 * radius * p.heading.sin());
     chart.draw_series(std::iter::once(Polygon::new(disc, RGBColor(60, 60, 60).mix(0.8)))).map_err(e)?;
     chart.draw_series(std::iter::once(PathElement::new(vec![(p.x, p.y), nose], BLACK.stroke_width(2)))).map_err(e)?;
     chart
@@ -328,7 +336,8 @@ mod tests {
         let ret: f32 = t.rewards.iter().sum();
         let arrivals = t.rewards.iter().filter(|r| r.abs() > 1.0).count();
         assert!(arrivals >= 3 && ret > 0.0, "{arrivals} arrivals, return {ret}");
-        assert!(t.poses.iter().all(|p| p.x > 0.0 && p.x < ARENA.0 && p.y > 0.0 && p.y < ARENA.1));
+        let (w, h) = t.layout.arena;
+        assert!(t.poses.iter().all(|p| p.x > 0.0 && p.x < w && p.y > 0.0 && p.y < h));
         let again = replay(&exp, "expert", 0, 1, 2, &hidden()).unwrap();
         assert_eq!(again.poses, t.poses);
         assert!(replay(&exp, "nobody", 0, 1, 0, &hidden()).unwrap_err().contains("unknown agent"));
