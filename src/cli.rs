@@ -366,12 +366,12 @@ fn real_main(kinds: &TaskKinds) -> Result<()> {
             Ok(())
         }
         Command::Plot { results: dir } => {
-            let loaded = results::load(&dir).map_err(anyhow::Error::msg)?;
+            let loaded = results::Loaded::read(&dir).map_err(anyhow::Error::msg)?;
             if loaded.runs.iter().all(|r| r.is_empty()) {
                 bail!("{}: no finished run to plot yet", dir.display());
             }
-            let summary = loaded.write_records(&dir).map_err(anyhow::Error::msg)?;
-            experiment::plot::write_plots(&loaded, &dir).map_err(anyhow::Error::msg)?;
+            let summary = loaded.write(&dir).map_err(anyhow::Error::msg)?;
+            experiment::plot::write(&loaded, &dir).map_err(anyhow::Error::msg)?;
             print_summary(&summary)?;
             outln!("wrote {}", dir.join("plot.png").display());
             Ok(())

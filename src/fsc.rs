@@ -250,6 +250,23 @@ impl Fsc {
     }
 }
 
+/// Why [`OptionsPolicy::run_episode`] stopped.
+#[derive(Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum OptionsPolicyError {
+    /// No option's initiation set holds (observation, previous option).
+    #[error("no option may start in observation {observation} after {previous:?}")]
+    NoOption {
+        /// The observation.
+        observation: usize,
+        /// The option that ended, or `None` at the start.
+        previous: Option<usize>,
+    },
+    /// The environment refused a step.
+    #[error(transparent)]
+    Env(#[from] EnvError),
+}
+
 /// A memoryless top-level policy over options with OOIs, all fixed:
 /// what [`Fsc::reduce`] produces and what [`crate::evaluate`] evaluates.
 ///
@@ -291,11 +308,12 @@ impl OptionsPolicy {
         gamma: f64,
         steps: usize,
         rng: &mut Rng,
-    ) -> Result<f64, String> {
+    ) -> Result<f64, OptionsPolicyError> {
         let mut obs = Observation::for_env(env);
         env.reset(rng, &mut obs);
         let x0 = obs.index.unwrap_or(0);
-        let no_option = |x: usize, p: Option<usize>| format!("no option may start in observation {x} after {p:?}");
+        let no_option =
+            |observation: usize, previous: Option<usize>| OptionsPolicyError::NoOption { observation, previous };
         let mut option = sample_index(&self.top_level(x0, None).ok_or_else(|| no_option(x0, None))?, rng);
         let mut total = 0.0;
         let mut discount = 1.0;
@@ -303,7 +321,7 @@ impl OptionsPolicy {
             let x = obs.index.unwrap_or(0);
             let a = sample_index(&self.policy[option][x], rng);
             let ends = rand::Rng::random::<f64>(rng) < self.termination[option][x];
-            let step = env.step(a, rng, &mut obs).map_err(|e| e.to_string())?;
+            let step = env.step(a, rng, &mut obs)?;
             total += discount * step.reward as f64;
             discount *= gamma;
             if step.done() {

@@ -135,7 +135,7 @@ impl TaskKinds {
         TaskKinds::empty()
             .with("treemaze", |p| {
                 let c: TreeMazeConfig = parse_params(p)?;
-                c.check()?;
+                c.check().map_err(|e| e.to_string())?;
                 Ok(Arc::new(c))
             })
             .with("object-gathering", |p| {
@@ -146,10 +146,10 @@ impl TaskKinds {
             .with("duplicated-input", |p| Ok(Arc::new(parse_params::<DuplicatedInputConfig>(p)?)))
             .with("khepera", |p| {
                 let c: KheperaConfig = parse_params(p)?;
-                c.check()?;
+                c.check().map_err(|e| e.to_string())?;
                 Ok(Arc::new(c))
             })
-            .with("pomdp", |p| Ok(Arc::new(PomdpTask::from_spec(parse_params(p)?)?)))
+            .with("pomdp", |p| Ok(Arc::new(PomdpTask::from_spec(parse_params(p)?).map_err(|e| e.to_string())?)))
     }
 
     /// These kinds and `kind`, built by `build` (a kind already present is
@@ -268,29 +268,50 @@ pub struct PomdpTask {
     pub model: Arc<Pomdp>,
 }
 
+/// The largest `.pomdp` file read: a device or a huge file would be read
+/// whole before parsing.
+const MAX_FILE_BYTES: u64 = 256 << 20;
+
+/// Why a `.pomdp` task could not be built.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum PomdpTaskError {
+    /// `max_steps` out of range.
+    #[error(transparent)]
+    MaxSteps(#[from] crate::env::MaxStepsError),
+    /// `file` names a directory or a device.
+    #[error("file: {0} is not a regular file")]
+    NotAFile(String),
+    /// `file` is larger than 256 MiB.
+    #[error("file: {file} has {bytes} bytes, more than the limit of {MAX_FILE_BYTES}")]
+    TooLarge {
+        /// The file.
+        file: String,
+        /// Its size.
+        bytes: u64,
+    },
+    /// The model could not be read.
+    #[error(transparent)]
+    Load(#[from] crate::pomdp::LoadError),
+}
+
 impl PomdpTask {
     /// Reads the model of `spec`.
-    pub fn from_spec(spec: PomdpSpec) -> Result<PomdpTask, String> {
+    pub fn from_spec(spec: PomdpSpec) -> Result<PomdpTask, PomdpTaskError> {
         crate::env::check_max_steps(spec.max_steps)?;
-        // A device or a huge file would be read whole before parsing. A
-        // shipped name is never a path, whatever the working directory
+        // A shipped name is never a path, whatever the working directory
         // holds (`ooi reproduce --resume` run from its output directory
         // finds the results directory `abab` there).
-        const MAX_FILE_BYTES: u64 = 256 << 20;
         let shipped = crate::pomdp::BUILT_IN.iter().any(|(name, _)| *name == spec.file);
         if let Some(meta) = std::fs::metadata(&spec.file).ok().filter(|_| !shipped) {
             if !meta.is_file() {
-                return Err(format!("file: {} is not a regular file", spec.file));
+                return Err(PomdpTaskError::NotAFile(spec.file));
             }
             if meta.len() > MAX_FILE_BYTES {
-                return Err(format!(
-                    "file: {} has {} bytes, more than the limit of {MAX_FILE_BYTES}",
-                    spec.file,
-                    meta.len()
-                ));
+                return Err(PomdpTaskError::TooLarge { file: spec.file, bytes: meta.len() });
             }
         }
-        let model = Arc::new(crate::pomdp::load(&spec.file).map_err(|e| e.to_string())?);
+        let model = Arc::new(crate::pomdp::load(&spec.file)?);
         Ok(PomdpTask { spec, model })
     }
 }

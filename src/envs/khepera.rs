@@ -86,17 +86,37 @@ impl Default for KheperaConfig {
     }
 }
 
+/// A [`KheperaConfig`] parameter out of range.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum KheperaConfigError {
+    /// `max_steps` out of range.
+    #[error(transparent)]
+    MaxSteps(#[from] crate::env::MaxStepsError),
+    /// A noise level outside [0, 1].
+    #[error("{name} must be in [0, 1], found {found}")]
+    Noise {
+        /// `observation_noise` or `motion_noise`.
+        name: &'static str,
+        /// Its value.
+        found: f32,
+    },
+    /// `collision_reward` is not finite.
+    #[error("collision_reward must be a number")]
+    CollisionReward,
+}
+
 impl KheperaConfig {
     /// Checks the parameters.
-    pub fn check(&self) -> Result<(), String> {
+    pub fn check(&self) -> Result<(), KheperaConfigError> {
         crate::env::check_max_steps(self.max_steps)?;
-        for (name, v) in [("observation_noise", self.observation_noise), ("motion_noise", self.motion_noise)] {
-            if !(0.0..=1.0).contains(&v) {
-                return Err(format!("{name} must be in [0, 1], found {v}"));
+        for (name, found) in [("observation_noise", self.observation_noise), ("motion_noise", self.motion_noise)] {
+            if !(0.0..=1.0).contains(&found) {
+                return Err(KheperaConfigError::Noise { name, found });
             }
         }
         if !self.collision_reward.is_finite() {
-            return Err("collision_reward must be a number".into());
+            return Err(KheperaConfigError::CollisionReward);
         }
         Ok(())
     }

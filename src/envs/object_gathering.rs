@@ -54,9 +54,8 @@ impl Default for ObjectGatheringConfig {
 
 impl ObjectGatheringConfig {
     /// Checks the parameters.
-    pub fn check(&self) -> Result<(), String> {
-        crate::env::check_max_steps(self.max_steps)?;
-        Ok(())
+    pub fn check(&self) -> Result<(), crate::env::MaxStepsError> {
+        crate::env::check_max_steps(self.max_steps)
     }
 }
 

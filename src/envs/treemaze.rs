@@ -111,26 +111,50 @@ impl TreeMaze {
     }
 }
 
+/// A [`TreeMazeConfig`] parameter out of range.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum TreeMazeConfigError {
+    /// `corridor` outside 2 to 1,000.
+    #[error("corridor must be from 2 to {MAX_CORRIDOR}, found {0}")]
+    Corridor(usize),
+    /// `height` outside `1..=16`.
+    #[error("height must be from 1 to 16, found {0}")]
+    Height(usize),
+    /// The built-in option sets would be too large.
+    #[error("corridor = {corridor} with height = {height}: the option sets would hold {entries} table entries, more than the limit of {MAX_TABLE}; use a shorter corridor or a smaller height")]
+    TooLarge {
+        /// `corridor`.
+        corridor: usize,
+        /// `height`.
+        height: usize,
+        /// Table entries the option sets would hold.
+        entries: usize,
+    },
+    /// `max_steps` out of range.
+    #[error(transparent)]
+    MaxSteps(#[from] crate::env::MaxStepsError),
+}
+
+/// Longest corridor: observations grow with the corridor, and the
+/// network's inputs with them.
+const MAX_CORRIDOR: usize = 1_000;
+/// Most table entries of the built-in option sets, which hold up to
+/// 2^(height+1) options, each a table over every observation.
+const MAX_TABLE: usize = 1 << 24;
+
 impl TreeMazeConfig {
     /// Checks the parameters, naming the first one out of range.
-    pub fn check(&self) -> Result<(), String> {
-        // Observations grow with the corridor, and the network's inputs with them.
-        const MAX_CORRIDOR: usize = 1_000;
+    pub fn check(&self) -> Result<(), TreeMazeConfigError> {
         if !(2..=MAX_CORRIDOR).contains(&self.corridor) {
-            return Err(format!("corridor must be from 2 to {MAX_CORRIDOR}, found {}", self.corridor));
+            return Err(TreeMazeConfigError::Corridor(self.corridor));
         }
         if !(1..=16).contains(&self.height) {
-            return Err(format!("height must be from 1 to 16, found {}", self.height));
+            return Err(TreeMazeConfigError::Height(self.height));
         }
-        // The built-in option sets hold up to 2^(height+1) options, each a
-        // table over every observation.
-        const MAX_TABLE: usize = 1 << 24;
         let entries = self.n_observations() << (self.height + 1);
         if entries > MAX_TABLE {
-            return Err(format!(
-                "corridor = {} with height = {}: the option sets would hold {entries} table entries, more than the limit of {MAX_TABLE}; use a shorter corridor or a smaller height",
-                self.corridor, self.height
-            ));
+            return Err(TreeMazeConfigError::TooLarge { corridor: self.corridor, height: self.height, entries });
         }
         crate::env::check_max_steps(self.max_steps)?;
         Ok(())

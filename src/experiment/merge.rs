@@ -9,11 +9,13 @@
 //! `summary.json` and the plots are written over the union: the files a
 //! single machine would have written, but for the timing fields.
 
-use super::results::{self, write_atomic, Manifest, Summary};
+use super::plot::PlotError;
+use super::results::{self, write_atomic, IoError, Loaded, Manifest, ResultsError, Summary};
 use std::path::{Path, PathBuf};
 
 /// Why shards could not be merged.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum MergeError {
     /// Nothing to merge.
     #[error("merge: give at least one results directory")]
@@ -36,9 +38,19 @@ pub enum MergeError {
         /// `agent/run-k: file differs between A and B` for each conflict.
         conflicting: Vec<String>,
     },
-    /// Reading or writing failed.
-    #[error("{0}")]
-    Io(String),
+    /// A directory's files could not be read, or the union's records.
+    #[error(transparent)]
+    Results(#[from] ResultsError),
+    /// Writing failed.
+    #[error(transparent)]
+    Write(#[from] IoError),
+    /// The union's plots could not be drawn.
+    #[error(transparent)]
+    Plot(#[from] PlotError),
+}
+
+fn read_error(path: &Path, source: std::io::Error) -> MergeError {
+    MergeError::Results(ResultsError::Read { path: path.to_path_buf(), source })
 }
 
 fn describe(missing: &[String], conflicting: &[String]) -> String {
@@ -53,14 +65,14 @@ fn describe(missing: &[String], conflicting: &[String]) -> String {
 }
 
 fn read(path: &Path) -> Result<Vec<u8>, MergeError> {
-    std::fs::read(path).map_err(|e| MergeError::Io(format!("{}: {e}", path.display())))
+    std::fs::read(path).map_err(|e| read_error(path, e))
 }
 
 fn read_opt(path: &Path) -> Result<Option<Vec<u8>>, MergeError> {
     match std::fs::read(path) {
         Ok(b) => Ok(Some(b)),
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
-        Err(e) => Err(MergeError::Io(format!("{}: {e}", path.display()))),
+        Err(e) => Err(read_error(path, e)),
     }
 }
 
@@ -90,7 +102,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Summary, MergeError> {
     let experiment = read(&first.join("experiment.toml"))?;
     let manifest_bytes = read(&first.join("manifest.json"))?;
     let manifest: Manifest = serde_json::from_slice(&manifest_bytes)
-        .map_err(|e| MergeError::Io(format!("{}: {e}", first.join("manifest.json").display())))?;
+        .map_err(|source| ResultsError::Json { path: first.join("manifest.json"), source })?;
     for d in &dirs[1..] {
         if read(&d.join("experiment.toml"))? != experiment {
             return Err(MergeError::Different { path: d.clone(), file: "experiment.toml", first: first.clone() });
@@ -139,9 +151,8 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Summary, MergeError> {
     if !missing.is_empty() || !conflicting.is_empty() {
         return Err(MergeError::Runs { missing, conflicting });
     }
-    let io = |e: results::IoError| MergeError::Io(e.to_string());
-    write_atomic(&out.join("experiment.toml"), &experiment).map_err(io)?;
-    write_atomic(&out.join("manifest.json"), &manifest_bytes).map_err(io)?;
+    write_atomic(&out.join("experiment.toml"), &experiment)?;
+    write_atomic(&out.join("manifest.json"), &manifest_bytes)?;
     for (agent, k, d) in chosen {
         if same_dir(d, out) {
             continue;
@@ -149,20 +160,20 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Summary, MergeError> {
         let csv = results::run_csv(d, &agent, k);
         if !csv.exists() {
             let f = results::run_failed(d, &agent, k);
-            write_atomic(&results::run_failed(out, &agent, k), &read(&f)?).map_err(io)?;
+            write_atomic(&results::run_failed(out, &agent, k), &read(&f)?)?;
             continue;
         }
         for path in [results::run_weights, results::run_behaviour, results::run_meta] {
             if let Some(bytes) = read_opt(&path(d, &agent, k))? {
-                write_atomic(&path(out, &agent, k), &bytes).map_err(io)?;
+                write_atomic(&path(out, &agent, k), &bytes)?;
             }
         }
         // Last, as in `ooi run`: the CSV marks the run finished.
-        write_atomic(&results::run_csv(out, &agent, k), &read(&csv)?).map_err(io)?;
+        write_atomic(&results::run_csv(out, &agent, k), &read(&csv)?)?;
     }
-    let loaded = results::load(out).map_err(MergeError::Io)?;
-    let summary = loaded.write_records(out).map_err(MergeError::Io)?;
-    super::plot::write_plots(&loaded, out).map_err(MergeError::Io)?;
+    let loaded = Loaded::read(out)?;
+    let summary = loaded.write(out)?;
+    super::plot::write(&loaded, out)?;
     Ok(summary)
 }
 

@@ -25,4 +25,4 @@ pub use merge::{merge, MergeError};
 pub use runner::train_run as train_run_for_bench;
 pub use runner::{new_learner, run, run_seed, run_shared, train_run, Report, RunError, RunOptions, Workers};
 pub use schema::{Agent, AgentOptions, Experiment, ExperimentError, MAX_EPISODES, MAX_RUNS};
-pub use shard::Shard;
+pub use shard::{Shard, ShardError};

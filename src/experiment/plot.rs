@@ -10,11 +10,31 @@
 //! standard deviation, which is what this draws.) Text in the PNG is drawn
 //! with DejaVu Sans embedded in the binary, so no font package is needed.
 
-use super::results::{mean_std, Loaded};
+use super::results::{mean_std, IoError, Loaded};
 use super::schema::{published_levels, Published};
 use plotters::prelude::*;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Once;
+
+/// Why the plots could not be written.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum PlotError {
+    /// The drawing library failed (its message, as it gives it).
+    #[error("drawing the plot: {0}")]
+    Draw(String),
+    /// `plot.svg` could not be written.
+    #[error(transparent)]
+    Write(#[from] IoError),
+    /// The finished `plot.png` could not be renamed into place.
+    #[error("{}: could not rename the finished file into place: {source}", .path.display())]
+    Rename {
+        /// `plot.png`.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+}
 
 const BINS: usize = 150;
 
@@ -85,11 +105,11 @@ fn draw<DB: DrawingBackend>(
     root: DrawingArea<DB, plotters::coord::Shift>,
     loaded: &Loaded,
     published: &[(String, Published)],
-) -> Result<(), String>
+) -> Result<(), PlotError>
 where
     DB::ErrorType: 'static,
 {
-    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| format!("drawing the plot: {x:?}");
+    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| PlotError::Draw(format!("{x:?}"));
     root.fill(&WHITE).map_err(e)?;
     let curves = curves(loaded);
     let m = &loaded.manifest;
@@ -204,8 +224,14 @@ where
     Ok(())
 }
 
-/// Writes `plot.svg` and `plot.png` into `out`.
+/// [`write`] with its error as text: the form `runner.rs` still maps
+/// (`RunError::Results` holds a `String`); other callers use [`write`].
 pub fn write_plots(loaded: &Loaded, out: &Path) -> Result<(), String> {
+    write(loaded, out).map_err(|e| e.to_string())
+}
+
+/// Writes `plot.svg` and `plot.png` into `out`.
+pub fn write(loaded: &Loaded, out: &Path) -> Result<(), PlotError> {
     register_font();
     // The levels come from the experiment as run, read leniently: a
     // directory of any environment kind, or without the file, still plots.
@@ -214,13 +240,12 @@ pub fn write_plots(loaded: &Loaded, out: &Path) -> Result<(), String> {
     let size = (960, 600);
     let mut svg = String::new();
     draw(SVGBackend::with_string(&mut svg, size).into_drawing_area(), loaded, &published)?;
-    super::results::write_atomic(&out.join("plot.svg"), svg.as_bytes()).map_err(|e| e.to_string())?;
+    super::results::write_atomic(&out.join("plot.svg"), svg.as_bytes())?;
     // The bitmap backend writes the file itself: draw to a temporary name,
     // then rename, as for every other result.
     let png = out.join("plot.png");
     let tmp = out.join(format!("plot.png.{}.tmp.png", std::process::id()));
     draw(BitMapBackend::new(&tmp, size).into_drawing_area(), loaded, &published)?;
-    std::fs::rename(&tmp, &png)
-        .map_err(|e| format!("{}: could not rename the finished file into place: {e}", png.display()))?;
+    std::fs::rename(&tmp, &png).map_err(|source| PlotError::Rename { path: png, source })?;
     Ok(())
 }

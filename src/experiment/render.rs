@@ -14,14 +14,83 @@
 //! same replay shows what `ooi run` would do.
 
 use super::plot::register_font;
-use super::results::{self, write_atomic};
+use super::results::{write_atomic, IoError, Loaded, ResultsError};
 use super::runner::{new_learner, run_seed};
-use super::schema::Experiment;
+use super::schema::{Experiment, ExperimentError};
 use crate::env::{EnvError, Environment, Observation, Step};
 use crate::scene::{Layout, Pose, Scene};
 use crate::Rng;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
+
+/// Why an episode could not be replayed or drawn.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum RenderError {
+    /// The experiment's environment describes no [`Scene`].
+    #[error("`{experiment}` is not a khepera experiment: only the robot's arena can be rendered")]
+    NoScene {
+        /// The experiment's name.
+        experiment: String,
+    },
+    /// The experiment has no agent of that name.
+    #[error("unknown agent `{agent}`; the experiment has: {known}")]
+    UnknownAgent {
+        /// The name asked for.
+        agent: String,
+        /// The experiment's agents, comma-separated.
+        known: String,
+    },
+    /// Training or the recorded episode failed.
+    #[error("agent `{agent}`, run {run}: {source}")]
+    Learn {
+        /// The agent.
+        agent: String,
+        /// The run.
+        run: usize,
+        /// The cause.
+        source: crate::LearnError,
+    },
+    /// The results directory could not be read.
+    #[error(transparent)]
+    Results(#[from] ResultsError),
+    /// The results directory's `experiment.toml` could not be read.
+    #[error("{}: {source}", .path.display())]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// The experiment is not valid.
+    #[error(transparent)]
+    Experiment(#[from] ExperimentError),
+    /// A picture would overwrite a file.
+    #[error("{} exists; finished files are never overwritten (pass another --out)", .0.display())]
+    Exists(PathBuf),
+    /// The drawing library failed (its message, as it gives it).
+    #[error("drawing the arena: {0}")]
+    Draw(String),
+    /// The GIF could not be started (the drawing library's message).
+    #[error("{}: {detail}", .path.display())]
+    Gif {
+        /// The temporary GIF.
+        path: PathBuf,
+        /// What the library said.
+        detail: String,
+    },
+    /// The SVG could not be written.
+    #[error(transparent)]
+    Write(#[from] IoError),
+    /// A finished picture could not be renamed into place.
+    #[error("{}: could not rename into place: {source}", .path.display())]
+    Rename {
+        /// The picture.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+}
 
 /// One recorded episode.
 #[derive(Clone, Debug)]
@@ -79,19 +148,19 @@ pub fn replay(
     seed: u64,
     episode: usize,
     progress: &indicatif::ProgressBar,
-) -> Result<Trajectory, String> {
+) -> Result<Trajectory, RenderError> {
     let mut env = exp.task.environment();
     let Some(layout) = env.scene().map(Scene::layout) else {
-        return Err(format!("`{}` is not a khepera experiment: only the robot's arena can be rendered", exp.name));
+        return Err(RenderError::NoScene { experiment: exp.name.clone() });
     };
     let names: Vec<&str> = exp.agents.iter().map(|a| a.name.as_str()).collect();
     let a = names
         .iter()
         .position(|&n| n == agent)
-        .ok_or_else(|| format!("unknown agent `{agent}`; the experiment has: {}", names.join(", ")))?;
+        .ok_or_else(|| RenderError::UnknownAgent { agent: agent.to_string(), known: names.join(", ") })?;
     crate::nn::flush_subnormals();
     let (mut learner, mut rng) = new_learner(exp, a, env.as_ref(), run_seed(seed, agent, run));
-    let fail = |e: crate::LearnError| format!("agent `{agent}`, run {run}: {e}");
+    let fail = |source| RenderError::Learn { agent: agent.to_string(), run, source };
     progress.set_length(episode as u64 + 1);
     for _ in 0..episode {
         learner.run_episode(env.as_mut(), &mut rng).map_err(fail)?;
@@ -122,16 +191,17 @@ pub struct Source {
 
 impl Source {
     /// A results directory written by `ooi run`, or an experiment.
-    pub fn open(what: &str) -> Result<Source, String> {
+    pub fn open(what: &str) -> Result<Source, RenderError> {
         let dir = Path::new(what);
         if dir.join("manifest.json").is_file() {
-            let loaded = results::load(dir)?;
+            let loaded = Loaded::read(dir)?;
             let path = dir.join("experiment.toml");
-            let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-            let experiment = Experiment::parse(&text, &path.display().to_string()).map_err(|e| e.to_string())?;
+            let text =
+                std::fs::read_to_string(&path).map_err(|source| RenderError::Read { path: path.clone(), source })?;
+            let experiment = Experiment::parse(&text, &path.display().to_string())?;
             return Ok(Source { experiment, seed: loaded.manifest.seed, results: Some(dir.to_path_buf()) });
         }
-        let experiment = Experiment::load(what).map_err(|e| e.to_string())?;
+        let experiment = Experiment::load(what)?;
         Ok(Source { seed: experiment.seed, experiment, results: None })
     }
 }
@@ -164,11 +234,11 @@ fn draw<DB: DrawingBackend>(
     t: &Trajectory,
     upto: usize,
     title: &str,
-) -> Result<(), String>
+) -> Result<(), RenderError>
 where
     DB::ErrorType: 'static,
 {
-    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| format!("drawing the arena: {x:?}");
+    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| RenderError::Draw(format!("{x:?}"));
     let layout = &t.layout;
     let arena = layout.arena;
     root.fill(&WHITE).map_err(e)?;
@@ -258,41 +328,40 @@ where
 }
 
 /// Writes `<prefix>.svg` and `<prefix>.png`, never over an existing file.
-pub fn write(t: &Trajectory, title: &str, prefix: &Path) -> Result<[PathBuf; 2], String> {
+pub fn write(t: &Trajectory, title: &str, prefix: &Path) -> Result<[PathBuf; 2], RenderError> {
     register_font();
     let svg_path = prefix.with_extension("svg");
     let png_path = prefix.with_extension("png");
     for p in [&svg_path, &png_path] {
         if p.exists() {
-            return Err(format!("{} exists; finished files are never overwritten (pass another --out)", p.display()));
+            return Err(RenderError::Exists(p.clone()));
         }
     }
     let size = (900, 720);
     let mut svg = String::new();
     let all = t.options.len();
     draw(&SVGBackend::with_string(&mut svg, size).into_drawing_area(), t, all, title)?;
-    write_atomic(&svg_path, svg.as_bytes()).map_err(|e| e.to_string())?;
+    write_atomic(&svg_path, svg.as_bytes())?;
     let tmp = prefix.with_extension("tmp.png");
     draw(&BitMapBackend::new(&tmp, size).into_drawing_area(), t, all, title)?;
-    std::fs::rename(&tmp, &png_path)
-        .map_err(|e| format!("{}: could not rename into place: {e}", png_path.display()))?;
+    std::fs::rename(&tmp, &png_path).map_err(|source| RenderError::Rename { path: png_path.clone(), source })?;
     Ok([svg_path, png_path])
 }
 
 /// Writes `<prefix>.gif`: the episode as an animation of at most 100 frames
 /// at 25 frames a second, never over an existing file.
-pub fn write_gif(t: &Trajectory, title: &str, prefix: &Path) -> Result<PathBuf, String> {
+pub fn write_gif(t: &Trajectory, title: &str, prefix: &Path) -> Result<PathBuf, RenderError> {
     register_font();
     let path = prefix.with_extension("gif");
     if path.exists() {
-        return Err(format!("{} exists; finished files are never overwritten (pass another --out)", path.display()));
+        return Err(RenderError::Exists(path));
     }
     let tmp = prefix.with_extension("tmp.gif");
     let all = t.options.len();
     let every = all.div_ceil(100).max(1);
     {
         let root = BitMapBackend::gif(&tmp, (480, 384), 40)
-            .map_err(|e| format!("{}: {e:?}", tmp.display()))?
+            .map_err(|e| RenderError::Gif { path: tmp.clone(), detail: format!("{e:?}") })?
             .into_drawing_area();
         let mut upto = 0;
         loop {
@@ -303,7 +372,7 @@ pub fn write_gif(t: &Trajectory, title: &str, prefix: &Path) -> Result<PathBuf, 
             upto = (upto + every).min(all);
         }
     }
-    std::fs::rename(&tmp, &path).map_err(|e| format!("{}: could not rename into place: {e}", path.display()))?;
+    std::fs::rename(&tmp, &path).map_err(|source| RenderError::Rename { path: path.clone(), source })?;
     Ok(path)
 }
 
@@ -340,9 +409,10 @@ mod tests {
         assert!(t.poses.iter().all(|p| p.x > 0.0 && p.x < w && p.y > 0.0 && p.y < h));
         let again = replay(&exp, "expert", 0, 1, 2, &hidden()).unwrap();
         assert_eq!(again.poses, t.poses);
-        assert!(replay(&exp, "nobody", 0, 1, 0, &hidden()).unwrap_err().contains("unknown agent"));
-        assert!(replay(&Experiment::load("treemaze").unwrap(), "ooi-14", 0, 1, 0, &hidden())
-            .unwrap_err()
-            .contains("khepera"));
+        let e = replay(&exp, "nobody", 0, 1, 0, &hidden()).unwrap_err();
+        assert!(matches!(e, RenderError::UnknownAgent { .. }), "{e}");
+        assert!(e.to_string().starts_with("unknown agent `nobody`; the experiment has: ooi, "), "{e}");
+        let e = replay(&Experiment::load("treemaze").unwrap(), "ooi-14", 0, 1, 0, &hidden()).unwrap_err();
+        assert_eq!(e.to_string(), "`treemaze` is not a khepera experiment: only the robot's arena can be rendered");
     }
 }

@@ -41,6 +41,7 @@ pub struct ReproduceOptions {
 
 /// Why a reproduction stopped.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum ReproduceError {
     /// An experiment file is not valid.
     #[error(transparent)]
@@ -54,8 +55,16 @@ pub enum ReproduceError {
         source: RunError,
     },
     /// Its results could not be read back.
-    #[error("{0}")]
-    Results(String),
+    #[error(transparent)]
+    Results(#[from] results::ResultsError),
+    /// The wall time spent on an experiment could not be written.
+    #[error("{}: could not write the wall time: {source}", .path.display())]
+    WallTime {
+        /// `reproduce-seconds.txt` in the experiment's directory.
+        path: std::path::PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
     /// The report could not be written.
     #[error(transparent)]
     Io(#[from] results::IoError),
@@ -269,8 +278,8 @@ pub fn subset_peaks(runs: &[RunRecord], k: usize) -> Option<Spread> {
 }
 
 /// The report's part for the results directory `dir` of `exp`.
-pub fn part(exp: &Experiment, dir: &Path, wall_seconds: f64) -> Result<ExperimentPart, String> {
-    let loaded = results::load(dir)?;
+pub fn part(exp: &Experiment, dir: &Path, wall_seconds: f64) -> Result<ExperimentPart, results::ResultsError> {
+    let loaded = results::Loaded::read(dir)?;
     let agents = loaded
         .manifest
         .agents
@@ -333,10 +342,9 @@ pub fn reproduce(options: &ReproduceOptions) -> Result<Vec<ExperimentPart>, Repr
         let start = Instant::now();
         run(&exp, &run_options).map_err(|source| ReproduceError::Run { experiment: exp.name.clone(), source })?;
         let wall = before + start.elapsed().as_secs_f64();
-        std::fs::write(&spent_file, format!("{wall:.1}\n")).map_err(|e| {
-            ReproduceError::Results(format!("{}: could not write the wall time: {e}", spent_file.display()))
-        })?;
-        let part = part(&exp, &dir, wall).map_err(ReproduceError::Results)?;
+        std::fs::write(&spent_file, format!("{wall:.1}\n"))
+            .map_err(|source| ReproduceError::WallTime { path: spent_file.clone(), source })?;
+        let part = part(&exp, &dir, wall)?;
         parts.push(part);
         // Written after every experiment, so an interrupted reproduction
         // still has the report of what finished.

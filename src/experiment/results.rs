@@ -32,6 +32,67 @@ pub struct IoError {
     pub source: std::io::Error,
 }
 
+/// Why a results directory could not be read back, or its records written.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ResultsError {
+    /// `manifest.json` could not be read: not a results directory.
+    #[error("{}: {source} (is this a results directory of `ooi run`?)", .path.display())]
+    NoManifest {
+        /// The manifest's path.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// A file could not be read.
+    #[error("{}: {source}", .path.display())]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// A JSON file (manifest, run metadata, failed run) is not what it
+    /// should be.
+    #[error("{}: {source}", .path.display())]
+    Json {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong with it.
+        source: serde_json::Error,
+    },
+    /// A line of a run's CSV is not `episode,return,length`.
+    #[error("{}: line {line}: expected `episode,return,length`, found {found:?}", .path.display())]
+    Csv {
+        /// The CSV file.
+        path: PathBuf,
+        /// The line's number, from 1 (the header).
+        line: usize,
+        /// The line as found.
+        found: String,
+    },
+    /// A record could not be written.
+    #[error(transparent)]
+    Write(#[from] IoError),
+    /// The summary could not be written as JSON.
+    #[error(transparent)]
+    Serialise(serde_json::Error),
+}
+
+fn read_error(path: &Path) -> impl FnOnce(std::io::Error) -> ResultsError + '_ {
+    move |source| ResultsError::Read { path: path.to_path_buf(), source }
+}
+
+fn json_error(path: &Path) -> impl FnOnce(serde_json::Error) -> ResultsError + '_ {
+    move |source| ResultsError::Json { path: path.to_path_buf(), source }
+}
+
+/// Reads the JSON file `path` as a `T`.
+fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, ResultsError> {
+    let text = std::fs::read_to_string(path).map_err(read_error(path))?;
+    serde_json::from_str(&text).map_err(json_error(path))
+}
+
 fn io<'a>(path: &'a Path, what: &'static str) -> impl FnOnce(std::io::Error) -> IoError + 'a {
     move |source| IoError { path: path.to_path_buf(), what, source }
 }
@@ -84,8 +145,8 @@ impl RunRecord {
     }
 
     /// Reads a run CSV.
-    pub fn read(path: &Path) -> Result<RunRecord, String> {
-        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    pub fn read(path: &Path) -> Result<RunRecord, ResultsError> {
+        let text = std::fs::read_to_string(path).map_err(read_error(path))?;
         let mut record = RunRecord::default();
         for (n, line) in text.lines().enumerate().skip(1) {
             let mut fields = line.split(',');
@@ -95,8 +156,10 @@ impl RunRecord {
                 let l: u32 = fields.next()?.parse().ok()?;
                 Some((r, l))
             })();
-            let (r, l) = parsed.ok_or_else(|| {
-                format!("{}: line {}: expected `episode,return,length`, found {line:?}", path.display(), n + 1)
+            let (r, l) = parsed.ok_or_else(|| ResultsError::Csv {
+                path: path.to_path_buf(),
+                line: n + 1,
+                found: line.to_string(),
             })?;
             record.returns.push(r);
             record.lengths.push(l);
@@ -288,40 +351,44 @@ pub struct Loaded {
     pub failed: Vec<FailedRun>,
 }
 
-/// Reads the manifest and every finished run of `out`.
+/// [`Loaded::read`] with its error as text: the form `runner.rs` still
+/// maps (`RunError::Results` holds a `String`); other callers use
+/// [`Loaded::read`].
 pub fn load(out: &Path) -> Result<Loaded, String> {
-    let path = out.join("manifest.json");
-    let text = std::fs::read_to_string(&path)
-        .map_err(|e| format!("{}: {e} (is this a results directory of `ooi run`?)", path.display()))?;
-    let manifest: Manifest = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
-    let mut runs = vec![];
-    let mut meta = vec![];
-    let mut failed = vec![];
-    for agent in &manifest.agents {
-        let mut rs = vec![];
-        let mut ms = vec![];
-        for k in 0..manifest.runs {
-            let csv = run_csv(out, agent, k);
-            if !csv.exists() {
-                let f = run_failed(out, agent, k);
-                if f.exists() {
-                    let text = std::fs::read_to_string(&f).map_err(|e| format!("{}: {e}", f.display()))?;
-                    failed.push(serde_json::from_str(&text).map_err(|e| format!("{}: {e}", f.display()))?);
-                }
-                continue;
-            }
-            rs.push(RunRecord::read(&csv)?);
-            let m = run_meta(out, agent, k);
-            let text = std::fs::read_to_string(&m).map_err(|e| format!("{}: {e}", m.display()))?;
-            ms.push(serde_json::from_str(&text).map_err(|e| format!("{}: {e}", m.display()))?);
-        }
-        runs.push(rs);
-        meta.push(ms);
-    }
-    Ok(Loaded { manifest, runs, meta, failed })
+    Loaded::read(out).map_err(|e| e.to_string())
 }
 
 impl Loaded {
+    /// Reads the manifest and every finished run of `out`.
+    pub fn read(out: &Path) -> Result<Loaded, ResultsError> {
+        let path = out.join("manifest.json");
+        let text =
+            std::fs::read_to_string(&path).map_err(|source| ResultsError::NoManifest { path: path.clone(), source })?;
+        let manifest: Manifest = serde_json::from_str(&text).map_err(json_error(&path))?;
+        let mut runs = vec![];
+        let mut meta = vec![];
+        let mut failed = vec![];
+        for agent in &manifest.agents {
+            let mut rs = vec![];
+            let mut ms = vec![];
+            for k in 0..manifest.runs {
+                let csv = run_csv(out, agent, k);
+                if !csv.exists() {
+                    let f = run_failed(out, agent, k);
+                    if f.exists() {
+                        failed.push(read_json(&f)?);
+                    }
+                    continue;
+                }
+                rs.push(RunRecord::read(&csv)?);
+                ms.push(read_json(&run_meta(out, agent, k))?);
+            }
+            runs.push(rs);
+            meta.push(ms);
+        }
+        Ok(Loaded { manifest, runs, meta, failed })
+    }
+
     /// The summary of what is loaded.
     pub fn summary(&self) -> Summary {
         let agents = self
@@ -387,13 +454,19 @@ impl Loaded {
     }
 
     /// Writes `curves.csv` and `summary.json`, the records drawn from the
-    /// runs; the plots are drawn from them by [`super::plot::write_plots`].
-    pub fn write_records(&self, out: &Path) -> Result<Summary, String> {
+    /// runs; the plots are drawn from them by [`super::plot::write`].
+    pub fn write(&self, out: &Path) -> Result<Summary, ResultsError> {
         let summary = self.summary();
-        write_atomic_with(&out.join("curves.csv"), |w| self.write_curves(w)).map_err(|e| e.to_string())?;
-        let json = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
-        write_atomic(&out.join("summary.json"), json.as_bytes()).map_err(|e| e.to_string())?;
+        write_atomic_with(&out.join("curves.csv"), |w| self.write_curves(w))?;
+        let json = serde_json::to_string_pretty(&summary).map_err(ResultsError::Serialise)?;
+        write_atomic(&out.join("summary.json"), json.as_bytes())?;
         Ok(summary)
+    }
+
+    /// [`Loaded::write`] with its error as text, for `runner.rs` (see
+    /// [`load`]).
+    pub fn write_records(&self, out: &Path) -> Result<Summary, String> {
+        self.write(out).map_err(|e| e.to_string())
     }
 }
 
@@ -428,6 +501,7 @@ mod tests {
         let p = dir.path().join("r.csv");
         std::fs::write(&p, "episode,return,length\n0,1.5,3\n1,x,3\n").unwrap();
         let e = RunRecord::read(&p).unwrap_err();
-        assert!(e.contains("line 3"), "{e}");
+        assert!(matches!(e, ResultsError::Csv { line: 3, .. }), "{e}");
+        assert!(e.to_string().ends_with(": line 3: expected `episode,return,length`, found \"1,x,3\""), "{e}");
     }
 }

@@ -29,14 +29,57 @@ impl fmt::Display for Shard {
 /// Most shards an experiment is split into.
 pub const MAX_SHARDS: usize = 1_000_000;
 
+/// Why `--shard` names no shard.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ShardError {
+    /// Neither `K/N` nor `slurm`.
+    #[error("--shard: expected K/N with 1 ≤ K ≤ N ≤ {MAX_SHARDS}, or `slurm`, found {0:?}")]
+    Syntax(String),
+    /// A Slurm variable that is not a whole number.
+    #[error("--shard slurm: {name} must be a whole number, found {found:?}")]
+    NotANumber {
+        /// The variable.
+        name: &'static str,
+        /// Its value.
+        found: String,
+    },
+    /// Not a task of a Slurm array job.
+    #[error("--shard slurm: SLURM_ARRAY_TASK_ID is not set; run it as a task of a Slurm array job (sbatch --array=0-N), or give --shard K/N")]
+    NoTask,
+    /// An array whose task ids do not number the shards (a step, or gaps).
+    #[error("--shard slurm: the array has {count} tasks over ids {min}-{max}; use a contiguous array (--array={min}-{max}) so that task ids number the shards")]
+    NotContiguous {
+        /// `SLURM_ARRAY_TASK_COUNT`.
+        count: usize,
+        /// `SLURM_ARRAY_TASK_MIN`.
+        min: usize,
+        /// `SLURM_ARRAY_TASK_MAX`.
+        max: usize,
+    },
+    /// Neither the array's count nor its bounds are set.
+    #[error("--shard slurm: needs SLURM_ARRAY_TASK_COUNT or SLURM_ARRAY_TASK_MIN and SLURM_ARRAY_TASK_MAX")]
+    NoSize,
+    /// A task id outside the array.
+    #[error("--shard slurm: SLURM_ARRAY_TASK_ID {id} is outside the array's {count} tasks from {min}")]
+    Outside {
+        /// `SLURM_ARRAY_TASK_ID`.
+        id: usize,
+        /// Tasks in the array.
+        count: usize,
+        /// The array's first id.
+        min: usize,
+    },
+}
+
 impl Shard {
     /// Reads `K/N` (1 ≤ K ≤ N), or `slurm`: the array task of this Slurm job
     /// (see [`Shard::from_slurm`]).
-    pub fn parse(text: &str) -> Result<Shard, String> {
+    pub fn parse(text: &str) -> Result<Shard, ShardError> {
         if text == "slurm" {
             return Shard::from_slurm(&|name| std::env::var(name).ok());
         }
-        let bad = || format!("--shard: expected K/N with 1 ≤ K ≤ N ≤ {MAX_SHARDS}, or `slurm`, found {text:?}");
+        let bad = || ShardError::Syntax(text.to_string());
         let (k, n) = text.split_once('/').ok_or_else(bad)?;
         let (index, count): (usize, usize) =
             (k.trim().parse().map_err(|_| bad())?, n.trim().parse().map_err(|_| bad())?);
@@ -51,42 +94,29 @@ impl Shard {
     /// MAX − MIN + 1). `SLURM_ARRAY_TASK_COUNT`, where set, must agree: an
     /// array with a step (`--array=0-9:2`) or a list with gaps is refused,
     /// since its task ids do not number the shards.
-    pub fn from_slurm(var: &dyn Fn(&str) -> Option<String>) -> Result<Shard, String> {
-        let read = |name: &str| -> Result<Option<usize>, String> {
+    pub fn from_slurm(var: &dyn Fn(&str) -> Option<String>) -> Result<Shard, ShardError> {
+        let read = |name: &'static str| -> Result<Option<usize>, ShardError> {
             match var(name) {
                 None => Ok(None),
-                Some(v) => v
-                    .trim()
-                    .parse()
-                    .map(Some)
-                    .map_err(|_| format!("--shard slurm: {name} must be a whole number, found {v:?}")),
+                Some(v) => v.trim().parse().map(Some).map_err(|_| ShardError::NotANumber { name, found: v }),
             }
         };
-        let id = read("SLURM_ARRAY_TASK_ID")?.ok_or_else(|| {
-            "--shard slurm: SLURM_ARRAY_TASK_ID is not set; run it as a task of a Slurm array job (sbatch --array=0-N), or give --shard K/N".to_string()
-        })?;
+        let id = read("SLURM_ARRAY_TASK_ID")?.ok_or(ShardError::NoTask)?;
         let count = read("SLURM_ARRAY_TASK_COUNT")?;
         let (min, max) = (read("SLURM_ARRAY_TASK_MIN")?, read("SLURM_ARRAY_TASK_MAX")?);
         let (min, count) = match (min, max, count) {
             (Some(min), Some(max), count) if min <= max => {
                 let span = max - min + 1;
-                if count.is_some_and(|c| c != span) {
-                    return Err(format!("--shard slurm: the array has {} tasks over ids {min}-{max}; use a contiguous array (--array={min}-{max}) so that task ids number the shards", count.unwrap_or(0)));
+                if let Some(count) = count.filter(|&c| c != span) {
+                    return Err(ShardError::NotContiguous { count, min, max });
                 }
                 (min, span)
             }
             (None, None, Some(count)) => (0, count),
-            _ => {
-                return Err(
-                    "--shard slurm: needs SLURM_ARRAY_TASK_COUNT or SLURM_ARRAY_TASK_MIN and SLURM_ARRAY_TASK_MAX"
-                        .into(),
-                )
-            }
+            _ => return Err(ShardError::NoSize),
         };
         if id < min || id - min >= count || count > MAX_SHARDS {
-            return Err(format!(
-                "--shard slurm: SLURM_ARRAY_TASK_ID {id} is outside the array's {count} tasks from {min}"
-            ));
+            return Err(ShardError::Outside { id, count, min });
         }
         Ok(Shard { index: id - min + 1, count })
     }
@@ -129,7 +159,8 @@ mod tests {
         let s = Shard::from_slurm(&env(&[("SLURM_ARRAY_TASK_ID", "0"), ("SLURM_ARRAY_TASK_COUNT", "2")])).unwrap();
         assert_eq!(s, Shard { index: 1, count: 2 });
         let e = Shard::from_slurm(&env(&[])).unwrap_err();
-        assert!(e.contains("SLURM_ARRAY_TASK_ID is not set"), "{e}");
+        assert_eq!(e, ShardError::NoTask);
+        assert!(e.to_string().contains("SLURM_ARRAY_TASK_ID is not set"), "{e}");
         let e = Shard::from_slurm(&env(&[
             ("SLURM_ARRAY_TASK_ID", "2"),
             ("SLURM_ARRAY_TASK_MIN", "0"),
@@ -137,6 +168,7 @@ mod tests {
             ("SLURM_ARRAY_TASK_COUNT", "5"),
         ]))
         .unwrap_err();
-        assert!(e.contains("contiguous"), "{e}");
+        assert_eq!(e, ShardError::NotContiguous { count: 5, min: 0, max: 8 });
+        assert_eq!(e.to_string(), "--shard slurm: the array has 5 tasks over ids 0-8; use a contiguous array (--array=0-8) so that task ids number the shards");
     }
 }
