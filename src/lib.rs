@@ -50,6 +50,7 @@
 #![deny(missing_docs)]
 
 pub mod agent;
+#[cfg(feature = "cli")]
 pub mod cli;
 pub mod env;
 pub mod envs;

@@ -13,6 +13,7 @@ pub mod claim;
 pub mod merge;
 pub mod options_file;
 pub mod plot;
+#[cfg(feature = "plots")]
 pub mod render;
 pub mod report;
 pub mod results;

@@ -9,12 +9,16 @@
 //! moving average and shaded the standard error; the paper's text says
 //! standard deviation, which is what this draws.) Text in the PNG is drawn
 //! with DejaVu Sans embedded in the binary, so no font package is needed.
+//!
+//! The drawing is the `plots` feature (on by default): without it,
+//! [`write`] draws nothing, and a results directory holds its records alone.
 
 use super::results::{mean_std, IoError, Loaded};
+#[cfg(feature = "plots")]
 use super::schema::{published_levels, Published};
+#[cfg(feature = "plots")]
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
-use std::sync::Once;
 
 /// Why the plots could not be written.
 #[derive(Debug, thiserror::Error)]
@@ -39,6 +43,7 @@ pub enum PlotError {
 const BINS: usize = 150;
 
 /// Tableau 10: distinct, and legible on white.
+#[cfg(feature = "plots")]
 const COLOURS: [RGBColor; 10] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
@@ -93,14 +98,16 @@ pub fn curves(loaded: &Loaded) -> Vec<Curve> {
         .collect()
 }
 
+#[cfg(feature = "plots")]
 pub(crate) fn register_font() {
-    static ONCE: Once = Once::new();
+    static ONCE: std::sync::Once = std::sync::Once::new();
     ONCE.call_once(|| {
         // The font is a valid TTF shipped by the `dejavu` crate.
         let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular());
     });
 }
 
+#[cfg(feature = "plots")]
 fn draw<DB: DrawingBackend>(
     root: DrawingArea<DB, plotters::coord::Shift>,
     loaded: &Loaded,
@@ -230,7 +237,17 @@ pub fn write_plots(loaded: &Loaded, out: &Path) -> Result<(), String> {
     write(loaded, out).map_err(|e| e.to_string())
 }
 
-/// Writes `plot.svg` and `plot.png` into `out`.
+/// Writes `plot.svg` and `plot.png` into `out`; without the `plots`
+/// feature, nothing.
+#[cfg(not(feature = "plots"))]
+pub fn write(loaded: &Loaded, out: &Path) -> Result<(), PlotError> {
+    let _ = (loaded, out);
+    Ok(())
+}
+
+/// Writes `plot.svg` and `plot.png` into `out`; without the `plots`
+/// feature, nothing.
+#[cfg(feature = "plots")]
 pub fn write(loaded: &Loaded, out: &Path) -> Result<(), PlotError> {
     register_font();
     // The levels come from the experiment as run, read leniently: a
