@@ -20,6 +20,7 @@ use super::schema::{Experiment, ExperimentError};
 use crate::env::{EnvError, Environment, Observation, Step};
 use crate::scene::{Layout, Pose, Scene};
 use crate::Rng;
+use plotters::coord::{cartesian::Cartesian2d, types::RangedCoordf32};
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
 
@@ -228,6 +229,13 @@ fn option_colour(name: &str, index: usize) -> RGBColor {
     }
 }
 
+/// The chart every step draws on: the arena, in its own coordinates.
+type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf32, RangedCoordf32>>;
+
+fn error<E: std::error::Error + Send + Sync>(x: DrawingAreaErrorKind<E>) -> RenderError {
+    RenderError::Draw(format!("{x:?}"))
+}
+
 /// Draws the first `upto` steps of `t`, with the robot where they leave it.
 fn draw<DB: DrawingBackend>(
     root: &DrawingArea<DB, plotters::coord::Shift>,
@@ -238,17 +246,15 @@ fn draw<DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
-    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| RenderError::Draw(format!("{x:?}"));
-    let layout = &t.layout;
-    let arena = layout.arena;
-    root.fill(&WHITE).map_err(e)?;
+    let arena = t.layout.arena;
+    root.fill(&WHITE).map_err(error)?;
     let mut chart = ChartBuilder::on(root)
         .caption(title, ("sans-serif", 18))
         .margin(12)
         .x_label_area_size(34)
         .y_label_area_size(40)
         .build_cartesian_2d(-0.05f32..arena.0 + 0.05, -0.05f32..arena.1 + 0.05)
-        .map_err(e)?;
+        .map_err(error)?;
     chart
         .configure_mesh()
         .x_desc("x (m)")
@@ -256,15 +262,50 @@ where
         .label_style(("sans-serif", 12))
         .light_line_style(RGBColor(240, 240, 240))
         .draw()
-        .map_err(e)?;
+        .map_err(error)?;
+    draw_fixtures(&mut chart, &t.layout)?;
+    draw_path(&mut chart, t, upto)?;
+    draw_rewards(&mut chart, t, upto)?;
+    draw_robot(&mut chart, t, upto)?;
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::LowerMiddle)
+        .background_style(WHITE.mix(0.85))
+        .border_style(RGBColor(180, 180, 180))
+        .label_font(("sans-serif", 12))
+        .draw()
+        .map_err(error)?;
+    root.present().map_err(error)?;
+    Ok(())
+}
+
+/// What does not move: the walls, then the markers over them.
+fn draw_fixtures<'a, DB: DrawingBackend + 'a>(chart: &mut Chart<'a, DB>, layout: &Layout) -> Result<(), RenderError>
+where
+    DB::ErrorType: 'static,
+{
     for &(a, b) in &layout.walls {
-        chart.draw_series(std::iter::once(PathElement::new(vec![a, b], BLACK.stroke_width(4)))).map_err(e)?;
+        chart.draw_series(std::iter::once(PathElement::new(vec![a, b], BLACK.stroke_width(4)))).map_err(error)?;
     }
     for m in &layout.markers {
         let (p, q) = m.segment;
-        chart.draw_series(std::iter::once(PathElement::new(vec![p, q], rgb(m.colour).stroke_width(10)))).map_err(e)?;
+        chart
+            .draw_series(std::iter::once(PathElement::new(vec![p, q], rgb(m.colour).stroke_width(10))))
+            .map_err(error)?;
     }
-    // The path, one polyline per stretch of one option.
+    Ok(())
+}
+
+/// The path of the first `upto` steps, one polyline per stretch of one
+/// option, in the option's colour (each option in the legend once).
+fn draw_path<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
+    t: &Trajectory,
+    upto: usize,
+) -> Result<(), RenderError>
+where
+    DB::ErrorType: 'static,
+{
     let mut start = 0;
     let mut labelled = vec![false; t.option_names.len()];
     while start < upto {
@@ -276,7 +317,8 @@ where
         let name = &t.option_names[o];
         let colour = option_colour(name, o);
         let points: Vec<(f32, f32)> = t.poses[start..=end].iter().map(|p| (p.x, p.y)).collect();
-        let series = chart.draw_series(std::iter::once(PathElement::new(points, colour.stroke_width(2)))).map_err(e)?;
+        let series =
+            chart.draw_series(std::iter::once(PathElement::new(points, colour.stroke_width(2)))).map_err(error)?;
         if !labelled[o] {
             labelled[o] = true;
             series
@@ -285,7 +327,19 @@ where
         }
         start = end;
     }
-    for mark in &layout.rewards {
+    Ok(())
+}
+
+/// A circle where each reward the scene marks was received.
+fn draw_rewards<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
+    t: &Trajectory,
+    upto: usize,
+) -> Result<(), RenderError>
+where
+    DB::ErrorType: 'static,
+{
+    for mark in &t.layout.rewards {
         let colour = rgb(mark.colour);
         let points: Vec<(f32, f32)> = t.rewards[..upto]
             .iter()
@@ -296,16 +350,28 @@ where
         if !points.is_empty() {
             chart
                 .draw_series(points.into_iter().map(|p| Circle::new(p, 6, colour.stroke_width(2))))
-                .map_err(e)?
+                .map_err(error)?
                 .label(mark.label.as_str())
                 .legend(move |(x, y)| Circle::new((x + 8, y), 5, colour.stroke_width(2)));
         }
     }
+    Ok(())
+}
+
+/// The start as a dot, and the robot after `upto` steps: its disc to scale
+/// and its heading.
+fn draw_robot<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
+    t: &Trajectory,
+    upto: usize,
+) -> Result<(), RenderError>
+where
+    DB::ErrorType: 'static,
+{
     let start_pose = t.poses[0];
-    chart.draw_series(std::iter::once(Circle::new((start_pose.x, start_pose.y), 4, BLACK.filled()))).map_err(e)?;
-    // The robot: its disc to scale and its heading.
+    chart.draw_series(std::iter::once(Circle::new((start_pose.x, start_pose.y), 4, BLACK.filled()))).map_err(error)?;
     let p = t.poses[upto];
-    let radius = layout.agent_radius;
+    let radius = t.layout.agent_radius;
     let disc: Vec<(f32, f32)> = (0..=24)
         .map(|i| {
             let a = i as f32 * std::f32::consts::TAU / 24.0;
@@ -313,17 +379,10 @@ where
         })
         .collect();
     let nose = (p.x + 1.8 * radius * p.heading.cos(), p.y + 1.8 * radius * p.heading.sin());
-    chart.draw_series(std::iter::once(Polygon::new(disc, RGBColor(60, 60, 60).mix(0.8)))).map_err(e)?;
-    chart.draw_series(std::iter::once(PathElement::new(vec![(p.x, p.y), nose], BLACK.stroke_width(2)))).map_err(e)?;
+    chart.draw_series(std::iter::once(Polygon::new(disc, RGBColor(60, 60, 60).mix(0.8)))).map_err(error)?;
     chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::LowerMiddle)
-        .background_style(WHITE.mix(0.85))
-        .border_style(RGBColor(180, 180, 180))
-        .label_font(("sans-serif", 12))
-        .draw()
-        .map_err(e)?;
-    root.present().map_err(e)?;
+        .draw_series(std::iter::once(PathElement::new(vec![(p.x, p.y), nose], BLACK.stroke_width(2))))
+        .map_err(error)?;
     Ok(())
 }
 
