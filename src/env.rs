@@ -184,6 +184,9 @@ pub const CHECK_MAX_STEPS: usize = 100_000;
 /// One step's outcome as [`check`] compares them.
 type Trace = Vec<(Vec<f32>, Option<usize>, f32, bool, bool)>;
 
+/// What a per-step check found, before [`check`] says where (seed, step).
+struct CheckProblem(String);
+
 /// Checks that `env` keeps the [`Environment`] contract, as Gymnasium's env
 /// checker does, over [`CHECK_EPISODES`] episodes of uniformly random
 /// actions from seeds `seed`, `seed + 1`, …:
@@ -200,100 +203,142 @@ type Trace = Vec<(Vec<f32>, Option<usize>, f32, bool, bool)>;
 ///   action's, and every observation's of a discrete environment (each
 ///   index met, otherwise), non-empty and distinct.
 pub fn check(env: &mut dyn Environment, seed: u64) -> Result<CheckReport, CheckError> {
-    use rand::{Rng as _, SeedableRng};
-    let name = env.name().to_string();
-    let error = |problem: String| CheckError { env: name.clone(), problem };
-    let fail = |problem: String| Err(error(problem));
-    let n_actions = env.n_actions();
-    if n_actions == 0 {
-        return fail("n_actions() is 0".into());
-    }
-    let play = |env: &mut dyn Environment, seed: u64| -> Result<Trace, CheckError> {
-        let fail = |problem: String| Err(CheckError { env: name.clone(), problem });
-        let mut rng = Rng::seed_from_u64(seed);
-        let mut actions = Rng::seed_from_u64(seed ^ 0x636865636b);
-        let mut obs = Observation::for_env(env);
-        env.reset(&mut rng, &mut obs);
-        let mut trace = vec![(obs.features.clone(), obs.index, 0.0, false, false)];
-        for t in 0..CHECK_MAX_STEPS {
-            let at = format!("seed {seed}, step {t}");
-            if obs.features.len() != env.n_features() {
-                return fail(format!("{at}: {} features, n_features() says {}", obs.features.len(), env.n_features()));
-            }
-            if let Some(i) = obs.features.iter().position(|v| !v.is_finite()) {
-                return fail(format!("{at}: feature {i} is {}", obs.features[i]));
-            }
-            match (env.n_observations(), obs.index) {
-                (Some(n), Some(x)) if x >= n => {
-                    return fail(format!("{at}: observation index {x} ≥ n_observations() = {n}"))
-                }
-                (Some(_), None) => {
-                    return fail(format!("{at}: a discrete environment gave an observation without index"))
-                }
-                _ => {}
-            }
-            let a = actions.random_range(0..n_actions);
-            let step = match env.step(a, &mut rng, &mut obs) {
-                Ok(s) => s,
-                Err(e) => return fail(format!("{at}: action {a} was refused: {e}")),
-            };
-            if !step.reward.is_finite() {
-                return fail(format!("{at}: reward {}", step.reward));
-            }
-            trace.push((obs.features.clone(), obs.index, step.reward, step.terminated, step.truncated));
-            if step.done() {
-                let mut after = obs.clone();
-                if env.step(0, &mut rng, &mut after).is_ok() {
-                    return fail(format!("{at}: step was accepted after the episode ended"));
-                }
-                return Ok(trace);
-            }
-        }
-        fail(format!("seed {seed}: the episode did not end within {CHECK_MAX_STEPS} random steps; give it a time limit (truncated)"))
+    check_has_actions(env)?;
+    let (steps, seen) = check_same_seed_same_episode(env, seed)?;
+    check_refuses_out_of_range_action(env, seed)?;
+    check_labels_distinct(env, "action", (0..env.n_actions()).collect())?;
+    let observations: Vec<usize> = match env.n_observations() {
+        Some(n) => (0..n).collect(),
+        None => seen.into_iter().collect(),
     };
+    check_labels_distinct(env, "observation", observations)?;
+    Ok(CheckReport { episodes: CHECK_EPISODES, steps })
+}
+
+fn problem(env: &dyn Environment, problem: String) -> CheckError {
+    CheckError { env: env.name().to_string(), problem }
+}
+
+/// An environment has at least one action.
+fn check_has_actions(env: &dyn Environment) -> Result<(), CheckError> {
+    match env.n_actions() {
+        0 => Err(problem(env, "n_actions() is 0".into())),
+        _ => Ok(()),
+    }
+}
+
+/// Each of [`CHECK_EPISODES`] seeds from `seed` gives the same episode when
+/// played twice; returns the steps of one play of them all and the
+/// observation indices met.
+fn check_same_seed_same_episode(
+    env: &mut dyn Environment,
+    seed: u64,
+) -> Result<(usize, std::collections::BTreeSet<usize>), CheckError> {
     let mut steps = 0;
     let mut seen = std::collections::BTreeSet::new();
     for k in 0..CHECK_EPISODES as u64 {
         let s = seed.wrapping_add(k);
-        let first = play(env, s)?;
-        let second = play(env, s)?;
+        let first = play_checked(env, s)?;
+        let second = play_checked(env, s)?;
         if let Some(t) = first.iter().zip(&second).position(|(a, b)| a != b) {
-            return fail(format!("seed {s}: two plays of the same seed differ at step {t}: is all randomness drawn from the rng, and does reset forget the last episode?"));
+            return Err(problem(env, format!("seed {s}: two plays of the same seed differ at step {t}: is all randomness drawn from the rng, and does reset forget the last episode?")));
         }
         if first.len() != second.len() {
-            return fail(format!(
-                "seed {s}: two plays of the same seed have {} and {} steps",
-                first.len() - 1,
-                second.len() - 1
+            return Err(problem(
+                env,
+                format!("seed {s}: two plays of the same seed have {} and {} steps", first.len() - 1, second.len() - 1),
             ));
         }
         steps += first.len() - 1;
         seen.extend(first.iter().filter_map(|o| o.1));
     }
+    Ok((steps, seen))
+}
+
+/// One episode of uniformly random actions from `seed`, each step checked
+/// ([`check_observation`], [`check_step`]); it must end within
+/// [`CHECK_MAX_STEPS`] steps, and refuse a step after its end.
+fn play_checked(env: &mut dyn Environment, seed: u64) -> Result<Trace, CheckError> {
+    use rand::{Rng as _, SeedableRng};
+    let mut rng = Rng::seed_from_u64(seed);
+    let mut actions = Rng::seed_from_u64(seed ^ 0x636865636b);
+    let mut obs = Observation::for_env(env);
+    env.reset(&mut rng, &mut obs);
+    let mut trace = vec![(obs.features.clone(), obs.index, 0.0, false, false)];
+    for t in 0..CHECK_MAX_STEPS {
+        let at = format!("seed {seed}, step {t}");
+        check_observation(env, &obs).map_err(|p| problem(env, format!("{at}: {}", p.0)))?;
+        let a = actions.random_range(0..env.n_actions());
+        let step = check_step(env, a, &mut rng, &mut obs).map_err(|p| problem(env, format!("{at}: {}", p.0)))?;
+        trace.push((obs.features.clone(), obs.index, step.reward, step.terminated, step.truncated));
+        if step.done() {
+            let mut after = obs.clone();
+            if env.step(0, &mut rng, &mut after).is_ok() {
+                return Err(problem(env, format!("{at}: step was accepted after the episode ended")));
+            }
+            return Ok(trace);
+        }
+    }
+    Err(problem(
+        env,
+        format!("seed {seed}: the episode did not end within {CHECK_MAX_STEPS} random steps; give it a time limit (truncated)"),
+    ))
+}
+
+/// An observation has [`Environment::n_features`] finite features, and an
+/// index below [`Environment::n_observations`] if the environment is
+/// discrete. The problem, if any, as [`check`] words it after the step.
+fn check_observation(env: &dyn Environment, obs: &Observation) -> Result<(), CheckProblem> {
+    if obs.features.len() != env.n_features() {
+        return Err(CheckProblem(format!("{} features, n_features() says {}", obs.features.len(), env.n_features())));
+    }
+    if let Some(i) = obs.features.iter().position(|v| !v.is_finite()) {
+        return Err(CheckProblem(format!("feature {i} is {}", obs.features[i])));
+    }
+    match (env.n_observations(), obs.index) {
+        (Some(n), Some(x)) if x >= n => Err(CheckProblem(format!("observation index {x} ≥ n_observations() = {n}"))),
+        (Some(_), None) => Err(CheckProblem("a discrete environment gave an observation without index".into())),
+        _ => Ok(()),
+    }
+}
+
+/// An action in range is accepted, and its reward is finite.
+fn check_step(env: &mut dyn Environment, a: usize, rng: &mut Rng, obs: &mut Observation) -> Result<Step, CheckProblem> {
+    let step = env.step(a, rng, obs).map_err(|e| CheckProblem(format!("action {a} was refused: {e}")))?;
+    if !step.reward.is_finite() {
+        return Err(CheckProblem(format!("reward {}", step.reward)));
+    }
+    Ok(step)
+}
+
+/// `step` refuses action `n_actions`.
+fn check_refuses_out_of_range_action(env: &mut dyn Environment, seed: u64) -> Result<(), CheckError> {
+    use rand::SeedableRng;
+    let n_actions = env.n_actions();
     let mut rng = Rng::seed_from_u64(seed);
     let mut obs = Observation::for_env(env);
     env.reset(&mut rng, &mut obs);
     if env.step(n_actions, &mut rng, &mut obs).is_ok() {
-        return fail(format!("action {n_actions} was accepted, but n_actions() is {n_actions}"));
+        return Err(problem(env, format!("action {n_actions} was accepted, but n_actions() is {n_actions}")));
     }
-    let distinct = |what: &str, labels: Vec<(usize, String)>| -> Result<(), CheckError> {
-        for (i, (x, label)) in labels.iter().enumerate() {
-            if label.trim().is_empty() {
-                return Err(error(format!("{what} {x} has an empty label")));
-            }
-            if let Some((y, _)) = labels[..i].iter().find(|(_, l)| l == label) {
-                return Err(error(format!(
-                    "{what}s {y} and {x} share the label `{label}`: experiment files could not tell them apart"
-                )));
-            }
+    Ok(())
+}
+
+/// The labels of `indices` (of actions or observations, `what`) are
+/// non-empty and distinct, so that experiment files can name them.
+fn check_labels_distinct(env: &dyn Environment, what: &str, indices: Vec<usize>) -> Result<(), CheckError> {
+    let label = |x: usize| if what == "action" { env.action_label(x) } else { env.observation_label(x) };
+    let labels: Vec<(usize, String)> = indices.into_iter().map(|x| (x, label(x))).collect();
+    for (i, (x, label)) in labels.iter().enumerate() {
+        if label.trim().is_empty() {
+            return Err(problem(env, format!("{what} {x} has an empty label")));
         }
-        Ok(())
-    };
-    distinct("action", (0..n_actions).map(|a| (a, env.action_label(a))).collect())?;
-    let observations: Vec<usize> = match env.n_observations() {
-        Some(n) => (0..n).collect(),
-        None => seen.into_iter().collect(),
-    };
-    distinct("observation", observations.into_iter().map(|x| (x, env.observation_label(x))).collect())?;
-    Ok(CheckReport { episodes: CHECK_EPISODES, steps })
+        if let Some((y, _)) = labels[..i].iter().find(|(_, l)| l == label) {
+            return Err(problem(
+                env,
+                format!("{what}s {y} and {x} share the label `{label}`: experiment files could not tell them apart"),
+            ));
+        }
+    }
+    Ok(())
 }
