@@ -5,7 +5,7 @@
 use crate::pyenv::PyController;
 use crate::{guard, toml_table};
 use ooi::experiment::options_file::{Labels, OptionSpec};
-use ooi::options::{ControllerRef, FixedTopLevel, InitiationSet, NamedOoiError, OptionPolicy, Termination};
+use ooi::options::{ControllerRef, FixedTopLevel, InitiationSet, NamedOoiError, OptionDef, OptionPolicy, Termination};
 use ooi::task::TaskKinds;
 use ooi::{Observation, OptionSet, Rng};
 use pyo3::exceptions::PyValueError;
@@ -38,6 +38,76 @@ fn value(json: &str, what: &str) -> PyResult<toml::Value> {
 /// callable.
 type Spec = (String, Option<String>, Option<Py<PyAny>>, Option<String>, Option<Py<PyAny>>);
 
+/// One option of `build`: its `[[options]]` spec resolved against
+/// `labels`, with the Python callables (if any) as its controller. The flag
+/// says whether it calls Python.
+fn option(spec: Spec, labels: &Labels, discrete: bool) -> PyResult<(OptionDef, bool)> {
+    let (name, policy, policy_fn, ends, ends_fn) = spec;
+    let at = |f: &str| format!("options: option `{name}`: {f}");
+    let learned = toml::Value::String("learned".into());
+    let spec = OptionSpec {
+        name: name.clone(),
+        policy: match &policy {
+            Some(j) => value(j, &at("policy"))?,
+            None => learned.clone(),
+        },
+        ends: match &ends {
+            Some(j) => value(j, &at("ends"))?,
+            None => learned,
+        },
+    };
+    let mut def = spec.build(labels).map_err(|(f, m)| PyValueError::new_err(format!("{}: {m}", at(f))))?;
+    if policy_fn.is_none() && ends_fn.is_none() {
+        return Ok((def, false));
+    }
+    let has_policy = policy_fn.is_some();
+    let has_ends = ends_fn.is_some();
+    let c = ControllerRef(Arc::new(PyController {
+        name: name.clone(),
+        policy: policy_fn,
+        ends: ends_fn,
+        discrete,
+        n_actions: labels.actions.len(),
+    }));
+    if has_policy {
+        def.policy = OptionPolicy::Controller(c.clone());
+    }
+    if has_ends {
+        def.termination = Termination::Controller(c);
+    }
+    Ok((def, true))
+}
+
+/// The initiation sets of `build`: everywhere without `after`, otherwise
+/// the experiment file's rule (`InitiationSet::named`), with messages that
+/// name Python's arguments.
+fn initiation_sets(
+    options: &[OptionDef],
+    after: Option<Vec<(String, Vec<String>)>>,
+    start: Option<Vec<String>>,
+) -> PyResult<Vec<InitiationSet>> {
+    let n = options.len();
+    let Some(after) = after else {
+        if start.is_some() {
+            return Err(PyValueError::new_err("start: only goes with `after`"));
+        }
+        return Ok(vec![InitiationSet::everywhere(n); n]);
+    };
+    let names: Vec<&str> = options.iter().map(|o| o.name.as_str()).collect();
+    let unknown = |what: &str, name: &str| {
+        PyValueError::new_err(format!("{what}: unknown option `{name}`; the options are: {}", names.join(", ")))
+    };
+    let by_name = after.iter().map(|(previous, nexts)| (previous.as_str(), nexts.as_slice()));
+    InitiationSet::named(&names, by_name, start.as_deref()).map_err(|e| match e {
+        NamedOoiError::UnknownPrevious(previous) => unknown("after", &previous),
+        NamedOoiError::UnknownNext { previous, name } => unknown(&format!("after[{previous:?}]"), &name),
+        NamedOoiError::UnknownStart(name) => unknown("start", &name),
+        NamedOoiError::NotListed(name) => PyValueError::new_err(format!(
+            "after: option `{name}` is not listed; with `after`, list the options that may follow every option"
+        )),
+    })
+}
+
 #[pymethods]
 impl OptionSetCore {
     /// The set of `specs` over `action_labels` (and `observation_labels`,
@@ -55,74 +125,15 @@ impl OptionSetCore {
     ) -> PyResult<OptionSetCore> {
         guard("OptionSet", || {
             let labels = Labels { observations: observation_labels, actions: action_labels };
-            let n_actions = labels.actions.len();
             let mut options = Vec::with_capacity(specs.len());
             let mut python = false;
-            for (name, policy, policy_fn, ends, ends_fn) in specs {
-                let at = |f: &str| format!("options: option `{name}`: {f}");
-                let learned = toml::Value::String("learned".into());
-                let spec = OptionSpec {
-                    name: name.clone(),
-                    policy: match &policy {
-                        Some(j) => value(j, &at("policy"))?,
-                        None => learned.clone(),
-                    },
-                    ends: match &ends {
-                        Some(j) => value(j, &at("ends"))?,
-                        None => learned,
-                    },
-                };
-                let mut def = spec.build(&labels).map_err(|(f, m)| PyValueError::new_err(format!("{}: {m}", at(f))))?;
-                if policy_fn.is_some() || ends_fn.is_some() {
-                    python = true;
-                    let has_policy = policy_fn.is_some();
-                    let has_ends = ends_fn.is_some();
-                    let c = ControllerRef(Arc::new(PyController {
-                        name: name.clone(),
-                        policy: policy_fn,
-                        ends: ends_fn,
-                        discrete,
-                        n_actions,
-                    }));
-                    if has_policy {
-                        def.policy = OptionPolicy::Controller(c.clone());
-                    }
-                    if has_ends {
-                        def.termination = Termination::Controller(c);
-                    }
-                }
+            for spec in specs {
+                let (def, calls_python) = option(spec, &labels, discrete)?;
+                python |= calls_python;
                 options.push(def);
             }
-            let n = options.len();
-            let initiation = match &after {
-                None => {
-                    if start.is_some() {
-                        return Err(PyValueError::new_err("start: only goes with `after`"));
-                    }
-                    vec![InitiationSet::everywhere(n); n]
-                }
-                // The rule is the experiment file's (`InitiationSet::named`);
-                // the messages name Python's arguments.
-                Some(after) => {
-                    let names: Vec<&str> = options.iter().map(|o| o.name.as_str()).collect();
-                    let unknown = |what: &str, name: &str| {
-                        PyValueError::new_err(format!(
-                            "{what}: unknown option `{name}`; the options are: {}",
-                            names.join(", ")
-                        ))
-                    };
-                    let by_name = after.iter().map(|(previous, nexts)| (previous.as_str(), nexts.as_slice()));
-                    InitiationSet::named(&names, by_name, start.as_deref()).map_err(|e| match e {
-                        NamedOoiError::UnknownPrevious(previous) => unknown("after", &previous),
-                        NamedOoiError::UnknownNext { previous, name } => unknown(&format!("after[{previous:?}]"), &name),
-                        NamedOoiError::UnknownStart(name) => unknown("start", &name),
-                        NamedOoiError::NotListed(name) => PyValueError::new_err(format!(
-                            "after: option `{name}` is not listed; with `after`, list the options that may follow every option"
-                        )),
-                    })?
-                }
-            };
-            let set = OptionSet::new(n_actions, options, initiation)
+            let initiation = initiation_sets(&options, after, start)?;
+            let set = OptionSet::new(labels.actions.len(), options, initiation)
                 .map_err(|e| PyValueError::new_err(format!("options: {e}")))?;
             Ok(OptionSetCore { set, python, expert: None, labels: None })
         })
