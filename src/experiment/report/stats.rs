@@ -1,74 +1,11 @@
-//! `ooi reproduce`: every experiment of the paper at its published settings,
-//! then a report that sets each agent's level beside the published one.
-//!
-//! The report (`report.md`, and `report.html` with the plots embedded as
-//! SVG, so that it is one self-contained file) gives for every agent: its
-//! level (the mean over runs of each run's mean return over the last 10% of
-//! its episodes, or of the 10% before the published level's `at`), the
-//! published level, their difference in standard errors over runs, whether
-//! it is within the published level's tolerance, and the CPU time of its
-//! runs; and for every experiment its wall time.
+//! The report's statistics: each agent's level, its smoothed peak as the
+//! authors' plots drew it, the spread of that peak over subsets of runs,
+//! and the comparison with the published level; [`part`] reads them from a
+//! results directory.
 
-use super::results::{self, mean_std, RunRecord};
-use super::runner::{run, RunError, RunOptions};
-use super::schema::{Experiment, ExperimentError, Published};
-use std::fmt::Write;
-use std::path::{Path, PathBuf};
-use std::time::Instant;
-
-/// The paper's experiments, in its order, and the robot task's simulation.
-pub const PAPER: [&str; 5] = ["treemaze", "object-gathering", "duplicated-input", "abab", "khepera"];
-
-/// What `ooi reproduce` may change.
-#[derive(Clone, Debug)]
-pub struct ReproduceOptions {
-    /// Runs per agent instead of the files' (20).
-    pub runs: Option<usize>,
-    /// Episodes per run instead of the files': for a quick smoke test only,
-    /// since the published levels are read at the published counts.
-    pub episodes: Option<usize>,
-    /// Only these experiments (default: [`PAPER`]).
-    pub experiments: Option<Vec<String>>,
-    /// Threads (0: one per core).
-    pub jobs: usize,
-    /// The directory of the results directories and the report.
-    pub out: PathBuf,
-    /// Continue an interrupted reproduction.
-    pub resume: bool,
-    /// Progress bars.
-    pub progress: bool,
-}
-
-/// Why a reproduction stopped.
-#[derive(Debug, thiserror::Error)]
-#[non_exhaustive]
-pub enum ReproduceError {
-    /// An experiment file is not valid.
-    #[error(transparent)]
-    Experiment(#[from] ExperimentError),
-    /// An experiment could not be run.
-    #[error("{experiment}: {source}")]
-    Run {
-        /// The experiment.
-        experiment: String,
-        /// Why.
-        source: RunError,
-    },
-    /// Its results could not be read back.
-    #[error(transparent)]
-    Results(#[from] results::ResultsError),
-    /// The wall time spent on an experiment could not be written.
-    #[error("{}: could not write the wall time: {source}", .path.display())]
-    WallTime {
-        /// `reproduce-seconds.txt` in the experiment's directory.
-        path: std::path::PathBuf,
-        /// The cause.
-        source: std::io::Error,
-    },
-    /// The report could not be written.
-    #[error(transparent)]
-    Io(#[from] results::IoError),
-}
+use crate::experiment::results::{self, mean_std, RunRecord};
+use crate::experiment::schema::{Experiment, Published};
+use std::path::Path;
 
 /// One agent's line of the report.
 #[derive(Clone, Debug, PartialEq)]
@@ -310,223 +247,8 @@ pub fn part(exp: &Experiment, dir: &Path, wall_seconds: f64) -> Result<Experimen
     Ok(ExperimentPart { name: exp.name.clone(), description: exp.description.clone(), wall_seconds, agents })
 }
 
-/// Runs every experiment and writes `report.md` and `report.html` in
-/// `options.out`; returns the parts.
-pub fn reproduce(options: &ReproduceOptions) -> Result<Vec<ExperimentPart>, ReproduceError> {
-    let names: Vec<String> =
-        options.experiments.clone().unwrap_or_else(|| PAPER.iter().map(|s| s.to_string()).collect());
-    let mut parts = Vec::new();
-    for name in &names {
-        let exp = Experiment::load(name)?;
-        let dir = options.out.join(&exp.name);
-        let run_options = RunOptions {
-            runs: options.runs,
-            episodes: options.episodes,
-            seed: None,
-            jobs: options.jobs,
-            out: dir.clone(),
-            agents: None,
-            resume: options.resume,
-            progress: options.progress,
-        };
-        if options.progress {
-            eprintln!("{}: {}", exp.name, exp.description);
-        }
-        // Wall time adds up over the invocations that resumed this
-        // experiment, so that the report tells what it cost in all.
-        let spent_file = dir.join("reproduce-seconds.txt");
-        let before: f64 = match options.resume {
-            true => std::fs::read_to_string(&spent_file).ok().and_then(|t| t.trim().parse().ok()).unwrap_or(0.0),
-            false => 0.0,
-        };
-        let start = Instant::now();
-        run(&exp, &run_options).map_err(|source| ReproduceError::Run { experiment: exp.name.clone(), source })?;
-        let wall = before + start.elapsed().as_secs_f64();
-        std::fs::write(&spent_file, format!("{wall:.1}\n"))
-            .map_err(|source| ReproduceError::WallTime { path: spent_file.clone(), source })?;
-        let part = part(&exp, &dir, wall)?;
-        parts.push(part);
-        // Written after every experiment, so an interrupted reproduction
-        // still has the report of what finished.
-        write(&parts, &options.out)?;
-    }
-    Ok(parts)
-}
-
-fn minutes(seconds: f64) -> String {
-    if seconds < 90.0 {
-        format!("{seconds:.0} s")
-    } else {
-        format!("{:.1} min", seconds / 60.0)
-    }
-}
-
-/// The table rows of one part: (agent, episodes, level, peak, published,
-/// Δ/SE, within, CPU).
-fn rows(part: &ExperimentPart) -> Vec<[String; 8]> {
-    part.agents
-        .iter()
-        .map(|a| {
-            let published = a.published.as_ref().map_or("–".to_string(), |p| {
-                let at = match p.at {
-                    Some(at) if at > a.episodes => format!(" at {at} (not reached)"),
-                    Some(at) => format!(" at {at}"),
-                    None => String::new(),
-                };
-                let tol = p.tolerance.map_or(String::new(), |t| format!(" ± {t}"));
-                let peak = p.peak.map_or(String::new(), |peak| format!("; peak {peak}"));
-                let runs = match (p.runs, p.std) {
-                    (Some(k), Some(std)) => format!(" (std {std}, {k} runs)"),
-                    (Some(k), None) => format!(" ({k} runs)"),
-                    _ => String::new(),
-                };
-                format!("{}{tol}{at}{peak}{runs}", p.level)
-            });
-            let se = a.difference_in_se().map_or("–".to_string(), |d| format!("{d:+.1}"));
-            let within = match a.within() {
-                Some(true) => "yes".to_string(),
-                Some(false) => "**no**".to_string(),
-                None => "–".to_string(),
-            };
-            [
-                a.name.clone(),
-                a.episodes.to_string(),
-                format!("{:.2} ± {:.2} ({} runs)", a.level.0, a.level.1, a.runs),
-                match (a.peak, a.subset_peaks) {
-                    (None, _) => "–".to_string(),
-                    (Some(peak), None) => format!("{peak:.2}"),
-                    (Some(peak), Some(s)) => {
-                        format!("{peak:.2}; means of {} runs: {:.2} ({:.2}–{:.2})", s.k, s.median, s.low, s.high)
-                    }
-                },
-                published,
-                se,
-                within,
-                minutes(a.seconds),
-            ]
-        })
-        .collect()
-}
-
-const HEADER: [&str; 8] = ["agent", "episodes", "level ± std", "peak", "published", "Δ / SE", "within", "CPU"];
-
-/// One line per agent with a published curve: its points beside this
-/// reproduction's curve.
-fn curve_lines(part: &ExperimentPart) -> Vec<String> {
-    part.agents
-        .iter()
-        .filter_map(|a| {
-            let p = a.published.as_ref().filter(|p| !p.curve.is_empty())?;
-            let points: Vec<String> = p
-                .curve
-                .iter()
-                .zip(&a.curve)
-                .map(|(&(e, level), ours)| {
-                    let ours = ours.map_or("–".to_string(), |o| format!("{o:.2}"));
-                    format!("{}K {level} (here {ours})", e as f64 / 1000.0)
-                })
-                .collect();
-            Some(format!(
-                "{} along the published curve, both smoothed as the authors' plots: {}",
-                a.name,
-                points.join(", ")
-            ))
-        })
-        .collect()
-}
-
-/// `report.md`.
-pub fn markdown(parts: &[ExperimentPart]) -> String {
-    let mut s = String::from("# Reproduction of Steckelmacher et al., AAAI 2018\n\n");
-    let total: f64 = parts.iter().map(|p| p.wall_seconds).sum();
-    let _ = writeln!(
-        s,
-        "{} experiments, {} of wall time. Level: mean over runs of each run's mean return over the last 10% of \
-         its episodes (or of the 10% before the published level's episode); peak: the highest point of the mean \
-         curve, smoothed as the authors' plots (every 64th episode, a return below −3 read as 0, moving average \
-         0.9), and where the published curve averaged fewer runs, the median (10th–90th percentile) of the peaks \
-         of means over that many of these runs, which is what is compared; Δ / SE: the difference of the level \
-         from the published level in standard errors of that difference (over these runs, and over the published \
-         runs where their number is known); within: the level (and the peak, where one was published) inside \
-         the published tolerance.\n",
-        parts.len(),
-        minutes(total)
-    );
-    for part in parts {
-        let _ = writeln!(s, "## {}\n\n{}\n\nwall time {}\n", part.name, part.description, minutes(part.wall_seconds));
-        let _ = writeln!(s, "| {} |", HEADER.join(" | "));
-        let _ = writeln!(s, "|{}", "---|".repeat(HEADER.len()));
-        for row in rows(part) {
-            let _ = writeln!(s, "| {} |", row.join(" | "));
-        }
-        for line in curve_lines(part) {
-            let _ = writeln!(s, "\n{line}");
-        }
-        let _ = writeln!(s, "\n![{}]({}/plot.png)\n", part.name, part.name);
-    }
-    s
-}
-
-fn escape(text: &str) -> String {
-    text.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
-}
-
-/// `report.html`: the same tables, the plots embedded as SVG read from each
-/// results directory under `out`.
-pub fn html(parts: &[ExperimentPart], out: &Path) -> String {
-    let mut s = String::from(
-        "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>ooi reproduction</title>\n<style>\
-         body{font-family:sans-serif;max-width:1000px;margin:2em auto;color:#222}\
-         table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #ccc;padding:4px 8px;text-align:left}\
-         th{background:#f3f3f3}.no{color:#b00;font-weight:bold}svg{max-width:100%;height:auto}</style></head><body>\n\
-         <h1>Reproduction of Steckelmacher et al., AAAI 2018</h1>\n",
-    );
-    let total: f64 = parts.iter().map(|p| p.wall_seconds).sum();
-    let _ = writeln!(s, "<p>{} experiments, {} of wall time.</p>", parts.len(), minutes(total));
-    for part in parts {
-        let _ = writeln!(
-            s,
-            "<h2>{}</h2>\n<p>{} — wall time {}</p>\n<table><tr>{}</tr>",
-            escape(&part.name),
-            escape(&part.description),
-            minutes(part.wall_seconds),
-            HEADER.iter().map(|h| format!("<th>{}</th>", escape(h))).collect::<String>()
-        );
-        for row in rows(part) {
-            let cells: String = row
-                .iter()
-                .map(|c| match c.strip_prefix("**").and_then(|c| c.strip_suffix("**")) {
-                    Some(c) => format!("<td class=\"no\">{}</td>", escape(c)),
-                    None => format!("<td>{}</td>", escape(c)),
-                })
-                .collect();
-            let _ = writeln!(s, "<tr>{cells}</tr>");
-        }
-        let _ = writeln!(s, "</table>");
-        for line in curve_lines(part) {
-            let _ = writeln!(s, "<p>{}</p>", escape(&line));
-        }
-        match std::fs::read_to_string(out.join(&part.name).join("plot.svg")) {
-            // The SVG is drawn by this crate: no script, no external reference.
-            Ok(svg) => s.push_str(svg.find("<svg").map_or("", |i| &svg[i..])),
-            Err(e) => {
-                let _ = writeln!(s, "<p>(no plot: {})</p>", escape(&e.to_string()));
-            }
-        }
-        s.push('\n');
-    }
-    s.push_str("</body></html>\n");
-    s
-}
-
-/// Writes `report.md` and `report.html` into `out`.
-pub fn write(parts: &[ExperimentPart], out: &Path) -> Result<(), results::IoError> {
-    results::write_atomic(&out.join("report.md"), markdown(parts).as_bytes())?;
-    results::write_atomic(&out.join("report.html"), html(parts, out).as_bytes())
-}
-
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
 
     fn record(n: usize, f: impl Fn(usize) -> f32) -> RunRecord {
@@ -591,7 +313,7 @@ mod tests {
         assert!(a.high <= one * (1.0 - 0.81f64.powi(6)) / 0.19 + 1e-12, "{a:?}");
     }
 
-    fn line(level: (f64, f64), runs: usize, published: Option<(f64, Option<f64>)>) -> AgentLine {
+    pub(crate) fn line(level: (f64, f64), runs: usize, published: Option<(f64, Option<f64>)>) -> AgentLine {
         AgentLine {
             name: "a".into(),
             runs,
@@ -650,33 +372,6 @@ mod tests {
         // Past the run's end: its final level, episodes 90..100.
         assert_eq!(level(&r, Some(500)), 94.5);
         assert_eq!(level(&r, None), 94.5);
-    }
-
-    #[test]
-    fn the_report_marks_what_is_not_reproduced_and_escapes_html() {
-        let part = ExperimentPart {
-            name: "t".into(),
-            description: "a <b> & c".into(),
-            wall_seconds: 125.0,
-            agents: vec![line((8.0, 0.5), 20, Some((8.18, Some(0.3)))), line((1.0, 0.5), 20, Some((2.0, Some(0.3))))],
-        };
-        let md = markdown(std::slice::from_ref(&part));
-        assert!(md.contains("| a | 100 | 8.00 ± 0.50 (20 runs) | 8.00 | 8.18 ± 0.3 | -1.6 | yes | 1 s |"), "{md}");
-        assert!(md.contains("| **no** |"), "{md}");
-        assert!(md.contains("wall time 2.1 min"), "{md}");
-        let dir = tempfile::tempdir().unwrap();
-        let h = html(std::slice::from_ref(&part), dir.path());
-        assert!(h.contains("a &lt;b&gt; &amp; c") && h.contains("<td class=\"no\">no</td>"), "{h}");
-        assert!(h.contains("(no plot:"), "{h}");
-        assert!(!md.contains("along the published curve"), "no curve given, no line");
-        // A published curve gets a line: its points beside this one's.
-        let mut b = line((8.0, 0.5), 20, Some((8.18, Some(0.3))));
-        b.published.as_mut().unwrap().curve = vec![(30000, 13.3), (200000, 20.0)];
-        b.curve = vec![Some(4.671), None];
-        let part = ExperimentPart { agents: vec![b], ..part };
-        let md = markdown(std::slice::from_ref(&part));
-        assert!(md.contains("a along the published curve, both smoothed as the authors' plots: 30K 13.3 (here 4.67), 200K 20 (here –)"), "{md}");
-        assert!(html(&[part], dir.path()).contains("30K 13.3 (here 4.67)"));
     }
 
     /// The smoothed curve at given episodes, by hand: points at episodes
