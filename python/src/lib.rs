@@ -26,6 +26,7 @@ pub mod learner;
 pub mod optionset;
 pub mod pyenv;
 pub mod run;
+pub mod vec_env;
 
 /// Runs `f`, turning a Rust panic into a Python `RuntimeError` that names
 /// what was being done (a bug in ooi, to be reported).
@@ -53,7 +54,7 @@ pub fn toml_table(json: &str, argument: &str) -> PyResult<toml::Table> {
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<env::EnvCore>()?;
-    m.add_class::<env::VecEnvCore>()?;
+    m.add_class::<vec_env::VecEnvCore>()?;
     m.add_class::<optionset::OptionSetCore>()?;
     m.add_class::<learner::LearnerCore>()?;
     m.add_function(wrap_pyfunction!(env::reference_episode, m)?)?;
