@@ -1,6 +1,11 @@
 //! `ooi render`: a top-down picture of one Khepera episode, the robot's
 //! path coloured by the option that drove it.
 //!
+//! What is drawn is what the environment describes of itself as a
+//! [`Scene`]: its arena, walls and markers, the agent's size and pose, the
+//! rewards worth marking. This module knows no environment's internals; an
+//! environment without a scene cannot be rendered.
+//!
 //! The episode is *replayed*, not stored: run `k` of an agent is trained
 //! again from its seed ([`super::run_seed`]) up to episode `N`, which is
 //! recorded. Training is deterministic, so this is exactly the episode `N` of
@@ -9,18 +14,90 @@
 //! same replay shows what `ooi run` would do.
 
 use super::plot::register_font;
-use super::results::{self, write_atomic};
+use super::results::{write_atomic, IoError, Loaded, ResultsError};
 use super::runner::{new_learner, run_seed};
-use super::schema::Experiment;
+use super::schema::{Experiment, ExperimentError};
 use crate::env::{EnvError, Environment, Observation, Step};
-use crate::envs::khepera::{Khepera, Pose, ARENA, MARKERS, RADIUS, WALLS};
+use crate::scene::{Layout, Pose, Scene};
 use crate::Rng;
+use plotters::coord::{cartesian::Cartesian2d, types::RangedCoordf32};
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
+
+/// Why an episode could not be replayed or drawn.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum RenderError {
+    /// The experiment's environment describes no [`Scene`].
+    #[error("`{experiment}` is not a khepera experiment: only the robot's arena can be rendered")]
+    NoScene {
+        /// The experiment's name.
+        experiment: String,
+    },
+    /// The experiment has no agent of that name.
+    #[error("unknown agent `{agent}`; the experiment has: {known}")]
+    UnknownAgent {
+        /// The name asked for.
+        agent: String,
+        /// The experiment's agents, comma-separated.
+        known: String,
+    },
+    /// Training or the recorded episode failed.
+    #[error("agent `{agent}`, run {run}: {source}")]
+    Learn {
+        /// The agent.
+        agent: String,
+        /// The run.
+        run: usize,
+        /// The cause.
+        source: crate::LearnError,
+    },
+    /// The results directory could not be read.
+    #[error(transparent)]
+    Results(#[from] ResultsError),
+    /// The results directory's `experiment.toml` could not be read.
+    #[error("{}: {source}", .path.display())]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// The experiment is not valid.
+    #[error(transparent)]
+    Experiment(#[from] ExperimentError),
+    /// A picture would overwrite a file.
+    #[error("{} exists; finished files are never overwritten (pass another --out)", .0.display())]
+    Exists(PathBuf),
+    /// The drawing library failed (its message, as it gives it).
+    #[error("drawing the arena: {0}")]
+    Draw(String),
+    /// The GIF could not be started (the drawing library's message).
+    #[error("{}: {detail}", .path.display())]
+    Gif {
+        /// The temporary GIF.
+        path: PathBuf,
+        /// What the library said.
+        detail: String,
+    },
+    /// The SVG could not be written.
+    #[error(transparent)]
+    Write(#[from] IoError),
+    /// A finished picture could not be renamed into place.
+    #[error("{}: could not rename into place: {source}", .path.display())]
+    Rename {
+        /// The picture.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+}
 
 /// One recorded episode.
 #[derive(Clone, Debug)]
 pub struct Trajectory {
+    /// What does not move: the arena, its walls and markers.
+    pub layout: Layout,
     /// The robot's pose at the start and after every step.
     pub poses: Vec<Pose>,
     /// The option of every step.
@@ -33,7 +110,7 @@ pub struct Trajectory {
 
 /// Records the robot's poses and rewards while the learner acts.
 struct Recorder<'a> {
-    env: &'a mut Khepera,
+    env: &'a mut dyn Environment,
     poses: Vec<Pose>,
     rewards: Vec<f32>,
 }
@@ -53,11 +130,11 @@ impl Environment for Recorder<'_> {
     }
     fn reset(&mut self, rng: &mut Rng, observation: &mut Observation) {
         self.env.reset(rng, observation);
-        self.poses.push(self.env.pose());
+        self.poses.extend(self.env.scene().map(Scene::pose));
     }
     fn step(&mut self, action: usize, rng: &mut Rng, observation: &mut Observation) -> Result<Step, EnvError> {
         let step = self.env.step(action, rng, observation)?;
-        self.poses.push(self.env.pose());
+        self.poses.extend(self.env.scene().map(Scene::pose));
         self.rewards.push(step.reward);
         Ok(step)
     }
@@ -72,32 +149,30 @@ pub fn replay(
     seed: u64,
     episode: usize,
     progress: &indicatif::ProgressBar,
-) -> Result<Trajectory, String> {
-    if exp.kind() != "khepera" {
-        return Err(format!("`{}` is not a khepera experiment: only the robot's arena can be rendered", exp.name));
-    }
-    let mut params = exp.environment.clone();
-    params.remove("kind");
-    let config: crate::envs::KheperaConfig = crate::task::parse_params(params)?;
+) -> Result<Trajectory, RenderError> {
+    let mut env = exp.task.environment();
+    let Some(layout) = env.scene().map(Scene::layout) else {
+        return Err(RenderError::NoScene { experiment: exp.name.clone() });
+    };
     let names: Vec<&str> = exp.agents.iter().map(|a| a.name.as_str()).collect();
     let a = names
         .iter()
         .position(|&n| n == agent)
-        .ok_or_else(|| format!("unknown agent `{agent}`; the experiment has: {}", names.join(", ")))?;
+        .ok_or_else(|| RenderError::UnknownAgent { agent: agent.to_string(), known: names.join(", ") })?;
     crate::nn::flush_subnormals();
-    let mut env = Khepera::new(config);
-    let (mut learner, mut rng) = new_learner(exp, a, &env, run_seed(seed, agent, run));
-    let fail = |e: crate::LearnError| format!("agent `{agent}`, run {run}: {e}");
+    let (mut learner, mut rng) = new_learner(exp, a, env.as_ref(), run_seed(seed, agent, run));
+    let fail = |source| RenderError::Learn { agent: agent.to_string(), run, source };
     progress.set_length(episode as u64 + 1);
     for _ in 0..episode {
-        learner.run_episode(&mut env, &mut rng).map_err(fail)?;
+        learner.run_episode(env.as_mut(), &mut rng).map_err(fail)?;
         progress.inc(1);
     }
     learner.log_options(true);
-    let mut recorder = Recorder { env: &mut env, poses: vec![], rewards: vec![] };
+    let mut recorder = Recorder { env: env.as_mut(), poses: vec![], rewards: vec![] };
     learner.run_episode(&mut recorder, &mut rng).map_err(fail)?;
     let (poses, rewards) = (recorder.poses, recorder.rewards);
     Ok(Trajectory {
+        layout,
         poses,
         rewards,
         options: learner.take_option_log(),
@@ -117,18 +192,23 @@ pub struct Source {
 
 impl Source {
     /// A results directory written by `ooi run`, or an experiment.
-    pub fn open(what: &str) -> Result<Source, String> {
+    pub fn open(what: &str) -> Result<Source, RenderError> {
         let dir = Path::new(what);
         if dir.join("manifest.json").is_file() {
-            let loaded = results::load(dir)?;
+            let loaded = Loaded::read(dir)?;
             let path = dir.join("experiment.toml");
-            let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-            let experiment = Experiment::parse(&text, &path.display().to_string()).map_err(|e| e.to_string())?;
+            let text =
+                std::fs::read_to_string(&path).map_err(|source| RenderError::Read { path: path.clone(), source })?;
+            let experiment = Experiment::parse(&text, &path.display().to_string())?;
             return Ok(Source { experiment, seed: loaded.manifest.seed, results: Some(dir.to_path_buf()) });
         }
-        let experiment = Experiment::load(what).map_err(|e| e.to_string())?;
+        let experiment = Experiment::load(what)?;
         Ok(Source { seed: experiment.seed, experiment, results: None })
     }
+}
+
+fn rgb([r, g, b]: crate::scene::Colour) -> RGBColor {
+    RGBColor(r, g, b)
 }
 
 /// Options coloured in groups: reds for the root's, greens and blues for the
@@ -149,25 +229,32 @@ fn option_colour(name: &str, index: usize) -> RGBColor {
     }
 }
 
+/// The chart every step draws on: the arena, in its own coordinates.
+type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf32, RangedCoordf32>>;
+
+fn error<E: std::error::Error + Send + Sync>(x: DrawingAreaErrorKind<E>) -> RenderError {
+    RenderError::Draw(format!("{x:?}"))
+}
+
 /// Draws the first `upto` steps of `t`, with the robot where they leave it.
 fn draw<DB: DrawingBackend>(
     root: &DrawingArea<DB, plotters::coord::Shift>,
     t: &Trajectory,
     upto: usize,
     title: &str,
-) -> Result<(), String>
+) -> Result<(), RenderError>
 where
     DB::ErrorType: 'static,
 {
-    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| format!("drawing the arena: {x:?}");
-    root.fill(&WHITE).map_err(e)?;
+    let arena = t.layout.arena;
+    root.fill(&WHITE).map_err(error)?;
     let mut chart = ChartBuilder::on(root)
         .caption(title, ("sans-serif", 18))
         .margin(12)
         .x_label_area_size(34)
         .y_label_area_size(40)
-        .build_cartesian_2d(-0.05f32..ARENA.0 + 0.05, -0.05f32..ARENA.1 + 0.05)
-        .map_err(e)?;
+        .build_cartesian_2d(-0.05f32..arena.0 + 0.05, -0.05f32..arena.1 + 0.05)
+        .map_err(error)?;
     chart
         .configure_mesh()
         .x_desc("x (m)")
@@ -175,18 +262,50 @@ where
         .label_style(("sans-serif", 12))
         .light_line_style(RGBColor(240, 240, 240))
         .draw()
-        .map_err(e)?;
-    for &(a, b) in &WALLS {
-        chart.draw_series(std::iter::once(PathElement::new(vec![a, b], BLACK.stroke_width(4)))).map_err(e)?;
+        .map_err(error)?;
+    draw_fixtures(&mut chart, &t.layout)?;
+    draw_path(&mut chart, t, upto)?;
+    draw_rewards(&mut chart, t, upto)?;
+    draw_robot(&mut chart, t, upto)?;
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::LowerMiddle)
+        .background_style(WHITE.mix(0.85))
+        .border_style(RGBColor(180, 180, 180))
+        .label_font(("sans-serif", 12))
+        .draw()
+        .map_err(error)?;
+    root.present().map_err(error)?;
+    Ok(())
+}
+
+/// What does not move: the walls, then the markers over them.
+fn draw_fixtures<'a, DB: DrawingBackend + 'a>(chart: &mut Chart<'a, DB>, layout: &Layout) -> Result<(), RenderError>
+where
+    DB::ErrorType: 'static,
+{
+    for &(a, b) in &layout.walls {
+        chart.draw_series(std::iter::once(PathElement::new(vec![a, b], BLACK.stroke_width(4)))).map_err(error)?;
     }
-    let marker_colours = [RGBColor(220, 30, 30), RGBColor(30, 170, 50), RGBColor(40, 80, 220)];
-    for (m, c) in MARKERS.iter().zip(marker_colours) {
-        let tangent = (-m.normal.1 * 0.15, m.normal.0 * 0.15);
-        let (p, q) =
-            ((m.centre.0 - tangent.0, m.centre.1 - tangent.1), (m.centre.0 + tangent.0, m.centre.1 + tangent.1));
-        chart.draw_series(std::iter::once(PathElement::new(vec![p, q], c.stroke_width(10)))).map_err(e)?;
+    for m in &layout.markers {
+        let (p, q) = m.segment;
+        chart
+            .draw_series(std::iter::once(PathElement::new(vec![p, q], rgb(m.colour).stroke_width(10))))
+            .map_err(error)?;
     }
-    // The path, one polyline per stretch of one option.
+    Ok(())
+}
+
+/// The path of the first `upto` steps, one polyline per stretch of one
+/// option, in the option's colour (each option in the legend once).
+fn draw_path<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
+    t: &Trajectory,
+    upto: usize,
+) -> Result<(), RenderError>
+where
+    DB::ErrorType: 'static,
+{
     let mut start = 0;
     let mut labelled = vec![false; t.option_names.len()];
     while start < upto {
@@ -198,7 +317,8 @@ where
         let name = &t.option_names[o];
         let colour = option_colour(name, o);
         let points: Vec<(f32, f32)> = t.poses[start..=end].iter().map(|p| (p.x, p.y)).collect();
-        let series = chart.draw_series(std::iter::once(PathElement::new(points, colour.stroke_width(2)))).map_err(e)?;
+        let series =
+            chart.draw_series(std::iter::once(PathElement::new(points, colour.stroke_width(2)))).map_err(error)?;
         if !labelled[o] {
             labelled[o] = true;
             series
@@ -207,84 +327,100 @@ where
         }
         start = end;
     }
-    // Arrivals: +2 at a full terminal, −2 at an empty one.
-    for (sign, colour, label) in [(1.0f32, RGBColor(0, 120, 0), "+2 (full)"), (-1.0, RGBColor(200, 0, 0), "−2 (empty)")]
-    {
+    Ok(())
+}
+
+/// A circle where each reward the scene marks was received.
+fn draw_rewards<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
+    t: &Trajectory,
+    upto: usize,
+) -> Result<(), RenderError>
+where
+    DB::ErrorType: 'static,
+{
+    for mark in &t.layout.rewards {
+        let colour = rgb(mark.colour);
         let points: Vec<(f32, f32)> = t.rewards[..upto]
             .iter()
             .enumerate()
-            .filter(|(_, &r)| r * sign > 1.0)
+            .filter(|(_, &r)| mark.when.holds(r))
             .map(|(i, _)| (t.poses[i + 1].x, t.poses[i + 1].y))
             .collect();
         if !points.is_empty() {
             chart
                 .draw_series(points.into_iter().map(|p| Circle::new(p, 6, colour.stroke_width(2))))
-                .map_err(e)?
-                .label(label)
+                .map_err(error)?
+                .label(mark.label.as_str())
                 .legend(move |(x, y)| Circle::new((x + 8, y), 5, colour.stroke_width(2)));
         }
     }
+    Ok(())
+}
+
+/// The start as a dot, and the robot after `upto` steps: its disc to scale
+/// and its heading.
+fn draw_robot<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
+    t: &Trajectory,
+    upto: usize,
+) -> Result<(), RenderError>
+where
+    DB::ErrorType: 'static,
+{
     let start_pose = t.poses[0];
-    chart.draw_series(std::iter::once(Circle::new((start_pose.x, start_pose.y), 4, BLACK.filled()))).map_err(e)?;
-    // The robot: its disc to scale and its heading.
+    chart.draw_series(std::iter::once(Circle::new((start_pose.x, start_pose.y), 4, BLACK.filled()))).map_err(error)?;
     let p = t.poses[upto];
+    let radius = t.layout.agent_radius;
     let disc: Vec<(f32, f32)> = (0..=24)
         .map(|i| {
             let a = i as f32 * std::f32::consts::TAU / 24.0;
-            (p.x + RADIUS * a.cos(), p.y + RADIUS * a.sin())
+            (p.x + radius * a.cos(), p.y + radius * a.sin())
         })
         .collect();
-    let nose = (p.x + 1.8 * RADIUS * p.theta.cos(), p.y + 1.8 * RADIUS * p.theta.sin());
-    chart.draw_series(std::iter::once(Polygon::new(disc, RGBColor(60, 60, 60).mix(0.8)))).map_err(e)?;
-    chart.draw_series(std::iter::once(PathElement::new(vec![(p.x, p.y), nose], BLACK.stroke_width(2)))).map_err(e)?;
+    let nose = (p.x + 1.8 * radius * p.heading.cos(), p.y + 1.8 * radius * p.heading.sin());
+    chart.draw_series(std::iter::once(Polygon::new(disc, RGBColor(60, 60, 60).mix(0.8)))).map_err(error)?;
     chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::LowerMiddle)
-        .background_style(WHITE.mix(0.85))
-        .border_style(RGBColor(180, 180, 180))
-        .label_font(("sans-serif", 12))
-        .draw()
-        .map_err(e)?;
-    root.present().map_err(e)?;
+        .draw_series(std::iter::once(PathElement::new(vec![(p.x, p.y), nose], BLACK.stroke_width(2))))
+        .map_err(error)?;
     Ok(())
 }
 
 /// Writes `<prefix>.svg` and `<prefix>.png`, never over an existing file.
-pub fn write(t: &Trajectory, title: &str, prefix: &Path) -> Result<[PathBuf; 2], String> {
+pub fn write(t: &Trajectory, title: &str, prefix: &Path) -> Result<[PathBuf; 2], RenderError> {
     register_font();
     let svg_path = prefix.with_extension("svg");
     let png_path = prefix.with_extension("png");
     for p in [&svg_path, &png_path] {
         if p.exists() {
-            return Err(format!("{} exists; finished files are never overwritten (pass another --out)", p.display()));
+            return Err(RenderError::Exists(p.clone()));
         }
     }
     let size = (900, 720);
     let mut svg = String::new();
     let all = t.options.len();
     draw(&SVGBackend::with_string(&mut svg, size).into_drawing_area(), t, all, title)?;
-    write_atomic(&svg_path, svg.as_bytes()).map_err(|e| e.to_string())?;
+    write_atomic(&svg_path, svg.as_bytes())?;
     let tmp = prefix.with_extension("tmp.png");
     draw(&BitMapBackend::new(&tmp, size).into_drawing_area(), t, all, title)?;
-    std::fs::rename(&tmp, &png_path)
-        .map_err(|e| format!("{}: could not rename into place: {e}", png_path.display()))?;
+    std::fs::rename(&tmp, &png_path).map_err(|source| RenderError::Rename { path: png_path.clone(), source })?;
     Ok([svg_path, png_path])
 }
 
 /// Writes `<prefix>.gif`: the episode as an animation of at most 100 frames
 /// at 25 frames a second, never over an existing file.
-pub fn write_gif(t: &Trajectory, title: &str, prefix: &Path) -> Result<PathBuf, String> {
+pub fn write_gif(t: &Trajectory, title: &str, prefix: &Path) -> Result<PathBuf, RenderError> {
     register_font();
     let path = prefix.with_extension("gif");
     if path.exists() {
-        return Err(format!("{} exists; finished files are never overwritten (pass another --out)", path.display()));
+        return Err(RenderError::Exists(path));
     }
     let tmp = prefix.with_extension("tmp.gif");
     let all = t.options.len();
     let every = all.div_ceil(100).max(1);
     {
         let root = BitMapBackend::gif(&tmp, (480, 384), 40)
-            .map_err(|e| format!("{}: {e:?}", tmp.display()))?
+            .map_err(|e| RenderError::Gif { path: tmp.clone(), detail: format!("{e:?}") })?
             .into_drawing_area();
         let mut upto = 0;
         loop {
@@ -295,7 +431,7 @@ pub fn write_gif(t: &Trajectory, title: &str, prefix: &Path) -> Result<PathBuf, 
             upto = (upto + every).min(all);
         }
     }
-    std::fs::rename(&tmp, &path).map_err(|e| format!("{}: could not rename into place: {e}", path.display()))?;
+    std::fs::rename(&tmp, &path).map_err(|source| RenderError::Rename { path: path.clone(), source })?;
     Ok(path)
 }
 
@@ -328,12 +464,14 @@ mod tests {
         let ret: f32 = t.rewards.iter().sum();
         let arrivals = t.rewards.iter().filter(|r| r.abs() > 1.0).count();
         assert!(arrivals >= 3 && ret > 0.0, "{arrivals} arrivals, return {ret}");
-        assert!(t.poses.iter().all(|p| p.x > 0.0 && p.x < ARENA.0 && p.y > 0.0 && p.y < ARENA.1));
+        let (w, h) = t.layout.arena;
+        assert!(t.poses.iter().all(|p| p.x > 0.0 && p.x < w && p.y > 0.0 && p.y < h));
         let again = replay(&exp, "expert", 0, 1, 2, &hidden()).unwrap();
         assert_eq!(again.poses, t.poses);
-        assert!(replay(&exp, "nobody", 0, 1, 0, &hidden()).unwrap_err().contains("unknown agent"));
-        assert!(replay(&Experiment::load("treemaze").unwrap(), "ooi-14", 0, 1, 0, &hidden())
-            .unwrap_err()
-            .contains("khepera"));
+        let e = replay(&exp, "nobody", 0, 1, 0, &hidden()).unwrap_err();
+        assert!(matches!(e, RenderError::UnknownAgent { .. }), "{e}");
+        assert!(e.to_string().starts_with("unknown agent `nobody`; the experiment has: ooi, "), "{e}");
+        let e = replay(&Experiment::load("treemaze").unwrap(), "ooi-14", 0, 1, 0, &hidden()).unwrap_err();
+        assert_eq!(e.to_string(), "`treemaze` is not a khepera experiment: only the robot's arena can be rendered");
     }
 }
