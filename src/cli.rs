@@ -326,6 +326,71 @@ fn learner_line(exp: &Experiment) -> String {
     line
 }
 
+/// What `ooi run` prints after the runs: the summary, where it went, what
+/// this worker did; runs that failed make it an error.
+fn print_run(report: experiment::Report, shard: Option<experiment::Shard>, out: &std::path::Path) -> Result<()> {
+    print_summary(&report.summary)?;
+    outln!("results in {}: summary.json, curves.csv, plot.png, plot.svg", out.display());
+    let of = match shard {
+        Some(s) => format!("{} runs of shard {s}", report.runs),
+        None => format!("{} runs", report.runs),
+    };
+    outln!(
+        "trained {}, found finished {}, left to other workers {} (of {of})",
+        report.trained,
+        report.found,
+        report.left
+    );
+    // Every failed run of the directory, this worker's or not.
+    if !report.summary.failed.is_empty() {
+        return Err(experiment::RunError::Failed(report.summary.failed).into());
+    }
+    Ok(())
+}
+
+/// `ooi plot`: the records and plots of a results directory, drawn again.
+fn plot(dir: &std::path::Path) -> Result<()> {
+    let loaded = results::Loaded::read(dir).map_err(anyhow::Error::msg)?;
+    if loaded.runs.iter().all(|r| r.is_empty()) {
+        bail!("{}: no finished run to plot yet", dir.display());
+    }
+    let summary = loaded.write(dir).map_err(anyhow::Error::msg)?;
+    experiment::plot::write(&loaded, dir).map_err(anyhow::Error::msg)?;
+    print_summary(&summary)?;
+    outln!("wrote {}", dir.join("plot.png").display());
+    Ok(())
+}
+
+/// `ooi list`: the built-in experiments and the environment kinds.
+fn list(kinds: &TaskKinds) -> Result<()> {
+    for (name, _) in BUILT_IN {
+        let e = Experiment::load(name)?;
+        outln!("{name}: {}", e.description);
+        outln!("  {} runs × {} episodes, seed {}", e.runs, e.episodes, e.seed);
+        let agents: Vec<&str> = e.agents.iter().map(|a| a.name.as_str()).collect();
+        outln!("  agents: {}", agents.join(", "));
+        outln!("  option sets: {}", e.task.option_set_names().join(", "));
+    }
+    outln!("environment kinds for experiment files: {}", kinds.names().join(", "));
+    Ok(())
+}
+
+/// `ooi evaluate`: an FSC's exact value and its Theorem 1 reduction's.
+fn evaluate(pomdp: &str, fsc: &str) -> Result<()> {
+    let model = ooi::pomdp::load(pomdp).map_err(anyhow::Error::msg)?;
+    let controller = ooi::fsc::Fsc::load(fsc).map_err(anyhow::Error::msg)?;
+    let auto = ooi::evaluate::Solver::Auto;
+    let v =
+        ooi::evaluate::evaluate_fsc(&model, &controller, auto).map_err(|e| anyhow::anyhow!("{fsc} on {pomdp}: {e}"))?;
+    let r = ooi::evaluate::evaluate_options(&model, &controller.reduce(), auto).map_err(anyhow::Error::msg)?;
+    outln!("fsc: {}", v.value);
+    outln!("reduction: {}", r.value);
+    // The method and residual on stderr: stdout stays two values.
+    eprintln!("fsc: {v}");
+    eprintln!("reduction: {r}");
+    Ok(())
+}
+
 fn real_main(kinds: &TaskKinds) -> Result<()> {
     match Cli::parse().command {
         Command::Run { experiment, runs, episodes, seed, jobs, out, agents, resume, quiet, shard, stale_after } => {
@@ -343,23 +408,7 @@ fn real_main(kinds: &TaskKinds) -> Result<()> {
             if report.summary.failed.is_empty() && !BUILT_IN.iter().any(|(name, _)| *name == experiment) {
                 eprintln!("{}", learner_line(&exp));
             }
-            print_summary(&report.summary)?;
-            outln!("results in {}: summary.json, curves.csv, plot.png, plot.svg", out.display());
-            let of = match shard {
-                Some(s) => format!("{} runs of shard {s}", report.runs),
-                None => format!("{} runs", report.runs),
-            };
-            outln!(
-                "trained {}, found finished {}, left to other workers {} (of {of})",
-                report.trained,
-                report.found,
-                report.left
-            );
-            // Every failed run of the directory, this worker's or not.
-            if !report.summary.failed.is_empty() {
-                return Err(experiment::RunError::Failed(report.summary.failed).into());
-            }
-            Ok(())
+            print_run(report, shard, &out)
         }
         Command::Merge { dirs, out } => {
             let summary = experiment::merge(&dirs, &out)?;
@@ -367,29 +416,8 @@ fn real_main(kinds: &TaskKinds) -> Result<()> {
             outln!("merged {} directories into {}", dirs.len(), out.display());
             Ok(())
         }
-        Command::Plot { results: dir } => {
-            let loaded = results::Loaded::read(&dir).map_err(anyhow::Error::msg)?;
-            if loaded.runs.iter().all(|r| r.is_empty()) {
-                bail!("{}: no finished run to plot yet", dir.display());
-            }
-            let summary = loaded.write(&dir).map_err(anyhow::Error::msg)?;
-            experiment::plot::write(&loaded, &dir).map_err(anyhow::Error::msg)?;
-            print_summary(&summary)?;
-            outln!("wrote {}", dir.join("plot.png").display());
-            Ok(())
-        }
-        Command::List => {
-            for (name, _) in BUILT_IN {
-                let e = Experiment::load(name)?;
-                outln!("{name}: {}", e.description);
-                outln!("  {} runs × {} episodes, seed {}", e.runs, e.episodes, e.seed);
-                let agents: Vec<&str> = e.agents.iter().map(|a| a.name.as_str()).collect();
-                outln!("  agents: {}", agents.join(", "));
-                outln!("  option sets: {}", e.task.option_set_names().join(", "));
-            }
-            outln!("environment kinds for experiment files: {}", kinds.names().join(", "));
-            Ok(())
-        }
+        Command::Plot { results: dir } => plot(&dir),
+        Command::List => list(kinds),
         Command::Bench { episodes } => bench(episodes),
         Command::Reproduce { runs, episodes, experiments, jobs, out, resume, quiet } => {
             use ooi::experiment::report;
@@ -412,20 +440,7 @@ fn real_main(kinds: &TaskKinds) -> Result<()> {
             out!("{}", fsc.reduce().describe(&|x| format!("observation {x}")));
             Ok(())
         }
-        Command::Evaluate { pomdp, fsc } => {
-            let model = ooi::pomdp::load(&pomdp).map_err(anyhow::Error::msg)?;
-            let controller = ooi::fsc::Fsc::load(&fsc).map_err(anyhow::Error::msg)?;
-            let auto = ooi::evaluate::Solver::Auto;
-            let v = ooi::evaluate::evaluate_fsc(&model, &controller, auto)
-                .map_err(|e| anyhow::anyhow!("{fsc} on {pomdp}: {e}"))?;
-            let r = ooi::evaluate::evaluate_options(&model, &controller.reduce(), auto).map_err(anyhow::Error::msg)?;
-            outln!("fsc: {}", v.value);
-            outln!("reduction: {}", r.value);
-            // The method and residual on stderr: stdout stays two values.
-            eprintln!("fsc: {v}");
-            eprintln!("reduction: {r}");
-            Ok(())
-        }
+        Command::Evaluate { pomdp, fsc } => evaluate(&pomdp, &fsc),
         Command::Render { source, agent, run, episode, gif, out } => render(&source, &agent, run, episode, gif, out),
         Command::Explain { results: dir, agent, run } => {
             out!("{}", ooi::explain::explain_with(&dir, &agent, run, kinds)?);

@@ -685,15 +685,8 @@ fn check_network(n_features: usize, n_options: usize, n_actions: usize, learner:
     let n_in = n_features.saturating_add(n_options);
     let n_out = n_options.saturating_add(n_actions).saturating_mul(2);
     let params = match learner.network {
-        crate::agent::Network::Mlp => {
-            let h = learner.hidden;
-            n_in.saturating_add(1).saturating_mul(h).saturating_add(h.saturating_add(1).saturating_mul(n_out))
-        }
-        crate::agent::Network::Lstm => {
-            let u = learner.lstm_units;
-            let gates = n_in.saturating_add(u).saturating_add(1).saturating_mul(4 * u);
-            gates.saturating_add(u.saturating_add(1).saturating_mul(n_out))
-        }
+        crate::agent::Network::Mlp => crate::nn::Mlp::n_params(n_in, learner.hidden, n_out),
+        crate::agent::Network::Lstm => crate::nn::LstmNet::n_params(n_in, learner.lstm_units, n_out),
     };
     if params > MAX_PARAMETERS {
         let width = match learner.network {

@@ -656,6 +656,15 @@ impl LstmNet {
         LstmNet { lstm, head, params, grads: vec![0.0; n], dh: vec![0.0; units] }
     }
 
+    /// Parameters of an `LstmNet::new(n_in, units, n_out, …)`, saturating
+    /// (for checking a size before allocating it): four gates of
+    /// `n_in + units + 1` weights per unit, then the head's
+    /// `(units + 1) n_out`.
+    pub fn n_params(n_in: usize, units: usize, n_out: usize) -> usize {
+        let gates = n_in.saturating_add(units).saturating_add(1).saturating_mul(units.saturating_mul(4));
+        gates.saturating_add(units.saturating_add(1).saturating_mul(n_out))
+    }
+
     /// A tape for this network's steps.
     pub fn tape(&self) -> Tape {
         Tape::new(self.lstm.units)
@@ -718,6 +727,15 @@ mod tests {
 
     fn net(n_in: usize, units: usize, n_out: usize, seed: u64) -> LstmNet {
         net_with(Gate::Sigmoid, RecurrentInit::Glorot, n_in, units, n_out, seed)
+    }
+
+    /// The count an experiment is checked against is the count allocated.
+    #[test]
+    fn n_params_is_the_allocated_count() {
+        for (i, u, o) in [(1, 1, 1), (54, 20, 36), (7, 3, 12)] {
+            assert_eq!(LstmNet::n_params(i, u, o), net(i, u, o, 1).params.len(), "({i}, {u}, {o})");
+        }
+        assert_eq!(LstmNet::n_params(3, usize::MAX, 2), usize::MAX, "saturates");
     }
 
     fn net_with(gate: Gate, init: RecurrentInit, n_in: usize, units: usize, n_out: usize, seed: u64) -> LstmNet {

@@ -51,6 +51,14 @@ impl Mlp {
         Mlp { hidden, output, params, grads: vec![0.0; n] }
     }
 
+    /// Parameters of an `Mlp::new(n_in, n_hidden, n_out, …)`, saturating
+    /// (for checking a size before allocating it): `(n_in + 1) n_hidden +
+    /// (n_hidden + 1) n_out`.
+    pub fn n_params(n_in: usize, n_hidden: usize, n_out: usize) -> usize {
+        let hidden = n_in.saturating_add(1).saturating_mul(n_hidden);
+        hidden.saturating_add(n_hidden.saturating_add(1).saturating_mul(n_out))
+    }
+
     /// Number of inputs.
     pub fn n_in(&self) -> usize {
         self.hidden.n_in
@@ -104,6 +112,16 @@ multiversion! {
 mod tests {
     use super::*;
     use rand::SeedableRng;
+
+    /// The count an experiment is checked against is the count allocated.
+    #[test]
+    fn n_params_is_the_allocated_count() {
+        let mut rng = Rng::seed_from_u64(1);
+        for (i, h, o) in [(1, 1, 1), (40, 100, 36), (7, 3, 12)] {
+            assert_eq!(Mlp::n_params(i, h, o), Mlp::new(i, h, o, &mut rng).params.len(), "({i}, {h}, {o})");
+        }
+        assert_eq!(Mlp::n_params(usize::MAX, 2, 2), usize::MAX, "saturates");
+    }
 
     /// Loss L = Σ_k c_k out_k² / 2 (dL/dout = c ∘ out); every parameter's
     /// analytic gradient against a central difference in f64-accumulated f32.
