@@ -21,29 +21,21 @@ use rand::SeedableRng;
 /// (the one source of `ooi.LEARNER_CONFIG`).
 #[pyfunction]
 pub fn learner_defaults() -> String {
-    let mut table = toml::Table::try_from(LearnerConfig::default()).expect("serialisable");
     let p = ooi::agent::Ppo::default();
-    let ppo: [(&str, toml::Value); 9] = [
-        ("clip", f64::from(p.clip).into()),
-        ("epochs", (p.epochs as i64).into()),
-        ("minibatch", (p.minibatch as i64).into()),
-        ("gae_lambda", f64::from(p.gae_lambda).into()),
-        ("entropy", f64::from(p.entropy).into()),
-        ("value_coef", f64::from(p.value_coef).into()),
-        ("max_grad_norm", f64::from(p.max_grad_norm).into()),
-        ("rollout", (p.rollout as i64).into()),
-        ("envs", (p.envs as i64).into()),
-    ];
-    for (k, v) in ppo {
-        table.insert(k.into(), v);
-    }
-    // The settings are f32: written as their shortest decimal (0.001, not
-    // 0.0010000000474974513).
-    for (_, v) in table.iter_mut() {
-        if let toml::Value::Float(x) = v {
-            *x = (*x as f32).to_string().parse().expect("a float's decimal");
-        }
-    }
+    // Every PPO key set to its default; the algorithm stays the default's.
+    let all = LearnerConfig {
+        clip: Some(p.clip),
+        epochs: Some(p.epochs),
+        minibatch: Some(p.minibatch),
+        gae_lambda: Some(p.gae_lambda),
+        entropy: Some(p.entropy),
+        value_coef: Some(p.value_coef),
+        max_grad_norm: Some(p.max_grad_norm),
+        rollout: Some(p.rollout),
+        envs: Some(p.envs),
+        ..LearnerConfig::default()
+    };
+    let table = all.to_table();
     serde_json::to_string(&table).expect("serialisable")
 }
 

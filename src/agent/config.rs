@@ -361,8 +361,7 @@ impl LearnerConfig {
     /// a user's file would write them: `ppo (clip = 0.1, hidden = 20)`, or
     /// `reinforce (the defaults)`.
     pub fn describe(&self) -> String {
-        let table = |c: &LearnerConfig| toml::Table::try_from(c).unwrap_or_default();
-        let (mine, defaults) = (table(self), table(&LearnerConfig::default()));
+        let (mine, defaults) = (self.to_table(), LearnerConfig::default().to_table());
         let changed: Vec<String> = mine
             .iter()
             .filter(|(k, v)| *k != "algorithm" && defaults.get(*k) != Some(*v))
@@ -376,6 +375,19 @@ impl LearnerConfig {
             true => format!("{algorithm} (the defaults)"),
             false => format!("{algorithm} ({})", changed.join(", ")),
         }
+    }
+
+    /// The settings as a TOML table, as a file writes them: the unset PPO
+    /// keys left out, every f32 as its shortest decimal (0.001, not
+    /// 0.0010000000474974513).
+    pub fn to_table(&self) -> toml::Table {
+        let mut table = toml::Table::try_from(self).expect("the settings serialise");
+        for (_, v) in table.iter_mut() {
+            if let toml::Value::Float(x) = v {
+                *x = (*x as f32).to_string().parse().expect("a float's decimal");
+            }
+        }
+        table
     }
 
     /// PPO's settings: the keys set, the others [`Ppo::default`]'s.
@@ -392,5 +404,21 @@ impl LearnerConfig {
             rollout: self.rollout.unwrap_or(d.rollout),
             envs: self.envs.unwrap_or(d.envs),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `ooi run`'s line names what differs from the defaults as a file
+    /// writes it.
+    #[test]
+    fn the_description_names_what_differs_as_written() {
+        let c =
+            LearnerConfig { learning_rate: 0.0003, algorithm: Algorithm::Ppo, clip: Some(0.1), ..Default::default() };
+        assert_eq!(c.describe(), "ppo (clip = 0.1, learning_rate = 0.0003)");
+        assert_eq!(LearnerConfig::default().describe(), "reinforce (the defaults)");
+        assert_eq!(c.to_table()["clip"], toml::Value::Float(0.1));
     }
 }

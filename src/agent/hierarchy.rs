@@ -294,7 +294,7 @@ impl Hierarchy {
 
 /// Output `k` with probability `p[k]` (`p` sums to 1), or the most probable
 /// with `greedy`: how a frozen policy acts for evaluation.
-pub fn pick(p: &[f32], greedy: bool, rng: &mut Rng) -> usize {
+pub(super) fn pick(p: &[f32], greedy: bool, rng: &mut Rng) -> usize {
     use rand::Rng as _;
     if greedy {
         let mut best = 0;

@@ -53,7 +53,8 @@ pub use config::{
     Algorithm, FixedSteps, Gate, LearnerConfig, LstmInput, Network, Normalisation, Ppo, RecurrentInit, SingleOption,
 };
 pub use error::{LearnError, WeightsMismatch};
-pub use hierarchy::{pick, Act, At, Decision, Hierarchy, Policy};
+use hierarchy::pick;
+pub use hierarchy::{Act, At, Decision, Hierarchy, Policy};
 
 use crate::env::{Environment, Observation};
 use crate::nn::{sigmoid, Adam, AdamConfig, Lstm, LstmNet, Mlp};
