@@ -111,6 +111,44 @@ impl ContinuousOptions {
     }
 }
 
+/// The controller of a primitive Gaussian option: it acts its argument
+/// (`action = θ`) for one step, then ends. With CACLA drawing θ around a
+/// learned mean by observation, such an option is a Gaussian policy over the
+/// environment's box of actions: an agent without options
+/// ([`ContinuousOptions::primitive`]), or one option beside others.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ActArgument;
+
+impl ContinuousController for ActArgument {
+    fn act(&self, _: &[f32], theta: &[f32], action: &mut [f32]) {
+        action.copy_from_slice(theta);
+    }
+    fn ends(&self, _: &[f32], _: &[f32]) -> bool {
+        true
+    }
+}
+
+impl ContinuousOption {
+    /// An option named `name` whose argument is an action in `actions`,
+    /// acted for one step ([`ActArgument`]).
+    pub fn primitive(name: &str, actions: &Bounds) -> ContinuousOption {
+        ContinuousOption { name: name.into(), argument: actions.clone(), controller: Arc::new(ActArgument) }
+    }
+}
+
+impl ContinuousOptions {
+    /// No options: one option `gaussian`, available everywhere, whose
+    /// argument is the action itself ([`ContinuousOption::primitive`]).
+    /// Under CACLA the agent is then a memoryless Gaussian policy over the
+    /// box, its mean learned by observation (van Hasselt & Wiering's CACLA
+    /// over primitive actions).
+    pub fn primitive(actions: Bounds) -> ContinuousOptions {
+        let gaussian = ContinuousOption::primitive("gaussian", &actions);
+        ContinuousOptions::new(actions, vec![gaussian], vec![InitiationSet::everywhere(1)])
+            .expect("one option, one initiation set")
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -140,5 +178,21 @@ mod tests {
         let twice = vec![plain.clone(), plain];
         let e = ContinuousOptions::new(actions, twice, vec![InitiationSet::everywhere(2); 2]).unwrap_err();
         assert_eq!(e, OptionSetError::DuplicateName("stop".into()));
+    }
+
+    /// The primitive option acts its argument and ends after one step; its
+    /// argument's box is the environment's.
+    #[test]
+    fn the_primitive_option_acts_its_argument() {
+        let actions = Bounds::new("actions", vec![-1.0, 0.0], vec![1.0, 2.0]).unwrap();
+        let set = ContinuousOptions::primitive(actions.clone());
+        assert_eq!(set.options().len(), 1);
+        let o = &set.options()[0];
+        assert_eq!((o.name.as_str(), &o.argument), ("gaussian", &actions));
+        let mut action = [0.0; 2];
+        o.controller.act(&[5.0], &[0.25, 1.5], &mut action);
+        assert_eq!(action, [0.25, 1.5]);
+        assert!(o.controller.ends(&[5.0], &[0.25, 1.5]));
+        assert_eq!(set.set().n_options(), 1);
     }
 }
