@@ -111,6 +111,62 @@ impl ContinuousOptions {
     }
 }
 
+/// Why [`ContinuousOptions::with_fixed_argument`] cannot fix an argument.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum FixedArgumentError {
+    /// θ has another number of entries than the option's argument.
+    #[error("option `{option}`: argument: θ has {found} entries, the option takes {expected}")]
+    Dim {
+        /// The option.
+        option: String,
+        /// Entries of its argument.
+        expected: usize,
+        /// Entries given.
+        found: usize,
+    },
+    /// An entry of θ outside the option's box.
+    #[error("option `{option}`: argument: θ[{index}] = {value} is outside [{low}, {high}]")]
+    Outside {
+        /// The option.
+        option: String,
+        /// The entry.
+        index: usize,
+        /// Its value.
+        value: f32,
+        /// The box's bounds there.
+        low: f32,
+        /// The box's bounds there.
+        high: f32,
+    },
+}
+
+impl ContinuousOptions {
+    /// The same options and OOIs with every parametric option's argument
+    /// fixed at `theta` (its box shrunk to that point, so that whatever
+    /// picks θ can only pick it): the "best fixed argument" an agent with
+    /// learned arguments is compared against. Every parametric option must
+    /// take `theta.len()` reals and hold `theta` in its box.
+    pub fn with_fixed_argument(&self, theta: &[f32]) -> Result<ContinuousOptions, FixedArgumentError> {
+        let mut fixed = self.clone();
+        for o in fixed.options.iter_mut().filter(|o| o.is_parametric()) {
+            let b = &o.argument;
+            if b.dim() != theta.len() {
+                return Err(FixedArgumentError::Dim { option: o.name.clone(), expected: b.dim(), found: theta.len() });
+            }
+            for (index, &value) in theta.iter().enumerate() {
+                let (low, high) = (b.low()[index], b.high()[index]);
+                // NaN is outside every box.
+                if !(low <= value && value <= high) {
+                    return Err(FixedArgumentError::Outside { option: o.name.clone(), index, value, low, high });
+                }
+            }
+            o.argument = Bounds::new(&format!("option `{}`: argument", o.name), theta.to_vec(), theta.to_vec())
+                .expect("a finite point inside a checked box");
+        }
+        Ok(fixed)
+    }
+}
+
 /// The controller of a primitive Gaussian option: it acts its argument
 /// (`action = θ`) for one step, then ends. With CACLA drawing θ around a
 /// learned mean by observation, such an option is a Gaussian policy over the
@@ -194,5 +250,27 @@ mod tests {
         assert_eq!(action, [0.25, 1.5]);
         assert!(o.controller.ends(&[5.0], &[0.25, 1.5]));
         assert_eq!(set.set().n_options(), 1);
+    }
+
+    /// Fixing the argument shrinks every parametric option's box to the
+    /// point, leaves the others and the OOIs, and refuses a θ of the wrong
+    /// size or outside a box, naming the option.
+    #[test]
+    fn a_fixed_argument_is_a_point_box() {
+        let actions = Bounds::new("actions", vec![0.0], vec![4.0]).unwrap();
+        let go = ContinuousOption::new("go", vec![0.0], vec![4.0], Arc::new(Zero)).unwrap();
+        let stop = ContinuousOption::new("stop", vec![], vec![], Arc::new(Zero)).unwrap();
+        let mut after = InitiationSet::everywhere(2);
+        after.after[1] = false;
+        let set = ContinuousOptions::new(actions, vec![go, stop], vec![after.clone(), after]).unwrap();
+        let fixed = set.with_fixed_argument(&[1.5]).unwrap();
+        assert_eq!((fixed.options()[0].argument.low(), fixed.options()[0].argument.high()), (&[1.5][..], &[1.5][..]));
+        assert_eq!(fixed.options()[1].argument.dim(), 0);
+        assert_eq!(fixed.set(), set.set());
+        let e = set.with_fixed_argument(&[1.0, 2.0]).unwrap_err();
+        assert_eq!(e.to_string(), "option `go`: argument: θ has 2 entries, the option takes 1");
+        let e = set.with_fixed_argument(&[4.5]).unwrap_err();
+        assert_eq!(e.to_string(), "option `go`: argument: θ[0] = 4.5 is outside [0, 4]");
+        assert!(set.with_fixed_argument(&[f32::NAN]).is_err());
     }
 }
