@@ -12,6 +12,8 @@ Built on the Rust crate ``ooi``:
   ``Discrete`` or ``MultiDiscrete`` actions and observations of
   ``Discrete``, ``Box``, ``MultiDiscrete``, ``MultiBinary``, ``Tuple`` and
   ``Dict`` spaces (:mod:`ooi.spaces`; built-in envs train in Rust alone);
+  over ``Box`` actions, parametric options (``Option(..., argument=Box)``)
+  whose arguments CACLA learns, or a Gaussian policy (``options=None``);
 - :class:`OptionsEnv`: OOIs as action masks for other learners;
 - :func:`run`: the paper's experiments, as ``ooi run``.
 
@@ -26,13 +28,13 @@ Example::
 from . import _core
 from .envs import OoiEnv, register_envs
 from .experiment import run
-from .learner import LEARNER_CONFIG, Learner
+from .learner import CACLA_CONFIG, LEARNER_CONFIG, Learner
 from .options import Option, OptionSet
 from .vector import OoiVectorEnv
 from .wrappers import OptionsEnv
 
 __version__ = _core.__version__
 __all__ = ["Option", "OptionSet", "Learner", "OptionsEnv", "run", "OoiEnv", "OoiVectorEnv", "LEARNER_CONFIG",
-           "register_envs"]
+           "CACLA_CONFIG", "register_envs"]
 
 register_envs()

@@ -17,7 +17,7 @@ from . import _core
 from .options import OptionSet
 from .spaces import Actions, Observations, space_from_json, space_to_json
 
-__all__ = ["Learner", "LEARNER_CONFIG"]
+__all__ = ["Learner", "LEARNER_CONFIG", "CACLA_CONFIG"]
 
 #: The learner's hyperparameters (``LearnerConfig``) and their defaults, read
 #: from the Rust crate (one source): the paper's learner (``algorithm =
@@ -27,6 +27,14 @@ __all__ = ["Learner", "LEARNER_CONFIG"]
 #: "ppo"`` only: ``clip``, ``epochs``, ``minibatch``, ``gae_lambda``,
 #: ``entropy``, ``value_coef``, ``max_grad_norm``, ``rollout``, ``envs``).
 LEARNER_CONFIG: dict[str, Any] = json.loads(_core.learner_defaults())
+
+#: CACLA's settings for a ``Box`` action space and their defaults, read from
+#: the Rust crate (``CaclaConfig``): ``sigma`` (θ's exploration standard
+#: deviation as a fraction of its box's half-width, fixed over training),
+#: ``argument_learning_rate`` (Adam's rate for the argument actor) and
+#: ``argument_hidden`` (its tanh units). ``hidden`` and ``learning_rate`` stay
+#: the top level's (and the critic's).
+CACLA_CONFIG: dict[str, Any] = json.loads(_core.cacla_defaults())
 
 
 def _space_sizes(observation_space: Any, action_space: Any,
@@ -64,7 +72,8 @@ class Learner:
             ``{(1, 0): 2}``, or the index).
         action_space: ``Discrete(n)``, or ``MultiDiscrete(nvec)`` as the
             ``prod(nvec)`` actions of its components (an action table entry
-            is then a tuple of components; :meth:`act` returns the array).
+            is then a tuple of components; :meth:`act` returns the array);
+            or a float ``Box`` with finite bounds (continuous actions, below).
         seed: seeds the networks' initialisation, the sampling and (from the
             same generator) the env's first ``reset``: a seed gives one run.
         ignore: parts of the observation to drop, by their ``Dict`` key
@@ -83,20 +92,51 @@ class Learner:
             the masks applied. ``envs=N`` (PPO) trains a built-in env as N
             side by side; a vector env brings its own ``num_envs``.
 
+    **Box actions** (continuous): the options are parametric (:class:`ooi.Option`
+    with ``argument=`` and a ``policy(obs, theta)`` callable, or
+    ``policy="argument"``), with OOIs as for discrete sets; the top level is
+    the paper's learner, which chooses the option where none runs, and the
+    arguments θ are learned by CACLA (van Hasselt & Wiering 2007; the crate's
+    ``ooi::agent::Cacla``): an actor from the observation's features to each
+    parametric option's mean θ, θ drawn around it when the option starts
+    (``sigma`` of its box's half-width), its mean stepped towards θ when the
+    option did better than the critic expected (δ > 0). ``options=None`` (or
+    :meth:`OptionSet.gaussian`) is a plain Gaussian policy over the box (one
+    option acting its argument for one step). CACLA's settings are
+    :data:`CACLA_CONFIG`'s (``sigma=0.1``, ``argument_learning_rate=0.0001``,
+    ``argument_hidden=20``); ``network`` must be ``"mlp"``, ``fixed_steps``
+    ``"keep"``, ``algorithm`` ``"reinforce"``. The box's bounds must be finite
+    (give a bounded ``action_space`` inside the env's to act in part of an
+    unbounded one). :meth:`learn` takes a single Gymnasium env (not a vector
+    env); :meth:`act` returns an array of the action space's shape and dtype.
+
     Raises ``TypeError`` for a space the learner cannot use, ``ValueError`` for
     an option set that does not fit the spaces or a bad config value.
     """
 
-    def __init__(self, options: OptionSet, observation_space: Any, action_space: Any, seed: int = 0,
+    def __init__(self, options: OptionSet | None, observation_space: Any, action_space: Any, seed: int = 0,
                  observation_labels: list[str] | None = None, action_labels: list[str] | None = None,
                  ignore: Sequence[str] = (), **config: Any) -> None:
+        continuous = isinstance(action_space, spaces.Box)
+        if options is None and continuous:
+            options = OptionSet.gaussian()
         if not isinstance(options, OptionSet):
-            raise TypeError(f"options: expected an ooi.OptionSet, found {type(options).__name__}")
-        unknown = sorted(set(config) - set(LEARNER_CONFIG))
+            hint = " (options=None is a Gaussian policy, for a Box action space)" if options is None else ""
+            raise TypeError(f"options: expected an ooi.OptionSet, found {type(options).__name__}{hint}")
+        known = {**LEARNER_CONFIG, **CACLA_CONFIG} if continuous else LEARNER_CONFIG
+        unknown = sorted(set(config) - set(known))
         if unknown:
-            raise TypeError(f"{unknown[0]}: not a learner setting; the settings are: {', '.join(LEARNER_CONFIG)}")
+            if unknown[0] in CACLA_CONFIG:
+                raise TypeError(f"{unknown[0]}: a CACLA setting, for a Box action space only; the action space is "
+                                f"{action_space!r}")
+            raise TypeError(f"{unknown[0]}: not a learner setting; the settings are: {', '.join(known)}")
         if not isinstance(seed, (int, np.integer)) or seed < 0:
             raise ValueError(f"seed: expected a non-negative int, found {seed!r}")
+        self._continuous = continuous
+        if continuous:
+            self._init_continuous(options, observation_space, action_space, int(seed), observation_labels, ignore,
+                                  dict(config))
+            return
         observations, actions = _space_sizes(observation_space, action_space, ignore)
         n_actions, n_obs = actions.n, observations.n_observations
         self.options = options
@@ -110,6 +150,43 @@ class Learner:
         self._core = _core.LearnerCore(self._sets, n_actions, n_obs, observations.n_features, json.dumps(self.config),
                                        self.seed, observations.json, actions.components)
         self._n_obs = n_obs
+
+    def _init_continuous(self, options: OptionSet, observation_space: Any, action_space: spaces.Box, seed: int,
+                         observation_labels: list[str] | None, ignore: Sequence[str], config: dict) -> None:
+        """:meth:`__init__` over a ``Box`` action space: CACLA (``ContinuousLearnerCore``)."""
+        if not np.issubdtype(action_space.dtype, np.floating):
+            raise TypeError(f"action_space: a Box of {action_space.dtype} actions; the learner takes a float Box "
+                            "(continuous actions), or Discrete/MultiDiscrete ones")
+        if config.get("algorithm", "reinforce") != "reinforce":
+            raise ValueError(f"algorithm: over a Box action space the top level is REINFORCE's (CACLA for the "
+                             f"arguments); {config['algorithm']!r} is not implemented there")
+        if int(config.get("envs", 1)) != 1:
+            raise ValueError("envs: over a Box action space the learner trains on one env (vector envs are not "
+                             "implemented for Box actions)")
+        low = np.asarray(action_space.low, dtype=np.float64).ravel().tolist()
+        high = np.asarray(action_space.high, dtype=np.float64).ravel().tolist()
+        _core.check_bounds("action_space", low, high)
+        observations = Observations(observation_space, ignore)
+        self.options = options
+        self.observation_space = observation_space
+        self.action_space = action_space
+        self.ignore = list(observations.ignore)
+        self.seed = seed
+        self.config = config
+        self._labels = (observation_labels, None)
+        self._sets = options._resolve_continuous(action_space, observations)
+        # Each option's argument shape, to give θ back as it was declared.
+        self._argument_shapes = [
+            None if o._argument is None and o._policy_data != "argument" else
+            tuple(o._argument[2]) if o._argument is not None else action_space.shape
+            for o in options.options]
+        cacla = {**CACLA_CONFIG, **{k: config[k] for k in CACLA_CONFIG if k in config}}
+        top = {k: v for k, v in config.items() if k not in CACLA_CONFIG}
+        self._core = _core.ContinuousLearnerCore(self._sets, observations.n_observations, observations.n_features,
+                                                 json.dumps(top), seed, float(cacla["sigma"]),
+                                                 float(cacla["argument_learning_rate"]),
+                                                 int(cacla["argument_hidden"]), observations.json)
+        self._n_obs = observations.n_observations
 
     @property
     def episodes(self) -> int:
@@ -143,6 +220,8 @@ class Learner:
         """
         if not isinstance(episodes, (int, np.integer)) or episodes < 1:
             raise ValueError(f"episodes: expected a positive int, found {episodes!r}")
+        if self._continuous:
+            return self._learn_continuous(env, int(episodes), bool(progress))
         if isinstance(env, VectorEnv):
             return self._learn_vector(env, int(episodes), bool(progress))
         for name, mine, theirs in (("observation_space", self.observation_space, env.observation_space),
@@ -157,6 +236,22 @@ class Learner:
             raise ValueError(f"envs: {lanes} environments side by side need a vector env (gymnasium.vector.SyncVectorEnv "
                              "or gymnasium.make_vec) or a built-in ooi env; this is a single Python env")
         return self._core.learn_python(env, int(episodes), bool(progress))
+
+    def _learn_continuous(self, env: gym.Env, episodes: int, progress: bool) -> np.ndarray:
+        """:meth:`learn` over a ``Box`` action space: CACLA, the env stepped from Rust."""
+        if isinstance(env, VectorEnv):
+            raise ValueError("env: vector envs are not implemented for Box action spaces; train on one env")
+        if env.observation_space != self.observation_space:
+            raise ValueError(f"env: its observation_space is {env.observation_space}, the learner was made for "
+                             f"{self.observation_space}")
+        mine, theirs = self.action_space, env.action_space
+        inside = (isinstance(theirs, spaces.Box) and theirs.shape == mine.shape and theirs.dtype == mine.dtype
+                  and bool(np.all(theirs.low <= mine.low)) and bool(np.all(mine.high <= theirs.high)))
+        if not inside:
+            raise ValueError(f"env: its action_space is {theirs}, the learner was made for {mine} (which must be "
+                             "the env's, or a box inside it of the same shape and dtype)")
+        cast = None if mine.dtype == np.float32 else (mine.dtype, mine.low, mine.high)
+        return self._core.learn_python(env, episodes, progress, list(mine.shape), cast)
 
     def _learn_vector(self, env: VectorEnv, episodes: int, progress: bool) -> np.ndarray:
         """:meth:`learn` over a vector env, one lane per sub-environment."""
@@ -196,8 +291,57 @@ class Learner:
         :meth:`begin_episode` after each ``reset``. ``greedy`` takes the most
         probable output instead of sampling. :attr:`current_option` is the
         option behind the action.
+
+        Over a ``Box`` action space: an array of its shape and dtype, within
+        its bounds; a parametric option's argument is drawn around the
+        learned mean when it starts (the mean itself with ``greedy``) and
+        held while it runs (:attr:`argument`).
         """
+        if self._continuous:
+            a = np.asarray(self._core.act(obs, bool(greedy)), dtype=self.action_space.dtype)
+            return np.clip(a.reshape(self.action_space.shape), self.action_space.low, self.action_space.high)
         return self._core.act(obs, bool(greedy))
+
+    def _option_index(self, option: str | int) -> int:
+        names = self.options.names
+        if isinstance(option, str):
+            if option not in names:
+                raise ValueError(f"option: no option is named {option!r}; the options are: {', '.join(names)}")
+            return names.index(option)
+        if not isinstance(option, (int, np.integer)) or not 0 <= option < len(names):
+            raise ValueError(f"option: expected an option name or an index below {len(names)}, found {option!r}")
+        return int(option)
+
+    def _need_box(self, what: str) -> None:
+        if not self._continuous:
+            raise ValueError(f"{what}: only for a Box action space (parametric options); the action space is "
+                             f"{self.action_space!r}")
+
+    @property
+    def argument(self) -> np.ndarray | None:
+        """Box actions: the running option's argument θ (of its argument's shape), ``None`` if no option runs
+        or it takes none."""
+        self._need_box("argument")
+        i = self._core.current_option
+        shape = None if i is None else self._argument_shapes[i]
+        return None if shape is None else np.asarray(self._core.argument).reshape(shape)
+
+    def argument_mean(self, obs: Any, option: str | int) -> np.ndarray:
+        """Box actions: the learned mean argument μ(obs) of ``option`` (a name or an index), clipped to its box:
+        the θ a greedy :meth:`act` starts it with in ``obs``."""
+        self._need_box("argument_mean")
+        i = self._option_index(option)
+        if self._argument_shapes[i] is None:
+            raise ValueError(f"option: {self.options.names[i]!r} takes no argument")
+        return np.asarray(self._core.mean(obs, i)).reshape(self._argument_shapes[i])
+
+    @property
+    def cacla_stats(self) -> dict[str, int]:
+        """Box actions: ``{"ended": …, "updates": …}``, parametric options that ended in training and, of them,
+        those whose TD error δ was positive (the actor stepped towards their θ)."""
+        self._need_box("cacla_stats")
+        ended, updates = self._core.stats
+        return {"ended": ended, "updates": updates}
 
     def begin_episode(self) -> None:
         """Forgets the running and previous option and an LSTM's state (call it after ``env.reset()``)."""
@@ -260,6 +404,8 @@ class Learner:
             cfg["network"] = weights["network"]
         if "hidden" not in cfg and cfg.get("network", "mlp") == "mlp" and "hidden" in weights:
             cfg["hidden"] = weights["hidden"]
+        if "argument_hidden" not in cfg and "argument_hidden" in weights:
+            cfg["argument_hidden"] = weights["argument_hidden"]
         learner = cls(options, observation_space, action_space, seed=extra.get("seed", 0),
                       observation_labels=extra.get("observation_labels"), action_labels=extra.get("action_labels"), **cfg)
         learner._core.load_weights_json(json.dumps(weights))

@@ -18,8 +18,8 @@ from . import _core
 
 __all__ = ["Option", "OptionSet"]
 
-Policy = Union[str, Mapping[Any, Any], Callable[[Any], int]]
-Ends = Union[str, Sequence[Any], Callable[[Any], bool]]
+Policy = Union[str, Mapping[Any, Any], Callable[[Any], int], Callable[[Any, Any], Any]]
+Ends = Union[str, Sequence[Any], Callable[[Any], bool], Callable[[Any, Any], bool]]
 
 
 def _label(value: Any, what: str, argument: str) -> str | int | tuple:
@@ -37,6 +37,37 @@ def _label(value: Any, what: str, argument: str) -> str | int | tuple:
     if i < 0 and what == "action":
         raise ValueError(f"{argument}: {what} index {i} is negative")
     return i
+
+
+def _argument(argument: Any, at: str) -> tuple[list[float], list[float], list[int]] | None:
+    """An option's argument box as ``(low, high, shape)`` (flat lists), checked: a float
+    ``gymnasium.spaces.Box``, or a pair ``(low, high)`` of equal shapes (the crate's ``BoundsError``
+    messages for ``low > high`` and non-finite bounds)."""
+    import numpy as np
+    from gymnasium import spaces
+
+    if argument is None:
+        return None
+    if isinstance(argument, spaces.Box):
+        if not np.issubdtype(argument.dtype, np.floating):
+            raise TypeError(f"{at}: θ is real: expected a float Box, found {argument!r}")
+        low, high = np.asarray(argument.low, dtype=np.float64), np.asarray(argument.high, dtype=np.float64)
+    elif isinstance(argument, (tuple, list)) and len(argument) == 2:
+        try:
+            low, high = np.asarray(argument[0], dtype=np.float64), np.asarray(argument[1], dtype=np.float64)
+        except (TypeError, ValueError):
+            raise TypeError(f"{at}: expected a gymnasium.spaces.Box or a pair (low, high) of numbers or arrays, "
+                            f"found {argument!r}") from None
+        if low.shape != high.shape:
+            raise ValueError(f"{at}: low has shape {low.shape} and high {high.shape}; give one pair per dimension")
+    else:
+        raise TypeError(f"{at}: expected a gymnasium.spaces.Box or a pair (low, high), found {argument!r}")
+    if low.size == 0:
+        raise ValueError(f"{at}: an empty box; an option without argument takes argument=None")
+    shape = list(low.shape) if low.ndim else [1]
+    lo, hi = low.ravel().tolist(), high.ravel().tolist()
+    _core.check_bounds(at, lo, hi)
+    return lo, hi, shape
 
 
 def _jsonable(value: Any) -> Any:
@@ -69,37 +100,65 @@ class Option:
               index for a ``Discrete`` space, else its float32 feature
               vector, see :mod:`ooi.spaces`): a closed-loop option; it must
               be a pure function of ``obs``.
+
+            Over a ``Box`` action space (see :class:`ooi.Learner`):
+
+            - a callable ``policy(obs, theta) -> action`` of the observation
+              (as above) and the option's argument θ (a float32 array of the
+              argument's shape, empty without argument), returning an array
+              of the action space's shape (a float for a box of one value);
+              the learner clips it into the action box;
+            - ``"argument"``: the option acts its argument (θ is the
+              action; ``argument`` defaults to the action space), a Gaussian
+              policy over the box when CACLA picks θ.
         ends: when the option ends, after acting:
 
             - ``"learned"`` (the default), ``"always"`` (one step), ``"never"``;
             - a list of observations: it ends after acting in one of them;
-            - a callable ``ends(obs) -> bool``.
+            - a callable ``ends(obs) -> bool``; over a ``Box`` action space
+              ``ends(obs, theta) -> bool`` (``"learned"`` and lists are for
+              ``Discrete`` actions only).
+        argument: makes the option parametric: θ is chosen when the option
+            starts (by CACLA, :class:`ooi.Learner` over a ``Box`` action
+            space) and held while it runs. A float ``gymnasium.spaces.Box``,
+            or a pair ``(low, high)`` of numbers or arrays; ``None`` (the
+            default): no argument. Its policy must be a callable of
+            ``(obs, theta)`` or ``"argument"``.
 
     A table action out of range, an unknown label, a tuple of the wrong
     length or out of range, a table over observations without index (a
     ``Box``, a ``Dict``) or that misses an observation raises ``ValueError``
-    when the set is resolved against an env.
+    when the set is resolved against an env; so does an ``argument`` over a
+    ``Discrete`` action space. An argument with ``low > high`` or a bound that
+    is not finite raises ``ValueError`` here, naming the entry (``Option 'set':
+    argument: low[0] = 3 is above high[0] = 1``).
     """
 
-    def __init__(self, name: str, policy: Policy = "learned", ends: Ends = "learned") -> None:
+    def __init__(self, name: str, policy: Policy = "learned", ends: Ends = "learned", argument: Any = None) -> None:
         if not isinstance(name, str) or not name:
             raise TypeError(f"name: expected a non-empty str, found {name!r}")
         self.name = name
         self.policy = policy
         self.ends = ends
+        self.argument = argument
         # Tables keep their keys as given (labels, indices, tuples): tuples
         # become indices when the set is resolved against the spaces.
         self._policy_data, self._policy_fn = self._policy(policy)
         self._ends_data, self._ends_fn = self._ends(ends)
+        self._argument = _argument(argument, f"Option {name!r}: argument")
+        if self._argument is not None and self._policy_fn is None and self._policy_data != "argument":
+            raise ValueError(f"Option {name!r}: argument: a parametric option's policy is a callable "
+                             f"policy(obs, theta) or \"argument\"; {policy!r} cannot take θ")
 
     def _policy(self, policy: Policy) -> tuple[Any, Callable | None]:
         at = f"Option {self.name!r}: policy"
         if callable(policy) and not isinstance(policy, (str, Mapping)):
             return None, policy
-        if isinstance(policy, str) and policy == "learned":
-            return "learned", None
+        if isinstance(policy, str) and policy in ("learned", "argument"):
+            return policy, None
         if isinstance(policy, str):
-            raise ValueError(f"{at}: unknown value {policy!r}; use \"learned\", {{\"learned\": [actions]}}, a table or a callable")
+            raise ValueError(f"{at}: unknown value {policy!r}; use \"learned\", {{\"learned\": [actions]}}, a table, a callable, "
+                             "or (Box actions) \"argument\"")
         if isinstance(policy, Mapping):
             if set(policy) == {"learned"}:
                 actions = policy["learned"]
@@ -145,7 +204,14 @@ class Option:
             return a
 
         at = f"options: option `{self.name}`: policy"
+        space = actions.space if actions is not None else None
+        if self._argument is not None:
+            raise ValueError(f"options: option `{self.name}`: argument: a parametric option needs a Box action space; "
+                             f"the action space is {space!r}")
         p = self._policy_data
+        if p == "argument":
+            raise ValueError(f"{at}: \"argument\" acts the option's argument, for a Box action space; the action "
+                             f"space is {space!r}")
         if isinstance(p, dict) and set(p) == {"learned"}:
             p = {"learned": [act(a, at) for a in p["learned"]]}
         elif isinstance(p, dict):
@@ -155,6 +221,20 @@ class Option:
             e = [obs(x, f"options: option `{self.name}`: ends") for x in e]
         return (self.name, None if self._policy_fn else json.dumps(p), self._policy_fn,
                 None if self._ends_fn else json.dumps(e), self._ends_fn)
+
+    def _continuous_spec(self) -> tuple:
+        """The Rust side's spec of an option over a ``Box`` action space (``ContinuousOptionsCore.build``)."""
+        at = f"options: option `{self.name}`"
+        if self._policy_fn is None and self._policy_data != "argument":
+            raise ValueError(f"{at}: policy: over a Box action space an option's policy is a callable policy(obs, theta) "
+                             f"or \"argument\" (it acts its argument), found {self.policy!r}; learned option policies "
+                             "over a box are not implemented")
+        if self._ends_fn is None and self._ends_data not in ("always", "never"):
+            raise ValueError(f"{at}: ends: over a Box action space an option ends \"always\" (after one step), "
+                             f"\"never\" or by a callable ends(obs, theta), found {self.ends!r}; learned terminations "
+                             "over a box are not implemented")
+        return (self.name, None if self._policy_fn else self._policy_data, self._policy_fn, self._argument,
+                None if self._ends_fn else self._ends_data, self._ends_fn)
 
     def _describe(self) -> dict | None:
         if self._policy_fn is not None or self._ends_fn is not None:
@@ -168,7 +248,11 @@ class Option:
         elif isinstance(p, dict):
             p = {"learned": [_jsonable(a) for a in p["learned"]]}
         e = self._ends_data
-        return {"name": self.name, "policy": p, "ends": [_jsonable(x) for x in e] if isinstance(e, list) else e}
+        d = {"name": self.name, "policy": p, "ends": [_jsonable(x) for x in e] if isinstance(e, list) else e}
+        if self._argument is not None:
+            low, high, shape = self._argument
+            d["argument"] = {"low": low, "high": high, "shape": shape}
+        return d
 
     @staticmethod
     def _from_description(o: dict) -> "Option":
@@ -180,10 +264,16 @@ class Option:
         elif isinstance(p, dict):
             p = {k: _tuples(a) for k, a in p.items()}
         e = o["ends"]
-        return Option(o["name"], p, [_tuples(x) for x in e] if isinstance(e, list) else e)
+        a = o.get("argument")
+        if a is not None:
+            import numpy as np
+
+            a = (np.reshape(a["low"], a["shape"]), np.reshape(a["high"], a["shape"]))
+        return Option(o["name"], p, [_tuples(x) for x in e] if isinstance(e, list) else e, argument=a)
 
     def __repr__(self) -> str:
-        return f"Option({self.name!r}, policy={self.policy!r}, ends={self.ends!r})"
+        argument = "" if self.argument is None else f", argument={self.argument!r}"
+        return f"Option({self.name!r}, policy={self.policy!r}, ends={self.ends!r}{argument})"
 
 
 class OptionSet:
@@ -315,6 +405,13 @@ class OptionSet:
         return out
 
     @classmethod
+    def gaussian(cls) -> "OptionSet":
+        """For a ``Box`` action space: one option, ``gaussian``, that acts its argument for one step, its
+        argument the action box. Under CACLA (:class:`ooi.Learner`) it is a Gaussian policy over the box,
+        its mean learned by observation; the learner's default when ``options`` is ``None``."""
+        return cls([Option("gaussian", policy="argument", ends="always")])
+
+    @classmethod
     def random(cls, n: int, n_actions: int, seed: int = 0) -> "OptionSet":
         """``n`` learned options over ``n_actions`` actions, each followed by ``n // 2`` drawn from ``seed``."""
         core = _core.OptionSetCore.random(int(n), int(n_actions), int(seed))
@@ -379,6 +476,22 @@ class OptionSet:
                 core = core.only_in(list(self._in.items()), obs_labels)
         core.check(n_actions, n_observations)
         return core
+
+    def _resolve_continuous(self, action_space: Any, observations: Any) -> Any:
+        """The Rust set (``ContinuousOptionsCore``) over a float ``Box`` action space (bounds checked finite
+        by the learner); ``observations`` (an ``ooi.spaces.Observations``) tells callables' arguments."""
+        import numpy as np
+
+        if self._core is not None:
+            raise ValueError(f"options: {self!r} is over Discrete actions; over a Box action space use ooi.Option with "
+                             "policy(obs, theta) callables or \"argument\", or OptionSet.gaussian()")
+        if self._in:
+            raise ValueError("only_in: observation filters are not implemented over a Box action space")
+        low = np.asarray(action_space.low, dtype=np.float64).ravel().tolist()
+        high = np.asarray(action_space.high, dtype=np.float64).ravel().tolist()
+        after = None if self.after is None else list(self.after.items())
+        return _core.ContinuousOptionsCore.build([o._continuous_spec() for o in self.options], after, self.start, low,
+                                                 high, list(action_space.shape), observations.one_hot)
 
     def _describe(self) -> dict | None:
         """A JSON-able description to rebuild the set from, or None if it holds callables."""

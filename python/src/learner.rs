@@ -125,7 +125,13 @@ fn train_lanes(
 /// `CHUNK`): between chunks the bar moves and Ctrl-C is checked; with
 /// `release` the GIL is released while a chunk trains. A Python exception
 /// behind an error is the one raised.
-fn in_chunks<F>(py: Python<'_>, episodes: usize, progress: bool, release: bool, mut run: F) -> PyResult<Vec<f32>>
+pub(crate) fn in_chunks<F>(
+    py: Python<'_>,
+    episodes: usize,
+    progress: bool,
+    release: bool,
+    mut run: F,
+) -> PyResult<Vec<f32>>
 where
     F: FnMut(usize, &mut Vec<f32>) -> Result<(), LearnError> + Send,
 {

@@ -14,6 +14,8 @@
 //!   `ObservationSpace`, read part by part; `MultiDiscrete` actions as one
 //!   flat index.
 //! - [`learner`]: the paper's learner, trained over either kind of env.
+//! - [`continuous`]: `Box` action spaces: parametric options with Python
+//!   policies of (observation, θ), and CACLA over a Python env.
 //! - [`run`]: experiments through `ooi::experiment::run`.
 //!
 //! Every call into the library runs under `catch_unwind`-free code paths that
@@ -24,6 +26,7 @@
 use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
 
+pub mod continuous;
 pub mod env;
 pub mod learner;
 pub mod optionset;
@@ -61,6 +64,10 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<vec_env::VecEnvCore>()?;
     m.add_class::<optionset::OptionSetCore>()?;
     m.add_class::<learner::LearnerCore>()?;
+    m.add_class::<continuous::ContinuousOptionsCore>()?;
+    m.add_class::<continuous::ContinuousLearnerCore>()?;
+    m.add_function(wrap_pyfunction!(continuous::check_bounds, m)?)?;
+    m.add_function(wrap_pyfunction!(continuous::cacla_defaults, m)?)?;
     m.add_class::<spaces::SpaceCore>()?;
     m.add_function(wrap_pyfunction!(spaces::action_of, m)?)?;
     m.add_function(wrap_pyfunction!(env::reference_episode, m)?)?;

@@ -83,24 +83,23 @@ fn option(spec: Spec, labels: &Labels, discrete: bool, actions: &ActionKind) -> 
 /// The initiation sets of `build`: everywhere without `after`, otherwise
 /// the experiment file's rule (`InitiationSet::named`), with messages that
 /// name Python's arguments.
-fn initiation_sets(
-    options: &[OptionDef],
+pub(crate) fn initiation_sets(
+    names: &[&str],
     after: Option<Vec<(String, Vec<String>)>>,
     start: Option<Vec<String>>,
 ) -> PyResult<Vec<InitiationSet>> {
-    let n = options.len();
+    let n = names.len();
     let Some(after) = after else {
         if start.is_some() {
             return Err(PyValueError::new_err("start: only goes with `after`"));
         }
         return Ok(vec![InitiationSet::everywhere(n); n]);
     };
-    let names: Vec<&str> = options.iter().map(|o| o.name.as_str()).collect();
     let unknown = |what: &str, name: &str| {
         PyValueError::new_err(format!("{what}: unknown option `{name}`; the options are: {}", names.join(", ")))
     };
     let by_name = after.iter().map(|(previous, nexts)| (previous.as_str(), nexts.as_slice()));
-    InitiationSet::named(&names, by_name, start.as_deref()).map_err(|e| match e {
+    InitiationSet::named(names, by_name, start.as_deref()).map_err(|e| match e {
         NamedOoiError::UnknownPrevious(previous) => unknown("after", &previous),
         NamedOoiError::UnknownNext { previous, name } => unknown(&format!("after[{previous:?}]"), &name),
         NamedOoiError::UnknownStart(name) => unknown("start", &name),
@@ -139,7 +138,8 @@ impl OptionSetCore {
                 python |= calls_python;
                 options.push(def);
             }
-            let initiation = initiation_sets(&options, after, start)?;
+            let names: Vec<&str> = options.iter().map(|o| o.name.as_str()).collect();
+            let initiation = initiation_sets(&names, after, start)?;
             let set = OptionSet::new(labels.actions.len(), options, initiation)
                 .map_err(|e| PyValueError::new_err(format!("options: {e}")))?;
             Ok(OptionSetCore { set, python, expert: None, labels: None })

@@ -34,6 +34,12 @@ pub fn park(e: PyErr) {
     }
 }
 
+/// Whether an exception is parked (a callback failed and the learner has
+/// not raised it yet).
+pub fn pending() -> bool {
+    PENDING.lock().unwrap_or_else(|p| p.into_inner()).is_some()
+}
+
 /// Takes the parked exception, if any.
 pub fn take_pending() -> Option<PyErr> {
     PENDING.lock().unwrap_or_else(|p| p.into_inner()).take()

@@ -405,6 +405,90 @@ impl ArgumentPolicy for Sampler<'_> {
     }
 }
 
+/// For the Python package (acting for evaluation, weights): learns nothing.
+impl Cacla {
+    /// CACLA's settings.
+    pub fn config(&self) -> CaclaConfig {
+        self.config
+    }
+
+    /// The next action at `observation`, written to `action`, run step by
+    /// step in `hierarchy` (a clone of the learner's
+    /// [`Learner::hierarchy`], begun with [`Hierarchy::start_episode`] at
+    /// each episode's start), learning nothing: the top level as
+    /// [`Learner::act`] chooses, a parametric option's θ drawn around the
+    /// actor's mean as in training (`μ + σ h ε`, clipped), or the mean
+    /// itself with `greedy`.
+    pub fn act(
+        &mut self,
+        hierarchy: &mut Hierarchy,
+        observation: &Observation,
+        greedy: bool,
+        rng: &mut Rng,
+        action: &mut [f32],
+    ) -> Result<super::Act, LearnError> {
+        /// The actor's arguments, apart from training (no record is kept).
+        struct Arguments<'a> {
+            actor: &'a Mlp,
+            heads: &'a [usize],
+            sigma: f32,
+            greedy: bool,
+            n_features: usize,
+            h: &'a mut [f32],
+            out: &'a mut [f32],
+            input: &'a mut Vec<(u32, f32)>,
+        }
+        impl ArgumentPolicy for Arguments<'_> {
+            fn argument(
+                &mut self,
+                observation: &Observation,
+                option: usize,
+                bounds: &Bounds,
+                theta: &mut [f32],
+                rng: &mut Rng,
+            ) {
+                set_input(self.input, self.n_features, observation, None);
+                self.actor.forward(self.input, self.h, self.out);
+                let head = &self.out[self.heads[option]..self.heads[option] + theta.len()];
+                let u: Vec<f32> = match self.greedy {
+                    true => head.to_vec(),
+                    false => head.iter().map(|&m| m + self.sigma * standard_normal(rng)).collect(),
+                };
+                from_units(bounds, &u, theta);
+            }
+        }
+        let mut arguments = Arguments {
+            actor: &self.actor,
+            heads: &self.heads,
+            sigma: self.config.sigma,
+            greedy,
+            n_features: self.learner.n_features,
+            h: &mut self.h,
+            out: &mut self.out,
+            input: &mut self.input,
+        };
+        let mut top = super::Frozen { learner: &mut self.learner, greedy };
+        hierarchy.act_continuous(observation, &mut top, &mut arguments, action, rng)
+    }
+
+    /// Replaces the networks' parameters: the top level's policy and value
+    /// networks (as [`Learner::load_weights`]) and the argument actor's
+    /// ([`Cacla::actor_params`]). On a size mismatch nothing is replaced and
+    /// the error says which network.
+    pub fn load_weights(&mut self, actor: &[f32], critic: &[f32], arguments: &[f32]) -> Result<(), String> {
+        let needs = self.actor.params.len();
+        if arguments.len() != needs {
+            return Err(format!(
+                "the weights have {} argument actor parameters, this agent needs {needs}",
+                arguments.len()
+            ));
+        }
+        self.learner.load_weights(actor, critic).map_err(|e| e.to_string())?;
+        self.actor.params.copy_from_slice(arguments);
+        Ok(())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
