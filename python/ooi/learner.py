@@ -217,6 +217,11 @@ class Learner:
         built-in vector env (``gymnasium.make_vec("ooi/…",
         vectorization_mode="vector_entry_point")``) is trained on ``num_envs``
         fresh Rust environments of its kind, as a built-in env is.
+
+        Over a ``Box`` action space: one Gymnasium env (a vector env is a
+        ``ValueError``), stepped from Rust with actions of its action space's
+        shape and dtype, inside its bounds; its action space must be the
+        learner's or contain it (a bounded box inside an unbounded one).
         """
         if not isinstance(episodes, (int, np.integer)) or episodes < 1:
             raise ValueError(f"episodes: expected a positive int, found {episodes!r}")
@@ -365,7 +370,8 @@ class Learner:
         A ``"python"`` entry beside the crate's fields (which the crate ignores)
         records the option set, spaces, seed and config, so that :meth:`load`
         can rebuild the learner, unless an option holds a callable (then pass
-        ``options=`` to :meth:`load`).
+        ``options=`` to :meth:`load`). Over a ``Box`` action space the
+        argument actor's parameters are an ``"arguments"`` entry beside them.
         """
         weights = json.loads(self._core.weights_json())
         weights["python"] = {

@@ -206,7 +206,8 @@ class Actions:
                                  f"the {MAX_ACTIONS} the learner takes as one choice")
             self.n = n
             return
-        raise TypeError(f"action_space: the learner needs a Discrete or MultiDiscrete action space, found {space!r}")
+        raise TypeError(f"action_space: the learner needs a Discrete or MultiDiscrete action space (or a float Box, "
+                        f"for parametric options), found {space!r}")
 
     def key(self, action: Any, at: str) -> int | str:
         """An option table's ``action`` (a label, a flat index, or a MultiDiscrete's tuple) as the Rust side takes it."""

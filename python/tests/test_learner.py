@@ -94,6 +94,9 @@ def test_bad_arguments_name_the_argument():
     with pytest.raises(TypeError, match="observation_space"):
         ooi.Learner(ooi.OptionSet([ooi.Option("up")]), gym.spaces.Tuple([obs, gym.spaces.Text(5)]), act)
     with pytest.raises(TypeError, match="action_space"):
+        ooi.Learner(ooi.OptionSet([ooi.Option("up")]), obs, gym.spaces.MultiBinary(2))
+    # A Box action space takes parametric options (test_continuous.py), not learned policies.
+    with pytest.raises(ValueError, match="options: option `up`: policy: over a Box action space"):
         ooi.Learner(ooi.OptionSet([ooi.Option("up")]), obs, gym.spaces.Box(0, 1, (2,)))
     with pytest.raises(TypeError, match="hiden"):
         ooi.Learner(ooi.OptionSet([ooi.Option("up")]), obs, act, hiden=10)

@@ -293,8 +293,11 @@ def test_bad_input_names_the_argument_and_the_part():
         ooi.Learner(ooi.OptionSet([ooi.Option("up", ends=[(1,)])]), spaces.Discrete(3), spaces.Discrete(2))
     with pytest.raises(ValueError, match=r"ignore: no part 'goal'"):
         ooi.Learner(recording_options([]), MISSION, spaces.Discrete(2), ignore=["mission", "goal"])
-    with pytest.raises(TypeError, match=r"action_space: the learner needs a Discrete or MultiDiscrete"):
-        ooi.Learner(recording_options([]), md, spaces.Box(0, 1, (2,)))
+    with pytest.raises(TypeError, match=r"action_space: the learner needs a Discrete or MultiDiscrete action space "
+                                        r"\(or a float Box, for parametric options\), found MultiBinary"):
+        ooi.Learner(recording_options([]), md, spaces.MultiBinary(2))
+    with pytest.raises(TypeError, match=r"action_space: a Box of int64 actions; the learner takes a float Box"):
+        ooi.Learner(recording_options([]), md, spaces.Box(0, 1, (2,), dtype=np.int64))
     # An observation outside its space, from the env, names the part.
     env = Shown(spaces.Dict({"grid": md}), [{"grid": np.array([0, 3])}])
     with pytest.raises(ValueError, match=r"env: observation part `grid\[1\]`: value 3 is outside 0..=2"):
