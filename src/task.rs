@@ -29,11 +29,25 @@
 //! let exp = ooi::Experiment::parse_with(text, "t.toml", &kinds).unwrap();
 //! assert_eq!(exp.agents[0].options.fixed().unwrap().n_options(), 1);
 //! ```
+//!
+//! **Continuous actions.** A task whose environment takes a box of reals
+//! also gives [`Task::continuous_environment`], its parametric option sets
+//! ([`Task::continuous_option_set`]) and the controllers `[[options]]` may
+//! name as `policy = "controller:NAME"` ([`Task::controller`], a
+//! [`Controllers`] registry): agents over those options train with CACLA
+//! ([`crate::agent::Cacla`]) on the continuous environment. Its
+//! [`Task::environment`] still describes the observations (labels for
+//! `[[options]]` and `explain`); a task with continuous actions only returns
+//! [`ObservationsOnly`] there, an environment of no action, and an agent
+//! over discrete options is then refused when the file is read. Dial
+//! ([`DialTask`], kind `dial`) is the built-in example.
 
+use crate::action::ContinuousEnvironment;
 use crate::envs::{
-    DuplicatedInput, DuplicatedInputConfig, Khepera, KheperaConfig, ObjectGathering, ObjectGatheringConfig, TreeMaze,
-    TreeMazeConfig,
+    Dial, DuplicatedInput, DuplicatedInputConfig, Khepera, KheperaConfig, ObjectGathering, ObjectGatheringConfig,
+    TreeMaze, TreeMazeConfig,
 };
+use crate::options::parametric::{ActArgument, ContinuousController, ContinuousOptions};
 use crate::options::{FixedTopLevel, OptionSet};
 use crate::pomdp::{Pomdp, PomdpEnv};
 use crate::{option_sets, Environment};
@@ -50,8 +64,17 @@ pub use crate::env::MAX_EPISODE_STEPS;
 /// takes its options from the experiment file's `[[options]]` (for a
 /// discrete environment, by the observation and action labels its
 /// environment gives) or `random-N`.
+///
+/// A task with continuous actions adds [`Task::continuous_environment`] and
+/// its option sets or controllers (see the module docs).
 pub trait Task: Send + Sync + fmt::Debug {
-    /// A fresh environment; every run builds its own.
+    /// A fresh environment; every run of a discrete agent builds its own.
+    ///
+    /// It also gives the observations' labels (for `[[options]]`, `in`
+    /// filters and `ooi explain`). A task whose actions are continuous only
+    /// returns [`ObservationsOnly`] of its continuous environment: no action,
+    /// so that agents over discrete options are refused when the experiment
+    /// file is read, naming the agent.
     fn environment(&self) -> Box<dyn Environment>;
     /// Names of the built-in option sets, for messages and `ooi list`.
     fn option_set_names(&self) -> Vec<String> {
@@ -71,6 +94,125 @@ pub trait Task: Send + Sync + fmt::Debug {
     /// The best expected return, where known (drawn on plots).
     fn optimum(&self) -> Option<f32> {
         None
+    }
+    /// A fresh environment with continuous actions, for a task that has
+    /// one: every run of an agent over parametric options
+    /// ([`Task::continuous_option_set`], or `[[options]]` with a
+    /// `controller:` policy) builds its own and trains on it with CACLA.
+    fn continuous_environment(&self) -> Option<Box<dyn ContinuousEnvironment>> {
+        None
+    }
+    /// Names of the built-in option sets over continuous actions, for
+    /// messages and `ooi list`.
+    fn continuous_option_set_names(&self) -> Vec<String> {
+        Vec::new()
+    }
+    /// The built-in option set `name` over continuous actions, with its
+    /// designed OOIs.
+    fn continuous_option_set(&self, name: &str) -> Option<ContinuousOptions> {
+        let _ = name;
+        None
+    }
+    /// Names of the controllers `[[options]]` may name (`policy =
+    /// "controller:NAME"`), for messages.
+    fn controller_names(&self) -> Vec<String> {
+        Vec::new()
+    }
+    /// The controller `[[options]]` names `controller:NAME`: a closed-loop
+    /// policy over continuous actions, with its termination, given the
+    /// option's argument θ (a user's crate registers its own, as a
+    /// [`Controllers`] its task holds).
+    fn controller(&self, name: &str) -> Option<Arc<dyn ContinuousController>> {
+        let _ = name;
+        None
+    }
+}
+
+/// A registry of named [`ContinuousController`]s, for a task's
+/// [`Task::controller`] and [`Task::controller_names`]:
+///
+/// ```
+/// use ooi::options::parametric::ActArgument;
+/// use std::sync::Arc;
+/// let controllers = ooi::task::Controllers::new().with("act-argument", Arc::new(ActArgument));
+/// assert!(controllers.get("act-argument").is_some());
+/// assert_eq!(controllers.names(), ["act-argument"]);
+/// ```
+#[derive(Clone, Debug, Default)]
+pub struct Controllers {
+    controllers: Vec<(String, Arc<dyn ContinuousController>)>,
+}
+
+impl Controllers {
+    /// No controller.
+    pub fn new() -> Controllers {
+        Controllers::default()
+    }
+    /// These controllers and `controller` as `name` (a name already present
+    /// is replaced).
+    pub fn with(mut self, name: &str, controller: Arc<dyn ContinuousController>) -> Controllers {
+        self.controllers.retain(|(n, _)| n != name);
+        self.controllers.push((name.to_owned(), controller));
+        self
+    }
+    /// The controller registered as `name`.
+    pub fn get(&self, name: &str) -> Option<Arc<dyn ContinuousController>> {
+        self.controllers.iter().find(|(n, _)| n == name).map(|(_, c)| c.clone())
+    }
+    /// The names, in registration order.
+    pub fn names(&self) -> Vec<String> {
+        self.controllers.iter().map(|(n, _)| n.clone()).collect()
+    }
+}
+
+/// The discrete side of a task with continuous actions only: the
+/// continuous environment's observations (features, index, labels) and no
+/// action, for [`Task::environment`]. Its `step` refuses every action; an
+/// experiment never steps it, since agents over discrete options are
+/// refused for an environment of no action.
+pub struct ObservationsOnly {
+    env: Box<dyn ContinuousEnvironment>,
+    labels: Vec<String>,
+}
+
+impl ObservationsOnly {
+    /// The observations of `env`, labelled `x0`, `x1`, … .
+    pub fn new(env: Box<dyn ContinuousEnvironment>) -> ObservationsOnly {
+        ObservationsOnly { env, labels: Vec::new() }
+    }
+    /// The same, observation `x` labelled `labels[x]`.
+    pub fn with_labels(mut self, labels: &[&str]) -> ObservationsOnly {
+        self.labels = labels.iter().map(|l| l.to_string()).collect();
+        self
+    }
+}
+
+impl Environment for ObservationsOnly {
+    fn name(&self) -> &'static str {
+        self.env.name()
+    }
+    fn n_features(&self) -> usize {
+        self.env.n_features()
+    }
+    fn n_actions(&self) -> usize {
+        0
+    }
+    fn n_observations(&self) -> Option<usize> {
+        self.env.n_observations()
+    }
+    fn reset(&mut self, rng: &mut crate::Rng, observation: &mut crate::Observation) {
+        self.env.reset(rng, observation);
+    }
+    fn observation_label(&self, index: usize) -> String {
+        self.labels.get(index).cloned().unwrap_or_else(|| format!("x{index}"))
+    }
+    fn step(
+        &mut self,
+        action: usize,
+        _: &mut crate::Rng,
+        _: &mut crate::Observation,
+    ) -> Result<crate::env::Step, crate::env::EnvError> {
+        Err(crate::env::EnvError::ActionOutOfRange { env: self.env.name(), action, n_actions: 0 })
     }
 }
 
@@ -155,7 +297,8 @@ impl TaskKinds {
     }
 
     /// The crate's environments: `treemaze`, `object-gathering`,
-    /// `duplicated-input`, `khepera` and `pomdp`.
+    /// `duplicated-input`, `khepera`, `pomdp` and `dial` (continuous
+    /// actions).
     pub fn built_in() -> TaskKinds {
         TaskKinds::empty()
             .with("treemaze", |p| {
@@ -175,6 +318,7 @@ impl TaskKinds {
                 Ok(Arc::new(c))
             })
             .with("pomdp", |p| Ok(Arc::new(PomdpTask::from_spec(parse_params(p)?).map_err(|e| e.to_string())?)))
+            .with("dial", |p| Ok(Arc::new(parse_params::<DialTask>(p)?)))
     }
 
     /// These kinds and `kind`, built by `build` (a kind already present is
@@ -271,6 +415,74 @@ impl Task for KheperaConfig {
         option_sets::khepera::expert(name)
     }
     // As object gathering: a better policy than the expert exists.
+}
+
+/// `[environment] kind = "dial"`: the two-step task over continuous actions
+/// whose best arguments are known in closed form ([`crate::envs::dial`]),
+/// with continuous actions only. It takes no parameter.
+///
+/// Option sets: `dial-4` (`report-0`, `report-1`, and `set-0`, `set-1`
+/// taking θ ∈ [0, 4], with the OOIs of [`crate::option_sets::dial`]) and
+/// `dial-primitive` (one option acting its argument, a Gaussian policy over
+/// the dial under CACLA). Controllers for `[[options]]`: `act-argument`
+/// (acts θ, one step), `report-low` and `report-high` (act 1 and 3, one
+/// step).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct DialTask {}
+
+/// The names of Dial's option sets.
+pub const DIAL_SETS: [&str; 2] = ["dial-4", "dial-primitive"];
+
+/// Acts a constant for one step.
+#[derive(Debug)]
+struct Constant(f32);
+
+impl ContinuousController for Constant {
+    fn act(&self, _: &[f32], _: &[f32], action: &mut [f32]) {
+        action.fill(self.0);
+    }
+    fn ends(&self, _: &[f32], _: &[f32]) -> bool {
+        true
+    }
+}
+
+impl DialTask {
+    fn controllers() -> Controllers {
+        Controllers::new()
+            .with("act-argument", Arc::new(ActArgument))
+            .with("report-low", Arc::new(Constant(1.0)))
+            .with("report-high", Arc::new(Constant(3.0)))
+    }
+}
+
+impl Task for DialTask {
+    fn environment(&self) -> Box<dyn Environment> {
+        let env = ObservationsOnly::new(Box::new(Dial::new()));
+        Box::new(env.with_labels(&["cue-0", "cue-1", "knob-0", "knob-1"]))
+    }
+    fn continuous_environment(&self) -> Option<Box<dyn ContinuousEnvironment>> {
+        Some(Box::new(Dial::new()))
+    }
+    fn continuous_option_set_names(&self) -> Vec<String> {
+        names(&DIAL_SETS)
+    }
+    fn continuous_option_set(&self, name: &str) -> Option<ContinuousOptions> {
+        match name {
+            "dial-4" => Some(option_sets::dial::options(true)),
+            "dial-primitive" => Some(ContinuousOptions::primitive(Dial::new().action_bounds().clone())),
+            _ => None,
+        }
+    }
+    fn controller_names(&self) -> Vec<String> {
+        DialTask::controllers().names()
+    }
+    fn controller(&self, name: &str) -> Option<Arc<dyn ContinuousController>> {
+        DialTask::controllers().get(name)
+    }
+    fn optimum(&self) -> Option<f32> {
+        Some(0.0)
+    }
 }
 
 /// `[environment] kind = "pomdp"` as written.
@@ -405,7 +617,7 @@ mod tests {
     #[test]
     fn kinds_are_found_and_unknown_ones_listed() {
         let kinds = TaskKinds::built_in();
-        assert_eq!(kinds.names(), ["treemaze", "object-gathering", "duplicated-input", "khepera", "pomdp"]);
+        assert_eq!(kinds.names(), ["treemaze", "object-gathering", "duplicated-input", "khepera", "pomdp", "dial"]);
         let task = kinds.build(table("kind = \"treemaze\"\ncorridor = 2")).unwrap();
         assert_eq!(task.environment().n_actions(), 3);
         assert_eq!(task.optimum(), Some(TreeMazeConfig { corridor: 2, ..Default::default() }.optimal_return()));
@@ -429,7 +641,7 @@ mod tests {
     #[test]
     fn a_kind_can_be_replaced() {
         let kinds = TaskKinds::built_in().with("treemaze", |_| Err("mine".into()));
-        assert_eq!(kinds.names().len(), 5);
+        assert_eq!(kinds.names().len(), 6);
         assert_eq!(kinds.build(table("kind = \"treemaze\"")).unwrap_err(), "mine");
     }
 }

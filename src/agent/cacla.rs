@@ -46,8 +46,10 @@ use crate::Rng;
 use rand::Rng as _;
 use std::sync::Arc;
 
-/// CACLA's settings.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// CACLA's settings: an experiment file's `[cacla]` table (and an agent's
+/// `[agents.cacla]` over it).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct CaclaConfig {
     /// Hidden tanh units of the argument actor (20).
     pub hidden: usize,
@@ -89,6 +91,48 @@ pub enum CaclaError {
     },
 }
 
+impl CaclaConfig {
+    /// Whether CACLA can run with these settings over a top level
+    /// configured as `learner`: the critic needs the memoryless MLP and the
+    /// options' fixed steps kept, and `sigma`, `learning_rate` and `hidden`
+    /// must be in range. The error names the key.
+    pub fn check(&self, learner: &LearnerConfig) -> Result<(), CaclaError> {
+        if learner.network != Network::Mlp {
+            return Err(CaclaError::Network);
+        }
+        if learner.fixed_steps != FixedSteps::Keep {
+            return Err(CaclaError::FixedSteps);
+        }
+        if !(self.sigma > 0.0 && self.sigma.is_finite()) {
+            return Err(CaclaError::Setting { field: "sigma", expected: "a positive number", found: self.sigma });
+        }
+        if !(self.learning_rate >= 0.0 && self.learning_rate.is_finite()) {
+            let found = self.learning_rate;
+            return Err(CaclaError::Setting { field: "learning_rate", expected: "a number ≥ 0", found });
+        }
+        if self.hidden == 0 {
+            return Err(CaclaError::Setting { field: "hidden", expected: "at least 1", found: 0.0 });
+        }
+        Ok(())
+    }
+}
+
+/// Saved weights that do not fit a [`Cacla`].
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum CaclaWeightsError {
+    /// The top level's networks.
+    #[error(transparent)]
+    TopLevel(#[from] super::WeightsMismatch),
+    /// The argument actor.
+    #[error("the argument actor's weights have {found} parameters, this agent needs {needs}")]
+    Arguments {
+        /// Parameters given.
+        found: usize,
+        /// Parameters of this agent's actor.
+        needs: usize,
+    },
+}
+
 /// What CACLA did, since the learner was built.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct CaclaStats {
@@ -127,6 +171,8 @@ pub struct Cacla {
     heads: Vec<usize>,
     running: Option<Running>,
     stats: CaclaStats,
+    /// The option [`Cacla::act`] last started with an argument, and θ.
+    started: Option<(usize, Vec<f32>)>,
     // Scratch.
     action: Vec<f32>,
     h: Vec<f32>,
@@ -148,22 +194,7 @@ impl Cacla {
         config: CaclaConfig,
         rng: &mut Rng,
     ) -> Result<Cacla, CaclaError> {
-        if learner.network != Network::Mlp {
-            return Err(CaclaError::Network);
-        }
-        if learner.fixed_steps != FixedSteps::Keep {
-            return Err(CaclaError::FixedSteps);
-        }
-        if !(config.sigma > 0.0 && config.sigma.is_finite()) {
-            return Err(CaclaError::Setting { field: "sigma", expected: "a positive number", found: config.sigma });
-        }
-        if !(config.learning_rate >= 0.0 && config.learning_rate.is_finite()) {
-            let found = config.learning_rate;
-            return Err(CaclaError::Setting { field: "learning_rate", expected: "a number ≥ 0", found });
-        }
-        if config.hidden == 0 {
-            return Err(CaclaError::Setting { field: "hidden", expected: "at least 1", found: 0.0 });
-        }
+        config.check(&learner)?;
         let options = Arc::new(options);
         let mut learner = Learner::new(options.set().clone(), n_features, learner, rng);
         learner.hierarchy = Hierarchy::with_continuous(options.clone(), learner.config.single_option);
@@ -199,6 +230,7 @@ impl Cacla {
             heads,
             running: None,
             stats: CaclaStats::default(),
+            started: None,
         })
     }
 
@@ -217,6 +249,77 @@ impl Cacla {
     /// The argument actor's parameters (flat, as `nn` lays them out).
     pub fn actor_params(&self) -> &[f32] {
         &self.actor.params
+    }
+    /// (inputs, hidden units, outputs) of the argument actor: the outputs
+    /// are every parametric option's head in option order, `d_ω` each (1 if
+    /// no option takes an argument).
+    pub fn actor_shape(&self) -> (usize, usize, usize) {
+        (self.actor.n_in(), self.actor.n_hidden(), self.actor.n_out())
+    }
+    /// The settings.
+    pub fn config(&self) -> &CaclaConfig {
+        &self.config
+    }
+
+    /// Replaces the top level's networks (as [`Learner::load_weights`]) and
+    /// the argument actor's parameters by saved ones (a run's weights file,
+    /// `experiment::results`); every size must match. Adam's moments start
+    /// again: the weights are for acting, or for training on from them.
+    pub fn load_weights(&mut self, actor: &[f32], critic: &[f32], arguments: &[f32]) -> Result<(), CaclaWeightsError> {
+        let needs = self.actor.params.len();
+        if arguments.len() != needs {
+            return Err(CaclaWeightsError::Arguments { found: arguments.len(), needs });
+        }
+        self.learner.load_weights(actor, critic)?;
+        self.actor.params.copy_from_slice(arguments);
+        Ok(())
+    }
+
+    /// A copy that acts with the current policy and arguments and learns
+    /// nothing (as [`Learner::frozen`]).
+    pub fn frozen(&self) -> Cacla {
+        let mut copy = self.clone();
+        copy.learner = self.learner.frozen();
+        copy.running = None;
+        copy
+    }
+
+    /// The next continuous action at `observation` of the current policy,
+    /// written to `action`, run step by step in `hierarchy` (a clone of the
+    /// learner's [`Learner::hierarchy`], begun with
+    /// [`Hierarchy::start_episode`] at each episode's start): the top level
+    /// sampled from its policy (its most probable option with `greedy`),
+    /// each parametric option's argument the actor's mean μ(x), no
+    /// exploration. Learns nothing; [`Cacla::started`] then tells the
+    /// argument of an option this step started.
+    pub fn act(
+        &mut self,
+        hierarchy: &mut Hierarchy,
+        observation: &Observation,
+        greedy: bool,
+        action: &mut [f32],
+        rng: &mut Rng,
+    ) -> Result<super::Act, LearnError> {
+        self.started = None;
+        let n_features = self.learner.n_features;
+        let mut policy = super::Frozen { learner: &mut self.learner, greedy };
+        let mut mean = Mean {
+            actor: &self.actor,
+            heads: &self.heads,
+            n_features,
+            h: &mut self.h,
+            out: &mut self.out,
+            input: &mut self.input,
+            started: &mut self.started,
+        };
+        hierarchy.act_continuous(observation, &mut policy, &mut mean, action, rng)
+    }
+
+    /// The parametric option the last [`Cacla::act`] started, and the
+    /// argument θ it gave it (`None` if that step continued an option or
+    /// started one without argument).
+    pub fn started(&self) -> Option<(usize, &[f32])> {
+        self.started.as_ref().map(|(o, theta)| (*o, theta.as_slice()))
     }
 
     /// The actor's mean argument μ(x) of `option` at `observation`, clipped
@@ -337,6 +440,27 @@ impl Cacla {
         self.actor.backward(&r.input, &self.h, &self.dout, &mut self.dh);
         self.adam.step(&mut self.actor.params, &mut self.actor.grads);
         true
+    }
+}
+
+/// The argument actor's mean as the hierarchy's [`ArgumentPolicy`] apart
+/// from training: θ = μ(x), kept for [`Cacla::started`].
+struct Mean<'a> {
+    actor: &'a Mlp,
+    heads: &'a [usize],
+    n_features: usize,
+    h: &'a mut [f32],
+    out: &'a mut [f32],
+    input: &'a mut Vec<(u32, f32)>,
+    started: &'a mut Option<(usize, Vec<f32>)>,
+}
+
+impl ArgumentPolicy for Mean<'_> {
+    fn argument(&mut self, observation: &Observation, option: usize, bounds: &Bounds, theta: &mut [f32], _: &mut Rng) {
+        set_input(self.input, self.n_features, observation, None);
+        self.actor.forward(self.input, self.h, self.out);
+        from_units(bounds, &self.out[self.heads[option]..self.heads[option] + theta.len()], theta);
+        *self.started = Some((option, theta.to_vec()));
     }
 }
 

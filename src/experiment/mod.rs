@@ -27,6 +27,9 @@ pub use merge::{merge, MergeError};
 // documentation; new code calls `train_run`.
 #[doc(hidden)]
 pub use runner::train_run as train_run_for_bench;
-pub use runner::{new_learner, run, run_seed, run_shared, train_run, Report, RunError, RunOptions, Workers};
+pub use runner::{
+    new_agent_learner, new_cacla, new_learner, run, run_seed, run_shared, train_run, AgentLearner, Report, RunError,
+    RunOptions, Workers,
+};
 pub use schema::{Agent, AgentOptions, Experiment, ExperimentError, MAX_EPISODES, MAX_RUNS};
 pub use shard::{Shard, ShardError};

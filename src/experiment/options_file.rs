@@ -16,8 +16,25 @@
 //! A label is what the environment's `observation_label` / `action_label`
 //! give (a `.pomdp` file's names), or a decimal index. Both `policy` and
 //! `ends` default to `"learned"`.
+//!
+//! Over continuous actions (a task with
+//! [`crate::task::Task::continuous_environment`]), an option is a controller
+//! the task registers, and may take an argument θ chosen when it starts
+//! (learned by CACLA, [`crate::agent::Cacla`]):
+//!
+//! ```toml
+//! [[options]]
+//! name = "set"
+//! policy = "controller:act-argument"         # a controller of the task (Task::controller)
+//! argument = { low = [0.0], high = [4.0] }   # θ ∈ [low, high]; none: no argument
+//! ```
+//!
+//! Such an option ends when its controller says (no `ends`).
 
+use crate::action::{Bounds, BoundsError};
+use crate::options::parametric::ContinuousOption;
 use crate::options::{OptionDef, OptionPolicy, Termination};
+use crate::task::Task;
 use crate::Environment;
 
 /// One `[[options]]` table as written.
@@ -37,6 +54,142 @@ pub struct OptionSpec {
 
 fn learned() -> toml::Value {
     toml::Value::String("learned".into())
+}
+
+/// `argument = { low = [...], high = [...] }`: the box of a parametric
+/// option's argument θ, one pair of bounds per dimension.
+#[derive(Clone, Debug, PartialEq, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ArgumentSpec {
+    /// Lower bounds.
+    pub low: Vec<f32>,
+    /// Upper bounds.
+    pub high: Vec<f32>,
+}
+
+/// One `[[options]]` table as an experiment file writes it: an
+/// [`OptionSpec`] over discrete actions, or a controller's option (with an
+/// argument or not) over continuous ones.
+#[derive(Clone, Debug, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OptionTable {
+    /// Name, unique among the file's options; agents list options by it.
+    pub name: String,
+    /// As [`OptionSpec::policy`], or `"controller:NAME"`.
+    #[serde(default)]
+    pub policy: Option<toml::Value>,
+    /// As [`OptionSpec::ends`]; a controller's option takes none.
+    #[serde(default)]
+    pub ends: Option<toml::Value>,
+    /// θ's box, for a controller's option.
+    #[serde(default)]
+    pub argument: Option<ArgumentSpec>,
+}
+
+/// An option of the file, built.
+#[derive(Clone, Debug)]
+pub enum FileOption {
+    /// Over the environment's discrete actions.
+    Discrete(OptionDef),
+    /// A controller over its continuous actions.
+    Continuous(ContinuousOption),
+}
+
+impl FileOption {
+    /// The option's name.
+    pub fn name(&self) -> &str {
+        match self {
+            FileOption::Discrete(o) => &o.name,
+            FileOption::Continuous(o) => &o.name,
+        }
+    }
+}
+
+/// What a file's options are built against: the environment's labels and
+/// name, and the task (its controllers, whether its actions are discrete,
+/// continuous or both).
+pub struct OptionContext<'a> {
+    /// The discrete environment's labels.
+    pub labels: &'a Labels,
+    /// The environment's name, for messages.
+    pub env: &'a str,
+    /// Whether the environment has discrete actions (a task of continuous
+    /// actions only has none, [`crate::task::ObservationsOnly`]).
+    pub discrete: bool,
+    /// The task.
+    pub task: &'a dyn Task,
+}
+
+impl OptionTable {
+    /// The option: a controller's (`policy = "controller:NAME"`) if the
+    /// task has continuous actions, otherwise as [`OptionSpec::build`].
+    pub fn build(&self, cx: &OptionContext) -> Result<FileOption, OptionError> {
+        let controller = self.policy.as_ref().and_then(|p| p.as_str()).and_then(|p| p.strip_prefix("controller:"));
+        let continuous = cx.task.continuous_environment().is_some();
+        let Some(controller) = controller else {
+            if self.argument.is_some() {
+                let m = match continuous {
+                    true => {
+                        "only a controller's option takes an argument: give it policy = \"controller:NAME\"".to_owned()
+                    }
+                    false => format!(
+                        "an option with an argument (a parametric option) needs continuous actions and a controller \
+                         (policy = \"controller:NAME\"); the `{}` environment's actions are discrete, and a table or \
+                         learned policy acts without argument",
+                        cx.env
+                    ),
+                };
+                return Err(("argument", m));
+            }
+            if !cx.discrete {
+                let m = format!(
+                    "the `{}` environment's actions are continuous only: an option is a controller, policy = \"controller:NAME\" ({})",
+                    cx.env,
+                    registered(cx.task)
+                );
+                return Err(("policy", m));
+            }
+            let spec = OptionSpec {
+                name: self.name.clone(),
+                policy: self.policy.clone().unwrap_or_else(learned),
+                ends: self.ends.clone().unwrap_or_else(learned),
+            };
+            return spec.build(cx.labels).map(FileOption::Discrete);
+        };
+        if !continuous {
+            let m = format!(
+                "`controller:{controller}`: controllers act over continuous actions; the `{}` environment's actions are \
+                 discrete (use a table policy or \"learned\")",
+                cx.env
+            );
+            return Err(("policy", m));
+        }
+        let Some(c) = cx.task.controller(controller) else {
+            return Err(("policy", format!("no controller is named `{controller}`; {}", registered(cx.task))));
+        };
+        if self.ends.is_some() {
+            return Err(("ends", "an option with a controller ends when its controller says; remove `ends`".into()));
+        }
+        let (low, high) = self.argument.clone().map_or((vec![], vec![]), |a| (a.low, a.high));
+        let argument = Bounds::new("argument", low, high).map_err(|e| ("argument", without_field(&e)))?;
+        Ok(FileOption::Continuous(ContinuousOption { name: self.name.clone(), argument, controller: c }))
+    }
+}
+
+/// "the task registers: a, b" or that it registers none.
+fn registered(task: &dyn Task) -> String {
+    let names = task.controller_names();
+    match names.is_empty() {
+        true => "this task registers no controller".into(),
+        false => format!("the task registers: {}", names.join(", ")),
+    }
+}
+
+/// A [`BoundsError`] of the field `argument`, without that field (the
+/// experiment error names it).
+fn without_field(e: &BoundsError) -> String {
+    let m = e.to_string();
+    m.strip_prefix("argument: ").map_or(m.clone(), str::to_owned)
 }
 
 /// The names of an environment's observations (empty if it is not discrete)

@@ -269,6 +269,48 @@ pub struct Weights {
     pub critic: Vec<f32>,
 }
 
+/// The argument actor of an agent over parametric options (CACLA,
+/// [`crate::agent::Cacla`]): an [`crate::nn::Mlp`] from the observation's
+/// features (no option input) to every parametric option's head in option
+/// order, laid out as [`Weights`]' networks. A run's weights file holds it
+/// as the key `arguments` beside [`Weights`]' keys ([`weights_json`]);
+/// files of discrete agents have no such key.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ArgumentWeights {
+    /// Network inputs (the features).
+    pub inputs: usize,
+    /// Hidden units.
+    pub hidden: usize,
+    /// Outputs: Σ over parametric options of their argument's dimensions.
+    pub outputs: usize,
+    /// The actor's parameters.
+    pub actor: Vec<f32>,
+}
+
+/// The `arguments` key of a weights file, read beside [`Weights`].
+#[derive(Clone, Debug, Default, PartialEq, serde::Deserialize)]
+pub struct WeightsArguments {
+    /// The argument actor, for an agent over parametric options.
+    #[serde(default)]
+    pub arguments: Option<ArgumentWeights>,
+}
+
+/// The text of a weights file: `weights`' JSON, with `arguments` as one
+/// more key where the agent has an argument actor (without, the bytes are
+/// those of `weights` alone).
+pub fn weights_json(weights: &Weights, arguments: Option<&ArgumentWeights>) -> String {
+    #[derive(serde::Serialize)]
+    struct WithArguments<'a> {
+        #[serde(flatten)]
+        weights: &'a Weights,
+        arguments: &'a ArgumentWeights,
+    }
+    match arguments {
+        None => serde_json::to_string(weights).expect("serialisable"),
+        Some(arguments) => serde_json::to_string(&WithArguments { weights, arguments }).expect("serialisable"),
+    }
+}
+
 /// The format tag of [`Weights`].
 pub const WEIGHTS_FORMAT: &str = "ooi-weights-1";
 

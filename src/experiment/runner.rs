@@ -4,9 +4,11 @@
 
 use super::behaviour::Behaviour;
 use super::claim::{self, Outcome};
-use super::results::{self, write_atomic, FailedRun, Manifest, RunMeta, RunRecord, Summary, Weights};
+use super::results::{self, write_atomic, ArgumentWeights, FailedRun, Manifest, RunMeta, RunRecord, Summary, Weights};
 use super::schema::{Experiment, MAX_EPISODES, MAX_RUNS};
 use super::shard::Shard;
+use crate::action::ContinuousEnvironment;
+use crate::agent::Cacla;
 use crate::{LearnError, Learner, Rng};
 use indicatif::{ProgressBar, ProgressStyle};
 use rand::SeedableRng;
@@ -144,10 +146,73 @@ pub fn run_seed(seed: u64, agent: &str, run: usize) -> u64 {
     mix(mix(mix(seed) ^ h) ^ run as u64)
 }
 
+/// What one run of an agent trains: the paper's learner over discrete
+/// actions, or CACLA ([`Cacla`]: the paper's learner for the top level, an
+/// actor for the arguments) over parametric options.
+#[derive(Clone, Debug)]
+pub enum AgentLearner {
+    /// Over the environment's discrete actions.
+    Discrete(Learner),
+    /// Over the task's continuous actions.
+    Continuous(Box<Cacla>),
+}
+
+impl AgentLearner {
+    /// The paper's learner: the agent's own, or the top level of CACLA.
+    pub fn top_level(&self) -> &Learner {
+        match self {
+            AgentLearner::Discrete(l) => l,
+            AgentLearner::Continuous(c) => c.learner(),
+        }
+    }
+    /// CACLA, for an agent over continuous options.
+    pub fn cacla(&self) -> Option<&Cacla> {
+        match self {
+            AgentLearner::Discrete(_) => None,
+            AgentLearner::Continuous(c) => Some(c),
+        }
+    }
+}
+
 /// The learner of run seed `seed` of agent `agent` and the RNG the run goes
-/// on with: the one place an agent's learner is built, so that training
+/// on with, over the task's discrete or continuous actions as the agent's
+/// options are: the one place an agent's learner is built, so that training
 /// ([`train_run`]), replays (`ooi render`), `ooi explain` and `ooi bench`
-/// cannot drift apart.
+/// cannot drift apart ([`new_learner`] and [`new_cacla`] for each kind).
+///
+/// # Panics
+/// As [`new_cacla`], for an agent over continuous options.
+pub fn new_agent_learner(exp: &Experiment, agent: usize, seed: u64) -> (AgentLearner, Rng) {
+    if exp.agents[agent].options.continuous().is_some() {
+        let env = exp.task.continuous_environment().expect("an agent over continuous options has a continuous task");
+        let (cacla, rng) = new_cacla(exp, agent, env.as_ref(), seed);
+        return (AgentLearner::Continuous(Box::new(cacla)), rng);
+    }
+    let (learner, rng) = new_learner(exp, agent, exp.task.environment().as_ref(), seed);
+    (AgentLearner::Discrete(learner), rng)
+}
+
+/// CACLA over the continuous options of agent `agent`, for run seed
+/// `seed` (the top level built first from the run's RNG, then the argument
+/// actor, as [`Cacla::new`]), and the RNG the run goes on with.
+///
+/// # Panics
+/// If the agent's options are not continuous, or its learner settings were
+/// changed after the file was read into ones CACLA refuses (a file's are
+/// checked when it is read, [`crate::agent::CaclaConfig::check`]).
+pub fn new_cacla(exp: &Experiment, agent: usize, env: &dyn ContinuousEnvironment, seed: u64) -> (Cacla, Rng) {
+    let mut rng = Rng::seed_from_u64(seed);
+    let a = &exp.agents[agent];
+    let (options, config) = a.options.continuous().expect("an agent over continuous options");
+    let cacla = Cacla::new(options.clone(), env.n_features(), a.learner, *config, &mut rng)
+        .unwrap_or_else(|e| panic!("agent `{}`: {e}", a.name));
+    (cacla, rng)
+}
+
+/// The learner of run seed `seed` of agent `agent` over discrete actions
+/// and the RNG the run goes on with (for an agent over continuous options,
+/// see [`new_cacla`]; this builds the paper's learner over their names and
+/// OOIs alone, which cannot act).
 pub fn new_learner(exp: &Experiment, agent: usize, env: &dyn crate::Environment, seed: u64) -> (Learner, Rng) {
     let mut rng = Rng::seed_from_u64(seed);
     let a = &exp.agents[agent];
@@ -159,18 +224,17 @@ pub fn new_learner(exp: &Experiment, agent: usize, env: &dyn crate::Environment,
     (learner, rng)
 }
 
-/// Trains one run: `episodes` episodes of a fresh learner.
+/// Trains one run: `episodes` episodes of a fresh learner (CACLA on the
+/// task's continuous environment for an agent over continuous options).
 pub fn train_run(
     exp: &Experiment,
     agent: usize,
     episodes: usize,
     seed: u64,
     progress: &ProgressBar,
-) -> Result<(RunRecord, f64, Learner), LearnError> {
+) -> Result<(RunRecord, f64, AgentLearner), LearnError> {
     crate::nn::flush_subnormals();
     let start = Instant::now();
-    let mut env = exp.task.environment();
-    let (mut learner, mut rng) = new_learner(exp, agent, env.as_ref(), seed);
     // Reserved up to a million episodes; beyond, the record grows as it goes.
     let reserve = episodes.min(1 << 20);
     let mut record = RunRecord { returns: Vec::with_capacity(reserve), lengths: Vec::with_capacity(reserve) };
@@ -187,6 +251,18 @@ pub fn train_run(
         }
         Ok(())
     };
+    if exp.agents[agent].options.continuous().is_some() {
+        let mut env =
+            exp.task.continuous_environment().expect("an agent over continuous options has a continuous task");
+        let (mut cacla, mut rng) = new_cacla(exp, agent, env.as_ref(), seed);
+        for _ in 0..episodes {
+            push(cacla.run_episode(env.as_mut(), &mut rng)?)?;
+        }
+        progress.inc((episodes % TICK) as u64);
+        return Ok((record, start.elapsed().as_secs_f64(), AgentLearner::Continuous(Box::new(cacla))));
+    }
+    let mut env = exp.task.environment();
+    let (mut learner, mut rng) = new_learner(exp, agent, env.as_ref(), seed);
     let lanes = exp.agents[agent].learner.ppo().envs;
     if lanes > 1 {
         // Each lane's environment is a fresh one of the task; its episodes
@@ -200,7 +276,7 @@ pub fn train_run(
         }
     }
     progress.inc((episodes % TICK) as u64);
-    Ok((record, start.elapsed().as_secs_f64(), learner))
+    Ok((record, start.elapsed().as_secs_f64(), AgentLearner::Discrete(learner)))
 }
 
 /// Runs `exp` as `options` say, writes every result, and returns the summary.
@@ -442,7 +518,8 @@ fn train_and_write(
         }
         Err(source) => return Err(RunError::Learn { agent: name.into(), run: k, source }),
     };
-    let (inputs, hidden, outputs) = learner.actor_shape();
+    let top = learner.top_level();
+    let (inputs, hidden, outputs) = top.actor_shape();
     let weights = Weights {
         format: results::WEIGHTS_FORMAT.into(),
         agent: name.into(),
@@ -451,14 +528,24 @@ fn train_and_write(
         inputs,
         hidden,
         outputs,
-        actor: learner.actor_params().to_vec(),
-        critic: learner.critic_params().to_vec(),
+        actor: top.actor_params().to_vec(),
+        critic: top.critic_params().to_vec(),
     };
-    let json = serde_json::to_string(&weights).expect("serialisable");
+    let arguments = learner.cacla().map(|c| {
+        let (inputs, hidden, outputs) = c.actor_shape();
+        ArgumentWeights { inputs, hidden, outputs, actor: c.actor_params().to_vec() }
+    });
+    let json = results::weights_json(&weights, arguments.as_ref());
     write_atomic(&results::run_weights(out, name, k), json.as_bytes())?;
     // What the trained policy does, for `ooi explain` by any reader.
-    let behaviour = Behaviour::record(&learner, exp.task.environment().as_mut(), s)
-        .map_err(|source| RunError::Learn { agent: name.into(), run: k, source })?;
+    let behaviour = match &learner {
+        AgentLearner::Discrete(l) => Behaviour::record(l, exp.task.environment().as_mut(), s),
+        AgentLearner::Continuous(c) => {
+            let mut env = exp.task.continuous_environment().expect("a continuous task");
+            Behaviour::record_continuous(c, env.as_mut(), exp.task.environment().as_ref(), s)
+        }
+    }
+    .map_err(|source| RunError::Learn { agent: name.into(), run: k, source })?;
     let json = serde_json::to_string(&behaviour).expect("serialisable");
     write_atomic(&results::run_behaviour(out, name, k), json.as_bytes())?;
     let meta = RunMeta { seed: s, episodes, seconds };

@@ -47,7 +47,10 @@
 //! `[environment] kind` is looked up in a [`TaskKinds`]: the built-in
 //! environments, and a user's own with [`Experiment::parse_with`].
 
-use super::options_file::{Labels, OptionSpec};
+use super::options_file::{FileOption, Labels, OptionContext, OptionTable};
+use crate::action::ContinuousEnvironment;
+use crate::agent::CaclaConfig;
+use crate::options::parametric::ContinuousOptions;
 use crate::options::{FixedTopLevel, InitiationSet, NamedOoiError, OptionSet};
 use crate::task::{Task, TaskKinds};
 use crate::LearnerConfig;
@@ -77,9 +80,13 @@ pub struct ExperimentFile {
     /// Hyperparameters shared by every agent.
     #[serde(default)]
     pub learner: LearnerConfig,
+    /// CACLA's settings for every agent over parametric options
+    /// ([`CaclaConfig`]'s keys).
+    #[serde(default)]
+    pub cacla: Option<toml::Table>,
     /// Options defined in the file, for agents to list by name.
     #[serde(default)]
-    pub options: Vec<OptionSpec>,
+    pub options: Vec<OptionTable>,
     /// The agents to compare.
     pub agents: Vec<AgentSpec>,
 }
@@ -144,6 +151,14 @@ pub struct AgentSpec {
     /// Episodes per run of this agent, overriding the experiment's.
     #[serde(default)]
     pub episodes: Option<usize>,
+    /// Over parametric options: every parametric option's argument fixed at
+    /// this θ (the best-fixed agent), instead of learned.
+    #[serde(default)]
+    pub argument: Option<Vec<f32>>,
+    /// Over parametric options: `[cacla]` keys for this agent alone, over
+    /// the file's.
+    #[serde(default)]
+    pub cacla: Option<toml::Table>,
     /// The level this agent reached where it was published, for plots and
     /// `ooi reproduce`'s report.
     #[serde(default)]
@@ -381,7 +396,8 @@ pub struct Agent {
     pub published: Option<Published>,
 }
 
-/// An agent's options: a fixed set, or random OOIs drawn for each run.
+/// An agent's options: a fixed set, random OOIs drawn for each run, or
+/// parametric options over continuous actions.
 #[derive(Clone, Debug)]
 pub enum AgentOptions {
     /// The same set in every run.
@@ -396,13 +412,25 @@ pub enum AgentOptions {
         /// Draw the OOIs (`true`) or give every option every initiation.
         with_oois: bool,
     },
+    /// Options over the task's continuous actions (controllers, some
+    /// taking an argument θ), the same in every run: the top level learned
+    /// by the agent's learner, the arguments by CACLA
+    /// ([`crate::agent::Cacla`]) on [`Task::continuous_environment`].
+    Continuous {
+        /// The options and their OOIs.
+        options: ContinuousOptions,
+        /// CACLA's settings: the file's `[cacla]` with the agent's own.
+        cacla: CaclaConfig,
+    },
 }
 
 impl AgentOptions {
-    /// The option set of one run.
+    /// The option set of one run (for continuous options, the names and
+    /// OOIs the top level sees, [`ContinuousOptions::set`]).
     pub fn build(&self, rng: &mut crate::Rng) -> OptionSet {
         match self {
             AgentOptions::Set(set) => set.clone(),
+            AgentOptions::Continuous { options, .. } => options.set().clone(),
             AgentOptions::Random { n, n_actions, with_oois } => {
                 let set = OptionSet::random_oois(*n, *n_actions, rng);
                 if *with_oois {
@@ -414,11 +442,22 @@ impl AgentOptions {
         }
     }
 
-    /// The set, if it is the same in every run.
+    /// The set, if it is the same in every run (for continuous options,
+    /// their names and OOIs).
     pub fn fixed(&self) -> Option<&OptionSet> {
         match self {
             AgentOptions::Set(set) => Some(set),
+            AgentOptions::Continuous { options, .. } => Some(options.set()),
             AgentOptions::Random { .. } => None,
+        }
+    }
+
+    /// The continuous options and CACLA's settings, for an agent over
+    /// continuous actions.
+    pub fn continuous(&self) -> Option<(&ContinuousOptions, &CaclaConfig)> {
+        match self {
+            AgentOptions::Continuous { options, cacla } => Some((options, cacla)),
+            _ => None,
         }
     }
 }
@@ -447,12 +486,13 @@ impl fmt::Display for ExperimentError {
 impl std::error::Error for ExperimentError {}
 
 /// The built-in experiments: (name, file text).
-pub const BUILT_IN: [(&str, &str); 5] = [
+pub const BUILT_IN: [(&str, &str); 6] = [
     ("treemaze", include_str!("../../experiments/treemaze.toml")),
     ("object-gathering", include_str!("../../experiments/object-gathering.toml")),
     ("duplicated-input", include_str!("../../experiments/duplicated-input.toml")),
     ("abab", include_str!("../../experiments/abab.toml")),
     ("khepera", include_str!("../../experiments/khepera.toml")),
+    ("dial", include_str!("../../experiments/dial.toml")),
 ];
 
 impl Experiment {
@@ -496,17 +536,25 @@ impl Experiment {
         check_header(&file).map_err(|(f, m)| err(f, m))?;
         let task = kinds.build(file.environment.clone()).map_err(|m| err("environment", m))?;
         file.learner.check().map_err(|m| err("learner", m.to_string()))?;
+        if let Some(table) = &file.cacla {
+            // The settings alone; each agent's learner is checked with them.
+            let c: CaclaConfig = crate::task::parse_params(table.clone()).map_err(|e| err("cacla", e.to_string()))?;
+            c.check(&LearnerConfig::default()).map_err(|e| err("cacla", e.to_string()))?;
+        }
         if file.agents.is_empty() {
             return Err(err("agents", "no agent; add an [[agents]] table".into()));
         }
         let env = task.environment();
+        let continuous = task.continuous_environment();
         let labels = Labels::of(env.as_ref());
-        let mut defined: Vec<crate::OptionDef> = Vec::new();
+        let option_context =
+            OptionContext { labels: &labels, env: env.name(), discrete: env.n_actions() > 0, task: task.as_ref() };
+        let mut defined: Vec<FileOption> = Vec::new();
         for (i, spec) in file.options.iter().enumerate() {
-            if defined.iter().any(|o| o.name == spec.name) {
+            if defined.iter().any(|o| o.name() == spec.name) {
                 return Err(err(&format!("options[{i}].name"), format!("`{}` names two options", spec.name)));
             }
-            let option = spec.build(&labels).map_err(|(f, m)| err(&format!("options[{i}].{f}"), m))?;
+            let option = spec.build(&option_context).map_err(|(f, m)| err(&format!("options[{i}].{f}"), m))?;
             defined.push(option);
         }
         let mut used = vec![false; defined.len()];
@@ -516,6 +564,7 @@ impl Experiment {
             text,
             task: task.as_ref(),
             env: env.as_ref(),
+            continuous: continuous.as_deref(),
             labels: &labels,
             defined: &defined,
         };
@@ -530,12 +579,15 @@ impl Experiment {
             })?;
             agents.push(agent);
         }
-        let warnings = defined
+        let mut warnings: Vec<String> = defined
             .iter()
             .zip(&used)
             .filter(|(_, &u)| !u)
-            .map(|(o, _)| format!("{source}: option `{}` is defined in [[options]] but no agent uses it", o.name))
+            .map(|(o, _)| format!("{source}: option `{}` is defined in [[options]] but no agent uses it", o.name()))
             .collect();
+        if file.cacla.is_some() && agents.iter().all(|a| a.options.continuous().is_none()) {
+            warnings.push(format!("{source}: [cacla] is given but no agent has options over continuous actions"));
+        }
         Ok(Experiment {
             source: source.into(),
             text: text.into(),
@@ -589,9 +641,11 @@ struct AgentContext<'a> {
     text: &'a str,
     task: &'a dyn Task,
     env: &'a dyn crate::Environment,
+    /// The task's environment with continuous actions, if it has one.
+    continuous: Option<&'a dyn ContinuousEnvironment>,
     labels: &'a Labels,
     /// The file's `[[options]]`.
-    defined: &'a [crate::OptionDef],
+    defined: &'a [FileOption],
 }
 
 /// (field under `agents[i]`, message); an empty field for a message that
@@ -633,6 +687,29 @@ impl AgentContext<'_> {
             episodes: spec.episodes,
             published: spec.published.clone().map(|p| p.0),
         };
+        if let Some(options) = self.continuous_options(spec, set_name, used)? {
+            return Ok(agent(self.continuous_agent(spec, options, &learner)?, None));
+        }
+        if spec.argument.is_some() {
+            let m = "only parametric options take an argument; this agent's options act over discrete actions";
+            return Err(at("argument")(m.into()));
+        }
+        if spec.cacla.is_some() {
+            let m = "only agents over options with continuous actions train with CACLA; remove [agents.cacla]";
+            return Err(at("cacla")(m.into()));
+        }
+        if self.env.n_actions() == 0 {
+            let m = match set_name.filter(|n| self.task.option_set(n).is_none() && !n.starts_with("random-")) {
+                Some(name) => unknown_set(self.task, name),
+                None => format!(
+                    "the `{}` environment's actions are continuous only: give the agent one of its option sets over \
+                     them ({}) or [[options]] with policy = \"controller:NAME\"",
+                    self.env.name(),
+                    self.task.continuous_option_set_names().join(", ")
+                ),
+            };
+            return Err(at("options")(m));
+        }
         if let Some(n) = set_name.and_then(|s| s.strip_prefix("random-")) {
             return Ok(agent(self.random(spec, n, &learner)?, None));
         }
@@ -676,34 +753,13 @@ impl AgentContext<'_> {
     ) -> Result<(OptionSet, Option<FixedTopLevel>), AgentError> {
         let task = self.task;
         let designed = match set_name {
-            Some(name) => task.option_set(name).ok_or_else(|| {
-                let known = task.option_set_names();
-                let m = if known.is_empty() {
-                    format!("unknown option set `{name}`; this environment has no built-in set: define [[options]] and list them, options = [\"…\"]")
-                } else {
-                    format!("unknown option set `{name}`; this environment has: {}", known.join(", "))
-                };
-                at("options")(m)
-            })?,
+            Some(name) => task.option_set(name).ok_or_else(|| at("options")(unknown_set(task, name)))?,
             None => {
                 let names = labels_list(&spec.options).map_err(at("options"))?;
                 file_options(&names, self.defined, used, task, self.env.n_actions()).map_err(at("options"))?
             }
         };
-        let options = match (spec.oois.as_str(), &spec.after) {
-            ("designed", None) => designed,
-            ("none", None) => designed.without_oois(),
-            ("designed", Some(after)) => custom_oois(&designed, after, spec.start.as_deref())?,
-            ("none", Some(_)) => return Err(at("after")("is given but oois = \"none\"; remove one of them".into())),
-            (other, _) => return Err(at("oois")(format!("unknown value `{other}`; use \"designed\" or \"none\""))),
-        };
-        if spec.start.is_some() && spec.after.is_none() {
-            return Err(at("start")("only goes with `after`".into()));
-        }
-        let options = match &spec.in_observations {
-            None => options,
-            Some(filters) => observation_filters(&options, filters, self.labels)?,
-        };
+        let options = agent_oois(spec, designed, self.labels)?;
         match spec.top_level.as_str() {
             "learned" => Ok((options, None)),
             "expert" => {
@@ -722,6 +778,160 @@ impl AgentContext<'_> {
             }
             other => Err(at("top_level")(format!("unknown value `{other}`; use \"learned\" or \"expert\""))),
         }
+    }
+}
+
+impl AgentContext<'_> {
+    /// The agent's options if they act over continuous actions: a built-in
+    /// continuous set of the task, or a list of the file's controller
+    /// options (all of them, then; marked used).
+    fn continuous_options(
+        &self,
+        spec: &AgentSpec,
+        set_name: Option<&str>,
+        used: &mut [bool],
+    ) -> Result<Option<ContinuousOptions>, AgentError> {
+        let Some(env) = self.continuous else { return Ok(None) };
+        if let Some(name) = set_name {
+            let Some(set) = self.task.continuous_option_set(name) else { return Ok(None) };
+            if set.actions().dim() != env.action_bounds().dim() {
+                let m = format!(
+                    "option set `{name}` acts over {} reals, the `{}` environment takes {}",
+                    set.actions().dim(),
+                    env.name(),
+                    env.action_bounds().dim()
+                );
+                return Err(at("options")(m));
+            }
+            return Ok(Some(set));
+        }
+        let names = labels_list(&spec.options).map_err(at("options"))?;
+        let kind = |name: &String| self.defined.iter().position(|o| o.name() == name);
+        let continuous = |j: usize| matches!(self.defined[j], FileOption::Continuous(_));
+        let Some(first) = names.iter().find(|n| kind(n).is_some_and(continuous)) else { return Ok(None) };
+        if names.is_empty() {
+            return Ok(None);
+        }
+        let mut options = Vec::with_capacity(names.len());
+        for name in &names {
+            let j = match kind(name) {
+                Some(j) if continuous(j) => j,
+                Some(_) => {
+                    let m = format!(
+                        "`{first}` acts over continuous actions and `{name}` over discrete ones: an agent's options are of one kind"
+                    );
+                    return Err(at("options")(m));
+                }
+                None => {
+                    let known: Vec<&str> = self.defined.iter().map(|o| o.name()).collect();
+                    let m = format!("no option is named `{name}`; the file's [[options]] are: {}", known.join(", "));
+                    return Err(at("options")(m));
+                }
+            };
+            if options.iter().any(|o: &crate::options::parametric::ContinuousOption| &o.name == name) {
+                return Err(at("options")(format!("`{name}` is listed twice")));
+            }
+            used[j] = true;
+            let FileOption::Continuous(o) = &self.defined[j] else { unreachable!("checked continuous") };
+            options.push(o.clone());
+        }
+        let n = options.len();
+        let set = ContinuousOptions::new(env.action_bounds().clone(), options, vec![InitiationSet::everywhere(n); n])
+            .map_err(|e| at("options")(e.to_string()))?;
+        Ok(Some(set))
+    }
+
+    /// An agent over continuous options: its OOIs and observation filters
+    /// as for a discrete set, a fixed argument if it has one, and CACLA's
+    /// settings checked against its learner.
+    fn continuous_agent(
+        &self,
+        spec: &AgentSpec,
+        designed: ContinuousOptions,
+        learner: &LearnerConfig,
+    ) -> Result<AgentOptions, AgentError> {
+        if spec.top_level != "learned" {
+            let m = "options over continuous actions have no built-in expert; use top_level = \"learned\"";
+            return Err(at("top_level")(m.into()));
+        }
+        let set = agent_oois(spec, designed.set().clone(), self.labels)?;
+        let options = ContinuousOptions::new(
+            designed.actions().clone(),
+            designed.options().to_vec(),
+            set.initiation_sets().to_vec(),
+        )
+        .map_err(|e| at("options")(e.to_string()))?;
+        let options = match &spec.argument {
+            None => options,
+            Some(theta) => {
+                if !options.options().iter().any(|o| o.is_parametric()) {
+                    return Err(at("argument")("no option of this agent takes an argument".into()));
+                }
+                options.with_fixed_argument(theta).map_err(|e| at("argument")(e.to_string()))?
+            }
+        };
+        let mut table = self.file.cacla.clone().unwrap_or_default();
+        table.extend(spec.cacla.clone().unwrap_or_default());
+        let cacla: CaclaConfig = crate::task::parse_params(table).map_err(|e| at("cacla")(e.to_string()))?;
+        cacla.check(learner).map_err(|e| match e {
+            crate::agent::CaclaError::Network => at("network")(
+                "parametric options need network = \"mlp\" (the critic reads V(x, ω) at the option's start)".into(),
+            ),
+            crate::agent::CaclaError::FixedSteps => at("fixed_steps")(
+                "parametric options need fixed_steps = \"keep\" (the critic fits V(x, ω) on the option's first step)"
+                    .into(),
+            ),
+            other => at("cacla")(other.to_string()),
+        })?;
+        if learner.ppo().envs > 1 {
+            let m = format!("CACLA trains on one environment at a time, found envs = {}", learner.ppo().envs);
+            return Err(at("learner")(m));
+        }
+        let env = self.env;
+        let n = options.set().n_options();
+        check_network(env.n_features(), n, 1, learner).map_err(at("options"))?;
+        let heads: usize = options.options().iter().map(|o| o.argument.dim()).sum();
+        let params = crate::nn::Mlp::n_params(env.n_features(), cacla.hidden, heads.max(1));
+        if params > MAX_PARAMETERS {
+            let m = format!(
+                "the argument actor would have {params} parameters ({} inputs, hidden = {}, {heads} outputs), more than the limit of {MAX_PARAMETERS}",
+                env.n_features(),
+                cacla.hidden
+            );
+            return Err(at("cacla")(m));
+        }
+        options.set().check_successors(env.n_observations()).map_err(|e| at("after")(e.to_string()))?;
+        Ok(AgentOptions::Continuous { options, cacla })
+    }
+}
+
+/// `unknown option set` and the sets the task has, discrete and continuous.
+fn unknown_set(task: &dyn Task, name: &str) -> String {
+    let mut known = task.option_set_names();
+    known.extend(task.continuous_option_set_names());
+    if known.is_empty() {
+        format!("unknown option set `{name}`; this environment has no built-in set: define [[options]] and list them, options = [\"…\"]")
+    } else {
+        format!("unknown option set `{name}`; this environment has: {}", known.join(", "))
+    }
+}
+
+/// The agent's OOIs over `designed` (the designed ones, none, or its
+/// `after` and `start`), then its observation filters (`in`).
+fn agent_oois(spec: &AgentSpec, designed: OptionSet, labels: &Labels) -> Result<OptionSet, AgentError> {
+    let options = match (spec.oois.as_str(), &spec.after) {
+        ("designed", None) => designed,
+        ("none", None) => designed.without_oois(),
+        ("designed", Some(after)) => custom_oois(&designed, after, spec.start.as_deref())?,
+        ("none", Some(_)) => return Err(at("after")("is given but oois = \"none\"; remove one of them".into())),
+        (other, _) => return Err(at("oois")(format!("unknown value `{other}`; use \"designed\" or \"none\""))),
+    };
+    if spec.start.is_some() && spec.after.is_none() {
+        return Err(at("start")("only goes with `after`".into()));
+    }
+    match &spec.in_observations {
+        None => Ok(options),
+        Some(filters) => observation_filters(&options, filters, labels),
     }
 }
 
@@ -771,7 +981,7 @@ fn labels_list(value: &toml::Value) -> Result<Vec<String>, String> {
 /// (OOIs come from `after`); marks them used.
 fn file_options(
     names: &[String],
-    defined: &[crate::OptionDef],
+    defined: &[FileOption],
     used: &mut [bool],
     task: &dyn Task,
     n_actions: usize,
@@ -781,13 +991,13 @@ fn file_options(
     }
     let mut options = Vec::new();
     for name in names {
-        let Some(j) = defined.iter().position(|o| &o.name == name) else {
+        let Some(j) = defined.iter().position(|o| o.name() == name) else {
             if task.option_set(name).is_some() || name.starts_with("random-") {
                 return Err(format!(
                     "`{name}` is a built-in option set: an agent takes either a built-in set (options = \"{name}\") or options of this file (options = [\"…\"]), not both"
                 ));
             }
-            let known: Vec<&str> = defined.iter().map(|o| o.name.as_str()).collect();
+            let known: Vec<&str> = defined.iter().map(|o| o.name()).collect();
             return Err(if known.is_empty() {
                 format!("no option is named `{name}`: the file defines no [[options]]")
             } else {
@@ -797,8 +1007,11 @@ fn file_options(
         if options.iter().any(|o: &crate::OptionDef| &o.name == name) {
             return Err(format!("`{name}` is listed twice"));
         }
+        let FileOption::Discrete(option) = &defined[j] else {
+            unreachable!("an agent listing a continuous option is a continuous agent")
+        };
         used[j] = true;
-        options.push(defined[j].clone());
+        options.push(option.clone());
     }
     let n = options.len();
     OptionSet::new(n_actions, options, (0..n).map(|_| InitiationSet::everywhere(n)).collect())
