@@ -262,7 +262,9 @@ enum Command {
     },
     /// Show what a trained agent does: the top level's choice in each
     /// observation after each previous option, and each option's action and
-    /// termination in each observation (discrete environments).
+    /// termination in each observation (discrete environments); for an agent
+    /// over parametric options, each one's learned argument θ by
+    /// observation.
     Explain {
         /// A directory written by `ooi run`.
         results: PathBuf,
@@ -319,9 +321,10 @@ enum Command {
     /// DuplicatedInput and Khepera, then each one's LSTM (`lstm-14`,
     /// `lstm`), then TreeMaze's `ooi-14` and `ppo-ooi-14` of
     /// experiments/ppo/treemaze-ppo.toml (the paper's learner against PPO, in
-    /// the same run), from scratch on one thread, then on every thread at
-    /// once (one run per thread), and prints episodes (and primitive steps)
-    /// per second per thread. To compare two builds on the same machine, use
+    /// the same run), and Dial's `ooi` (parametric options under CACLA, over
+    /// continuous actions), from scratch on one thread, then on every thread
+    /// at once (one run per thread), and prints episodes (and primitive
+    /// steps) per second per thread. To compare two builds on the same machine, use
     /// `scripts/bench-compare.sh OLD NEW`, which alternates them.
     Bench {
         /// Episodes per measured run.
@@ -440,7 +443,9 @@ fn list(kinds: &TaskKinds) -> Result<()> {
         outln!("  {} runs × {} episodes, seed {}", e.runs, e.episodes, e.seed);
         let agents: Vec<&str> = e.agents.iter().map(|a| a.name.as_str()).collect();
         outln!("  agents: {}", agents.join(", "));
-        outln!("  option sets: {}", e.task.option_set_names().join(", "));
+        let mut sets = e.task.option_set_names();
+        sets.extend(e.task.continuous_option_set_names().into_iter().map(|s| format!("{s} (continuous)")));
+        outln!("  option sets: {}", sets.join(", "));
     }
     outln!("environment kinds for experiment files: {}", kinds.names().join(", "));
     Ok(())
@@ -699,7 +704,7 @@ fn print_summary(s: &results::Summary) -> Result<()> {
 /// PPO's TreeMaze file, built in for `ooi bench`.
 const TREEMAZE_PPO: &str = include_str!("../experiments/ppo/treemaze-ppo.toml");
 
-const BENCHMARKS: [(&str, &str); 10] = [
+const BENCHMARKS: [(&str, &str); 11] = [
     ("treemaze", "ooi-14"),
     ("object-gathering", "ooi"),
     ("duplicated-input", "ooi"),
@@ -710,6 +715,7 @@ const BENCHMARKS: [(&str, &str); 10] = [
     ("khepera", "lstm"),
     ("treemaze-ppo", "ooi-14"),
     ("treemaze-ppo", "ppo-ooi-14"),
+    ("dial", "ooi"),
 ];
 
 fn bench(episodes: usize) -> Result<()> {

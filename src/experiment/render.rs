@@ -34,6 +34,13 @@ pub enum RenderError {
         /// The experiment's name.
         experiment: String,
     },
+    /// The agent acts over continuous actions, which the replay cannot draw
+    /// yet (a continuous environment describes no scene).
+    #[error("agent `{agent}` acts over continuous actions: rendering its episodes is not implemented yet")]
+    Continuous {
+        /// The agent.
+        agent: String,
+    },
     /// The experiment has no agent of that name.
     #[error("unknown agent `{agent}`; the experiment has: {known}")]
     UnknownAgent {
@@ -159,6 +166,9 @@ pub fn replay(
         .iter()
         .position(|&n| n == agent)
         .ok_or_else(|| RenderError::UnknownAgent { agent: agent.to_string(), known: names.join(", ") })?;
+    if exp.agents[a].options.continuous().is_some() {
+        return Err(RenderError::Continuous { agent: agent.to_string() });
+    }
     crate::nn::flush_subnormals();
     let (mut learner, mut rng) = new_learner(exp, a, env.as_ref(), run_seed(seed, agent, run));
     let fail = |source| RenderError::Learn { agent: agent.to_string(), run, source };

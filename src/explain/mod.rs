@@ -20,6 +20,13 @@
 //!   this [`Behaviour`] at the end of every run
 //!   (`runs/<agent>/run-<k>.behaviour.json`), where the environment is at
 //!   hand, so any reader of the directory can show it.
+//! - **Arguments**, for an agent over parametric options (CACLA): the top
+//!   level as above, then each parametric option's learned argument, the
+//!   actor's mean μ(x), by observation: read from the actor in each
+//!   observation where the option may start, for discrete observations
+//!   (with how often the recorded behaviour started it there); otherwise
+//!   as the behaviour record gathered it (mean, least and largest θ by the
+//!   observation's coarse label).
 
 pub use crate::experiment::behaviour::{Behaviour, BEHAVIOUR_EPISODES, BEHAVIOUR_FORMAT};
 #[cfg(feature = "plots")]
@@ -63,6 +70,10 @@ pub fn explain_with(dir: &Path, agent: &str, run: usize, kinds: &TaskKinds) -> R
     let _ = writeln!(s, "{} / {agent} / run {run} ({} episodes)", t.experiment.name, t.meta.episodes);
     let memoryless = t.memoryless();
     match t.env.n_observations() {
+        Some(n_obs) if t.cacla.is_some() => {
+            top_level_by_policy(&mut s, &mut t, n_obs);
+            arguments_by_policy(&mut s, &mut t, n_obs)?;
+        }
         Some(n_obs) if memoryless => by_policy(&mut s, &mut t, n_obs),
         _ => {
             let why = if memoryless {
@@ -102,6 +113,12 @@ fn label_width(env: &dyn Environment, n_obs: usize) -> usize {
 }
 
 fn by_policy(s: &mut String, t: &mut Trained, n_obs: usize) {
+    top_level_by_policy(s, t, n_obs);
+    options_by_policy(s, t, n_obs);
+}
+
+/// The top level's most likely option by observation and previous option.
+fn top_level_by_policy(s: &mut String, t: &mut Trained, n_obs: usize) {
     let options = t.learner.options().clone();
     let observations: Vec<Observation> = (0..n_obs).map(|x| t.observation(x)).collect();
     let (env, learner) = (t.env.as_ref(), &mut t.learner);
@@ -133,6 +150,18 @@ fn by_policy(s: &mut String, t: &mut Trained, n_obs: usize) {
         }
         let _ = writeln!(s);
     }
+}
+
+/// Each option's most likely action and its probability of ending, by
+/// observation.
+fn options_by_policy(s: &mut String, t: &mut Trained, n_obs: usize) {
+    let options = t.learner.options().clone();
+    let observations: Vec<Observation> = (0..n_obs).map(|x| t.observation(x)).collect();
+    let (env, learner) = (t.env.as_ref(), &mut t.learner);
+    let names: Vec<&str> = options.options().iter().map(|o| o.name.as_str()).collect();
+    let mut p = vec![0.0; options.n_outputs()];
+    let label_width = label_width(env, n_obs);
+    let mut mask = vec![0.0; options.n_outputs()];
     let _ = writeln!(s, "\noptions: the most likely action, and the probability of ending after it, by observation");
     for (o, name) in names.iter().enumerate() {
         let _ = writeln!(s, "{name}:");
@@ -157,6 +186,64 @@ fn by_policy(s: &mut String, t: &mut Trained, n_obs: usize) {
             );
         }
     }
+}
+
+/// Each parametric option's learned argument, the actor's mean μ(x), in
+/// every observation where the option may start (after some previous
+/// option, or at the start), with how often the behaviour record started it
+/// there.
+fn arguments_by_policy(s: &mut String, t: &mut Trained, n_obs: usize) -> Result<(), ExplainError> {
+    let behaviour = t.behaviour()?;
+    let mut started = vec![vec![0u64; n_obs + 1]; behaviour.options.len()];
+    for a in &behaviour.arguments {
+        if let Some(n) = started.get_mut(a.option).and_then(|r| r.get_mut(a.row)) {
+            *n += a.n;
+        }
+    }
+    let observations: Vec<Observation> = (0..n_obs).map(|x| t.observation(x)).collect();
+    let cacla = t.cacla.as_mut().expect("an agent over continuous options");
+    let options = cacla.options().clone();
+    let set = options.set();
+    let n = set.n_options();
+    let label_width = label_width(t.env.as_ref(), n_obs);
+    let _ = writeln!(
+        s,
+        "\narguments: each parametric option's learned θ (the actor's mean), by observation where it may start \
+         (n: times started in {} episodes of the recorded behaviour)",
+        behaviour.episodes
+    );
+    let mut mask = vec![0.0; set.n_outputs()];
+    for (o, option) in options.options().iter().enumerate() {
+        if !option.is_parametric() {
+            let _ = writeln!(s, "{}: no argument", option.name);
+            continue;
+        }
+        let b = &option.argument;
+        let _ = writeln!(s, "{}: θ from {} to {}", option.name, list(b.low()), list(b.high()));
+        let mut theta = vec![0.0; b.dim()];
+        for (x, observation) in observations.iter().enumerate() {
+            let may_start = std::iter::once(None)
+                .chain((0..n).map(Some))
+                .any(|prev| set.top_mask(Some(x), prev, &mut mask) > 0 && mask[o] > 0.0);
+            if !may_start {
+                continue;
+            }
+            cacla.mean(observation, o, &mut theta);
+            let _ = writeln!(
+                s,
+                "  {:<label_width$}  θ = {:<24} n = {}",
+                t.env.observation_label(x),
+                list(&theta),
+                started[o][x + 1]
+            );
+        }
+    }
+    Ok(())
+}
+
+/// `[a, b]` with 3 decimals.
+fn list(values: &[f32]) -> String {
+    format!("[{}]", values.iter().map(|v| format!("{v:.3}")).collect::<Vec<_>>().join(", "))
 }
 
 impl Behaviour {
@@ -217,6 +304,30 @@ impl Behaviour {
                     "  {:<width$}  {:<22} {share:.2}   then ended {end:.2}   (n = {total})",
                     self.observations[r], self.actions[a],
                 );
+            }
+        }
+        if !self.arguments.is_empty() {
+            let _ = writeln!(
+                s,
+                "\narguments: the θ each parametric option started with (the actor's mean), by observation: mean, least, largest"
+            );
+            for (o, name) in self.options.iter().enumerate() {
+                let rows: Vec<_> = self.arguments.iter().filter(|a| a.option == o).collect();
+                if rows.is_empty() {
+                    continue;
+                }
+                let _ = writeln!(s, "{name}:");
+                for a in rows {
+                    let label = self.observations.get(a.row).map_or("?", |l| l.as_str());
+                    let _ = writeln!(
+                        s,
+                        "  {label:<width$}  θ = {:<24} least {:<16} largest {:<16} (n = {})",
+                        list(&a.mean),
+                        list(&a.min),
+                        list(&a.max),
+                        a.n
+                    );
+                }
             }
         }
         s

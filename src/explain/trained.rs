@@ -5,10 +5,11 @@
 
 use super::error::{read, ExplainError};
 use super::graph::OptionGraph;
+use crate::agent::Cacla;
 use crate::evaluate::Decisions;
 use crate::experiment::behaviour::Behaviour;
-use crate::experiment::results::{self, RunMeta, Weights, WEIGHTS_FORMAT};
-use crate::experiment::{new_learner, Experiment};
+use crate::experiment::results::{self, RunMeta, Weights, WeightsArguments, WEIGHTS_FORMAT};
+use crate::experiment::{new_cacla, new_learner, Experiment};
 use crate::pomdp::{Pomdp, PomdpEnv};
 use crate::{Environment, Learner, Observation, Rng, TaskKinds};
 use rand::SeedableRng;
@@ -25,9 +26,15 @@ pub struct Trained {
     pub run: usize,
     /// The run's seed and length.
     pub meta: RunMeta,
-    /// The learner, its weights those the run saved.
+    /// The learner, its weights those the run saved (for an agent over
+    /// continuous options, CACLA's top level).
     pub learner: Learner,
-    /// A fresh environment of the experiment's task.
+    /// CACLA, its weights and argument actor those the run saved, for an
+    /// agent over continuous options.
+    pub cacla: Option<Cacla>,
+    /// A fresh environment of the experiment's task (over continuous
+    /// actions, the task's [`crate::task::Task::environment`]: the
+    /// observations' labels).
     pub env: Box<dyn Environment>,
     /// Where the run's behaviour record is (it may not exist).
     pub recorded: PathBuf,
@@ -61,9 +68,26 @@ impl Trained {
             return Err(bad_weights(format!("the weights of agent `{}`, not of `{agent}`", weights.agent)));
         }
         let env = experiment.task.environment();
+        let recorded = results::run_behaviour(dir, agent, run);
+        if experiment.agents[a].options.continuous().is_some() {
+            let continuous = experiment.task.continuous_environment().expect("a continuous agent's task");
+            let (mut cacla, _) = new_cacla(&experiment, a, continuous.as_ref(), meta.seed);
+            let text = std::fs::read_to_string(&weights_path).map_err(|e| bad_weights(e.to_string()))?;
+            let arguments: WeightsArguments = serde_json::from_str(&text).map_err(|e| bad_weights(e.to_string()))?;
+            let Some(arguments) = arguments.arguments else {
+                return Err(bad_weights(format!(
+                    "no `arguments` (the argument actor), which agent `{agent}` over parametric options needs"
+                )));
+            };
+            cacla
+                .load_weights(&weights.actor, &weights.critic, &arguments.actor)
+                .map_err(|e| bad_weights(e.to_string()))?;
+            let learner = cacla.learner().clone();
+            return Ok(Trained { experiment, agent: a, run, meta, learner, cacla: Some(cacla), env, recorded });
+        }
         let (mut learner, _) = new_learner(&experiment, a, env.as_ref(), meta.seed);
         learner.load_weights(&weights.actor, &weights.critic).map_err(|e| bad_weights(e.to_string()))?;
-        Ok(Trained { experiment, agent: a, run, meta, learner, env, recorded: results::run_behaviour(dir, agent, run) })
+        Ok(Trained { experiment, agent: a, run, meta, learner, cacla: None, env, recorded })
     }
 
     /// The agent's name.
@@ -95,11 +119,14 @@ impl Trained {
         if self.recorded.exists() {
             return read(&self.recorded);
         }
-        Behaviour::record(&self.learner, self.env.as_mut(), self.meta.seed).map_err(|source| ExplainError::Replay {
-            agent: self.name().to_string(),
-            run: self.run,
-            source,
-        })
+        let replayed = match &self.cacla {
+            Some(cacla) => {
+                let mut env = self.experiment.task.continuous_environment().expect("a continuous agent's task");
+                Behaviour::record_continuous(cacla, env.as_mut(), self.env.as_ref(), self.meta.seed)
+            }
+            None => Behaviour::record(&self.learner, self.env.as_mut(), self.meta.seed),
+        };
+        replayed.map_err(|source| ExplainError::Replay { agent: self.name().to_string(), run: self.run, source })
     }
 
     /// The option graph of the situations the agent meets: the policy's
@@ -162,6 +189,11 @@ impl Trained {
         if !self.memoryless() {
             return Err(not("its LSTM's memory is not finite: its choices depend on the whole history, so it is \
                             no Markov chain over (state, observation, option)"
+                .into()));
+        }
+        if self.cacla.is_some() {
+            return Err(not("its options act over continuous actions, through controllers and arguments: they are \
+                            no distributions over discrete actions"
                 .into()));
         }
         if self.learner.hierarchy().fixed_top_level() {
