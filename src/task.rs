@@ -638,6 +638,45 @@ mod tests {
         assert_eq!(set.n_actions(), task.environment().n_actions());
     }
 
+    /// Dial has continuous actions only: its discrete side has its
+    /// observations and labels and no action, its sets and controllers are
+    /// found by name, and it takes no parameter.
+    #[test]
+    fn dial_is_a_task_of_continuous_actions_only() {
+        let kinds = TaskKinds::built_in();
+        let task = kinds.build(table("kind = \"dial\"")).unwrap();
+        let mut env = task.environment();
+        assert_eq!((env.name(), env.n_actions(), env.n_features(), env.n_observations()), ("dial", 0, 4, Some(4)));
+        assert_eq!(
+            (0..4).map(|x| env.observation_label(x)).collect::<Vec<_>>(),
+            ["cue-0", "cue-1", "knob-0", "knob-1"]
+        );
+        let mut rng = <crate::Rng as rand::SeedableRng>::seed_from_u64(1);
+        let mut obs = crate::Observation { features: vec![0.0; 4], index: None };
+        env.reset(&mut rng, &mut obs);
+        assert!(obs.index.is_some_and(|x| x < 2), "the cue is shown first");
+        let e = env.step(0, &mut rng, &mut obs).unwrap_err();
+        assert_eq!(e.to_string(), "dial: action 0 is out of range (the environment has 0 actions)");
+        let continuous = task.continuous_environment().unwrap();
+        assert_eq!((continuous.action_bounds().low(), continuous.action_bounds().high()), (&[0.0][..], &[4.0][..]));
+        assert_eq!(task.continuous_option_set_names(), ["dial-4", "dial-primitive"]);
+        assert_eq!(task.continuous_option_set("dial-4").unwrap().options().len(), 4);
+        assert_eq!(task.continuous_option_set("dial-primitive").unwrap().options()[0].name, "gaussian");
+        assert!(task.continuous_option_set("dial-5").is_none() && task.option_set("dial-4").is_none());
+        assert_eq!(task.controller_names(), ["act-argument", "report-low", "report-high"]);
+        let mut action = [0.0];
+        task.controller("report-high").unwrap().act(&[0.0; 4], &[], &mut action);
+        assert_eq!(action, [3.0]);
+        task.controller("act-argument").unwrap().act(&[0.0; 4], &[2.5], &mut action);
+        assert_eq!(action, [2.5]);
+        assert!(task.controller("turn").is_none());
+        let e = kinds.build(table("kind = \"dial\"\nsteps = 3")).unwrap_err();
+        assert!(e.contains("unknown field `steps`"), "{e}");
+        // A discrete task has none of it.
+        let maze = kinds.build(table("kind = \"treemaze\"")).unwrap();
+        assert!(maze.continuous_environment().is_none() && maze.controller_names().is_empty());
+    }
+
     #[test]
     fn a_kind_can_be_replaced() {
         let kinds = TaskKinds::built_in().with("treemaze", |_| Err("mine".into()));

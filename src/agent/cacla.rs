@@ -600,6 +600,66 @@ mod tests {
         assert_eq!(e.to_string(), "sigma must be a positive number, found 0");
     }
 
+    /// Apart from training, the arguments are the actor's means, told by
+    /// `started` when an option with one starts, and nothing is learned;
+    /// saved weights load back, and weights of another size are refused.
+    #[test]
+    fn acting_apart_from_training_uses_the_mean_and_weights_load_back() {
+        let mut rng = Rng::seed_from_u64(2);
+        let mut c =
+            Cacla::new(dial::options(true), 4, LearnerConfig::default(), CaclaConfig::default(), &mut rng).unwrap();
+        let mut env = Dial::new();
+        for _ in 0..300 {
+            c.run_episode(&mut env, &mut rng).unwrap();
+        }
+        let mut frozen = c.frozen();
+        let params = frozen.actor_params().to_vec();
+        let mut hierarchy = frozen.learner().hierarchy().clone();
+        let mut obs = Observation { features: vec![0.0; 4], index: None };
+        let mut action = [0.0];
+        for e in 0..20 {
+            hierarchy.start_episode(e);
+            env.reset(&mut rng, &mut obs);
+            // The report: no argument.
+            let act = frozen.act(&mut hierarchy, &obs, false, &mut action, &mut rng).unwrap();
+            assert!(act.option < 2 && frozen.started().is_none());
+            assert_eq!(action, [if act.option == 0 { 1.0 } else { 3.0 }]);
+            env.step(&action, &mut rng, &mut obs).unwrap();
+            let act = frozen.act(&mut hierarchy, &obs, true, &mut action, &mut rng).unwrap();
+            let (option, theta) = frozen.started().map(|(o, t)| (o, t.to_vec())).expect("a setter starts");
+            assert_eq!(option, act.option);
+            let mut mean = [0.0];
+            frozen.mean(&obs, option, &mut mean);
+            assert_eq!((&theta[..], action), (&mean[..], mean), "θ is the mean, acted as it is");
+            assert!(env.step(&action, &mut rng, &mut obs).unwrap().terminated);
+        }
+        assert_eq!(frozen.actor_params(), params, "nothing learned");
+        assert_eq!(frozen.stats(), c.stats(), "no CACLA update counted");
+        let (inputs, hidden, outputs) = c.actor_shape();
+        assert_eq!((inputs, hidden, outputs), (4, 20, 2));
+        assert_eq!(params.len(), Mlp::n_params(inputs, hidden, outputs));
+        let mut fresh =
+            Cacla::new(dial::options(true), 4, LearnerConfig::default(), CaclaConfig::default(), &mut rng).unwrap();
+        let (actor, critic) = (c.learner().actor_params().to_vec(), c.learner().critic_params().to_vec());
+        let e = fresh.load_weights(&actor, &critic, &params[1..]).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            format!(
+                "the argument actor's weights have {} parameters, this agent needs {}",
+                params.len() - 1,
+                params.len()
+            )
+        );
+        assert!(matches!(fresh.load_weights(&actor[1..], &critic, &params), Err(CaclaWeightsError::TopLevel(_))));
+        fresh.load_weights(&actor, &critic, &params).unwrap();
+        let (mut a, mut b) = ([0.0], [0.0]);
+        for y in 0..2 {
+            fresh.mean(&knob(y), 2, &mut a);
+            c.mean(&knob(y), 2, &mut b);
+            assert_eq!(a, b);
+        }
+    }
+
     /// Trains on Dial from `seed` for `episodes`; returns the learned dial
     /// of the option the greedy top level starts after reporting each cue,
     /// for each knob, minus θ*, relative to θ*: `[x][y]` (an error if the

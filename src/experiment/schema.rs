@@ -1174,6 +1174,39 @@ mod tests {
         assert_eq!(levels[0].0, "ooi-14");
     }
 
+    /// The built-in Dial experiment: four agents over continuous options,
+    /// CACLA's settings from its `[cacla]`, the best-fixed agent's setters
+    /// at θ = 2.15 and the others' boxes [0, 4], OOIs designed or none.
+    #[test]
+    fn built_in_dial_is_valid() {
+        let e = Experiment::load("dial").unwrap();
+        let names: Vec<_> = e.agents.iter().map(|a| a.name.as_str()).collect();
+        assert_eq!(names, ["ooi", "no-ooi", "best-fixed", "primitive"]);
+        assert!(e.warnings.is_empty(), "{:?}", e.warnings);
+        let box_of = |a: usize, o: usize| {
+            let (options, _) = e.agents[a].options.continuous().unwrap();
+            let b = &options.options()[o].argument;
+            (b.low().to_vec(), b.high().to_vec())
+        };
+        assert_eq!(box_of(0, 2), (vec![0.0], vec![4.0]));
+        assert_eq!(box_of(2, 2), (vec![2.15], vec![2.15]));
+        assert_eq!(box_of(2, 3), (vec![2.15], vec![2.15]));
+        assert_eq!(box_of(2, 0), (vec![], vec![]));
+        let (_, cacla) = e.agents[0].options.continuous().unwrap();
+        assert_eq!(*cacla, CaclaConfig { hidden: 20, learning_rate: 0.0001, sigma: 0.1 });
+        let mut mask = vec![0.0; 8];
+        let ooi = e.agents[0].options.fixed().unwrap();
+        assert_eq!(ooi.top_mask(Some(2), Some(0), &mut mask), 1, "only set-0 after report-0");
+        assert_eq!(e.agents[1].options.fixed().unwrap().top_mask(Some(2), Some(0), &mut mask), 4);
+        assert_eq!(e.agents[3].options.fixed().unwrap().n_options(), 1);
+        // An agent's [agents.cacla] over the file's [cacla].
+        let text =
+            e.text.replace("options = \"dial-primitive\"", "options = \"dial-primitive\"\ncacla = { sigma = 0.3 }");
+        let e = Experiment::parse(&text, "dial.toml").unwrap();
+        let (_, cacla) = e.agents[3].options.continuous().unwrap();
+        assert_eq!(*cacla, CaclaConfig { hidden: 20, learning_rate: 0.0001, sigma: 0.3 });
+    }
+
     #[test]
     fn toml_errors_are_one_line_with_line_and_column() {
         let e = Experiment::parse("name = \"t\"\nepisodes = = 3\n", "x.toml").unwrap_err();

@@ -207,6 +207,7 @@ mod tests {
             observations: vec!["–".into(), "x".into(), "y".into()],
             top: vec![(1, 0, 0, 3), (2, 0, 0, 1), (2, 1, 1, 5), (1, 2, 0, 39), (1, 2, 1, 1)],
             steps: vec![(0, 1, 0, 6, 6), (0, 1, 1, 2, 0), (1, 2, 1, 4, 1)],
+            arguments: vec![],
         }
     }
 
