@@ -152,7 +152,7 @@ pub fn run_seed(seed: u64, agent: &str, run: usize) -> u64 {
 #[derive(Clone, Debug)]
 pub enum AgentLearner {
     /// Over the environment's discrete actions.
-    Discrete(Learner),
+    Discrete(Box<Learner>),
     /// Over the task's continuous actions.
     Continuous(Box<Cacla>),
 }
@@ -189,7 +189,7 @@ pub fn new_agent_learner(exp: &Experiment, agent: usize, seed: u64) -> (AgentLea
         return (AgentLearner::Continuous(Box::new(cacla)), rng);
     }
     let (learner, rng) = new_learner(exp, agent, exp.task.environment().as_ref(), seed);
-    (AgentLearner::Discrete(learner), rng)
+    (AgentLearner::Discrete(Box::new(learner)), rng)
 }
 
 /// CACLA over the continuous options of agent `agent`, for run seed
@@ -276,7 +276,7 @@ pub fn train_run(
         }
     }
     progress.inc((episodes % TICK) as u64);
-    Ok((record, start.elapsed().as_secs_f64(), AgentLearner::Discrete(learner)))
+    Ok((record, start.elapsed().as_secs_f64(), AgentLearner::Discrete(Box::new(learner))))
 }
 
 /// Runs `exp` as `options` say, writes every result, and returns the summary.
