@@ -809,9 +809,6 @@ impl AgentContext<'_> {
         let kind = |name: &String| self.defined.iter().position(|o| o.name() == name);
         let continuous = |j: usize| matches!(self.defined[j], FileOption::Continuous(_));
         let Some(first) = names.iter().find(|n| kind(n).is_some_and(continuous)) else { return Ok(None) };
-        if names.is_empty() {
-            return Ok(None);
-        }
         let mut options = Vec::with_capacity(names.len());
         for name in &names {
             let j = match kind(name) {
