@@ -371,7 +371,7 @@ class Learner:
         records the option set, spaces, seed and config, so that :meth:`load`
         can rebuild the learner, unless an option holds a callable (then pass
         ``options=`` to :meth:`load`). Over a ``Box`` action space the
-        argument actor's parameters are an ``"arguments"`` entry beside them.
+        argument actor is an ``"arguments"`` entry beside them (``inputs``, ``hidden``, ``outputs``, ``actor``), as ``ooi run`` writes it.
         """
         weights = json.loads(self._core.weights_json())
         weights["python"] = {
@@ -410,8 +410,8 @@ class Learner:
             cfg["network"] = weights["network"]
         if "hidden" not in cfg and cfg.get("network", "mlp") == "mlp" and "hidden" in weights:
             cfg["hidden"] = weights["hidden"]
-        if "argument_hidden" not in cfg and "argument_hidden" in weights:
-            cfg["argument_hidden"] = weights["argument_hidden"]
+        if "argument_hidden" not in cfg and isinstance(weights.get("arguments"), dict):
+            cfg["argument_hidden"] = weights["arguments"]["hidden"]
         learner = cls(options, observation_space, action_space, seed=extra.get("seed", 0),
                       observation_labels=extra.get("observation_labels"), action_labels=extra.get("action_labels"), **cfg)
         learner._core.load_weights_json(json.dumps(weights))

@@ -19,7 +19,7 @@ use crate::{guard, toml_table};
 use numpy::{IntoPyArray, PyArray1, PyArrayDyn, PyArrayMethods};
 use ooi::action::{ActionError, Bounds, BoundsError, ContinuousEnvironment};
 use ooi::agent::{Cacla, CaclaConfig, CaclaError, Hierarchy};
-use ooi::experiment::results::{Weights, WEIGHTS_FORMAT};
+use ooi::experiment::results::{self, ArgumentWeights, Weights, WeightsArguments, WEIGHTS_FORMAT};
 use ooi::options::parametric::{ActArgument, ContinuousController, ContinuousOption, ContinuousOptions};
 use ooi::task::parse_params;
 use ooi::{LearnError, LearnerConfig, Observation, Rng, Step};
@@ -535,7 +535,7 @@ impl ContinuousLearnerCore {
         read_observation(py, &self.kind, obs, &mut self.obs)?;
         take_pending();
         guard("act", || {
-            let act = self.cacla.act(&mut self.hierarchy, &self.obs, greedy, &mut self.rng, &mut self.action);
+            let act = self.cacla.act_sampling(&mut self.hierarchy, &self.obs, greedy, &mut self.rng, &mut self.action);
             // A Python controller's exception is the real cause.
             if let Some(e) = take_pending() {
                 return Err(e);
@@ -591,9 +591,9 @@ impl ContinuousLearnerCore {
         (s.ended, s.updates)
     }
 
-    /// The networks as JSON: the crate's weights format (`ooi-weights-1`)
-    /// for the top level, with the argument actor's parameters as
-    /// `arguments` (which the crate's reader ignores).
+    /// The networks as JSON: the crate's weights format (`ooi-weights-1`),
+    /// with the argument actor as `arguments`, as `ooi run` writes it
+    /// ([`results::weights_json`]).
     fn weights_json(&self) -> String {
         let l = self.cacla.learner();
         let (inputs, hidden, outputs) = l.actor_shape();
@@ -608,28 +608,24 @@ impl ContinuousLearnerCore {
             actor: l.actor_params().to_vec(),
             critic: l.critic_params().to_vec(),
         };
-        let mut v = serde_json::to_value(&w).expect("serialisable");
-        v["arguments"] = serde_json::json!(self.cacla.actor_params());
-        v["argument_hidden"] = serde_json::json!(self.cacla.config().hidden);
-        v.to_string()
+        let (inputs, hidden, outputs) = self.cacla.actor_shape();
+        let arguments = ArgumentWeights { inputs, hidden, outputs, actor: self.cacla.actor_params().to_vec() };
+        results::weights_json(&w, Some(&arguments))
     }
 
     /// Replaces the networks by those of [`ContinuousLearnerCore::weights_json`]'s text.
     fn load_weights_json(&mut self, json: &str) -> PyResult<()> {
         let bad = |m: String| PyValueError::new_err(format!("path: {m}"));
-        let mut v: serde_json::Value = serde_json::from_str(json).map_err(|e| bad(e.to_string()))?;
-        let arguments: Vec<f32> = match v.as_object_mut().and_then(|o| o.remove("arguments")) {
-            Some(a) => serde_json::from_value(a).map_err(|e| bad(format!("arguments: {e}")))?,
-            None => {
-                return Err(bad(
-                    "no argument actor (`arguments`): the weights are of a learner over Discrete actions".into()
-                ))
-            }
-        };
-        let w: Weights = serde_json::from_value(v).map_err(|e| bad(e.to_string()))?;
+        let w: Weights = serde_json::from_str(json).map_err(|e| bad(e.to_string()))?;
         if w.format != WEIGHTS_FORMAT {
             return Err(bad(format!("format `{}`, expected `{WEIGHTS_FORMAT}`", w.format)));
         }
-        self.cacla.load_weights(&w.actor, &w.critic, &arguments).map_err(bad)
+        let extra: WeightsArguments = serde_json::from_str(json).map_err(|e| bad(format!("arguments: {e}")))?;
+        let Some(arguments) = extra.arguments else {
+            return Err(bad(
+                "no argument actor (`arguments`): the weights are of a learner over Discrete actions".into()
+            ));
+        };
+        self.cacla.load_weights(&w.actor, &w.critic, &arguments.actor).map_err(|e| bad(e.to_string()))
     }
 }

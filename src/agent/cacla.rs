@@ -529,21 +529,17 @@ impl ArgumentPolicy for Sampler<'_> {
     }
 }
 
-/// For the Python package (acting for evaluation, weights): learns nothing.
+/// For the Python package: acting as in training, learning nothing.
 impl Cacla {
-    /// CACLA's settings.
-    pub fn config(&self) -> CaclaConfig {
-        self.config
-    }
-
-    /// The next action at `observation`, written to `action`, run step by
+    /// As [`Cacla::act`], but a parametric option's θ is drawn as in training
+    /// unless `greedy`: the next action at `observation`, written to `action`, run step by
     /// step in `hierarchy` (a clone of the learner's
     /// [`Learner::hierarchy`], begun with [`Hierarchy::start_episode`] at
     /// each episode's start), learning nothing: the top level as
     /// [`Learner::act`] chooses, a parametric option's θ drawn around the
     /// actor's mean as in training (`μ + σ h ε`, clipped), or the mean
     /// itself with `greedy`.
-    pub fn act(
+    pub fn act_sampling(
         &mut self,
         hierarchy: &mut Hierarchy,
         observation: &Observation,
@@ -593,23 +589,6 @@ impl Cacla {
         };
         let mut top = super::Frozen { learner: &mut self.learner, greedy };
         hierarchy.act_continuous(observation, &mut top, &mut arguments, action, rng)
-    }
-
-    /// Replaces the networks' parameters: the top level's policy and value
-    /// networks (as [`Learner::load_weights`]) and the argument actor's
-    /// ([`Cacla::actor_params`]). On a size mismatch nothing is replaced and
-    /// the error says which network.
-    pub fn load_weights(&mut self, actor: &[f32], critic: &[f32], arguments: &[f32]) -> Result<(), String> {
-        let needs = self.actor.params.len();
-        if arguments.len() != needs {
-            return Err(format!(
-                "the weights have {} argument actor parameters, this agent needs {needs}",
-                arguments.len()
-            ));
-        }
-        self.learner.load_weights(actor, critic).map_err(|e| e.to_string())?;
-        self.actor.params.copy_from_slice(arguments);
-        Ok(())
     }
 }
 
