@@ -72,6 +72,25 @@ pub struct KheperaConfig {
     pub motion_noise: f32,
     /// Reward added to a step that ends in contact with a wall.
     pub collision_reward: f32,
+    /// The robot's actions: the published robot's four (`"discrete"`, the
+    /// default) or two wheel speeds ([`crate::envs::KheperaContinuous`]).
+    pub actions: KheperaActions,
+    /// Reward added to every step: the cost of time. Unset, the actions'
+    /// default: 0 for `"discrete"` (the published task),
+    /// [`crate::envs::khepera_continuous::TIME_REWARD`] for `"continuous"`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub time_reward: Option<f32>,
+}
+
+/// How the Khepera robot is driven.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum KheperaActions {
+    /// Forward, left, right, stop ([`Khepera`]).
+    #[default]
+    Discrete,
+    /// Left and right wheel speeds in m/s ([`crate::envs::KheperaContinuous`]).
+    Continuous,
 }
 
 impl Default for KheperaConfig {
@@ -82,6 +101,8 @@ impl Default for KheperaConfig {
             observation_noise: 0.01,
             motion_noise: 0.02,
             collision_reward: -0.01,
+            actions: KheperaActions::Discrete,
+            time_reward: None,
         }
     }
 }
@@ -104,6 +125,9 @@ pub enum KheperaConfigError {
     /// `collision_reward` is not finite.
     #[error("collision_reward must be a number")]
     CollisionReward,
+    /// `time_reward` is not finite.
+    #[error("time_reward must be a number")]
+    TimeReward,
 }
 
 impl KheperaConfig {
@@ -118,7 +142,19 @@ impl KheperaConfig {
         if !self.collision_reward.is_finite() {
             return Err(KheperaConfigError::CollisionReward);
         }
+        if !self.time_reward().is_finite() {
+            return Err(KheperaConfigError::TimeReward);
+        }
         Ok(())
+    }
+
+    /// The reward added to every step: `time_reward`, or the actions'
+    /// default when unset.
+    pub fn time_reward(&self) -> f32 {
+        self.time_reward.unwrap_or(match self.actions {
+            KheperaActions::Discrete => 0.0,
+            KheperaActions::Continuous => crate::envs::khepera_continuous::TIME_REWARD,
+        })
     }
 }
 
@@ -201,15 +237,15 @@ pub(crate) struct Pose {
 /// The Khepera environment.
 #[derive(Clone, Debug)]
 pub struct Khepera {
-    config: KheperaConfig,
-    pose: Pose,
+    pub(super) config: KheperaConfig,
+    pub(super) pose: Pose,
     objects: [u32; 2],
     emptyings_left: u32,
     /// The marker being visited and the digit it shows during the visit.
     visit: Option<(usize, usize)>,
-    collided: bool,
+    pub(super) collided: bool,
     t: usize,
-    done: bool,
+    pub(super) done: bool,
 }
 
 impl Khepera {
@@ -403,31 +439,84 @@ impl Khepera {
             _ => {}
         }
         pose.theta = wrap(pose.theta + drift);
-        self.collided = false;
-        // Two passes settle a corner, where two walls push.
-        for _ in 0..2 {
-            for &(a, b) in &WALLS {
-                let q = closest_on_segment((pose.x, pose.y), a, b);
-                let (dx, dy) = (pose.x - q.0, pose.y - q.1);
-                let d = (dx * dx + dy * dy).sqrt();
-                if d < RADIUS && d > 0.0 {
-                    pose.x = q.0 + dx / d * RADIUS;
-                    pose.y = q.1 + dy / d * RADIUS;
-                    self.collided = true;
+        self.collided = settle(pose);
+    }
+
+    /// The rest of a step once the robot has moved (shared with
+    /// [`crate::envs::KheperaContinuous`]): the contact's cost, the visit's
+    /// end, an arrival's reward and refill, the time cost, the time limit,
+    /// then the observation. `sharp`: whether the camera can read QR codes
+    /// (the continuous robot's blur when moving fast; always for the
+    /// discrete one). Counts the step.
+    pub(super) fn conclude(&mut self, rng: &mut Rng, sharp: bool, observation: &mut Observation) -> Step {
+        self.t += 1;
+        let mut reward = if self.collided { self.config.collision_reward } else { 0.0 };
+        let mut terminated = false;
+        if let Some((m, _)) = self.visit {
+            let c = MARKERS[m].centre;
+            if ((self.pose.x - c.0).powi(2) + (self.pose.y - c.1).powi(2)).sqrt() > VISIT_EXIT {
+                self.visit = None;
+            }
+        }
+        let heading = self.heading();
+        let readable = if sharp { self.readable(heading) } else { None };
+        if self.visit.is_none() {
+            if let Some(m) = readable {
+                // Arrival: the digit is the state on arrival, kept for the visit.
+                self.visit = Some((m, self.digit(m)));
+                if m > 0 {
+                    let here = m - 1;
+                    if self.objects[here] > 0 {
+                        self.objects[here] -= 1;
+                        reward += 2.0;
+                    } else {
+                        self.objects[1 - here] = rng.random_range(2..=4);
+                        self.emptyings_left = self.emptyings_left.saturating_sub(1);
+                        reward -= 2.0;
+                        terminated = self.emptyings_left == 0;
+                    }
                 }
             }
         }
+        let time = self.config.time_reward();
+        if time != 0.0 {
+            reward += time;
+        }
+        let truncated = !terminated && self.t >= self.config.max_steps;
+        self.done = terminated || truncated;
+        self.observe(Some(rng), heading, readable, observation);
+        Step { reward, terminated, truncated }
     }
+}
+
+/// Pushes a robot at `pose` out of every wall it overlaps (it slides along
+/// them); returns whether it was in contact with one.
+pub(super) fn settle(pose: &mut Pose) -> bool {
+    let mut collided = false;
+    // Two passes settle a corner, where two walls push.
+    for _ in 0..2 {
+        for &(a, b) in &WALLS {
+            let q = closest_on_segment((pose.x, pose.y), a, b);
+            let (dx, dy) = (pose.x - q.0, pose.y - q.1);
+            let d = (dx * dx + dy * dy).sqrt();
+            if d < RADIUS && d > 0.0 {
+                pose.x = q.0 + dx / d * RADIUS;
+                pose.y = q.1 + dy / d * RADIUS;
+                collided = true;
+            }
+        }
+    }
+    collided
 }
 
 /// Standard normal samples, two per Box–Muller draw.
 #[derive(Default)]
-struct Normals {
+pub(super) struct Normals {
     spare: Option<f32>,
 }
 
 impl Normals {
-    fn next(&mut self, rng: &mut Rng) -> f32 {
+    pub(super) fn next(&mut self, rng: &mut Rng) -> f32 {
         if let Some(z) = self.spare.take() {
             return z;
         }
@@ -441,7 +530,7 @@ impl Normals {
 }
 
 /// An angle in (−π, π].
-fn wrap(a: f32) -> f32 {
+pub(super) fn wrap(a: f32) -> f32 {
     use std::f32::consts::{PI, TAU};
     let a = a % TAU;
     if a > PI {
@@ -556,40 +645,8 @@ impl Environment for Khepera {
         if self.done {
             return Err(EnvError::EpisodeOver { env: "khepera" });
         }
-        self.t += 1;
         self.drive(action, rng);
-        let mut reward = if self.collided { self.config.collision_reward } else { 0.0 };
-        let mut terminated = false;
-        if let Some((m, _)) = self.visit {
-            let c = MARKERS[m].centre;
-            if ((self.pose.x - c.0).powi(2) + (self.pose.y - c.1).powi(2)).sqrt() > VISIT_EXIT {
-                self.visit = None;
-            }
-        }
-        let heading = self.heading();
-        let readable = self.readable(heading);
-        if self.visit.is_none() {
-            if let Some(m) = readable {
-                // Arrival: the digit is the state on arrival, kept for the visit.
-                self.visit = Some((m, self.digit(m)));
-                if m > 0 {
-                    let here = m - 1;
-                    if self.objects[here] > 0 {
-                        self.objects[here] -= 1;
-                        reward += 2.0;
-                    } else {
-                        self.objects[1 - here] = rng.random_range(2..=4);
-                        self.emptyings_left = self.emptyings_left.saturating_sub(1);
-                        reward -= 2.0;
-                        terminated = self.emptyings_left == 0;
-                    }
-                }
-            }
-        }
-        let truncated = !terminated && self.t >= self.config.max_steps;
-        self.done = terminated || truncated;
-        self.observe(Some(rng), heading, readable, observation);
-        Ok(Step { reward, terminated, truncated })
+        Ok(self.conclude(rng, true, observation))
     }
 }
 

@@ -6,6 +6,7 @@
 pub mod dial;
 pub mod duplicated_input;
 pub mod khepera;
+pub mod khepera_continuous;
 pub mod object_gathering;
 pub mod pomdp;
 pub mod treemaze;

@@ -1,0 +1,208 @@
+//! Parametric options for [`crate::envs::KheperaContinuous`]: "drive to the
+//! marker of colour c at cruising speed θ", the continuous counterpart of
+//! [`crate::option_sets::khepera`]'s [`GoTo`](crate::option_sets::khepera::GoTo).
+//!
+//! `khepera-continuous-12` has object gathering's 12 options, ω_R1..R4,
+//! ω_G1..G4 and ω_B1..B4, with its OOIs
+//! ([`crate::option_sets::object_gathering::oois`]); each takes one
+//! argument, its cruising speed θ ∈ [`SPEED`] = [0.05, 0.5] m/s, chosen when
+//! it starts and held while it runs. `khepera-continuous-primitive` is
+//! [`ContinuousOptions::primitive`] over the wheel box: one one-step option
+//! whose argument is the wheel speeds (a Gaussian policy under CACLA).
+//! [`without_oois`] gives a set's options with every initiation set
+//! everywhere (the `no-ooi` agent).
+//!
+//! [`DriveTo`], the controller, is memoryless, a pure function of the
+//! features and θ:
+//! - its QR code readable and its colour large (size > 0.2): stop, and end
+//!   (as [`GoTo`](crate::option_sets::khepera::GoTo) ends; the code is read
+//!   only below 0.1 m/s, so the option ends once the robot has slowed down);
+//! - its colour in view: steer towards it (turning rate [`STEER`] × its
+//!   bearing), driving forward at the cruising speed θ, slowed down as the
+//!   bearing grows (none beyond [`TURN_ONLY`]), and at most [`APPROACH`]
+//!   (0.08 m/s, sharp) once the marker fills a tenth of the image
+//!   ([`BRAKE`], about 0.85 m away: the braking point);
+//! - otherwise: turn left in place to search, at [`SEARCH`] rad/s.
+//!
+//! The argument is the trade-off of the environment's docs: a faster cruise
+//! saves time, but above the speed from which the robot stops within the
+//! 0.85 m it brakes over it hits the wall under the marker.
+
+use crate::envs::khepera::{FOV, QR};
+use crate::envs::khepera_continuous::{wheel_bounds, AXLE};
+use crate::option_sets::object_gathering;
+use crate::options::parametric::{ContinuousController, ContinuousOption, ContinuousOptions};
+use crate::options::{FixedTopLevel, InitiationSet};
+use std::sync::Arc;
+
+/// Names of the built-in sets.
+pub const NAMES: [&str; 2] = ["khepera-continuous-12", "khepera-continuous-primitive"];
+
+/// The built-in set called `name`, with its designed OOIs.
+pub fn by_name(name: &str) -> Option<ContinuousOptions> {
+    match name {
+        "khepera-continuous-12" => Some(twelve()),
+        "khepera-continuous-primitive" => Some(primitive()),
+        _ => None,
+    }
+}
+
+/// The expert top level over `khepera-continuous-12`: object gathering's,
+/// reading the QR digit (index 2 is "QR 1", a full terminal), as
+/// `khepera-12`'s. Its arguments are for the caller to give (fixed, or
+/// learned).
+pub fn expert(name: &str) -> Option<(ContinuousOptions, FixedTopLevel)> {
+    (name == NAMES[0]).then(|| (twelve(), object_gathering::expert_top_level(11, 2)))
+}
+
+/// θ's box: the cruising speed (m/s).
+pub const SPEED: (f32, f32) = (0.05, 0.5);
+/// Size above which a marker counts as reached (with its QR code readable).
+const REACHED: f32 = 0.2;
+/// Size from which the robot brakes to [`APPROACH`].
+pub const BRAKE: f32 = 0.1;
+/// Forward speed once braking (m/s): below the blur limit.
+pub const APPROACH: f32 = 0.08;
+/// Turning rate per radian of bearing (1/s).
+pub const STEER: f32 = 2.0;
+/// Bearing (rad) from which the robot turns without driving forward.
+pub const TURN_ONLY: f32 = 0.35;
+/// Turning rate of the search (rad/s).
+pub const SEARCH: f32 = 0.8;
+
+/// Drives to the marker of colour `colour` (0 red, 1 green, 2 blue) at the
+/// cruising speed θ[0].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct DriveTo {
+    /// Colour index.
+    pub colour: usize,
+}
+
+/// Wheel speeds `[left, right]` for forward speed `v` and turning rate `omega`.
+fn wheels(v: f32, omega: f32, action: &mut [f32]) {
+    action[0] = v - 0.5 * omega * AXLE;
+    action[1] = v + 0.5 * omega * AXLE;
+}
+
+impl ContinuousController for DriveTo {
+    fn act(&self, f: &[f32], theta: &[f32], action: &mut [f32]) {
+        let (x, size) = (f[3 * self.colour], f[3 * self.colour + 2]);
+        if self.ends(f, theta) {
+            wheels(0.0, 0.0, action);
+        } else if size > 0.0 {
+            // Positive bearing: the marker is left of the axis.
+            let bearing = (0.5 - x) * FOV.0;
+            let cruise = if size >= BRAKE { theta[0].min(APPROACH) } else { theta[0] };
+            let v = cruise * (1.0 - bearing.abs() / TURN_ONLY).max(0.0);
+            wheels(v, STEER * bearing, action);
+        } else {
+            wheels(0.0, SEARCH, action);
+        }
+    }
+
+    fn ends(&self, f: &[f32], _: &[f32]) -> bool {
+        f[3 * self.colour + 2] > REACHED && f[QR..QR + 10].iter().any(|&q| q > 0.0)
+    }
+}
+
+/// The 12 options with object gathering's OOIs, each with its speed θ.
+pub fn twelve() -> ContinuousOptions {
+    let mut options = vec![];
+    for (colour, prefix) in ["R", "G", "B"].iter().enumerate() {
+        let drive: Arc<dyn ContinuousController> = Arc::new(DriveTo { colour });
+        for i in 1..=4 {
+            let name = format!("{prefix}{i}");
+            let o = ContinuousOption::new(&name, vec![SPEED.0], vec![SPEED.1], drive.clone()).expect("0.05 ≤ 0.5");
+            options.push(o);
+        }
+    }
+    ContinuousOptions::new(wheel_bounds(), options, object_gathering::oois()).expect("the 12-option set is consistent")
+}
+
+/// One one-step option acting its argument, the wheel speeds.
+pub fn primitive() -> ContinuousOptions {
+    ContinuousOptions::primitive(wheel_bounds())
+}
+
+/// `set`'s options and argument boxes, every option available everywhere:
+/// the top level chooses among all of them after any option (`oois =
+/// "none"`).
+pub fn without_oois(set: &ContinuousOptions) -> ContinuousOptions {
+    let n = set.options().len();
+    ContinuousOptions::new(set.actions().clone(), set.options().to_vec(), vec![InitiationSet::everywhere(n); n])
+        .expect("the same options, one initiation set each")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::option_sets::khepera;
+
+    fn act(colour: usize, f: &[f32], theta: f32) -> [f32; 2] {
+        let mut a = [9.0; 2];
+        DriveTo { colour }.act(f, &[theta], &mut a);
+        a
+    }
+
+    /// Each rule by hand: search, steer, cruise, brake, stop.
+    #[test]
+    fn the_controller_follows_its_rules() {
+        let mut f = [0.0f32; 21];
+        // Nothing in view: turn left in place at 0.8 rad/s (wheels ∓0.036).
+        let a = act(1, &f, 0.3);
+        assert!((a[0] + 0.036).abs() < 1e-6 && (a[1] - 0.036).abs() < 1e-6, "{a:?}");
+        f[0..3].copy_from_slice(&[0.5, 0.3, 0.01]);
+        assert_eq!(act(1, &f, 0.3), a, "only red in view: search on");
+        // Green centred, small: straight at the cruising speed.
+        f[3..6].copy_from_slice(&[0.5, 0.4, 0.05]);
+        assert_eq!(act(1, &f, 0.3), [0.3, 0.3]);
+        assert_eq!(act(1, &f, 0.45), [0.45, 0.45], "θ is the speed");
+        // Green 0.1 of the image left of centre: bearing 0.1·60° = 0.1047
+        // rad; forward 0.3·(1 − 0.1047/0.35), turning 2·0.1047 rad/s.
+        f[3] = 0.4;
+        let bearing = 0.1 * FOV.0;
+        let v = 0.3 * (1.0 - bearing / TURN_ONLY);
+        let half = 0.5 * STEER * bearing * AXLE;
+        let a = act(1, &f, 0.3);
+        assert!((a[0] - (v - half)).abs() < 1e-6 && (a[1] - (v + half)).abs() < 1e-6, "{a:?}");
+        // Far right: turn right in place.
+        f[3] = 0.9;
+        let a = act(1, &f, 0.3);
+        assert!((a[0] + a[1]).abs() < 1e-6 && a[0] > 0.0, "{a:?}");
+        // Large (braking): at most 0.08 m/s, whatever θ; a slower θ stays.
+        f[3..6].copy_from_slice(&[0.5, 0.4, 0.15]);
+        assert_eq!(act(1, &f, 0.4), [APPROACH, APPROACH]);
+        assert_eq!(act(1, &f, 0.06), [0.06, 0.06]);
+        // A QR code but green small: not there; large: stop and end.
+        f[QR + 1] = 1.0;
+        assert!(!DriveTo { colour: 1 }.ends(&f, &[0.3]));
+        f[5] = 0.5;
+        assert!(DriveTo { colour: 1 }.ends(&f, &[0.3]));
+        assert_eq!(act(1, &f, 0.3), [0.0, 0.0]);
+        // Blue ignores green.
+        assert_eq!(act(2, &f, 0.3), act(2, &[0.0; 21], 0.3));
+    }
+
+    /// Names and OOIs are khepera-12's; every option takes one speed in
+    /// [0.05, 0.5]; without OOIs every option may follow every other.
+    #[test]
+    fn oois_are_khepera_12s() {
+        let set = twelve();
+        let discrete = khepera::twelve();
+        assert_eq!(set.set().initiation_sets(), discrete.initiation_sets());
+        let names: Vec<_> = set.options().iter().map(|o| o.name.clone()).collect();
+        let discrete_names: Vec<_> = discrete.options().iter().map(|o| o.name.clone()).collect();
+        assert_eq!(names, discrete_names);
+        for o in set.options() {
+            assert_eq!((o.argument.low(), o.argument.high()), (&[0.05][..], &[0.5][..]), "{}", o.name);
+        }
+        assert_eq!(set.actions(), &wheel_bounds());
+        let free = without_oois(&set);
+        assert!(free.set().initiation_sets().iter().all(|i| *i == InitiationSet::everywhere(12)));
+        assert_eq!(free.options().len(), 12);
+        assert_eq!(by_name("khepera-continuous-primitive").unwrap().options()[0].argument, wheel_bounds());
+        assert!(by_name("khepera-12").is_none());
+        let (_, mu) = expert("khepera-continuous-12").unwrap();
+        assert_eq!(mu, khepera::expert("khepera-12").unwrap().1);
+    }
+}
