@@ -10,6 +10,13 @@
 //! the published curves used. `khepera_go_to_green_step` adds the closed-loop
 //! option's controller and mask, as training runs it.
 //!
+//! Khepera on wheel speeds: `khepera_expert_episode` and
+//! `khepera_continuous_expert_episode` are whole episodes of object
+//! gathering's expert top level over the closed-loop options, discrete
+//! `khepera-12` and `khepera-continuous-12` at 0.2 m/s, from the same seeds
+//! (no learner): their ratio is the continuous simulation's cost per
+//! episode, in the same run.
+//!
 //! Explicit POMDPs: `pomdp_read_tiger` and `pomdp_read_tag` parse the text
 //! of Tiger and of Pineau's Tag (870 states, `tests/data/pomdp/tag.pomdp`,
 //! from `scripts/tag.py`); `pomdp_tiger_step` and `pomdp_tag_step` are one
@@ -17,7 +24,11 @@
 //! actions.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
-use ooi::envs::{Khepera, KheperaConfig, ObjectGathering, ObjectGatheringConfig, TreeMaze, TreeMazeConfig};
+use ooi::action::ContinuousEnvironment;
+use ooi::envs::{
+    Khepera, KheperaActions, KheperaConfig, KheperaContinuous, ObjectGathering, ObjectGatheringConfig, TreeMaze,
+    TreeMazeConfig,
+};
 use ooi::nn::lstm_reference::{self, StepCache};
 use ooi::nn::{Adam, AdamConfig, LstmNet, Mlp, ZERO_STATE};
 use ooi::{option_sets, Environment, Learner, LearnerConfig, Observation, Rng};
@@ -227,5 +238,82 @@ fn value_benches(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(hot_paths, benches, pomdp_benches, value_benches);
+/// One episode of the expert over `khepera-12` from `seed`; its steps.
+fn discrete_expert_episode(env: &mut Khepera, seed: u64) -> usize {
+    let (set, mu) = option_sets::khepera::expert("khepera-12").unwrap();
+    let mut rng = Rng::seed_from_u64(seed);
+    let mut obs = Observation::for_env(env);
+    let mut mask = vec![0.0; set.n_outputs()];
+    env.reset(&mut rng, &mut obs);
+    let (mut previous, mut running) = (None, None);
+    for t in 1.. {
+        let j = *running.get_or_insert_with(|| mu.choose(obs.index, previous).unwrap());
+        set.option_mask_at(j, &obs, &mut mask);
+        let k = mask.iter().position(|&m| m > 0.0).unwrap();
+        let out = set.output(k);
+        let ooi::options::Choice::Action(a) = out.choice else { unreachable!() };
+        if out.end {
+            previous = running.take();
+        }
+        if env.step(a, &mut rng, &mut obs).unwrap().done() {
+            return t;
+        }
+    }
+    unreachable!()
+}
+
+/// One episode of the expert over `khepera-continuous-12` at `speed` from
+/// `seed`; its steps.
+fn continuous_expert_episode(env: &mut KheperaContinuous, speed: f32, seed: u64) -> usize {
+    use ooi::options::parametric::ContinuousController;
+    let (set, mu) = option_sets::khepera_continuous::expert("khepera-continuous-12").unwrap();
+    let mut rng = Rng::seed_from_u64(seed);
+    let mut obs = Observation { features: vec![0.0; env.n_features()], index: None };
+    env.reset(&mut rng, &mut obs);
+    let (mut previous, mut running) = (None, None);
+    let mut action = [0.0; 2];
+    for t in 1.. {
+        let j = *running.get_or_insert_with(|| mu.choose(obs.index, previous).unwrap());
+        let drive = option_sets::khepera_continuous::DriveTo { colour: j / 4 };
+        drive.act(&obs.features, &[speed], &mut action);
+        set.actions().clip(&mut action);
+        if drive.ends(&obs.features, &[speed]) {
+            previous = running.take();
+        }
+        if env.step(&action, &mut rng, &mut obs).unwrap().done() {
+            return t;
+        }
+    }
+    unreachable!()
+}
+
+fn khepera_continuous_benches(c: &mut Criterion) {
+    let mut discrete = Khepera::new(KheperaConfig::default());
+    let config = KheperaConfig { actions: KheperaActions::Continuous, ..Default::default() };
+    let mut continuous = KheperaContinuous::new(config);
+    let (mut seed, mut steps) = (0u64, [0usize; 2]);
+    c.bench_function("khepera_expert_episode", |b| {
+        b.iter(|| {
+            seed += 1;
+            steps[0] += discrete_expert_episode(&mut discrete, seed % 64);
+        })
+    });
+    seed = 0;
+    c.bench_function("khepera_continuous_expert_episode", |b| {
+        b.iter(|| {
+            seed += 1;
+            steps[1] += continuous_expert_episode(&mut continuous, 0.2, seed % 64);
+        })
+    });
+    let mean =
+        |s: u64| (0..s).map(|k| continuous_expert_episode(&mut continuous, 0.2, k)).sum::<usize>() as f64 / s as f64;
+    let discrete_mean = (0..64).map(|k| discrete_expert_episode(&mut discrete, k)).sum::<usize>() as f64 / 64.0;
+    println!(
+        "khepera expert episodes over seeds 0–63: discrete {discrete_mean:.0} steps, continuous {:.0} steps",
+        mean(64)
+    );
+    black_box(steps);
+}
+
+criterion_group!(hot_paths, benches, pomdp_benches, value_benches, khepera_continuous_benches);
 criterion_main!(hot_paths);

@@ -190,6 +190,19 @@ pub const RIGHT: usize = 2;
 /// Stop.
 pub const STOP: usize = 3;
 
+/// The distance (m) to a marker whose blob's vertical position is `y` (the
+/// feature `3c + 1`): the camera sees the panel's centre `atan(0.07 / d)`
+/// above its axis, whatever the angle. Noise clamps `y` to `[0, 1]`, so
+/// that distances under 0.169 m read as 0.169; `y ≥ 0.5` is infinitely far.
+pub fn marker_distance(y: f32) -> f32 {
+    let elevation = (0.5 - y) * FOV.1;
+    if elevation <= 0.0 {
+        f32::INFINITY
+    } else {
+        (PANEL.2 - CAMERA_HEIGHT) / elevation.tan()
+    }
+}
+
 /// Red (the root), green (terminal A), blue (terminal B).
 pub const COLOURS: [&str; 3] = ["red", "green", "blue"];
 /// Index of the first QR feature; digit `d` is feature `QR + d`.
@@ -848,6 +861,25 @@ mod tests {
         let drift = poses.iter().zip(&q_poses).map(|(a, b)| (a.x - b.x).hypot(a.y - b.y)).fold(0.0f32, f32::max);
         assert!(drift > 1e-3 && drift < 0.5, "drift {drift} m");
         assert_ne!(poses[0], q_poses[0], "the first forward step is scaled by the noise");
+    }
+
+    /// `actions` and `time_reward` as an experiment file writes them: the
+    /// time costs nothing by default for the discrete robot, −0.002 for the
+    /// continuous one, what is set otherwise.
+    #[test]
+    fn actions_and_the_cost_of_time() {
+        let c: KheperaConfig = toml::from_str("actions = \"continuous\"").unwrap();
+        assert_eq!((c.actions, c.time_reward()), (KheperaActions::Continuous, -0.002));
+        assert_eq!(KheperaConfig::default().time_reward(), 0.0);
+        let e = toml::from_str::<KheperaConfig>("actions = \"wheels\"").unwrap_err();
+        assert!(e.message().contains("unknown variant `wheels`, expected `discrete` or `continuous`"), "{e}");
+        let nan = KheperaConfig { time_reward: Some(f32::NAN), ..Default::default() };
+        assert_eq!(nan.check().unwrap_err().to_string(), "time_reward must be a number");
+        // A discrete robot given a cost of time pays it on every step.
+        let mut env = Khepera::new(KheperaConfig { time_reward: Some(-0.5), ..quiet() });
+        let mut rng = Rng::seed_from_u64(0);
+        let mut obs = at(&mut env, 2.0, 1.5, 0.0);
+        assert_eq!(env.step(STOP, &mut rng, &mut obs).unwrap().reward, -0.5);
     }
 
     #[test]

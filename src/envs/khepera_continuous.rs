@@ -47,7 +47,9 @@
 //! objects, 2 or 3 emptyings to go, truncated after `max_steps`), wheels at
 //! rest.
 
-use super::khepera::{settle, wrap, Khepera, KheperaConfig, Normals, Pose};
+#[cfg(test)]
+use super::khepera::Pose;
+use super::khepera::{settle, wrap, Khepera, KheperaConfig, Normals};
 use crate::action::{ActionError, Bounds, ContinuousEnvironment};
 use crate::env::{Environment, Observation, Rng, Step};
 use crate::scene::{self, Layout, Scene};
@@ -120,6 +122,7 @@ impl KheperaContinuous {
 
     /// Places the robot, its wheels and the task's state (for tests and
     /// sweeps; see [`Khepera::set_state`]), and writes what it sees.
+    #[cfg(test)]
     pub(crate) fn set_state(
         &mut self,
         pose: Pose,

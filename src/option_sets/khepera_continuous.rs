@@ -20,16 +20,18 @@
 //! - its colour in view: steer towards it (turning rate [`STEER`] × its
 //!   bearing), driving forward at the cruising speed θ, slowed down as the
 //!   bearing grows (none beyond [`TURN_ONLY`]), and at most [`APPROACH`]
-//!   (0.08 m/s, sharp) once the marker fills a tenth of the image
-//!   ([`BRAKE`], about 0.85 m away: the braking point);
+//!   (0.08 m/s, sharp) once the marker is within [`BRAKE`] = 0.85 m (its
+//!   distance read from its elevation in the image, [`marker_distance`]):
+//!   the braking point; backing away at that speed within [`BACK_OFF`] =
+//!   0.2 m (it came in at a bad angle, or too fast to stop);
 //! - otherwise: turn left in place to search, at [`SEARCH`] rad/s.
 //!
 //! The argument is the trade-off of the environment's docs: a faster cruise
 //! saves time, but above the speed from which the robot stops within the
 //! 0.85 m it brakes over it hits the wall under the marker.
 
-use crate::envs::khepera::{FOV, QR};
-use crate::envs::khepera_continuous::{wheel_bounds, AXLE};
+use crate::envs::khepera::{marker_distance, FOV, QR};
+use crate::envs::khepera_continuous::{wheel_bounds, AXLE, WHEELS, WHEEL_SPEED};
 use crate::option_sets::object_gathering;
 use crate::options::parametric::{ContinuousController, ContinuousOption, ContinuousOptions};
 use crate::options::{FixedTopLevel, InitiationSet};
@@ -59,16 +61,22 @@ pub fn expert(name: &str) -> Option<(ContinuousOptions, FixedTopLevel)> {
 pub const SPEED: (f32, f32) = (0.05, 0.5);
 /// Size above which a marker counts as reached (with its QR code readable).
 const REACHED: f32 = 0.2;
-/// Size from which the robot brakes to [`APPROACH`].
-pub const BRAKE: f32 = 0.1;
+/// Distance (m) from which the robot brakes to [`APPROACH`], as the marker's
+/// elevation in the image tells it ([`marker_distance`]).
+pub const BRAKE: f32 = 0.85;
+/// Distance (m) under which the robot backs away at [`APPROACH`] if the
+/// code is not read: arriving at a good angle it is read from 0.3 m.
+pub const BACK_OFF: f32 = 0.2;
 /// Forward speed once braking (m/s): below the blur limit.
 pub const APPROACH: f32 = 0.08;
 /// Turning rate per radian of bearing (1/s).
-pub const STEER: f32 = 2.0;
+pub const STEER: f32 = 1.5;
+/// Turning rate per rad/s of the wheels' present turning rate.
+pub const DAMPING: f32 = 0.6;
 /// Bearing (rad) from which the robot turns without driving forward.
 pub const TURN_ONLY: f32 = 0.35;
 /// Turning rate of the search (rad/s).
-pub const SEARCH: f32 = 0.8;
+pub const SEARCH: f32 = 0.5;
 
 /// Drives to the marker of colour `colour` (0 red, 1 green, 2 blue) at the
 /// cruising speed θ[0].
@@ -86,15 +94,27 @@ fn wheels(v: f32, omega: f32, action: &mut [f32]) {
 
 impl ContinuousController for DriveTo {
     fn act(&self, f: &[f32], theta: &[f32], action: &mut [f32]) {
-        let (x, size) = (f[3 * self.colour], f[3 * self.colour + 2]);
+        let (x, y, size) = (f[3 * self.colour], f[3 * self.colour + 1], f[3 * self.colour + 2]);
         if self.ends(f, theta) {
             wheels(0.0, 0.0, action);
         } else if size > 0.0 {
             // Positive bearing: the marker is left of the axis.
             let bearing = (0.5 - x) * FOV.0;
-            let cruise = if size >= BRAKE { theta[0].min(APPROACH) } else { theta[0] };
+            let distance = marker_distance(y);
+            let cruise = if distance < BACK_OFF {
+                // Too close to read the code (off its axis, or still fast
+                // after hitting the wall): back away.
+                -APPROACH
+            } else if distance < BRAKE {
+                theta[0].min(APPROACH)
+            } else {
+                theta[0]
+            };
             let v = cruise * (1.0 - bearing.abs() / TURN_ONLY).max(0.0);
-            wheels(v, STEER * bearing, action);
+            // The bearing falls at the turning rate: damping by the wheels'
+            // rate, which lags the command, keeps the turn from overshooting.
+            let turning = (f[WHEELS + 1] - f[WHEELS]) * WHEEL_SPEED / AXLE;
+            wheels(v, STEER * bearing - DAMPING * turning, action);
         } else {
             wheels(0.0, SEARCH, action);
         }
@@ -144,35 +164,49 @@ mod tests {
         a
     }
 
-    /// Each rule by hand: search, steer, cruise, brake, stop.
+    /// Each rule by hand: search, steer, cruise, brake, back off, stop.
     #[test]
     fn the_controller_follows_its_rules() {
         let mut f = [0.0f32; 21];
-        // Nothing in view: turn left in place at 0.8 rad/s (wheels ∓0.036).
+        // Nothing in view: turn left in place at 0.5 rad/s (wheels ∓0.0225).
         let a = act(1, &f, 0.3);
-        assert!((a[0] + 0.036).abs() < 1e-6 && (a[1] - 0.036).abs() < 1e-6, "{a:?}");
+        assert!((a[0] + 0.0225).abs() < 1e-6 && (a[1] - 0.0225).abs() < 1e-6, "{a:?}");
         f[0..3].copy_from_slice(&[0.5, 0.3, 0.01]);
         assert_eq!(act(1, &f, 0.3), a, "only red in view: search on");
-        // Green centred, small: straight at the cruising speed.
+        // Green centred, far (y = 0.4: 0.07 / tan(0.1 · 45°) = 0.89 m away):
+        // straight at the cruising speed.
         f[3..6].copy_from_slice(&[0.5, 0.4, 0.05]);
+        assert!((marker_distance(0.4) - 0.8896).abs() < 1e-3);
         assert_eq!(act(1, &f, 0.3), [0.3, 0.3]);
         assert_eq!(act(1, &f, 0.45), [0.45, 0.45], "θ is the speed");
         // Green 0.1 of the image left of centre: bearing 0.1·60° = 0.1047
-        // rad; forward 0.3·(1 − 0.1047/0.35), turning 2·0.1047 rad/s.
+        // rad; forward 0.3·(1 − 0.1047/0.35), turning 1.5·0.1047 rad/s.
         f[3] = 0.4;
         let bearing = 0.1 * FOV.0;
         let v = 0.3 * (1.0 - bearing / TURN_ONLY);
         let half = 0.5 * STEER * bearing * AXLE;
         let a = act(1, &f, 0.3);
         assert!((a[0] - (v - half)).abs() < 1e-6 && (a[1] - (v + half)).abs() < 1e-6, "{a:?}");
+        // Already turning left at (0.1 − 0.05) / 0.09 = 0.556 rad/s: 0.6 of it
+        // is taken off the turn.
+        f[WHEELS..].copy_from_slice(&[0.1, 0.2]);
+        let half = 0.5 * (STEER * bearing - DAMPING * 0.05 / AXLE) * AXLE;
+        let a = act(1, &f, 0.3);
+        assert!((a[0] - (v - half)).abs() < 1e-6 && (a[1] - (v + half)).abs() < 1e-6, "{a:?}");
+        f[WHEELS..].copy_from_slice(&[0.0, 0.0]);
         // Far right: turn right in place.
         f[3] = 0.9;
         let a = act(1, &f, 0.3);
         assert!((a[0] + a[1]).abs() < 1e-6 && a[0] > 0.0, "{a:?}");
-        // Large (braking): at most 0.08 m/s, whatever θ; a slower θ stays.
-        f[3..6].copy_from_slice(&[0.5, 0.4, 0.15]);
+        // Within 0.85 m (y = 0.3: 0.44 m): at most 0.08 m/s, whatever θ; a
+        // slower θ stays.
+        f[3..5].copy_from_slice(&[0.5, 0.3]);
+        assert!(marker_distance(0.3) < BRAKE);
         assert_eq!(act(1, &f, 0.4), [APPROACH, APPROACH]);
         assert_eq!(act(1, &f, 0.06), [0.06, 0.06]);
+        // Within 0.2 m (y = 0: 0.169 m) without its code: back away.
+        f[4] = 0.0;
+        assert_eq!(act(1, &f, 0.4), [-APPROACH, -APPROACH]);
         // A QR code but green small: not there; large: stop and end.
         f[QR + 1] = 1.0;
         assert!(!DriveTo { colour: 1 }.ends(&f, &[0.3]));
