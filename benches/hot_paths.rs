@@ -305,13 +305,10 @@ fn khepera_continuous_benches(c: &mut Criterion) {
             steps[1] += continuous_expert_episode(&mut continuous, 0.2, seed % 64);
         })
     });
-    let mean =
-        |s: u64| (0..s).map(|k| continuous_expert_episode(&mut continuous, 0.2, k)).sum::<usize>() as f64 / s as f64;
+    let continuous_mean =
+        (0..64).map(|k| continuous_expert_episode(&mut continuous, 0.2, k)).sum::<usize>() as f64 / 64.0;
     let discrete_mean = (0..64).map(|k| discrete_expert_episode(&mut discrete, k)).sum::<usize>() as f64 / 64.0;
-    println!(
-        "khepera expert episodes over seeds 0–63: discrete {discrete_mean:.0} steps, continuous {:.0} steps",
-        mean(64)
-    );
+    println!("khepera expert episodes over seeds 0–63: discrete {discrete_mean:.0} steps, continuous {continuous_mean:.0} steps");
     black_box(steps);
 }
 

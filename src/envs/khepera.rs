@@ -51,6 +51,13 @@
 //! 2 or 3 emptyings to go. Terminated at the last emptying; truncated after
 //! `max_steps` primitive steps (default 5,000; the expert needs 2,300 on
 //! average and at most about 3,500).
+//!
+//! **Variants.** `actions = "continuous"` is the same arena, camera, task and
+//! noise on two wheel speeds ([`crate::envs::KheperaContinuous`]: inertia, a
+//! slippery bay, QR codes blurred at speed); this file's robot shares its
+//! `Khepera::conclude` (rewards, arrivals, time limit, observation) and
+//! `settle` (walls). `time_reward` adds a reward to every step (unset: 0
+//! here, as published).
 
 use crate::env::{EnvError, Environment, Observation, Step};
 pub use crate::envs::object_gathering::Fill;

@@ -290,7 +290,7 @@ mod tests {
         let mut o = at(&mut env, 1.0, 1.5, 0.0, [0.1, 0.2]);
         env.step(&[0.1, 0.2], &mut rng, &mut o).unwrap();
         let p = env.pose();
-        assert!(close(p.x, 1.037020) && close(p.y, 1.505175) && close(p.theta, 0.277778), "{p:?}");
+        assert!(close(p.x, 1.037_02) && close(p.y, 1.505175) && close(p.theta, 0.277778), "{p:?}");
         assert_eq!(env.velocity().0, 0.15);
     }
 

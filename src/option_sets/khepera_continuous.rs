@@ -239,4 +239,44 @@ mod tests {
         let (_, mu) = expert("khepera-continuous-12").unwrap();
         assert_eq!(mu, khepera::expert("khepera-12").unwrap().1);
     }
+
+    /// The task's journeys at 0.2 m/s, from the start pose (the root) to
+    /// each terminal and back, with the default noise: every one ends at its
+    /// marker, with its code read, in 60–300 steps (median about 120).
+    #[test]
+    fn journeys_end_at_their_markers() {
+        use crate::action::ContinuousEnvironment;
+        use crate::envs::khepera::{KheperaConfig, MARKERS, QR_RANGE};
+        use crate::envs::khepera_continuous::N_FEATURES;
+        use crate::envs::{KheperaActions, KheperaContinuous};
+        use crate::{Observation, Rng};
+        use rand::SeedableRng;
+        let config = KheperaConfig { actions: KheperaActions::Continuous, ..Default::default() };
+        let mut env = KheperaContinuous::new(config);
+        let mut rng = Rng::seed_from_u64(4);
+        let mut obs = Observation { features: vec![0.0; N_FEATURES], index: None };
+        let mut steps = vec![];
+        for k in 0..40 {
+            env.reset(&mut rng, &mut obs);
+            for colour in [1 + k % 2, 0] {
+                let drive = DriveTo { colour };
+                let mut action = [0.0; 2];
+                let t = (1..=1000)
+                    .find(|_| {
+                        drive.act(&obs.features, &[0.2], &mut action);
+                        let end = drive.ends(&obs.features, &[0.2]);
+                        env.step(&action, &mut rng, &mut obs).unwrap();
+                        end
+                    })
+                    .unwrap_or_else(|| panic!("journey {k} to colour {colour} did not end"));
+                let p = crate::scene::Scene::pose(&env);
+                let c = MARKERS[colour].centre;
+                assert!((p.x - c.0).hypot(p.y - c.1) <= QR_RANGE + 1e-3, "journey {k} ended at {p:?}");
+                steps.push(t);
+            }
+        }
+        steps.sort_unstable();
+        let (min, median, max) = (steps[0], steps[steps.len() / 2], steps[steps.len() - 1]);
+        assert!(min >= 60 && max <= 300 && (90..=150).contains(&median), "min {min} median {median} max {max}");
+    }
 }
