@@ -6,6 +6,7 @@
 //! cargo run --profile ci --example khepera_continuous -- margin [--episodes 200] [--max-steps 5000]
 //! cargo run --profile ci --example khepera_continuous -- train [--runs 4] [--episodes 3000]
 //!     [--max-steps 5000] [--agents ooi,no-ooi,fixed:0.25,primitive] [--threads 2] [--seed 1]
+//!     [--actor-lr 0.0001]
 //! ```
 //!
 //! - `speed`: training episodes per second of CACLA over
@@ -56,6 +57,8 @@ struct Args {
     agents: Vec<String>,
     threads: usize,
     seed: u64,
+    /// CACLA's actor learning rate.
+    actor_lr: f32,
 }
 
 fn args() -> Args {
@@ -67,6 +70,7 @@ fn args() -> Args {
         agents: ["ooi", "no-ooi", "fixed:grid", "primitive"].map(String::from).to_vec(),
         threads: 2,
         seed: 1,
+        actor_lr: CaclaConfig::default().learning_rate,
     };
     let mut it = std::env::args().skip(1);
     while let Some(k) = it.next() {
@@ -79,6 +83,10 @@ fn args() -> Args {
             "--threads" => a.threads = number(value()),
             "--seed" => a.seed = number(value()) as u64,
             "--agents" => a.agents = value().split(',').map(String::from).collect(),
+            "--actor-lr" => {
+                let v = value();
+                a.actor_lr = v.parse().unwrap_or_else(|_| fail(&format!("--actor-lr: not a number: {v}")));
+            }
             m if a.mode.is_empty() && !m.starts_with('-') => a.mode = m.into(),
             other => fail(&format!("unknown argument {other}")),
         }
@@ -283,7 +291,8 @@ struct RunResult {
 fn run(a: &Args, agent: &str, run: usize) -> RunResult {
     let mut rng = Rng::seed_from_u64(a.seed + run as u64);
     let mut env = KheperaContinuous::new(config(a.max_steps));
-    let mut c = Cacla::new(options_of(agent), kc_features(), learner(), CaclaConfig::default(), &mut rng)
+    let cacla = CaclaConfig { learning_rate: a.actor_lr, ..Default::default() };
+    let mut c = Cacla::new(options_of(agent), kc_features(), learner(), cacla, &mut rng)
         .unwrap_or_else(|e| fail(&e.to_string()));
     let t = Instant::now();
     let tail = (a.episodes / 10).max(1);
@@ -352,7 +361,10 @@ fn train(a: &Args) {
     for g in &agents {
         options_of(g);
     }
-    println!("{} runs × {} episodes, max_steps {}, seed {}", a.runs, a.episodes, a.max_steps, a.seed);
+    println!(
+        "{} runs × {} episodes, max_steps {}, seed {}, actor learning rate {}",
+        a.runs, a.episodes, a.max_steps, a.seed, a.actor_lr
+    );
     let t = Instant::now();
     let jobs: Vec<(String, usize)> = agents.iter().flat_map(|g| (0..a.runs).map(move |r| (g.clone(), r))).collect();
     let results: Vec<RunResult> = jobs.par_iter().map(|(g, r)| run(a, g, *r)).collect();
