@@ -19,7 +19,10 @@
 //!   argument, OOIs), `no-ooi`, `fixed:θ` (OOIs, the argument fixed at θ:
 //!   `fixed:grid` is every θ of the grid) and `primitive` (a Gaussian policy
 //!   over the wheels). Prints each agent's mean ± std over runs of the mean
-//!   return of its last 10% of episodes, and the learned speeds by colour.
+//!   return of its last 10% of episodes, the learned speeds by colour, and
+//!   the return of the expert top level with them (greedy arguments, the
+//!   margin's 100 episodes: 5.37 at a fixed 0.2, 5.93 at the best per
+//!   marker).
 
 use ooi::action::ContinuousEnvironment;
 use ooi::agent::{Cacla, CaclaConfig, FixedSteps, LearnerConfig, Network, Normalisation, SingleOption};
@@ -286,6 +289,9 @@ struct RunResult {
     episodes_per_second: f64,
     /// Learned mean speed by colour, at the starts of the expert's options.
     speeds: [f32; 3],
+    /// The expert top level's return with the learned mean arguments
+    /// (greedy: no exploration), over the margin's 100 episodes.
+    greedy: f64,
 }
 
 fn run(a: &Args, agent: &str, run: usize) -> RunResult {
@@ -304,46 +310,53 @@ fn run(a: &Args, agent: &str, run: usize) -> RunResult {
         }
     }
     let episodes_per_second = a.episodes as f64 / t.elapsed().as_secs_f64();
-    RunResult { agent: agent.into(), last: sum / tail as f64, episodes_per_second, speeds: speeds(&mut c, a) }
+    let (speeds, greedy) = speeds(&mut c, a);
+    RunResult { agent: agent.into(), last: sum / tail as f64, episodes_per_second, speeds, greedy }
 }
 
-/// The learned speed by colour: the actor's mean argument where the
-/// expert's options start, over one expert episode (0 for an agent without
-/// those options).
-fn speeds(c: &mut Cacla, a: &Args) -> [f32; 3] {
+/// The learned speed by colour (the actor's mean argument where the
+/// expert's options start) and the expert's return with the mean
+/// arguments, over the 100 episodes of `margin`'s seeds (NaN and 0 for an
+/// agent without those options).
+fn speeds(c: &mut Cacla, a: &Args) -> ([f32; 3], f64) {
     if c.options().options().len() != 12 {
-        return [0.0; 3];
+        return ([f32::NAN; 3], 0.0);
     }
     let (_, mu) = kc::expert("khepera-continuous-12").unwrap();
     let mut env = KheperaContinuous::new(config(a.max_steps));
-    let mut rng = Rng::seed_from_u64(99);
-    let mut obs = Observation { features: vec![0.0; kc_features()], index: None };
-    env.reset(&mut rng, &mut obs);
-    let (mut previous, mut running) = (None, None);
     let (mut sum, mut count) = ([0.0f32; 3], [0usize; 3]);
-    let (mut theta, mut action) = ([0.0], [0.0; 2]);
-    loop {
-        if running.is_none() {
-            let j = mu.choose(obs.index, previous).unwrap();
-            c.mean(&obs, j, &mut theta);
-            sum[j / 4] += theta[0];
-            count[j / 4] += 1;
-            running = Some((j, theta));
-        }
-        let (j, theta) = running.unwrap();
-        let drive = DriveTo { colour: j / 4 };
-        drive.act(&obs.features, &theta, &mut action);
-        c.options().actions().clip(&mut action);
-        let end = drive.ends(&obs.features, &theta);
-        if env.step(&action, &mut rng, &mut obs).unwrap().done() {
-            break;
-        }
-        if end {
-            previous = Some(j);
-            running = None;
+    let mut total = 0.0;
+    for e in 0..100 {
+        let mut rng = Rng::seed_from_u64(a.seed * 1_000_003 + e);
+        let mut obs = Observation { features: vec![0.0; kc_features()], index: None };
+        env.reset(&mut rng, &mut obs);
+        let (mut previous, mut running) = (None, None);
+        let (mut theta, mut action) = ([0.0], [0.0; 2]);
+        loop {
+            if running.is_none() {
+                let j = mu.choose(obs.index, previous).unwrap();
+                c.mean(&obs, j, &mut theta);
+                sum[j / 4] += theta[0];
+                count[j / 4] += 1;
+                running = Some((j, theta));
+            }
+            let (j, theta) = running.unwrap();
+            let drive = DriveTo { colour: j / 4 };
+            drive.act(&obs.features, &theta, &mut action);
+            c.options().actions().clip(&mut action);
+            let end = drive.ends(&obs.features, &theta);
+            let s = env.step(&action, &mut rng, &mut obs).unwrap();
+            total += s.reward as f64;
+            if s.done() {
+                break;
+            }
+            if end {
+                previous = Some(j);
+                running = None;
+            }
         }
     }
-    [0, 1, 2].map(|k| if count[k] > 0 { sum[k] / count[k] as f32 } else { f32::NAN })
+    ([0, 1, 2].map(|k| if count[k] > 0 { sum[k] / count[k] as f32 } else { f32::NAN }), total / 100.0)
 }
 
 fn train(a: &Args) {
@@ -375,10 +388,11 @@ fn train(a: &Args) {
         let std = (mine.iter().map(|r| (r.last - mean).powi(2)).sum::<f64>() / n).sqrt();
         let eps = mine.iter().map(|r| r.episodes_per_second).sum::<f64>() / n;
         let runs: Vec<String> = mine.iter().map(|r| format!("{:.2}", r.last)).collect();
+        let greedy = mine.iter().map(|r| r.greedy).sum::<f64>() / n;
         let speeds: Vec<String> =
             (0..3).map(|k| format!("{:.3}", mine.iter().map(|r| r.speeds[k] as f64).sum::<f64>() / n)).collect();
         println!(
-            "{g:>12}: last 10% {mean:7.3} ± {std:.3} (runs {}), speeds R/G/B {}, {eps:.1} episodes/s per run",
+            "{g:>12}: last 10% {mean:7.3} ± {std:.3} (runs {}), speeds R/G/B {}, expert with these speeds {greedy:.3}, {eps:.1} episodes/s per run",
             runs.join(" "),
             speeds.join("/")
         );
