@@ -51,6 +51,13 @@
 //! 2 or 3 emptyings to go. Terminated at the last emptying; truncated after
 //! `max_steps` primitive steps (default 5,000; the expert needs 2,300 on
 //! average and at most about 3,500).
+//!
+//! **Variants.** `actions = "continuous"` is the same arena, camera, task and
+//! noise on two wheel speeds ([`crate::envs::KheperaContinuous`]: inertia, a
+//! slippery bay, QR codes blurred at speed); this file's robot shares its
+//! `Khepera::conclude` (rewards, arrivals, time limit, observation) and
+//! `settle` (walls). `time_reward` adds a reward to every step (unset: 0
+//! here, as published).
 
 use crate::env::{EnvError, Environment, Observation, Step};
 pub use crate::envs::object_gathering::Fill;
@@ -72,6 +79,25 @@ pub struct KheperaConfig {
     pub motion_noise: f32,
     /// Reward added to a step that ends in contact with a wall.
     pub collision_reward: f32,
+    /// The robot's actions: the published robot's four (`"discrete"`, the
+    /// default) or two wheel speeds ([`crate::envs::KheperaContinuous`]).
+    pub actions: KheperaActions,
+    /// Reward added to every step: the cost of time. Unset, the actions'
+    /// default: 0 for `"discrete"` (the published task),
+    /// [`crate::envs::khepera_continuous::TIME_REWARD`] for `"continuous"`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub time_reward: Option<f32>,
+}
+
+/// How the Khepera robot is driven.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum KheperaActions {
+    /// Forward, left, right, stop ([`Khepera`]).
+    #[default]
+    Discrete,
+    /// Left and right wheel speeds in m/s ([`crate::envs::KheperaContinuous`]).
+    Continuous,
 }
 
 impl Default for KheperaConfig {
@@ -82,6 +108,8 @@ impl Default for KheperaConfig {
             observation_noise: 0.01,
             motion_noise: 0.02,
             collision_reward: -0.01,
+            actions: KheperaActions::Discrete,
+            time_reward: None,
         }
     }
 }
@@ -104,6 +132,9 @@ pub enum KheperaConfigError {
     /// `collision_reward` is not finite.
     #[error("collision_reward must be a number")]
     CollisionReward,
+    /// `time_reward` is not finite.
+    #[error("time_reward must be a number")]
+    TimeReward,
 }
 
 impl KheperaConfig {
@@ -118,7 +149,19 @@ impl KheperaConfig {
         if !self.collision_reward.is_finite() {
             return Err(KheperaConfigError::CollisionReward);
         }
+        if !self.time_reward().is_finite() {
+            return Err(KheperaConfigError::TimeReward);
+        }
         Ok(())
+    }
+
+    /// The reward added to every step: `time_reward`, or the actions'
+    /// default when unset.
+    pub fn time_reward(&self) -> f32 {
+        self.time_reward.unwrap_or(match self.actions {
+            KheperaActions::Discrete => 0.0,
+            KheperaActions::Continuous => crate::envs::khepera_continuous::TIME_REWARD,
+        })
     }
 }
 
@@ -153,6 +196,19 @@ pub const LEFT: usize = 1;
 pub const RIGHT: usize = 2;
 /// Stop.
 pub const STOP: usize = 3;
+
+/// The distance (m) to a marker whose blob's vertical position is `y` (the
+/// feature `3c + 1`): the camera sees the panel's centre `atan(0.07 / d)`
+/// above its axis, whatever the angle. Noise clamps `y` to `[0, 1]`, so
+/// that distances under 0.169 m read as 0.169; `y ≥ 0.5` is infinitely far.
+pub fn marker_distance(y: f32) -> f32 {
+    let elevation = (0.5 - y) * FOV.1;
+    if elevation <= 0.0 {
+        f32::INFINITY
+    } else {
+        (PANEL.2 - CAMERA_HEIGHT) / elevation.tan()
+    }
+}
 
 /// Red (the root), green (terminal A), blue (terminal B).
 pub const COLOURS: [&str; 3] = ["red", "green", "blue"];
@@ -201,15 +257,15 @@ pub(crate) struct Pose {
 /// The Khepera environment.
 #[derive(Clone, Debug)]
 pub struct Khepera {
-    config: KheperaConfig,
-    pose: Pose,
+    pub(super) config: KheperaConfig,
+    pub(super) pose: Pose,
     objects: [u32; 2],
     emptyings_left: u32,
     /// The marker being visited and the digit it shows during the visit.
     visit: Option<(usize, usize)>,
-    collided: bool,
+    pub(super) collided: bool,
     t: usize,
-    done: bool,
+    pub(super) done: bool,
 }
 
 impl Khepera {
@@ -403,31 +459,84 @@ impl Khepera {
             _ => {}
         }
         pose.theta = wrap(pose.theta + drift);
-        self.collided = false;
-        // Two passes settle a corner, where two walls push.
-        for _ in 0..2 {
-            for &(a, b) in &WALLS {
-                let q = closest_on_segment((pose.x, pose.y), a, b);
-                let (dx, dy) = (pose.x - q.0, pose.y - q.1);
-                let d = (dx * dx + dy * dy).sqrt();
-                if d < RADIUS && d > 0.0 {
-                    pose.x = q.0 + dx / d * RADIUS;
-                    pose.y = q.1 + dy / d * RADIUS;
-                    self.collided = true;
+        self.collided = settle(pose);
+    }
+
+    /// The rest of a step once the robot has moved (shared with
+    /// [`crate::envs::KheperaContinuous`]): the contact's cost, the visit's
+    /// end, an arrival's reward and refill, the time cost, the time limit,
+    /// then the observation. `sharp`: whether the camera can read QR codes
+    /// (the continuous robot's blur when moving fast; always for the
+    /// discrete one). Counts the step.
+    pub(super) fn conclude(&mut self, rng: &mut Rng, sharp: bool, observation: &mut Observation) -> Step {
+        self.t += 1;
+        let mut reward = if self.collided { self.config.collision_reward } else { 0.0 };
+        let mut terminated = false;
+        if let Some((m, _)) = self.visit {
+            let c = MARKERS[m].centre;
+            if ((self.pose.x - c.0).powi(2) + (self.pose.y - c.1).powi(2)).sqrt() > VISIT_EXIT {
+                self.visit = None;
+            }
+        }
+        let heading = self.heading();
+        let readable = if sharp { self.readable(heading) } else { None };
+        if self.visit.is_none() {
+            if let Some(m) = readable {
+                // Arrival: the digit is the state on arrival, kept for the visit.
+                self.visit = Some((m, self.digit(m)));
+                if m > 0 {
+                    let here = m - 1;
+                    if self.objects[here] > 0 {
+                        self.objects[here] -= 1;
+                        reward += 2.0;
+                    } else {
+                        self.objects[1 - here] = rng.random_range(2..=4);
+                        self.emptyings_left = self.emptyings_left.saturating_sub(1);
+                        reward -= 2.0;
+                        terminated = self.emptyings_left == 0;
+                    }
                 }
             }
         }
+        let time = self.config.time_reward();
+        if time != 0.0 {
+            reward += time;
+        }
+        let truncated = !terminated && self.t >= self.config.max_steps;
+        self.done = terminated || truncated;
+        self.observe(Some(rng), heading, readable, observation);
+        Step { reward, terminated, truncated }
     }
+}
+
+/// Pushes a robot at `pose` out of every wall it overlaps (it slides along
+/// them); returns whether it was in contact with one.
+pub(super) fn settle(pose: &mut Pose) -> bool {
+    let mut collided = false;
+    // Two passes settle a corner, where two walls push.
+    for _ in 0..2 {
+        for &(a, b) in &WALLS {
+            let q = closest_on_segment((pose.x, pose.y), a, b);
+            let (dx, dy) = (pose.x - q.0, pose.y - q.1);
+            let d = (dx * dx + dy * dy).sqrt();
+            if d < RADIUS && d > 0.0 {
+                pose.x = q.0 + dx / d * RADIUS;
+                pose.y = q.1 + dy / d * RADIUS;
+                collided = true;
+            }
+        }
+    }
+    collided
 }
 
 /// Standard normal samples, two per Box–Muller draw.
 #[derive(Default)]
-struct Normals {
+pub(super) struct Normals {
     spare: Option<f32>,
 }
 
 impl Normals {
-    fn next(&mut self, rng: &mut Rng) -> f32 {
+    pub(super) fn next(&mut self, rng: &mut Rng) -> f32 {
         if let Some(z) = self.spare.take() {
             return z;
         }
@@ -441,7 +550,7 @@ impl Normals {
 }
 
 /// An angle in (−π, π].
-fn wrap(a: f32) -> f32 {
+pub(super) fn wrap(a: f32) -> f32 {
     use std::f32::consts::{PI, TAU};
     let a = a % TAU;
     if a > PI {
@@ -556,40 +665,8 @@ impl Environment for Khepera {
         if self.done {
             return Err(EnvError::EpisodeOver { env: "khepera" });
         }
-        self.t += 1;
         self.drive(action, rng);
-        let mut reward = if self.collided { self.config.collision_reward } else { 0.0 };
-        let mut terminated = false;
-        if let Some((m, _)) = self.visit {
-            let c = MARKERS[m].centre;
-            if ((self.pose.x - c.0).powi(2) + (self.pose.y - c.1).powi(2)).sqrt() > VISIT_EXIT {
-                self.visit = None;
-            }
-        }
-        let heading = self.heading();
-        let readable = self.readable(heading);
-        if self.visit.is_none() {
-            if let Some(m) = readable {
-                // Arrival: the digit is the state on arrival, kept for the visit.
-                self.visit = Some((m, self.digit(m)));
-                if m > 0 {
-                    let here = m - 1;
-                    if self.objects[here] > 0 {
-                        self.objects[here] -= 1;
-                        reward += 2.0;
-                    } else {
-                        self.objects[1 - here] = rng.random_range(2..=4);
-                        self.emptyings_left = self.emptyings_left.saturating_sub(1);
-                        reward -= 2.0;
-                        terminated = self.emptyings_left == 0;
-                    }
-                }
-            }
-        }
-        let truncated = !terminated && self.t >= self.config.max_steps;
-        self.done = terminated || truncated;
-        self.observe(Some(rng), heading, readable, observation);
-        Ok(Step { reward, terminated, truncated })
+        Ok(self.conclude(rng, true, observation))
     }
 }
 
@@ -791,6 +868,25 @@ mod tests {
         let drift = poses.iter().zip(&q_poses).map(|(a, b)| (a.x - b.x).hypot(a.y - b.y)).fold(0.0f32, f32::max);
         assert!(drift > 1e-3 && drift < 0.5, "drift {drift} m");
         assert_ne!(poses[0], q_poses[0], "the first forward step is scaled by the noise");
+    }
+
+    /// `actions` and `time_reward` as an experiment file writes them: the
+    /// time costs nothing by default for the discrete robot, −0.002 for the
+    /// continuous one, what is set otherwise.
+    #[test]
+    fn actions_and_the_cost_of_time() {
+        let c: KheperaConfig = toml::from_str("actions = \"continuous\"").unwrap();
+        assert_eq!((c.actions, c.time_reward()), (KheperaActions::Continuous, -0.002));
+        assert_eq!(KheperaConfig::default().time_reward(), 0.0);
+        let e = toml::from_str::<KheperaConfig>("actions = \"wheels\"").unwrap_err();
+        assert!(e.message().contains("unknown variant `wheels`, expected `discrete` or `continuous`"), "{e}");
+        let nan = KheperaConfig { time_reward: Some(f32::NAN), ..Default::default() };
+        assert_eq!(nan.check().unwrap_err().to_string(), "time_reward must be a number");
+        // A discrete robot given a cost of time pays it on every step.
+        let mut env = Khepera::new(KheperaConfig { time_reward: Some(-0.5), ..quiet() });
+        let mut rng = Rng::seed_from_u64(0);
+        let mut obs = at(&mut env, 2.0, 1.5, 0.0);
+        assert_eq!(env.step(STOP, &mut rng, &mut obs).unwrap().reward, -0.5);
     }
 
     #[test]
