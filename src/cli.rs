@@ -321,7 +321,9 @@ enum Command {
     /// DuplicatedInput and Khepera, then each one's LSTM (`lstm-14`,
     /// `lstm`), then TreeMaze's `ooi-14` and `ppo-ooi-14` of
     /// experiments/ppo/treemaze-ppo.toml (the paper's learner against PPO, in
-    /// the same run), and Dial's `ooi` (parametric options under CACLA, over
+    /// the same run), Dial's `ooi` (parametric options under CACLA, over
+    /// continuous actions) and khepera-continuous's `ooi` (the wheel-speed
+    /// robot, a tenth of the episodes: against Khepera's line, the cost of
     /// continuous actions), from scratch on one thread, then on every thread
     /// at once (one run per thread), and prints episodes (and primitive
     /// steps) per second per thread. To compare two builds on the same machine, use
@@ -704,7 +706,7 @@ fn print_summary(s: &results::Summary) -> Result<()> {
 /// PPO's TreeMaze file, built in for `ooi bench`.
 const TREEMAZE_PPO: &str = include_str!("../experiments/ppo/treemaze-ppo.toml");
 
-const BENCHMARKS: [(&str, &str); 11] = [
+const BENCHMARKS: [(&str, &str); 12] = [
     ("treemaze", "ooi-14"),
     ("object-gathering", "ooi"),
     ("duplicated-input", "ooi"),
@@ -716,6 +718,8 @@ const BENCHMARKS: [(&str, &str); 11] = [
     ("treemaze-ppo", "ooi-14"),
     ("treemaze-ppo", "ppo-ooi-14"),
     ("dial", "ooi"),
+    // Against `khepera ooi`: the wheel-speed robot, every step an entry.
+    ("khepera-continuous", "ooi"),
 ];
 
 fn bench(episodes: usize) -> Result<()> {
@@ -729,6 +733,9 @@ fn bench(episodes: usize) -> Result<()> {
             _ => Experiment::load(name)?,
         };
         let a = exp.agents.iter().position(|x| x.name == agent).context("benchmark agent exists")?;
+        // About 60 episodes a second: a tenth of the count keeps the whole
+        // bench within minutes; the line is a rate all the same.
+        let episodes = if name == "khepera-continuous" { episodes.div_ceil(10) } else { episodes };
         let run = |seed: u64| {
             experiment::train_run(&exp, a, episodes, seed, &hidden)
                 .map(|(r, s, _)| (episodes as f64 / s, r.lengths.iter().map(|&l| l as f64).sum::<f64>() / s))

@@ -44,8 +44,8 @@
 
 use crate::action::ContinuousEnvironment;
 use crate::envs::{
-    Dial, DuplicatedInput, DuplicatedInputConfig, Khepera, KheperaConfig, ObjectGathering, ObjectGatheringConfig,
-    TreeMaze, TreeMazeConfig,
+    Dial, DuplicatedInput, DuplicatedInputConfig, Khepera, KheperaActions, KheperaConfig, KheperaContinuous,
+    ObjectGathering, ObjectGatheringConfig, TreeMaze, TreeMazeConfig,
 };
 use crate::options::parametric::{ActArgument, ContinuousController, ContinuousOptions};
 use crate::options::{FixedTopLevel, OptionSet};
@@ -401,18 +401,65 @@ impl Task for DuplicatedInputConfig {
     // The optimum depends on the tape: about 20.7 at the full length of 30.
 }
 
+/// `actions = "discrete"` (the default): the published robot's four actions
+/// and the sets `khepera-12`, `khepera-primitive`. `actions = "continuous"`:
+/// the wheel speeds ([`KheperaContinuous`]) and the sets
+/// `khepera-continuous-12` (parametric options taking a cruising speed),
+/// `khepera-continuous-primitive` (a Gaussian policy over the wheels); the
+/// discrete sets are then refused, the robot having no discrete actions.
 impl Task for KheperaConfig {
     fn environment(&self) -> Box<dyn Environment> {
-        Box::new(Khepera::new(*self))
+        match self.actions {
+            KheperaActions::Discrete => Box::new(Khepera::new(*self)),
+            // The observations are the discrete robot's (QR reading as index).
+            KheperaActions::Continuous => Box::new(ObservationsOnly::new(Box::new(KheperaContinuous::new(*self)))),
+        }
     }
     fn option_set_names(&self) -> Vec<String> {
-        names(&option_sets::khepera::NAMES)
+        match self.actions {
+            KheperaActions::Discrete => names(&option_sets::khepera::NAMES),
+            KheperaActions::Continuous => Vec::new(),
+        }
     }
     fn option_set(&self, name: &str) -> Option<OptionSet> {
-        option_sets::khepera::by_name(name)
+        match self.actions {
+            KheperaActions::Discrete => option_sets::khepera::by_name(name),
+            KheperaActions::Continuous => None,
+        }
     }
     fn expert(&self, name: &str) -> Option<(OptionSet, FixedTopLevel)> {
-        option_sets::khepera::expert(name)
+        match self.actions {
+            KheperaActions::Discrete => option_sets::khepera::expert(name),
+            KheperaActions::Continuous => None,
+        }
+    }
+    fn continuous_environment(&self) -> Option<Box<dyn ContinuousEnvironment>> {
+        match self.actions {
+            KheperaActions::Discrete => None,
+            KheperaActions::Continuous => Some(Box::new(KheperaContinuous::new(*self))),
+        }
+    }
+    fn continuous_option_set_names(&self) -> Vec<String> {
+        match self.actions {
+            KheperaActions::Discrete => Vec::new(),
+            KheperaActions::Continuous => names(&option_sets::khepera_continuous::NAMES),
+        }
+    }
+    fn continuous_option_set(&self, name: &str) -> Option<ContinuousOptions> {
+        match self.actions {
+            KheperaActions::Discrete => None,
+            KheperaActions::Continuous => option_sets::khepera_continuous::by_name(name),
+        }
+    }
+    fn controller_names(&self) -> Vec<String> {
+        match self.actions {
+            KheperaActions::Discrete => Vec::new(),
+            KheperaActions::Continuous => vec!["act-argument".into()],
+        }
+    }
+    fn controller(&self, name: &str) -> Option<Arc<dyn ContinuousController>> {
+        (self.actions == KheperaActions::Continuous && name == "act-argument")
+            .then(|| Arc::new(ActArgument) as Arc<dyn ContinuousController>)
     }
     // As object gathering: a better policy than the expert exists.
 }
@@ -636,6 +683,31 @@ mod tests {
         let task = TaskKinds::built_in().build(table("kind = \"duplicated-input\"")).unwrap();
         let set = task.option_set("duplicated-input-2").unwrap();
         assert_eq!(set.n_actions(), task.environment().n_actions());
+    }
+
+    /// `khepera` with `actions = "continuous"` is the wheel-speed robot: its
+    /// continuous sets, no discrete set, and the discrete robot's 19
+    /// features then the two wheel speeds; with the default, the published
+    /// robot, as before, and no continuous side.
+    #[test]
+    fn khepera_has_discrete_or_continuous_actions() {
+        let kinds = TaskKinds::built_in();
+        let discrete = kinds.build(table("kind = \"khepera\"")).unwrap();
+        assert_eq!(discrete.option_set_names(), ["khepera-12", "khepera-primitive"]);
+        assert!(discrete.continuous_environment().is_none() && discrete.continuous_option_set_names().is_empty());
+        assert_eq!(discrete.environment().n_actions(), 4);
+        let task = kinds.build(table("kind = \"khepera\"\nactions = \"continuous\"")).unwrap();
+        assert!(task.option_set_names().is_empty() && task.option_set("khepera-12").is_none());
+        assert!(task.expert("khepera-12").is_none());
+        assert_eq!(task.continuous_option_set_names(), ["khepera-continuous-12", "khepera-continuous-primitive"]);
+        let twelve = task.continuous_option_set("khepera-continuous-12").unwrap();
+        assert_eq!(twelve.set(), &crate::option_sets::khepera_continuous::twelve().set().clone());
+        let env = task.continuous_environment().unwrap();
+        assert_eq!((env.name(), env.n_features(), env.action_bounds().dim()), ("khepera-continuous", 21, 2));
+        let observations = task.environment();
+        assert_eq!((observations.n_actions(), observations.n_features()), (0, 21));
+        assert_eq!(task.controller_names(), ["act-argument"]);
+        assert!(task.controller("act-argument").is_some() && discrete.controller("act-argument").is_none());
     }
 
     /// Dial has continuous actions only: its discrete side has its

@@ -486,13 +486,14 @@ impl fmt::Display for ExperimentError {
 impl std::error::Error for ExperimentError {}
 
 /// The built-in experiments: (name, file text).
-pub const BUILT_IN: [(&str, &str); 6] = [
+pub const BUILT_IN: [(&str, &str); 7] = [
     ("treemaze", include_str!("../../experiments/treemaze.toml")),
     ("object-gathering", include_str!("../../experiments/object-gathering.toml")),
     ("duplicated-input", include_str!("../../experiments/duplicated-input.toml")),
     ("abab", include_str!("../../experiments/abab.toml")),
     ("khepera", include_str!("../../experiments/khepera.toml")),
     ("dial", include_str!("../../experiments/dial.toml")),
+    ("khepera-continuous", include_str!("../../experiments/khepera-continuous.toml")),
 ];
 
 impl Experiment {
@@ -1169,6 +1170,32 @@ mod tests {
         let levels = published_levels(&e.text);
         assert_eq!(levels.len(), 5);
         assert_eq!(levels[0].0, "ooi-14");
+    }
+
+    /// The built-in continuous Khepera: learned speeds with and without
+    /// OOIs, the grid search's best speed fixed for every option, and the
+    /// Gaussian policy over the wheels on its own episode count; CACLA's
+    /// settings as the file gives them.
+    #[test]
+    fn built_in_khepera_continuous_is_valid() {
+        let e = Experiment::load("khepera-continuous").unwrap();
+        let names: Vec<_> = e.agents.iter().map(|a| a.name.as_str()).collect();
+        assert_eq!(names, ["ooi", "no-ooi", "best-fixed", "primitive"]);
+        assert!(e.warnings.is_empty(), "{:?}", e.warnings);
+        let (ooi, cacla) = e.agents[0].options.continuous().unwrap();
+        assert_eq!(*cacla, CaclaConfig { hidden: 20, learning_rate: 0.0001, sigma: 0.1 });
+        assert_eq!(ooi.options().len(), 12);
+        assert!(ooi.options().iter().all(|o| (o.argument.low(), o.argument.high()) == (&[0.05][..], &[0.5][..])));
+        let (fixed, _) = e.agents[2].options.continuous().unwrap();
+        assert!(fixed.options().iter().all(|o| (o.argument.low(), o.argument.high()) == (&[0.2][..], &[0.2][..])));
+        assert_eq!(fixed.set(), ooi.set(), "the same OOIs");
+        let (primitive, _) = e.agents[3].options.continuous().unwrap();
+        assert_eq!(primitive.options()[0].argument.dim(), 2, "the two wheel speeds");
+        assert_eq!((e.agents[3].episodes, e.agents[0].episodes), (Some(500), None));
+        let mut mask = vec![0.0; 12];
+        let no_ooi = e.agents[1].options.fixed().unwrap();
+        assert_eq!(no_ooi.top_mask(None, Some(0), &mut mask), 12, "no OOIs: every option after R1");
+        assert_eq!(ooi.set().top_mask(None, Some(0), &mut mask), 2, "OOIs: after R1, G1 and B1 only");
     }
 
     /// The built-in Dial experiment: four agents over continuous options,
