@@ -172,6 +172,11 @@ pub trait ContinuousEnvironment: Send {
     fn reset(&mut self, rng: &mut Rng, observation: &mut Observation);
     /// Applies `action` and writes the next observation.
     fn step(&mut self, action: &[f32], rng: &mut Rng, observation: &mut Observation) -> Result<Step, ActionError>;
+    /// The environment as a picture from above, if it can be drawn (`ooi
+    /// render`); `None` by default.
+    fn scene(&self) -> Option<&dyn crate::scene::Scene> {
+        None
+    }
 }
 
 #[cfg(test)]

@@ -242,6 +242,15 @@ impl Cacla {
     pub fn options(&self) -> &ContinuousOptions {
         &self.options
     }
+    /// Starts (`true`) or stops logging the option behind every primitive
+    /// step of training ([`Cacla::take_option_log`]); changes nothing else.
+    pub fn log_options(&mut self, on: bool) {
+        self.learner.log_options(on);
+    }
+    /// The options logged since the last call, one per primitive step.
+    pub fn take_option_log(&mut self) -> Vec<usize> {
+        self.learner.take_option_log()
+    }
     /// What CACLA did so far.
     pub fn stats(&self) -> CaclaStats {
         self.stats

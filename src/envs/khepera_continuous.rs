@@ -193,6 +193,9 @@ impl ContinuousEnvironment for KheperaContinuous {
     fn name(&self) -> &'static str {
         "khepera-continuous"
     }
+    fn scene(&self) -> Option<&dyn Scene> {
+        Some(self)
+    }
     fn n_features(&self) -> usize {
         N_FEATURES
     }

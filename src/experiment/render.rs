@@ -15,8 +15,9 @@
 
 use super::plot::register_font;
 use super::results::{write_atomic, IoError, Loaded, ResultsError};
-use super::runner::{new_learner, run_seed};
+use super::runner::{new_cacla, new_learner, run_seed};
 use super::schema::{Experiment, ExperimentError};
+use crate::action::{ActionError, ContinuousEnvironment};
 use crate::env::{EnvError, Environment, Observation, Step};
 use crate::scene::{Layout, Pose, Scene};
 use crate::Rng;
@@ -33,13 +34,6 @@ pub enum RenderError {
     NoScene {
         /// The experiment's name.
         experiment: String,
-    },
-    /// The agent acts over continuous actions, which the replay cannot draw
-    /// yet (a continuous environment describes no scene).
-    #[error("agent `{agent}` acts over continuous actions: rendering its episodes is not implemented yet")]
-    Continuous {
-        /// The agent.
-        agent: String,
     },
     /// The experiment has no agent of that name.
     #[error("unknown agent `{agent}`; the experiment has: {known}")]
@@ -157,18 +151,16 @@ pub fn replay(
     episode: usize,
     progress: &indicatif::ProgressBar,
 ) -> Result<Trajectory, RenderError> {
+    let names: Vec<&str> = exp.agents.iter().map(|a| a.name.as_str()).collect();
+    let found = names.iter().position(|&n| n == agent);
+    if let Some(a) = found.filter(|&a| exp.agents[a].options.continuous().is_some()) {
+        return replay_continuous(exp, a, run, seed, episode, progress);
+    }
     let mut env = exp.task.environment();
     let Some(layout) = env.scene().map(Scene::layout) else {
         return Err(RenderError::NoScene { experiment: exp.name.clone() });
     };
-    let names: Vec<&str> = exp.agents.iter().map(|a| a.name.as_str()).collect();
-    let a = names
-        .iter()
-        .position(|&n| n == agent)
-        .ok_or_else(|| RenderError::UnknownAgent { agent: agent.to_string(), known: names.join(", ") })?;
-    if exp.agents[a].options.continuous().is_some() {
-        return Err(RenderError::Continuous { agent: agent.to_string() });
-    }
+    let a = found.ok_or_else(|| RenderError::UnknownAgent { agent: agent.to_string(), known: names.join(", ") })?;
     crate::nn::flush_subnormals();
     let (mut learner, mut rng) = new_learner(exp, a, env.as_ref(), run_seed(seed, agent, run));
     let fail = |source| RenderError::Learn { agent: agent.to_string(), run, source };
@@ -188,6 +180,74 @@ pub fn replay(
         options: learner.take_option_log(),
         option_names: learner.options().options().iter().map(|o| o.name.clone()).collect(),
     })
+}
+
+/// [`replay`] for an agent over continuous options: CACLA trained as
+/// `ooi run` trains it ([`new_cacla`]), on the task's continuous
+/// environment.
+fn replay_continuous(
+    exp: &Experiment,
+    a: usize,
+    run: usize,
+    seed: u64,
+    episode: usize,
+    progress: &indicatif::ProgressBar,
+) -> Result<Trajectory, RenderError> {
+    let agent = exp.agents[a].name.as_str();
+    let no_scene = || RenderError::NoScene { experiment: exp.name.clone() };
+    let mut env = exp.task.continuous_environment().ok_or_else(no_scene)?;
+    let layout = env.scene().map(Scene::layout).ok_or_else(no_scene)?;
+    crate::nn::flush_subnormals();
+    let (mut cacla, mut rng) = new_cacla(exp, a, env.as_ref(), run_seed(seed, agent, run));
+    let fail = |source| RenderError::Learn { agent: agent.to_string(), run, source };
+    progress.set_length(episode as u64 + 1);
+    for _ in 0..episode {
+        cacla.run_episode(env.as_mut(), &mut rng).map_err(fail)?;
+        progress.inc(1);
+    }
+    cacla.log_options(true);
+    let mut recorder = ContinuousRecorder { env: env.as_mut(), poses: vec![], rewards: vec![] };
+    cacla.run_episode(&mut recorder, &mut rng).map_err(fail)?;
+    let (poses, rewards) = (recorder.poses, recorder.rewards);
+    Ok(Trajectory {
+        layout,
+        poses,
+        rewards,
+        options: cacla.take_option_log(),
+        option_names: cacla.options().options().iter().map(|o| o.name.clone()).collect(),
+    })
+}
+
+/// [`Recorder`] over continuous actions.
+struct ContinuousRecorder<'a> {
+    env: &'a mut dyn ContinuousEnvironment,
+    poses: Vec<Pose>,
+    rewards: Vec<f32>,
+}
+
+impl ContinuousEnvironment for ContinuousRecorder<'_> {
+    fn name(&self) -> &'static str {
+        self.env.name()
+    }
+    fn n_features(&self) -> usize {
+        self.env.n_features()
+    }
+    fn n_observations(&self) -> Option<usize> {
+        self.env.n_observations()
+    }
+    fn action_bounds(&self) -> &crate::action::Bounds {
+        self.env.action_bounds()
+    }
+    fn reset(&mut self, rng: &mut Rng, observation: &mut Observation) {
+        self.env.reset(rng, observation);
+        self.poses.extend(self.env.scene().map(Scene::pose));
+    }
+    fn step(&mut self, action: &[f32], rng: &mut Rng, observation: &mut Observation) -> Result<Step, ActionError> {
+        let step = self.env.step(action, rng, observation)?;
+        self.poses.extend(self.env.scene().map(Scene::pose));
+        self.rewards.push(step.reward);
+        Ok(step)
+    }
 }
 
 /// Where `ooi render` reads its experiment from and writes its pictures.
@@ -483,5 +543,25 @@ mod tests {
         assert!(e.to_string().starts_with("unknown agent `nobody`; the experiment has: ooi, "), "{e}");
         let e = replay(&Experiment::load("treemaze").unwrap(), "ooi-14", 0, 1, 0, &hidden()).unwrap_err();
         assert_eq!(e.to_string(), "`treemaze` is not a khepera experiment: only the robot's arena can be rendered");
+    }
+
+    /// A continuous agent's episode replays as `ooi run` trains it: the
+    /// wheel-speed robot's poses, one option per step, the same return as
+    /// the run's record of that episode; Dial, continuous but no arena, is
+    /// refused.
+    #[test]
+    fn a_continuous_episode_replays_as_trained() {
+        let exp = Experiment::load("khepera-continuous").unwrap();
+        let t = replay(&exp, "ooi", 0, 1, 1, &hidden()).unwrap();
+        assert_eq!((t.poses.len(), t.rewards.len()), (t.options.len() + 1, t.options.len()));
+        assert_eq!(t.option_names.len(), 12);
+        let ret: f32 = t.rewards.iter().sum();
+        let (record, _, _) =
+            crate::experiment::train_run(&exp, 0, 2, run_seed(1, "ooi", 0), &hidden()).expect("trains");
+        assert_eq!((ret, t.rewards.len() as u32), (record.returns[1], record.lengths[1]));
+        let moved = t.poses.windows(2).filter(|p| p[0] != p[1]).count();
+        assert!(moved > t.poses.len() / 2, "the robot drives: {moved} of {} steps", t.poses.len());
+        let e = replay(&Experiment::load("dial").unwrap(), "ooi", 0, 1, 0, &hidden()).unwrap_err();
+        assert_eq!(e.to_string(), "`dial` is not a khepera experiment: only the robot's arena can be rendered");
     }
 }
