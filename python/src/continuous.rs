@@ -458,7 +458,12 @@ impl ContinuousLearnerCore {
             };
             let set = options.options.set();
             set.check_successors(kind.n_observations()).map_err(|e| PyValueError::new_err(format!("options: {e}")))?;
-            let cacla_config = CaclaConfig { hidden: argument_hidden, learning_rate: argument_learning_rate, sigma };
+            let cacla_config = CaclaConfig {
+                hidden: argument_hidden,
+                learning_rate: argument_learning_rate,
+                sigma,
+                ..CaclaConfig::default()
+            };
             let mut rng = Rng::seed_from_u64(seed);
             let cacla = Cacla::new(options.options.clone(), kind.n_features(), config, cacla_config, &mut rng)
                 .map_err(|e| {

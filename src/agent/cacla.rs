@@ -62,12 +62,34 @@ pub struct CaclaConfig {
     /// Exploration: θ's standard deviation as a fraction of its box's
     /// half-width (0.1), fixed over training.
     pub sigma: f32,
+    /// How the actor learns from the TD error δ of an option's choice
+    /// (`"cacla"`, the default).
+    pub rule: ArgumentRule,
 }
 
 impl Default for CaclaConfig {
     fn default() -> Self {
-        CaclaConfig { hidden: 20, learning_rate: 0.0001, sigma: 0.1 }
+        CaclaConfig { hidden: 20, learning_rate: 0.0001, sigma: 0.1, rule: ArgumentRule::Cacla }
     }
+}
+
+/// The argument actor's update when an option ends with TD error δ.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ArgumentRule {
+    /// van Hasselt & Wiering's: if δ > 0, a step on `½ ‖u − t‖²` towards
+    /// the θ tried, whatever δ's size; else nothing. It follows the arguments
+    /// that do better than expected *more often than not*: where a faster
+    /// θ usually gains a little and sometimes loses much (the wheel-speed
+    /// robot's crashes), it drifts past the best mean.
+    #[default]
+    Cacla,
+    /// The Gaussian policy's gradient: for every δ, a step on
+    /// `δ · ½ ‖(u − t) / σ‖²` (the gradient of `−δ log N(θ; μ, σ)`): towards θ
+    /// by δ's size when δ > 0, away from it when δ < 0, so that the mean
+    /// follows the expected return (REINFORCE over the argument, with the
+    /// critic as baseline).
+    Gradient,
 }
 
 /// Settings CACLA cannot run with.
@@ -431,20 +453,26 @@ impl Cacla {
         }
     }
 
-    /// CACLA's rule for the option `r` that ended with TD error `delta`:
-    /// if `δ > 0`, one Adam step on `½ ‖u(x) − target‖²` over its head
-    /// (gradient `u − target` there, 0 on the other heads); returns whether
-    /// it stepped.
+    /// The actor's rule for the option `r` that ended with TD error `delta`
+    /// ([`ArgumentRule`]): CACLA's, if `δ > 0`, one Adam step on
+    /// `½ ‖u(x) − target‖²` over its head (gradient `u − target` there, 0 on
+    /// the other heads); the gradient's, for any finite δ ≠ 0, the same
+    /// times `δ / σ²`. Returns whether it stepped.
     fn update(&mut self, r: &Running, delta: f32) -> bool {
-        // NaN compares false: no step.
-        if delta.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
-            return false;
-        }
+        // The output's gradient is `scale · (u − t)`.
+        let scale = match self.config.rule {
+            // NaN compares false: no step.
+            ArgumentRule::Cacla if delta.partial_cmp(&0.0) == Some(std::cmp::Ordering::Greater) => 1.0,
+            ArgumentRule::Gradient if delta.is_finite() && delta != 0.0 => {
+                delta / (self.config.sigma * self.config.sigma)
+            }
+            _ => return false,
+        };
         self.actor.forward(&r.input, &mut self.h, &mut self.out);
         self.dout.fill(0.0);
         let head = self.heads[r.option];
         for (i, &t) in r.target.iter().enumerate() {
-            self.dout[head + i] = self.out[head + i] - t;
+            self.dout[head + i] = scale * (self.out[head + i] - t);
         }
         self.actor.backward(&r.input, &self.h, &self.dout, &mut self.dh);
         self.adam.step(&mut self.actor.params, &mut self.actor.grads);
@@ -656,6 +684,46 @@ mod tests {
         assert!(c.update(&r, 1e-6));
         c.mean(&obs, set0, &mut theta);
         assert!(theta[0] > expected && theta[0] < 2.5);
+    }
+
+    /// The gradient rule against its definition, on a fresh learner (every
+    /// mean 2): the output's gradient is `δ (u − t) / σ²`, so a δ < 0 moves
+    /// set-0's mean away from the θ tried and δ > 0 towards it (Adam's first
+    /// step: by `2 lr (1 + Σ|h_k|)` either way); δ = 0 and NaN leave it.
+    /// CACLA's rule ignores the δ < 0 that this one follows.
+    #[test]
+    fn the_gradient_rule_follows_the_sign_of_delta() {
+        let lr = 0.01;
+        let fresh = |rule| {
+            let mut rng = Rng::seed_from_u64(1);
+            let config = CaclaConfig { learning_rate: lr, rule, ..Default::default() };
+            Cacla::new(dial::options(true), 4, LearnerConfig::default(), config, &mut rng).unwrap()
+        };
+        let obs = knob(0);
+        let mut input = vec![];
+        set_input(&mut input, 4, &obs, None);
+        let r = Running { option: 2, input: input.clone(), target: vec![0.25], value: 0.0, ret: 0.0, discount: 1.0 };
+        let mut c = fresh(ArgumentRule::Gradient);
+        let params = c.actor.params.clone();
+        for delta in [0.0, f32::NAN, f32::INFINITY] {
+            assert!(!c.update(&r, delta), "δ = {delta}");
+            assert_eq!(c.actor.params, params);
+        }
+        let (mut h, mut out) = (vec![0.0; 20], vec![0.0; 2]);
+        c.actor.forward(&input, &mut h, &mut out);
+        let step = 2.0 * lr * (1.0 + h.iter().map(|v| v.abs()).sum::<f32>());
+        let mut theta = [0.0];
+        assert!(c.update(&r, -0.5));
+        c.mean(&obs, 2, &mut theta);
+        assert!((theta[0] - (2.0 - step)).abs() < 1e-5, "away from θ = 2.5: {}", theta[0]);
+        let mut c = fresh(ArgumentRule::Gradient);
+        assert!(c.update(&r, 0.5));
+        c.mean(&obs, 2, &mut theta);
+        assert!((theta[0] - (2.0 + step)).abs() < 1e-5, "towards θ = 2.5: {}", theta[0]);
+        let mut c = fresh(ArgumentRule::Cacla);
+        assert!(!c.update(&r, -0.5), "CACLA ignores δ < 0");
+        let rule: CaclaConfig = toml::from_str("rule = \"gradient\"").unwrap();
+        assert_eq!(rule.rule, ArgumentRule::Gradient);
     }
 
     /// Settings CACLA cannot run with are errors naming the key.

@@ -55,7 +55,7 @@ mod ppo;
 mod reinforce;
 mod trace;
 
-pub use cacla::{Cacla, CaclaConfig, CaclaError, CaclaStats, CaclaWeightsError};
+pub use cacla::{ArgumentRule, Cacla, CaclaConfig, CaclaError, CaclaStats, CaclaWeightsError};
 pub use config::{
     Algorithm, ConfigError, FixedSteps, Gate, LearnerConfig, LstmInput, Network, Normalisation, Ppo, RecurrentInit,
     SingleOption,

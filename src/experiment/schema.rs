@@ -1178,12 +1178,15 @@ mod tests {
     /// settings as the file gives them.
     #[test]
     fn built_in_khepera_continuous_is_valid() {
-        let e = Experiment::load("khepera-continuous").unwrap();
+        let mut e = Experiment::load("khepera-continuous").unwrap();
         let names: Vec<_> = e.agents.iter().map(|a| a.name.as_str()).collect();
-        assert_eq!(names, ["ooi", "no-ooi", "best-fixed", "primitive"]);
+        assert_eq!(names, ["ooi", "no-ooi", "ooi-gradient", "best-fixed", "primitive"]);
+        let (_, gradient) = e.agents[2].options.continuous().unwrap();
+        assert_eq!(gradient.rule, crate::agent::ArgumentRule::Gradient);
+        e.agents.remove(2);
         assert!(e.warnings.is_empty(), "{:?}", e.warnings);
         let (ooi, cacla) = e.agents[0].options.continuous().unwrap();
-        assert_eq!(*cacla, CaclaConfig { hidden: 20, learning_rate: 0.0001, sigma: 0.1 });
+        assert_eq!(*cacla, CaclaConfig { hidden: 20, learning_rate: 0.0001, sigma: 0.1, ..Default::default() });
         assert_eq!(ooi.options().len(), 12);
         assert!(ooi.options().iter().all(|o| (o.argument.low(), o.argument.high()) == (&[0.05][..], &[0.5][..])));
         let (fixed, _) = e.agents[2].options.continuous().unwrap();
@@ -1217,7 +1220,7 @@ mod tests {
         assert_eq!(box_of(2, 3), (vec![2.15], vec![2.15]));
         assert_eq!(box_of(2, 0), (vec![], vec![]));
         let (_, cacla) = e.agents[0].options.continuous().unwrap();
-        assert_eq!(*cacla, CaclaConfig { hidden: 20, learning_rate: 0.0001, sigma: 0.1 });
+        assert_eq!(*cacla, CaclaConfig { hidden: 20, learning_rate: 0.0001, sigma: 0.1, ..Default::default() });
         let mut mask = vec![0.0; 8];
         let ooi = e.agents[0].options.fixed().unwrap();
         assert_eq!(ooi.top_mask(Some(2), Some(0), &mut mask), 1, "only set-0 after report-0");
@@ -1228,7 +1231,7 @@ mod tests {
             e.text.replace("options = \"dial-primitive\"", "options = \"dial-primitive\"\ncacla = { sigma = 0.3 }");
         let e = Experiment::parse(&text, "dial.toml").unwrap();
         let (_, cacla) = e.agents[3].options.continuous().unwrap();
-        assert_eq!(*cacla, CaclaConfig { hidden: 20, learning_rate: 0.0001, sigma: 0.3 });
+        assert_eq!(*cacla, CaclaConfig { hidden: 20, learning_rate: 0.0001, sigma: 0.3, ..Default::default() });
     }
 
     #[test]
