@@ -32,8 +32,10 @@ LEARNER_CONFIG: dict[str, Any] = json.loads(_core.learner_defaults())
 #: the Rust crate (``CaclaConfig``): ``sigma`` (θ's exploration standard
 #: deviation as a fraction of its box's half-width, fixed over training),
 #: ``argument_learning_rate`` (Adam's rate for the argument actor) and
-#: ``argument_hidden`` (its tanh units). ``hidden`` and ``learning_rate`` stay
-#: the top level's (and the critic's).
+#: ``argument_hidden`` (its tanh units), ``argument_rule`` (``"cacla"``: a step
+#: towards θ when δ > 0; ``"gradient"``: the Gaussian policy's gradient, by δ's
+#: size and sign). ``hidden`` and ``learning_rate`` stay the top level's (and
+#: the critic's).
 CACLA_CONFIG: dict[str, Any] = json.loads(_core.cacla_defaults())
 
 
@@ -104,7 +106,8 @@ class Learner:
     :meth:`OptionSet.gaussian`) is a plain Gaussian policy over the box (one
     option acting its argument for one step). CACLA's settings are
     :data:`CACLA_CONFIG`'s (``sigma=0.1``, ``argument_learning_rate=0.0001``,
-    ``argument_hidden=20``); ``network`` must be ``"mlp"``, ``fixed_steps``
+    ``argument_hidden=20``, ``argument_rule="cacla"``, or ``"gradient"``: the
+    Gaussian policy's gradient, see docs/continuous.md); ``network`` must be ``"mlp"``, ``fixed_steps``
     ``"keep"``, ``algorithm`` ``"reinforce"``. The box's bounds must be finite
     (give a bounded ``action_space`` inside the env's to act in part of an
     unbounded one). :meth:`learn` takes a single Gymnasium env (not a vector
@@ -185,7 +188,8 @@ class Learner:
         self._core = _core.ContinuousLearnerCore(self._sets, observations.n_observations, observations.n_features,
                                                  json.dumps(top), seed, float(cacla["sigma"]),
                                                  float(cacla["argument_learning_rate"]),
-                                                 int(cacla["argument_hidden"]), observations.json)
+                                                 int(cacla["argument_hidden"]), observations.json,
+                                                 cacla["argument_rule"])
         self._n_obs = observations.n_observations
 
     @property

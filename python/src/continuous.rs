@@ -18,7 +18,7 @@ use crate::spaces::space_from_json;
 use crate::{guard, toml_table};
 use numpy::{IntoPyArray, PyArray1, PyArrayDyn, PyArrayMethods};
 use ooi::action::{ActionError, Bounds, BoundsError, ContinuousEnvironment};
-use ooi::agent::{Cacla, CaclaConfig, CaclaError, Hierarchy};
+use ooi::agent::{ArgumentRule, Cacla, CaclaConfig, CaclaError, Hierarchy};
 use ooi::experiment::results::{self, ArgumentWeights, Weights, WeightsArguments, WEIGHTS_FORMAT};
 use ooi::options::parametric::{ActArgument, ContinuousController, ContinuousOption, ContinuousOptions};
 use ooi::task::parse_params;
@@ -397,7 +397,7 @@ fn learn_error(e: LearnError) -> PyErr {
 }
 
 /// CACLA's settings by their Python names (`sigma`, `argument_learning_rate`,
-/// `argument_hidden`), and their defaults, as JSON.
+/// `argument_hidden`, `argument_rule`), and their defaults, as JSON.
 #[pyfunction]
 pub fn cacla_defaults() -> String {
     let c = CaclaConfig::default();
@@ -407,6 +407,7 @@ pub fn cacla_defaults() -> String {
         "sigma": short(c.sigma),
         "argument_learning_rate": short(c.learning_rate),
         "argument_hidden": c.hidden,
+        "argument_rule": c.rule,
     })
     .to_string()
 }
@@ -433,7 +434,7 @@ impl ContinuousLearnerCore {
     /// `n_features`); `config` is `LearnerConfig` as JSON, the other
     /// settings CACLA's.
     #[new]
-    #[pyo3(signature = (options, n_observations, n_features, config, seed, sigma, argument_learning_rate, argument_hidden, space=None))]
+    #[pyo3(signature = (options, n_observations, n_features, config, seed, sigma, argument_learning_rate, argument_hidden, space=None, argument_rule="cacla"))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         options: &ContinuousOptionsCore,
@@ -445,6 +446,7 @@ impl ContinuousLearnerCore {
         argument_learning_rate: f32,
         argument_hidden: usize,
         space: Option<&str>,
+        argument_rule: &str,
     ) -> PyResult<ContinuousLearnerCore> {
         guard("Learner", || {
             let table = toml_table(config, "config")?;
@@ -458,12 +460,17 @@ impl ContinuousLearnerCore {
             };
             let set = options.options.set();
             set.check_successors(kind.n_observations()).map_err(|e| PyValueError::new_err(format!("options: {e}")))?;
-            let cacla_config = CaclaConfig {
-                hidden: argument_hidden,
-                learning_rate: argument_learning_rate,
-                sigma,
-                ..CaclaConfig::default()
+            let rule = match argument_rule {
+                "cacla" => ArgumentRule::Cacla,
+                "gradient" => ArgumentRule::Gradient,
+                other => {
+                    return Err(PyValueError::new_err(format!(
+                        "argument_rule: expected \"cacla\" or \"gradient\", found {other:?}"
+                    )))
+                }
             };
+            let cacla_config =
+                CaclaConfig { hidden: argument_hidden, learning_rate: argument_learning_rate, sigma, rule };
             let mut rng = Rng::seed_from_u64(seed);
             let cacla = Cacla::new(options.options.clone(), kind.n_features(), config, cacla_config, &mut rng)
                 .map_err(|e| {

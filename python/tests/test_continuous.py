@@ -275,6 +275,10 @@ def test_bad_arguments_and_spaces_are_value_errors_naming_the_field():
         "argument_hidden: must be at least 1, found 0"
     assert error(lambda: ooi.Learner(None, obs, actions, argument_learning_rate=-1)) == \
         "argument_learning_rate: must be a number ≥ 0, found -1"
+    assert error(lambda: ooi.Learner(None, obs, actions, argument_rule="sgd")) == \
+        "argument_rule: expected \"cacla\" or \"gradient\", found \"sgd\""
+    assert ooi.CACLA_CONFIG["argument_rule"] == "cacla"
+    ooi.Learner(None, obs, actions, argument_rule="gradient")
     assert error(lambda: ooi.Learner(None, obs, actions, network="lstm")) == \
         "Learner: network: parametric options need network = \"mlp\" (the critic reads V(x, ω) at the option's start)"
     assert error(lambda: ooi.Learner(None, obs, actions, fixed_steps="skip")).startswith("Learner: fixed_steps: ")
