@@ -13,8 +13,6 @@
 //! discrete environment, its index, which initiation sets and fixed option
 //! policies may name.
 
-use crate::action::{ActionSpace, ContinuousEnvironment};
-
 /// The random number generator of every run, which environments draw from:
 /// PCG 64 (MCG variant), small, fast and reproducible across platforms and
 /// `rand_pcg` versions.
@@ -123,12 +121,6 @@ pub trait Environment: Send {
     fn n_features(&self) -> usize;
     /// Number of primitive actions.
     fn n_actions(&self) -> usize;
-    /// The action space: [`ActionSpace::Discrete`] of
-    /// [`Environment::n_actions`] (an environment with continuous actions
-    /// implements [`crate::action::ContinuousEnvironment`] instead).
-    fn action_space(&self) -> ActionSpace {
-        ActionSpace::Discrete(self.n_actions())
-    }
     /// Number of distinct observations, for a discrete environment.
     fn n_observations(&self) -> Option<usize>;
     /// Starts a new episode and writes its first observation.
@@ -214,7 +206,7 @@ pub const CHECK_MAX_STEPS: usize = 100_000;
 type Trace = Vec<(Vec<f32>, Option<usize>, f32, bool, bool)>;
 
 /// What a per-step check found, before [`check`] says where (seed, step).
-struct CheckProblem(String);
+pub(crate) struct CheckProblem(pub(crate) String);
 
 /// Checks that `env` keeps the [`Environment`] contract, as Gymnasium's env
 /// checker does, over [`CHECK_EPISODES`] episodes of uniformly random
@@ -347,7 +339,7 @@ fn check_observation(env: &dyn Environment, obs: &Observation) -> Result<(), Che
 
 /// [`check_observation`] for an environment of `n_features` features and
 /// `n_observations` observations, of either kind of actions.
-fn check_observation_sizes(
+pub(crate) fn check_observation_sizes(
     n_features: usize,
     n_observations: Option<usize>,
     obs: &Observation,
@@ -404,234 +396,4 @@ fn check_labels_distinct(env: &dyn Environment, what: &str, indices: Vec<usize>)
         }
     }
     Ok(())
-}
-
-/// One step's outcome of a continuous environment, as
-/// [`check_continuous`] compares them.
-type ContinuousTrace = Vec<(Vec<f32>, Option<usize>, f32, bool, bool)>;
-
-fn continuous_problem(env: &dyn ContinuousEnvironment, problem: String) -> CheckError {
-    CheckError { env: env.name().to_string(), problem }
-}
-
-/// [`check`] for an environment with continuous actions
-/// ([`ContinuousEnvironment`]), over [`CHECK_EPISODES`] episodes of actions
-/// drawn uniformly in its box from seeds `seed`, `seed + 1`, …:
-///
-/// - the box has at least one dimension;
-/// - the same seed gives the same episode (each played twice on `env`);
-/// - observations have [`ContinuousEnvironment::n_features`] finite
-///   features, and an index below `n_observations` when discrete;
-/// - rewards are finite; every episode ends within [`CHECK_MAX_STEPS`]
-///   steps, and a step after its end is refused;
-/// - an action outside the box is refused, as are one of the wrong length
-///   and one with a NaN, and the refusal leaves the episode as it was (the
-///   next step in the box gives what it gives without the refusal).
-pub fn check_continuous(env: &mut dyn ContinuousEnvironment, seed: u64) -> Result<CheckReport, CheckError> {
-    if env.action_bounds().dim() == 0 {
-        return Err(continuous_problem(env, "action_bounds() has no dimension".into()));
-    }
-    let mut steps = 0;
-    for k in 0..CHECK_EPISODES as u64 {
-        let s = seed.wrapping_add(k);
-        let first = play_continuous(env, s, false)?;
-        let second = play_continuous(env, s, false)?;
-        if let Some(t) = first.iter().zip(&second).position(|(a, b)| a != b) {
-            return Err(continuous_problem(env, format!("seed {s}: two plays of the same seed differ at step {t}: is all randomness drawn from the rng, and does reset forget the last episode?")));
-        }
-        if first.len() != second.len() {
-            return Err(continuous_problem(
-                env,
-                format!("seed {s}: two plays of the same seed have {} and {} steps", first.len() - 1, second.len() - 1),
-            ));
-        }
-        // The same play with bad actions tried before every step: refused,
-        // and without effect.
-        let refused = play_continuous(env, s, true)?;
-        if refused != first {
-            return Err(continuous_problem(env, format!("seed {s}: refused actions changed the episode")));
-        }
-        steps += first.len() - 1;
-    }
-    Ok(CheckReport { episodes: CHECK_EPISODES, steps })
-}
-
-/// Actions outside `bounds`: above the box in each dimension, NaN, one entry
-/// short and one too many.
-fn outside(bounds: &crate::action::Bounds) -> Vec<Vec<f32>> {
-    let mut bad = vec![];
-    for i in 0..bounds.dim() {
-        let mut a = bounds.low().to_vec();
-        a[i] = bounds.high()[i] + 1.0;
-        bad.push(a.clone());
-        a[i] = bounds.low()[i] - 1.0;
-        bad.push(a.clone());
-        a[i] = f32::NAN;
-        bad.push(a);
-    }
-    bad.push(bounds.low()[1..].to_vec());
-    bad.push([bounds.low(), &[bounds.low()[0]]].concat());
-    bad
-}
-
-/// One episode of actions uniform in the box from `seed`, each step
-/// checked; with `refuse`, every bad action of [`outside`] is tried before
-/// each step and must be refused.
-fn play_continuous(
-    env: &mut dyn ContinuousEnvironment,
-    seed: u64,
-    refuse: bool,
-) -> Result<ContinuousTrace, CheckError> {
-    use rand::{Rng as _, SeedableRng};
-    let mut rng = Rng::seed_from_u64(seed);
-    let mut actions = Rng::seed_from_u64(seed ^ 0x636865636b);
-    let mut obs = Observation { features: vec![0.0; env.n_features()], index: None };
-    env.reset(&mut rng, &mut obs);
-    let bounds = env.action_bounds().clone();
-    let bad = if refuse { outside(&bounds) } else { vec![] };
-    let mut trace = vec![(obs.features.clone(), obs.index, 0.0, false, false)];
-    let mut a = vec![0.0; bounds.dim()];
-    for t in 0..CHECK_MAX_STEPS {
-        let at = format!("seed {seed}, step {t}");
-        check_observation_sizes(env.n_features(), env.n_observations(), &obs)
-            .map_err(|p| continuous_problem(env, format!("{at}: {}", p.0)))?;
-        for b in &bad {
-            let mut scratch = obs.clone();
-            if env.step(b, &mut rng.clone(), &mut scratch).is_ok() {
-                return Err(continuous_problem(env, format!("{at}: action {b:?} outside the box was accepted")));
-            }
-        }
-        for (i, x) in a.iter_mut().enumerate() {
-            let (lo, hi) = (bounds.low()[i], bounds.high()[i]);
-            *x = if hi > lo { actions.random_range(lo..=hi) } else { lo };
-        }
-        let step = env
-            .step(&a, &mut rng, &mut obs)
-            .map_err(|e| continuous_problem(env, format!("{at}: action {a:?} was refused: {e}")))?;
-        if !step.reward.is_finite() {
-            return Err(continuous_problem(env, format!("{at}: reward {}", step.reward)));
-        }
-        trace.push((obs.features.clone(), obs.index, step.reward, step.terminated, step.truncated));
-        if step.done() {
-            let mut after = obs.clone();
-            if env.step(bounds.low(), &mut rng, &mut after).is_ok() {
-                return Err(continuous_problem(env, format!("{at}: step was accepted after the episode ended")));
-            }
-            return Ok(trace);
-        }
-    }
-    Err(continuous_problem(
-        env,
-        format!("seed {seed}: the episode did not end within {CHECK_MAX_STEPS} random steps; give it a time limit (truncated)"),
-    ))
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::action::{ActionError, Bounds};
-    use crate::envs::{Dial, Khepera, KheperaConfig, KheperaContinuous};
-
-    #[test]
-    fn a_discrete_environment_says_its_action_space() {
-        assert_eq!(Khepera::new(KheperaConfig::default()).action_space(), ActionSpace::Discrete(4));
-    }
-
-    #[test]
-    fn the_continuous_environments_pass_the_checker() {
-        for env in [
-            &mut Dial::new() as &mut dyn ContinuousEnvironment,
-            &mut KheperaContinuous::new(KheperaConfig { max_steps: 300, ..Default::default() }),
-        ] {
-            let report = check_continuous(env, 7).unwrap_or_else(|e| panic!("{e}"));
-            assert_eq!(report.episodes, CHECK_EPISODES);
-            assert!(report.steps >= CHECK_EPISODES, "{report:?}");
-        }
-    }
-
-    /// A one-real walk that ends when its position passes 3, with one bug at
-    /// a time.
-    #[derive(Clone, Copy, PartialEq, Debug)]
-    enum Bug {
-        None,
-        /// Accepts any action.
-        NoBox,
-        /// Its start depends on how many resets it has seen.
-        Nondeterministic,
-        /// A refused action still moves it.
-        RefusalMoves,
-        /// Never ends.
-        Endless,
-        /// Writes one feature too many.
-        Features,
-    }
-
-    struct Walk {
-        bug: Bug,
-        bounds: Bounds,
-        x: f32,
-        resets: u32,
-        done: bool,
-    }
-
-    impl Walk {
-        fn new(bug: Bug) -> Walk {
-            Walk { bug, bounds: Bounds::new("walk", vec![0.0], vec![1.0]).unwrap(), x: 0.0, resets: 0, done: true }
-        }
-    }
-
-    impl ContinuousEnvironment for Walk {
-        fn name(&self) -> &'static str {
-            "walk"
-        }
-        fn n_features(&self) -> usize {
-            1
-        }
-        fn n_observations(&self) -> Option<usize> {
-            None
-        }
-        fn action_bounds(&self) -> &Bounds {
-            &self.bounds
-        }
-        fn reset(&mut self, _: &mut Rng, observation: &mut Observation) {
-            self.resets += 1;
-            self.x = if self.bug == Bug::Nondeterministic { (self.resets % 2) as f32 * 0.5 } else { 0.0 };
-            self.done = false;
-            observation.features = vec![self.x; if self.bug == Bug::Features { 2 } else { 1 }];
-        }
-        fn step(&mut self, action: &[f32], _: &mut Rng, observation: &mut Observation) -> Result<Step, ActionError> {
-            if self.bug == Bug::RefusalMoves {
-                self.x += 0.1;
-            }
-            if self.bug != Bug::NoBox && !self.bounds.contains(action) {
-                return Err(ActionError::out_of_bounds("walk", action, &self.bounds));
-            }
-            if self.done {
-                return Err(ActionError::EpisodeOver { env: "walk" });
-            }
-            self.x += action.first().copied().unwrap_or(0.0).abs().min(1.0);
-            let terminated = self.bug != Bug::Endless && self.x > 3.0;
-            self.done = terminated;
-            observation.features[0] = self.x;
-            Ok(Step { reward: -1.0, terminated, truncated: false })
-        }
-    }
-
-    /// Each bug is found, with its message.
-    #[test]
-    fn the_continuous_checker_finds_each_bug() {
-        let error = |bug| check_continuous(&mut Walk::new(bug), 3).map(|_| ()).unwrap_err().to_string();
-        assert!(check_continuous(&mut Walk::new(Bug::None), 3).is_ok());
-        assert_eq!(error(Bug::NoBox), "walk: seed 3, step 0: action [2.0] outside the box was accepted");
-        assert!(error(Bug::Nondeterministic).starts_with("walk: seed 3: two plays of the same seed differ at step 0"));
-        assert_eq!(error(Bug::RefusalMoves), "walk: seed 3: refused actions changed the episode");
-        assert_eq!(
-            error(Bug::Endless),
-            format!("walk: seed 3: the episode did not end within {CHECK_MAX_STEPS} random steps; give it a time limit (truncated)")
-        );
-        assert_eq!(error(Bug::Features), "walk: seed 3, step 0: 2 features, n_features() says 1");
-        let mut empty = Walk::new(Bug::None);
-        empty.bounds = Bounds::empty();
-        assert_eq!(check_continuous(&mut empty, 3).unwrap_err().to_string(), "walk: action_bounds() has no dimension");
-    }
 }

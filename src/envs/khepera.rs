@@ -65,6 +65,11 @@ use crate::scene::{self, Beyond, Colour, Layout, RewardMark, Scene};
 use crate::Rng;
 use rand::Rng as _;
 
+/// The reward of every step of the wheel-speed robot where `time_reward` is
+/// unset ([`crate::envs::khepera_continuous::TIME_REWARD`]): the cost of
+/// time that makes a faster argument worth something.
+pub const CONTINUOUS_TIME_REWARD: f32 = -0.002;
+
 /// Khepera parameters.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields, default)]
@@ -84,7 +89,7 @@ pub struct KheperaConfig {
     pub actions: KheperaActions,
     /// Reward added to every step: the cost of time. Unset, the actions'
     /// default: 0 for `"discrete"` (the published task),
-    /// [`crate::envs::khepera_continuous::TIME_REWARD`] for `"continuous"`.
+    /// [`CONTINUOUS_TIME_REWARD`] for `"continuous"`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub time_reward: Option<f32>,
 }
@@ -160,7 +165,7 @@ impl KheperaConfig {
     pub fn time_reward(&self) -> f32 {
         self.time_reward.unwrap_or(match self.actions {
             KheperaActions::Discrete => 0.0,
-            KheperaActions::Continuous => crate::envs::khepera_continuous::TIME_REWARD,
+            KheperaActions::Continuous => CONTINUOUS_TIME_REWARD,
         })
     }
 }

@@ -69,8 +69,9 @@ pub const SLIPPERY_GRIP: f32 = 0.03;
 pub const SHARP_SPEED: f32 = 0.1;
 /// Fastest turning rate at which a QR code can be read (rad/s).
 pub const SHARP_TURN: f32 = 0.5;
-/// The default reward of every step (`time_reward` unset).
-pub const TIME_REWARD: f32 = -0.002;
+/// The default reward of every step (`time_reward` unset), defined beside
+/// the configuration that reads it.
+pub use super::khepera::CONTINUOUS_TIME_REWARD as TIME_REWARD;
 /// Index of the left wheel's speed among the features (the right's is next).
 pub const WHEELS: usize = 19;
 /// Features: the discrete robot's 19, then the two wheel speeds.
