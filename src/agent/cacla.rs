@@ -358,9 +358,9 @@ impl Cacla {
     /// learned argument, as a greedy agent would take it.
     pub fn mean(&mut self, observation: &Observation, option: usize, theta: &mut [f32]) {
         let bounds = &self.options.options()[option].argument;
-        set_input(&mut self.input, self.learner.n_features, observation, None);
-        self.actor.forward(&self.input, &mut self.h, &mut self.out);
-        from_units(bounds, &self.out[self.heads[option]..self.heads[option] + bounds.dim()], theta);
+        let scratch = (&mut self.input, &mut self.h[..], &mut self.out[..]);
+        let n = self.learner.n_features;
+        draw_argument(&self.actor, &self.heads, n, scratch, observation, option, bounds, None, theta);
     }
 
     /// Runs one episode, learning from it: the top level as
@@ -494,18 +494,43 @@ struct Mean<'a> {
 
 impl ArgumentPolicy for Mean<'_> {
     fn argument(&mut self, observation: &Observation, option: usize, bounds: &Bounds, theta: &mut [f32], _: &mut Rng) {
-        set_input(self.input, self.n_features, observation, None);
-        self.actor.forward(self.input, self.h, self.out);
-        from_units(bounds, &self.out[self.heads[option]..self.heads[option] + theta.len()], theta);
+        let scratch = (&mut *self.input, &mut *self.h, &mut *self.out);
+        draw_argument(self.actor, self.heads, self.n_features, scratch, observation, option, bounds, None, theta);
         *self.started = Some((option, theta.to_vec()));
     }
 }
 
-/// `θ = c + h u`, clipped to `bounds`.
-fn from_units(bounds: &Bounds, u: &[f32], theta: &mut [f32]) {
+/// θ of `option` at `observation`, into `theta`: the actor's mean, plus
+/// `σ ε` (`ε ~ N(0, I)` from the RNG, in the head's units) with `noise`,
+/// and `θ = c + h u` (`c`, `h` the box's centre and half-width) clipped to
+/// `bounds`. The one place an argument is drawn, in training and apart from
+/// it; leaves the actor's input for `observation` in `input`.
+#[allow(clippy::too_many_arguments)]
+fn draw_argument(
+    actor: &Mlp,
+    heads: &[usize],
+    n_features: usize,
+    scratch: (&mut Vec<(u32, f32)>, &mut [f32], &mut [f32]),
+    observation: &Observation,
+    option: usize,
+    bounds: &Bounds,
+    mut noise: Option<(f32, &mut Rng)>,
+    theta: &mut [f32],
+) {
+    let (input, h, out) = scratch;
+    set_input(input, n_features, observation, None);
+    actor.forward(input, h, out);
+    let head = &out[heads[option]..heads[option] + theta.len()];
+    // u (the mean, or a draw around it), then θ = c + h u in place.
+    for (t, &m) in theta.iter_mut().zip(head) {
+        *t = match &mut noise {
+            Some((sigma, rng)) => m + *sigma * standard_normal(rng),
+            None => m,
+        };
+    }
     for (i, t) in theta.iter_mut().enumerate() {
         let (lo, hi) = (bounds.low()[i], bounds.high()[i]);
-        *t = 0.5 * (lo + hi) + 0.5 * (hi - lo) * u[i];
+        *t = 0.5 * (lo + hi) + 0.5 * (hi - lo) * *t;
     }
     bounds.clip(theta);
 }
@@ -540,11 +565,9 @@ impl ArgumentPolicy for Sampler<'_> {
         theta: &mut [f32],
         rng: &mut Rng,
     ) {
-        set_input(self.input, self.n_features, observation, None);
-        self.actor.forward(self.input, self.h, self.out);
-        let head = &self.out[self.heads[option]..self.heads[option] + theta.len()];
-        let u: Vec<f32> = head.iter().map(|&m| m + self.sigma * standard_normal(rng)).collect();
-        from_units(bounds, &u, theta);
+        let scratch = (&mut *self.input, &mut *self.h, &mut *self.out);
+        let noise = Some((self.sigma, rng));
+        draw_argument(self.actor, self.heads, self.n_features, scratch, observation, option, bounds, noise, theta);
         // The target is the θ tried, clipped, back in the head's units.
         let target = theta
             .iter()
@@ -604,14 +627,10 @@ impl Cacla {
                 theta: &mut [f32],
                 rng: &mut Rng,
             ) {
-                set_input(self.input, self.n_features, observation, None);
-                self.actor.forward(self.input, self.h, self.out);
-                let head = &self.out[self.heads[option]..self.heads[option] + theta.len()];
-                let u: Vec<f32> = match self.greedy {
-                    true => head.to_vec(),
-                    false => head.iter().map(|&m| m + self.sigma * standard_normal(rng)).collect(),
-                };
-                from_units(bounds, &u, theta);
+                let scratch = (&mut *self.input, &mut *self.h, &mut *self.out);
+                let noise = (!self.greedy).then_some((self.sigma, rng));
+                let (actor, heads, n) = (self.actor, self.heads, self.n_features);
+                draw_argument(actor, heads, n, scratch, observation, option, bounds, noise, theta);
             }
         }
         let mut arguments = Arguments {
