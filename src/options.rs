@@ -254,6 +254,8 @@ pub struct OptionSet {
     n_actions: usize,
     options: Vec<OptionDef>,
     initiation: Vec<InitiationSet>,
+    /// Learned OOIs ([`OptionSet::with_learned_oois`]).
+    learned_oois: bool,
 }
 
 /// What one network output means.
@@ -317,7 +319,7 @@ impl OptionSet {
                 });
             }
         }
-        Ok(OptionSet { n_actions, options, initiation })
+        Ok(OptionSet { n_actions, options, initiation, learned_oois: false })
     }
 
     /// The same options without OOIs: every I_ω = Ω × (O ∪ {∅}).
@@ -327,7 +329,39 @@ impl OptionSet {
             n_actions: self.n_actions,
             options: self.options.clone(),
             initiation: (0..n).map(|_| InitiationSet::everywhere(n)).collect(),
+            learned_oois: false,
         }
+    }
+
+    /// The same options with **learned OOIs**: every option may start
+    /// anywhere, and the top level's input carries the one-hot of the option
+    /// that just ended (none at the start of an episode), so that its policy
+    /// `π(ω′ | x, ω)` learns which option follows which where. An option
+    /// whose probability after ω in x is (near) zero is, in effect, outside
+    /// the initiation set at (x, ω); `ooi explain --graph` draws the edges
+    /// the policy keeps. A memoryless top level over (x, ω) is a finite
+    /// state controller whose nodes are the options (Theorem 1 read
+    /// backwards), learned whole instead of drawn (random OOIs) or
+    /// designed.
+    ///
+    /// The previous option gets inputs of its own, after the running
+    /// option's one-hot: the top level after ω ends and ω's own steps are
+    /// different situations (for the critic too), and should not share an
+    /// input.
+    pub fn with_learned_oois(&self) -> OptionSet {
+        OptionSet { learned_oois: true, ..self.without_oois() }
+    }
+
+    /// Whether the OOIs are learned ([`OptionSet::with_learned_oois`]).
+    pub fn learned_oois(&self) -> bool {
+        self.learned_oois
+    }
+
+    /// Inputs a network over this set takes besides the observation's
+    /// features: the running option's one-hot, and with learned OOIs the
+    /// previous option's.
+    pub fn n_option_inputs(&self) -> usize {
+        self.options.len() * if self.learned_oois { 2 } else { 1 }
     }
 
     /// Random OOIs (section "Modified DuplicatedInput"): `n` options that
@@ -345,7 +379,7 @@ impl OptionSet {
                 initiation[next].after[previous] = true;
             }
         }
-        OptionSet { n_actions, options, initiation }
+        OptionSet { n_actions, options, initiation, learned_oois: false }
     }
 
     /// Number of options |O|.

@@ -173,6 +173,26 @@ fn learned_option_policies_and_terminations_solve_abab() {
     assert!(last < 5.0, "without OOIs: {last} of 10 (chance 2.0)");
 }
 
+/// Learned OOIs (issue 31): the same two options, each allowed after
+/// either, with a top level that sees which one just ended, learn to
+/// alternate on their own: which option follows which is learned, not
+/// designed. Its only memory is the previous option's one-hot in the top
+/// level's input, so without it (the same set without OOIs, above) the
+/// agent stays near chance.
+#[test]
+fn learned_oois_solve_abab() {
+    let learned = |name: &str| OptionDef {
+        name: name.into(),
+        policy: OptionPolicy::Learned { allowed: vec![true; 2] },
+        termination: Termination::Learned,
+    };
+    let set = OptionSet::new(2, vec![learned("ω1"), learned("ω2")], vec![InitiationSet::everywhere(2); 2]).unwrap();
+    let mut env = Alternate { previous: None, t: 0 };
+    let returns = train(set.with_learned_oois(), &mut env, 10_000, 1);
+    let last = mean(&returns[9_000..]);
+    assert!(last >= 9.5, "learned OOIs: {last} of 10 (chance 2.0)");
+}
+
 /// DuplicatedInput: with OOIs the two options learn the whole task (≈ 20
 /// at the longest tapes), without OOIs the same options only copy (≈ 3.5;
 /// published ≈ 3.8). By 35,000 episodes seeds 1, 2, 4, 5 and 7 of 1–8 had

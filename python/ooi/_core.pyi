@@ -8,6 +8,7 @@ import numpy as np
 import numpy.typing as npt
 
 __version__: str
+DEFAULT_LEARNED_OPTIONS: int
 
 class EnvCore:
     """One built-in environment and its PCG generator."""
@@ -69,6 +70,9 @@ class OptionSetCore:
     @staticmethod
     def random(n: int, n_actions: int, seed: int) -> OptionSetCore: ...
     def without_oois(self) -> OptionSetCore: ...
+    def with_learned_oois(self) -> OptionSetCore: ...
+    @property
+    def learned_oois(self) -> bool: ...
     def only_in(self, filters: Sequence[tuple[str, Sequence[str]]],
                 observation_labels: Sequence[str] | None = None) -> OptionSetCore: ...
     @property

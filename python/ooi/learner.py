@@ -63,7 +63,10 @@ class Learner:
     """The paper's learner over ``options``, for envs of these spaces.
 
     Args:
-        options: an :class:`ooi.OptionSet`; one made with
+        options: an :class:`ooi.OptionSet`, or ``None`` for the default agent: over
+            discrete actions, ``OptionSet.learned(DEFAULT_LEARNED_OPTIONS)``
+            (learned options with learned OOIs, docs/defaults.md), over a
+            ``Box`` a Gaussian policy (below). One made with
             ``OptionSet.builtin(name, expert=True)`` brings the paper's fixed
             expert top level, which the learner follows instead of learning one.
         observation_space: any Gymnasium space made of ``Discrete``, ``Box``,
@@ -121,11 +124,10 @@ class Learner:
                  observation_labels: list[str] | None = None, action_labels: list[str] | None = None,
                  ignore: Sequence[str] = (), **config: Any) -> None:
         continuous = isinstance(action_space, spaces.Box)
-        if options is None and continuous:
-            options = OptionSet.gaussian()
+        if options is None:
+            options = OptionSet.gaussian() if continuous else OptionSet.learned(_core.DEFAULT_LEARNED_OPTIONS)
         if not isinstance(options, OptionSet):
-            hint = " (options=None is a Gaussian policy, for a Box action space)" if options is None else ""
-            raise TypeError(f"options: expected an ooi.OptionSet, found {type(options).__name__}{hint}")
+            raise TypeError(f"options: expected an ooi.OptionSet or None, found {type(options).__name__}")
         known = {**LEARNER_CONFIG, **CACLA_CONFIG} if continuous else LEARNER_CONFIG
         unknown = sorted(set(config) - set(known))
         if unknown:

@@ -11,6 +11,7 @@ The set is resolved (labels to indices, sizes checked) when a
 from __future__ import annotations
 
 import json
+import numbers
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any, Union
 
@@ -335,12 +336,14 @@ class OptionSet:
         self._core: Any = None
         self._builtin: dict | None = None
         self._in: dict[str, list[str]] | None = None
+        self._learned_oois = False
 
     @classmethod
     def _resolved(cls, core: Any, builtin: dict) -> "OptionSet":
         self = cls.__new__(cls)
         self.options, self.start, self.after = [], None, None
         self._core, self._builtin, self._in = core, builtin, None
+        self._learned_oois = False
         return self
 
     @classmethod
@@ -391,6 +394,8 @@ class OptionSet:
             raise TypeError(f"observations: expected a dict option -> [observations], found {type(observations).__name__}")
         if self.expert:
             raise ValueError("only_in: the expert runs on the designed OOIs")
+        if self._learned_oois:
+            raise ValueError("only_in: learned OOIs let every option start in every observation")
         filters: dict[str, list[str]] = {}
         for name, listed in observations.items():
             if not isinstance(name, str):
@@ -416,6 +421,45 @@ class OptionSet:
         """``n`` learned options over ``n_actions`` actions, each followed by ``n // 2`` drawn from ``seed``."""
         core = _core.OptionSetCore.random(int(n), int(n_actions), int(seed))
         return cls._resolved(core, {"random": [int(n), int(n_actions), int(seed)], "without_oois": False})
+
+    @classmethod
+    def learned(cls, n: int) -> "OptionSet":
+        """``n`` learned options (policy over every action, learned termination) with **learned OOIs**.
+
+        Every option may start anywhere, and the top level's input carries the option that just ended (none
+        at the start of an episode), so its policy ``π(ω' | x, ω)`` learns which option follows which in which
+        observation, where random OOIs draw it and designed ones are written by hand: a memoryless top level
+        over (observation, previous option) is a finite state controller whose nodes are the options. An
+        experiment file's ``options = "learned-N"`` (or ``oois = "learned"`` beside any set);
+        ``ooi explain --graph`` draws what was learned. ``n`` is a whole number from 2 to 1000.
+
+        Raises ``ValueError`` for any other ``n``.
+        """
+        if isinstance(n, bool) or not isinstance(n, numbers.Integral) or not 2 <= int(n) <= 1000:
+            raise ValueError(f"n: learned OOIs need a whole number of options from 2 to 1000, found {n!r}")
+        return cls([Option(f"ω{i + 1}") for i in range(int(n))]).with_learned_oois()
+
+    def with_learned_oois(self) -> "OptionSet":
+        """The same options with learned OOIs (see :meth:`learned`; an experiment file's ``oois = "learned"``).
+
+        Raises ``ValueError`` for an expert set, a set with :meth:`only_in` filters, or fewer than 2 options.
+        """
+        if self.expert:
+            raise ValueError("with_learned_oois: the expert runs on the designed OOIs")
+        if self._in:
+            raise ValueError("with_learned_oois: learned OOIs let every option start in every observation; "
+                             "drop the only_in filters")
+        if len(self) < 2:
+            raise ValueError(f"with_learned_oois: learned OOIs need at least 2 options to choose between, found "
+                             f"{len(self)}")
+        out = self._copy()
+        out._learned_oois = True
+        return out
+
+    @property
+    def learned_oois(self) -> bool:
+        """Whether the OOIs are learned (:meth:`learned`, :meth:`with_learned_oois`)."""
+        return self._learned_oois
 
     def without_oois(self) -> "OptionSet":
         """The same options, every one allowed to start anywhere, after anything (an experiment file's
@@ -474,6 +518,8 @@ class OptionSet:
                                              self.start, obs_labels, act_labels, one_hot, components)
             if self._in:
                 core = core.only_in(list(self._in.items()), obs_labels)
+        if self._learned_oois:
+            core = core.with_learned_oois()
         core.check(n_actions, n_observations)
         return core
 
@@ -487,6 +533,9 @@ class OptionSet:
                              "policy(obs, theta) callables or \"argument\", or OptionSet.gaussian()")
         if self._in:
             raise ValueError("only_in: observation filters are not implemented over a Box action space")
+        if self._learned_oois:
+            raise ValueError("options: learned OOIs are for Discrete actions; over a Box action space use designed "
+                             "OOIs or none")
         low = np.asarray(action_space.low, dtype=np.float64).ravel().tolist()
         high = np.asarray(action_space.high, dtype=np.float64).ravel().tolist()
         after = None if self.after is None else list(self.after.items())
@@ -504,6 +553,8 @@ class OptionSet:
             d = {"options": opts, "start": self.start, "after": self.after}
         if self._in:
             d["only_in"] = self._in
+        if self._learned_oois:
+            d["learned_oois"] = True
         return d
 
     @classmethod
@@ -516,4 +567,6 @@ class OptionSet:
             s = cls([Option._from_description(o) for o in d["options"]], start=d["start"], after=d["after"])
         if d.get("without_oois"):
             s = s.without_oois()
+        if d.get("learned_oois"):
+            s = s.with_learned_oois()
         return s.only_in(d["only_in"]) if d.get("only_in") else s

@@ -205,6 +205,27 @@ impl OptionSetCore {
         Ok(OptionSetCore { set: self.set.without_oois(), ..self.clone() })
     }
 
+    /// The same options with learned OOIs ([`OptionSet::with_learned_oois`]):
+    /// every option may start anywhere, and the top level sees the option
+    /// that just ended.
+    fn with_learned_oois(&self) -> PyResult<OptionSetCore> {
+        if self.expert.is_some() {
+            return Err(PyValueError::new_err("with_learned_oois: the expert runs on the designed OOIs"));
+        }
+        if self.set.n_options() < 2 {
+            return Err(PyValueError::new_err(
+                "with_learned_oois: learned OOIs need at least 2 options to choose between",
+            ));
+        }
+        Ok(OptionSetCore { set: self.set.with_learned_oois(), ..self.clone() })
+    }
+
+    /// Whether the OOIs are learned.
+    #[getter]
+    fn learned_oois(&self) -> bool {
+        self.set.learned_oois()
+    }
+
     /// The set with observation filters, as an experiment file's
     /// `[agents.in]`: option `name` may start only in the observations
     /// listed for it (labels, or indices as text), on top of its OOIs.

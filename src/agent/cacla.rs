@@ -402,6 +402,7 @@ impl Cacla {
         loop {
             let l = &mut self.learner;
             let mut recording = Recording {
+                learned_oois: super::learned_oois(l.hierarchy.options()),
                 actor: l.actor.as_mut(),
                 trace: &mut l.trace,
                 input: &mut l.input,

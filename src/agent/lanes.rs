@@ -129,6 +129,7 @@ impl Learner {
             lane.episode = Episode { ret: 0.0, length: 0 };
         }
         let mut recording = Recording {
+            learned_oois: super::learned_oois(lane.hierarchy.options()),
             actor: lane.actor.as_mut(),
             trace: &mut lane.trace,
             input: &mut self.input,

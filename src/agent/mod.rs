@@ -139,7 +139,7 @@ pub struct Learner {
 impl Learner {
     /// A learner for `options` over observations of `n_features` features.
     pub fn new(options: OptionSet, n_features: usize, config: LearnerConfig, rng: &mut Rng) -> Learner {
-        let n_in = n_features + options.n_options();
+        let n_in = n_features + options.n_option_inputs();
         let m = options.n_outputs();
         let layer = Lstm {
             gate: config.lstm_gate,
@@ -379,6 +379,7 @@ impl Learner {
         let mut episode = Episode { ret: 0.0, length: 0 };
         loop {
             let mut recording = Recording {
+                learned_oois: learned_oois(self.hierarchy.options()),
                 actor: self.actor.as_mut(),
                 trace: &mut self.trace,
                 input: &mut self.input,
@@ -413,9 +414,22 @@ impl Learner {
 /// option's one-hot inside an option; at the top level nothing, but for an
 /// LSTM that skips the fixed steps, which would otherwise never see which
 /// option ran: it reads the one that just ended.
-fn input_option(config: &LearnerConfig, at: At) -> Option<usize> {
+///
+/// With learned OOIs ([`OptionSet::with_learned_oois`]) the top level reads
+/// the option that just ended in a block of its own, after the running
+/// option's: the returned slot is then `|O| + previous`.
+fn input_option(config: &LearnerConfig, learned_oois: Option<usize>, at: At) -> Option<usize> {
+    if let (None, Some(n)) = (at.option, learned_oois) {
+        return at.previous.map(|p| n + p);
+    }
     let memory = config.fixed_steps == FixedSteps::Skip && config.network == Network::Lstm;
     at.option.or(if memory { at.previous } else { None })
+}
+
+/// `Some(|O|)` where the OOIs are learned: where [`input_option`] puts the
+/// previous option's one-hot.
+fn learned_oois(options: &OptionSet) -> Option<usize> {
+    options.learned_oois().then(|| options.n_options())
 }
 
 /// `x ++ ω`, sparse: the observation's non-zero features and the option's
@@ -435,6 +449,8 @@ fn set_input(input: &mut Vec<(u32, f32)>, n_features: usize, observation: &Obser
 /// The actor as the hierarchy's policy in training: every decision is
 /// recorded in the trace, the sampled ones with their masked sigmoids.
 struct Recording<'a> {
+    /// [`learned_oois`] of the option set.
+    learned_oois: Option<usize>,
     actor: &'a mut dyn network::Network,
     trace: &'a mut Trace,
     input: &'a mut Vec<(u32, f32)>,
@@ -450,7 +466,7 @@ struct Recording<'a> {
 impl Recording<'_> {
     /// A new entry of the trace for the decision at `at`; returns its index.
     fn record(&mut self, observation: &Observation, at: At) -> usize {
-        set_input(self.input, self.n_features, observation, input_option(self.config, at));
+        set_input(self.input, self.n_features, observation, input_option(self.config, self.learned_oois, at));
         let t = &mut *self.trace;
         let e = t.len();
         t.inputs.extend_from_slice(self.input);
@@ -524,7 +540,12 @@ impl Frozen<'_> {
     /// `mask` (or the learner's own scratch mask, already set).
     fn probabilities(&mut self, observation: &Observation, at: At, mask: Option<&[f32]>, probabilities: &mut [f32]) {
         let l = &mut *self.learner;
-        set_input(&mut l.input, l.n_features, observation, input_option(&l.config, at));
+        set_input(
+            &mut l.input,
+            l.n_features,
+            observation,
+            input_option(&l.config, learned_oois(l.hierarchy.options()), at),
+        );
         l.actor.inspect(&l.input, &mut l.out);
         let mask = mask.unwrap_or(&l.mask);
         let mut sum = 0.0;
@@ -554,7 +575,12 @@ impl Policy for Frozen<'_> {
         let l = &mut *self.learner;
         let folded = at.option.is_some() && l.config.fixed_steps == FixedSteps::Skip;
         if l.config.network == Network::Lstm && !folded {
-            set_input(&mut l.input, l.n_features, observation, input_option(&l.config, at));
+            set_input(
+                &mut l.input,
+                l.n_features,
+                observation,
+                input_option(&l.config, learned_oois(l.hierarchy.options()), at),
+            );
             l.actor.inspect(&l.input, &mut l.out);
         }
     }

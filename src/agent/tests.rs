@@ -238,6 +238,7 @@ fn sampling_follows_the_policy() {
     assert!(l.options().option_mask(0, Some(3), &mut mask) > 1);
     for _ in 0..n {
         let mut recording = Recording {
+            learned_oois: super::learned_oois(l.hierarchy.options()),
             actor: l.actor.as_mut(),
             trace: &mut l.trace,
             input: &mut l.input,

@@ -31,5 +31,7 @@ pub use runner::{
     new_agent_learner, new_cacla, new_learner, run, run_seed, run_shared, train_run, AgentLearner, Report, RunError,
     RunOptions, Workers,
 };
-pub use schema::{Agent, AgentOptions, Experiment, ExperimentError, MAX_EPISODES, MAX_RUNS};
+pub use schema::{
+    Agent, AgentOptions, Experiment, ExperimentError, RandomOois, DEFAULT_OPTIONS, MAX_EPISODES, MAX_RUNS,
+};
 pub use shard::{Shard, ShardError};

@@ -101,8 +101,10 @@ fn default_runs() -> usize {
 pub struct AgentSpec {
     /// Name, unique in the file (a column of the results).
     pub name: String,
-    /// A built-in option set of the environment (a string, or `random-N`),
-    /// or a list of the file's `[[options]]` by name.
+    /// A built-in option set of the environment (a string, `random-N` or
+    /// `learned-N`), or a list of the file's `[[options]]` by name; left
+    /// out, the default agent's ([`DEFAULT_OPTIONS`]).
+    #[serde(default = "default_options")]
     pub options: toml::Value,
     /// `"designed"` or `"none"`.
     #[serde(default = "default_oois")]
@@ -346,6 +348,15 @@ fn default_top_level() -> String {
     "learned".into()
 }
 
+/// The options of an agent that names none: learned options with learned
+/// OOIs, the sweep's choice for a POMDP nobody designed options for
+/// (docs/defaults.md).
+pub const DEFAULT_OPTIONS: &str = "learned-4";
+
+fn default_options() -> toml::Value {
+    toml::Value::String(DEFAULT_OPTIONS.into())
+}
+
 fn default_oois() -> String {
     "designed".into()
 }
@@ -409,8 +420,8 @@ pub enum AgentOptions {
         n: usize,
         /// Primitive actions of the environment.
         n_actions: usize,
-        /// Draw the OOIs (`true`) or give every option every initiation.
-        with_oois: bool,
+        /// Draw the OOIs, give every option every initiation, or learn them.
+        oois: RandomOois,
     },
     /// Options over the task's continuous actions (controllers, some
     /// taking an argument θ), the same in every run: the top level learned
@@ -424,6 +435,18 @@ pub enum AgentOptions {
     },
 }
 
+/// The OOIs of `options = "random-N"` (or `"learned-N"`) options.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RandomOois {
+    /// Drawn for each run (`oois = "designed"`, the default of `random-N`).
+    Drawn,
+    /// None: every option may start anywhere (`oois = "none"`).
+    None,
+    /// Learned ([`OptionSet::with_learned_oois`]; `oois = "learned"`, the
+    /// default of `learned-N`).
+    Learned,
+}
+
 impl AgentOptions {
     /// The option set of one run (for continuous options, the names and
     /// OOIs the top level sees, [`ContinuousOptions::set`]).
@@ -431,12 +454,14 @@ impl AgentOptions {
         match self {
             AgentOptions::Set(set) => set.clone(),
             AgentOptions::Continuous { options, .. } => options.set().clone(),
-            AgentOptions::Random { n, n_actions, with_oois } => {
+            AgentOptions::Random { n, n_actions, oois } => {
+                // Drawn in every case, so that the run's RNG is where it
+                // would be with random OOIs.
                 let set = OptionSet::random_oois(*n, *n_actions, rng);
-                if *with_oois {
-                    set
-                } else {
-                    set.without_oois()
+                match oois {
+                    RandomOois::Drawn => set,
+                    RandomOois::None => set.without_oois(),
+                    RandomOois::Learned => set.with_learned_oois(),
                 }
             }
         }
@@ -700,7 +725,9 @@ impl AgentContext<'_> {
             return Err(at("cacla")(m.into()));
         }
         if self.env.n_actions() == 0 {
-            let m = match set_name.filter(|n| self.task.option_set(n).is_none() && !n.starts_with("random-")) {
+            let m = match set_name.filter(|n| {
+                self.task.option_set(n).is_none() && !n.starts_with("random-") && !n.starts_with("learned-")
+            }) {
                 Some(name) => unknown_set(self.task, name),
                 None => format!(
                     "the `{}` environment's actions are continuous only: give the agent one of its option sets over \
@@ -712,36 +739,56 @@ impl AgentContext<'_> {
             return Err(at("options")(m));
         }
         if let Some(n) = set_name.and_then(|s| s.strip_prefix("random-")) {
-            return Ok(agent(self.random(spec, n, &learner)?, None));
+            return Ok(agent(self.random(spec, "random", n, &learner)?, None));
+        }
+        if let Some(n) = set_name.and_then(|s| s.strip_prefix("learned-")) {
+            return Ok(agent(self.random(spec, "learned", n, &learner)?, None));
         }
         let (options, top_level) = self.options(spec, set_name, used)?;
         let env = self.env;
         options
             .check_sizes(env.n_actions(), env.n_observations())
             .map_err(|e| at("options")(format!("{e} (does the option set fit this environment?)")))?;
-        check_network(env.n_features(), options.n_options(), env.n_actions(), &learner).map_err(at("options"))?;
+        check_network(env.n_features(), options.n_option_inputs(), options.n_options(), env.n_actions(), &learner)
+            .map_err(at("options"))?;
         options.check_successors(env.n_observations()).map_err(|e| at("after")(e.to_string()))?;
         Ok(agent(AgentOptions::Set(options), top_level))
     }
 
-    /// `options = "random-N"`: N learned options with random OOIs.
-    fn random(&self, spec: &AgentSpec, n: &str, learner: &LearnerConfig) -> Result<AgentOptions, AgentError> {
+    /// `options = "random-N"`: N learned options with random OOIs (or
+    /// none, or learned ones, by `oois`); `"learned-N"`: the same options
+    /// with learned OOIs.
+    fn random(
+        &self,
+        spec: &AgentSpec,
+        kind: &str,
+        n: &str,
+        learner: &LearnerConfig,
+    ) -> Result<AgentOptions, AgentError> {
         let n: usize =
             n.parse().ok().filter(|&n| (2..=MAX_OPTIONS).contains(&n)).ok_or_else(|| {
-                at("options")(format!("`random-{n}`: random-N needs a whole N from 2 to {MAX_OPTIONS}"))
+                at("options")(format!("`{kind}-{n}`: {kind}-N needs a whole N from 2 to {MAX_OPTIONS}"))
             })?;
-        let env = self.env;
-        check_network(env.n_features(), n, env.n_actions(), learner).map_err(at("options"))?;
         if spec.after.is_some() || spec.start.is_some() || spec.in_observations.is_some() || spec.top_level != "learned"
         {
-            return Err(at("options")("random OOIs take no `after`, `start`, `in` or expert top level".into()));
+            return Err(at("options")(format!("{kind} OOIs take no `after`, `start`, `in` or expert top level")));
         }
-        let with_oois = match spec.oois.as_str() {
-            "designed" => true,
-            "none" => false,
-            other => return Err(at("oois")(format!("unknown value `{other}`; use \"designed\" or \"none\""))),
+        let oois = match (kind, spec.oois.as_str()) {
+            ("random", "designed") => RandomOois::Drawn,
+            ("random", "none") => RandomOois::None,
+            (_, "learned") | ("learned", "designed") => RandomOois::Learned,
+            ("learned", other) => {
+                let m = format!(
+                    "`learned-{n}` learns its OOIs: `{other}` contradicts it; use `random-{n}` with oois = \"{other}\""
+                );
+                return Err(at("oois")(m));
+            }
+            (_, other) => return Err(at("oois")(unknown_oois(other))),
         };
-        Ok(AgentOptions::Random { n, n_actions: env.n_actions(), with_oois })
+        let env = self.env;
+        let n_inputs = if oois == RandomOois::Learned { 2 * n } else { n };
+        check_network(env.n_features(), n_inputs, n, env.n_actions(), learner).map_err(at("options"))?;
+        Ok(AgentOptions::Random { n, n_actions: env.n_actions(), oois })
     }
 
     /// A built-in set or the file's options, with the agent's OOIs,
@@ -852,6 +899,11 @@ impl AgentContext<'_> {
             let m = "options over continuous actions have no built-in expert; use top_level = \"learned\"";
             return Err(at("top_level")(m.into()));
         }
+        if spec.oois == "learned" {
+            let m =
+                "learned OOIs are for options over discrete actions; over continuous ones use \"designed\" or \"none\"";
+            return Err(at("oois")(m.into()));
+        }
         let set = agent_oois(spec, designed.set().clone(), self.labels)?;
         let options = ContinuousOptions::new(
             designed.actions().clone(),
@@ -887,7 +939,7 @@ impl AgentContext<'_> {
         }
         let env = self.env;
         let n = options.set().n_options();
-        check_network(env.n_features(), n, 1, learner).map_err(at("options"))?;
+        check_network(env.n_features(), n, n, 1, learner).map_err(at("options"))?;
         let heads: usize = options.options().iter().map(|o| o.argument.dim()).sum();
         let params = crate::nn::Mlp::n_params(env.n_features(), cacla.hidden, heads.max(1));
         if params > MAX_PARAMETERS {
@@ -922,7 +974,23 @@ fn agent_oois(spec: &AgentSpec, designed: OptionSet, labels: &Labels) -> Result<
         ("none", None) => designed.without_oois(),
         ("designed", Some(after)) => custom_oois(&designed, after, spec.start.as_deref())?,
         ("none", Some(_)) => return Err(at("after")("is given but oois = \"none\"; remove one of them".into())),
-        (other, _) => return Err(at("oois")(format!("unknown value `{other}`; use \"designed\" or \"none\""))),
+        ("learned", None) => {
+            if spec.in_observations.is_some() {
+                let m =
+                    "learned OOIs let every option start in every observation; remove `in` or use oois = \"designed\"";
+                return Err(at("in")(m.into()));
+            }
+            if designed.n_options() < 2 {
+                return Err(at("oois")("learned OOIs need at least 2 options to choose between".into()));
+            }
+            designed.with_learned_oois()
+        }
+        ("learned", Some(_)) => {
+            return Err(at("after")(
+                "is given but oois = \"learned\" learns which option follows which; remove one of them".into(),
+            ))
+        }
+        (other, _) => return Err(at("oois")(unknown_oois(other))),
     };
     if spec.start.is_some() && spec.after.is_none() {
         return Err(at("start")("only goes with `after`".into()));
@@ -931,6 +999,11 @@ fn agent_oois(spec: &AgentSpec, designed: OptionSet, labels: &Labels) -> Result<
         None => Ok(options),
         Some(filters) => observation_filters(&options, filters, labels),
     }
+}
+
+/// The error of an unknown `oois` value.
+fn unknown_oois(value: &str) -> String {
+    format!("unknown value `{value}`; use \"designed\", \"none\" or \"learned\"")
 }
 
 /// Most runs per agent an experiment may ask for.
@@ -948,8 +1021,14 @@ pub const MAX_PARAMETERS: usize = 1 << 25;
 /// Checks that the networks of an agent with `n_options` options over an
 /// environment of `n_features` inputs and `n_actions` actions fit the
 /// parameter limit.
-fn check_network(n_features: usize, n_options: usize, n_actions: usize, learner: &LearnerConfig) -> Result<(), String> {
-    let n_in = n_features.saturating_add(n_options);
+fn check_network(
+    n_features: usize,
+    n_option_inputs: usize,
+    n_options: usize,
+    n_actions: usize,
+    learner: &LearnerConfig,
+) -> Result<(), String> {
+    let n_in = n_features.saturating_add(n_option_inputs);
     let n_out = n_options.saturating_add(n_actions).saturating_mul(2);
     let params = match learner.network {
         crate::agent::Network::Mlp => crate::nn::Mlp::n_params(n_in, learner.hidden, n_out),
@@ -990,7 +1069,7 @@ fn file_options(
     let mut options = Vec::new();
     for name in names {
         let Some(j) = defined.iter().position(|o| o.name() == name) else {
-            if task.option_set(name).is_some() || name.starts_with("random-") {
+            if task.option_set(name).is_some() || name.starts_with("random-") || name.starts_with("learned-") {
                 return Err(format!(
                     "`{name}` is a built-in option set: an agent takes either a built-in set (options = \"{name}\") or options of this file (options = [\"…\"]), not both"
                 ));
