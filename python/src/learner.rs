@@ -34,6 +34,7 @@ pub fn learner_defaults() -> String {
         max_grad_norm: Some(p.max_grad_norm),
         rollout: Some(p.rollout),
         envs: Some(p.envs),
+        reward_scaling: Some(LearnerConfig::default().reward_scaling.unwrap_or_default()),
         ..LearnerConfig::default()
     };
     let table = all.to_table();

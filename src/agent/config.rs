@@ -77,6 +77,31 @@ pub struct LearnerConfig {
     /// feeding the one learner (see [`crate::agent::Lanes`]); the rollout
     /// counts the decisions of all lanes' ended episodes.
     pub envs: Option<usize>,
+    /// How rewards are scaled before learning (both rules); unset, `"none"`.
+    /// See [`RewardScaling`].
+    pub reward_scaling: Option<RewardScaling>,
+}
+
+/// How rewards are scaled before the learner sees them.
+///
+/// A policy gradient's step, a critic's fit and PPO's clipped gradient norm
+/// all depend on the unit of the rewards: Tiger's −100 for the wrong door
+/// next to −1 for listening makes the critic's error dominate PPO's shared
+/// gradient norm and its fit slow. `Returns` divides every reward by the
+/// running standard deviation of the discounted returns `R_e` of every
+/// decision of every finished episode so far (Welford's algorithm, from the
+/// first update on), as Stable-Baselines3's `VecNormalize` and CleanRL's
+/// `NormalizeReward` do with their forward return: the learner then sees
+/// values of order 1 whatever the task's unit. The episode's return and
+/// every record stay in the task's own unit.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RewardScaling {
+    /// The rewards as the environment gives them (the paper's).
+    #[default]
+    None,
+    /// Divided by the running standard deviation of the returns.
+    Returns,
 }
 
 /// The most environments side by side (`envs`).
@@ -266,6 +291,7 @@ impl Default for LearnerConfig {
             max_grad_norm: None,
             rollout: None,
             envs: None,
+            reward_scaling: None,
         }
     }
 }

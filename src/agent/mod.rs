@@ -58,7 +58,7 @@ mod trace;
 pub use cacla::{ArgumentRule, Cacla, CaclaConfig, CaclaError, CaclaStats, CaclaWeightsError};
 pub use config::{
     Algorithm, ConfigError, FixedSteps, Gate, LearnerConfig, LstmInput, Network, Normalisation, Ppo, RecurrentInit,
-    SingleOption,
+    RewardScaling, SingleOption,
 };
 pub use error::{LearnError, WeightsMismatch};
 use hierarchy::pick;
@@ -134,6 +134,37 @@ pub struct Learner {
     probabilities: Vec<f32>,
     dout: Vec<f32>,
     advantages: Vec<f32>,
+    /// The returns seen, for `reward_scaling = "returns"`.
+    returns: RunningStd,
+}
+
+/// Welford's running mean and variance.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct RunningStd {
+    count: f64,
+    mean: f64,
+    m2: f64,
+}
+
+impl RunningStd {
+    fn push(&mut self, x: f32) {
+        let x = x as f64;
+        self.count += 1.0;
+        let d = x - self.mean;
+        self.mean += d / self.count;
+        self.m2 += d * (x - self.mean);
+    }
+
+    /// The factor rewards are multiplied by: 1/σ, or 1 while σ is unknown
+    /// or too small to divide by.
+    fn inverse_std(&self) -> f32 {
+        let var = if self.count > 1.0 { self.m2 / (self.count - 1.0) } else { 0.0 };
+        if var > 1e-12 {
+            (1.0 / var.sqrt()) as f32
+        } else {
+            1.0
+        }
+    }
 }
 
 impl Learner {
@@ -181,6 +212,7 @@ impl Learner {
             probabilities: vec![0.0; m],
             dout: vec![0.0; m],
             advantages: Vec::new(),
+            returns: RunningStd::default(),
             hierarchy,
         }
     }

@@ -31,7 +31,7 @@
 //! underflowed: it could not be sampled) stays masked in the update.
 
 use super::trace::NO_SLOT;
-use super::{LearnError, Learner, UpdateStats};
+use super::{LearnError, Learner, RewardScaling, UpdateStats};
 use crate::nn::{dot, sigmoid};
 use crate::options::Choice;
 use crate::Rng;
@@ -76,6 +76,21 @@ impl Learner {
         }
     }
 
+    /// `reward_scaling = "returns"`: the rollout's returns join the running
+    /// statistic, then its rewards are divided by the returns' std.
+    fn scale_rewards(&mut self) {
+        let t = &mut self.trace;
+        for range in t.episodes() {
+            let mut g = 0.0f32;
+            for e in range.rev() {
+                g = t.reward[e] + t.discount[e] * g;
+                self.returns.push(g);
+            }
+        }
+        let f = self.returns.inverse_std();
+        t.reward.iter_mut().for_each(|r| *r *= f);
+    }
+
     /// The minibatches of one epoch, shuffled: single decisions, or whole
     /// episodes for a recurrent network.
     fn minibatches(&self, whole_episodes: bool, rng: &mut Rng) -> Vec<Vec<u32>> {
@@ -107,6 +122,9 @@ impl Learner {
         let p = self.config.ppo();
         let n = self.trace.len();
         let m = self.out.len();
+        if self.config.reward_scaling == Some(RewardScaling::Returns) {
+            self.scale_rewards();
+        }
         let (mut advantages, mut targets) = (vec![0.0f32; n], vec![0.0f32; n]);
         self.gae(&mut advantages, &mut targets);
         let mut stats = UpdateStats { decisions: n, ..Default::default() };

@@ -12,7 +12,7 @@
 //! 4. **Critic.** Fitted to the returns (`network.rs`'s `fit`: Keras' `fit`,
 //!    as published).
 
-use super::{LearnError, Learner, Normalisation, UpdateStats, NO_SLOT};
+use super::{LearnError, Learner, Normalisation, RewardScaling, UpdateStats, NO_SLOT};
 use crate::nn::dot;
 use crate::Rng;
 
@@ -27,6 +27,11 @@ impl Learner {
             g = t.reward[e] + t.discount[e] * g;
             t.ret[e] = g;
         }
+        if self.config.reward_scaling == Some(RewardScaling::Returns) {
+            for e in first..t.len() {
+                self.returns.push(t.ret[e]);
+            }
+        }
         if !self.learns {
             self.forget_batch();
         } else if self.episodes % self.config.update_every == 0 {
@@ -39,6 +44,10 @@ impl Learner {
     pub(super) fn update(&mut self, rng: &mut Rng) -> Result<(), LearnError> {
         if self.trace.len() == 0 {
             return Ok(());
+        }
+        if self.config.reward_scaling == Some(RewardScaling::Returns) {
+            let f = self.returns.inverse_std();
+            self.trace.ret.iter_mut().for_each(|r| *r *= f);
         }
         let stats = self.actor_gradient();
         if !stats.actor_grad_norm.is_finite() {

@@ -6,7 +6,7 @@ use super::*;
 use crate::env::EnvError;
 use crate::envs::{TreeMaze, TreeMazeConfig};
 use crate::nn::{lstm_reference, SparseInput};
-use crate::options::{Choice, InitiationSet, OptionDef, OptionPolicy, Termination};
+use crate::options::{Choice, InitiationSet, OptionDef, OptionPolicy, Output, Termination};
 use crate::{Environment, Observation, Step};
 use rand::SeedableRng;
 
@@ -150,6 +150,133 @@ fn skipped_fixed_steps_fold_into_the_decision_before_them() {
         l.run_episode(&mut Steps(0), &mut rng).unwrap();
         assert_eq!(l.trace.input(0), &[], "{network:?}: nothing ended before the first choice");
         assert_eq!(l.trace.input(1), expected.as_slice(), "{network:?}");
+    }
+}
+
+/// Learned OOIs: every option may start anywhere, and the top level's
+/// input carries the option that just ended in a block of its own, after
+/// the running option's one-hot (none at the episode's start); an option's
+/// own steps read only the running option. `policy(x, None, previous)` is
+/// the network at that same input.
+#[test]
+fn learned_oois_give_the_top_level_the_previous_option() {
+    let mut rng = Rng::seed_from_u64(3);
+    let set = OptionSet::random_oois(4, 3, &mut rng).with_learned_oois();
+    assert!(set.learned_oois());
+    let mut mask = vec![0.0; set.n_outputs()];
+    for previous in [None, Some(0), Some(3)] {
+        assert_eq!(set.top_mask(Some(5), previous, &mut mask), 4, "every option after {previous:?}");
+    }
+    let config = LearnerConfig { hidden: 8, update_every: 1000, ..Default::default() };
+    let mut env = TreeMaze::new(TreeMazeConfig { max_steps: 40, ..Default::default() });
+    let nf = env.n_features() as u32;
+    let mut l = Learner::new(set.clone(), env.n_features(), config, &mut rng);
+    assert_eq!(l.actor_shape().0, env.n_features() + 8, "features, running option, previous option");
+    l.episodes = 1;
+    l.learns = true;
+    l.run_episode(&mut env, &mut rng).unwrap();
+    let (mut previous, mut running, mut tops) = (None, None, 0);
+    for e in 0..l.trace.len() {
+        let options: Vec<u32> = l.trace.input(e).iter().map(|&(i, _)| i).filter(|&i| i >= nf).collect();
+        match set.output(l.trace.chosen[e] as usize) {
+            Output { choice: Choice::Option(o), .. } => {
+                let expected: Vec<u32> = previous.map(|p: usize| nf + 4 + p as u32).into_iter().collect();
+                assert_eq!(options, expected, "entry {e}: the top level after {previous:?}");
+                running = Some(o);
+                tops += 1;
+            }
+            Output { end, .. } => {
+                assert_eq!(options, [nf + running.unwrap() as u32], "entry {e}: inside the running option");
+                if end {
+                    previous = running;
+                }
+            }
+        }
+    }
+    assert!(tops >= 3, "several options ran ({tops})");
+    // The policy at (x, after ω3) is the network's at x ++ 0 ++ one-hot(ω3).
+    let mut obs = Observation { features: vec![0.0; env.n_features()], index: Some(7) };
+    obs.features[7] = 1.0;
+    let m = set.n_outputs();
+    let (mut p, mut q) = (vec![0.0; m], vec![0.0; m]);
+    l.policy(&obs, None, Some(2), &mut p);
+    l.policy(&obs, None, Some(1), &mut q);
+    assert_ne!(p, q, "the previous option changes the top level's choice");
+    let (mut h, mut z) = (vec![0.0; 8], vec![0.0; m]);
+    actor_mlp(&l).forward(&[(7, 1.0), (nf + 4 + 2, 1.0)], &mut h, &mut z);
+    let yhat: Vec<f64> = z[..4].iter().map(|&z| 1.0 / (1.0 + (-z as f64).exp())).collect();
+    let s: f64 = yhat.iter().sum();
+    for j in 0..4 {
+        assert!((p[j] as f64 - yhat[j] / s).abs() < 1e-6, "output {j}");
+    }
+}
+
+/// `reward_scaling = "returns"` divides the rewards by the running standard
+/// deviation of the returns: a task whose rewards are 100 times larger then
+/// trains the same policy and the same critic (up to rounding), with either
+/// rule. Without it the critic fits values 100 times larger (Adam makes the
+/// policy's step nearly independent of the unit, not the critic's fit).
+#[test]
+fn reward_scaling_makes_the_reward_unit_irrelevant() {
+    struct Scaled(Chain, f32);
+    impl Environment for Scaled {
+        fn name(&self) -> &'static str {
+            "scaled-chain"
+        }
+        fn n_features(&self) -> usize {
+            1
+        }
+        fn n_actions(&self) -> usize {
+            1
+        }
+        fn n_observations(&self) -> Option<usize> {
+            Some(1)
+        }
+        fn reset(&mut self, rng: &mut Rng, o: &mut Observation) {
+            self.0.reset(rng, o)
+        }
+        fn step(&mut self, a: usize, rng: &mut Rng, o: &mut Observation) -> Result<Step, EnvError> {
+            let s = self.0.step(a, rng, o)?;
+            Ok(Step { reward: s.reward * self.1, ..s })
+        }
+    }
+    let mut rng = Rng::seed_from_u64(0);
+    let set = OptionSet::random_oois(2, 1, &mut rng);
+    for algorithm in [Algorithm::Reinforce, Algorithm::Ppo] {
+        let (rollout, minibatch) = match algorithm {
+            Algorithm::Ppo => (Some(16), Some(8)),
+            Algorithm::Reinforce => (None, None),
+        };
+        let config = |scaling| LearnerConfig {
+            hidden: 4,
+            update_every: 2,
+            algorithm,
+            rollout,
+            minibatch,
+            reward_scaling: scaling,
+            ..Default::default()
+        };
+        let train = |scale: f32, scaling| {
+            let mut rng = Rng::seed_from_u64(1);
+            let mut l = Learner::new(set.clone(), 1, config(scaling), &mut rng);
+            let mut env = Scaled(Chain(0), scale);
+            for _ in 0..40 {
+                l.run_episode(&mut env, &mut rng).unwrap();
+            }
+            let obs = Observation { features: vec![1.0], index: Some(0) };
+            [l.actor_params().to_vec(), l.critic_params().to_vec(), vec![l.value(&obs, None)]]
+        };
+        let gap = |a: &[f32], b: &[f32]| a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0f32, f32::max);
+        let (a, b) = (train(1.0, Some(RewardScaling::Returns)), train(100.0, Some(RewardScaling::Returns)));
+        for (net, (x, y)) in ["policy", "critic"].iter().zip(a.iter().zip(&b)) {
+            let worst = gap(x, y);
+            assert!(worst < 1e-3, "{algorithm:?}: the unit changed the {net} by {worst}");
+        }
+        // Without it, the critic's value in the task's unit lags behind
+        // returns 100 times larger.
+        let (c, d) = (train(1.0, None), train(100.0, None));
+        let (v1, v100) = (c[2][0], d[2][0] / 100.0);
+        assert!((v1 - v100).abs() > 0.1 * v1.abs(), "{algorithm:?}: V {v1} against {v100} (in units of 100)");
     }
 }
 
