@@ -1225,6 +1225,7 @@ fn custom_oois(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rand::SeedableRng;
 
     #[test]
     fn built_in_treemaze_is_valid() {
@@ -1432,6 +1433,50 @@ mod tests {
 
     fn tiger(agents: &str) -> Result<Experiment, ExperimentError> {
         Experiment::parse(&format!("{TIGER}{agents}"), "t.toml")
+    }
+
+    /// Learned OOIs (issue 31): `learned-N`, `oois = "learned"` beside a set,
+    /// and the default agent of a file that names no options.
+    #[test]
+    fn learned_oois_are_read_and_an_agent_without_options_gets_them() {
+        let mut rng = crate::Rng::seed_from_u64(0);
+        let e = tiger("[[agents]]\nname = \"d\"\n[[agents]]\nname = \"l\"\noptions = \"learned-3\"\n[[agents]]\nname = \"r\"\noptions = \"random-4\"\noois = \"learned\"\n[[agents]]\nname = \"f\"\noptions = [\"free\", \"listen\"]\noois = \"learned\"\n").unwrap();
+        let sets: Vec<OptionSet> = e.agents.iter().map(|a| a.options.build(&mut rng)).collect();
+        let n: Vec<usize> = sets.iter().map(|s| s.n_options()).collect();
+        let default_n: usize = DEFAULT_OPTIONS["learned-".len()..].parse().unwrap();
+        assert_eq!(n, [default_n, 3, 4, 2]);
+        assert!(sets.iter().all(|s| s.learned_oois()), "every set learns its OOIs");
+        let mut mask = vec![0.0; sets[3].n_outputs()];
+        assert_eq!(sets[3].top_mask(Some(0), Some(1), &mut mask), 2, "any option after any");
+        assert_eq!(sets[3].options()[1].name, "listen", "the file's options, kept");
+    }
+
+    /// Learned OOIs beside what cannot take them, and out of range: one
+    /// error naming the field.
+    #[test]
+    fn learned_oois_refuse_what_contradicts_them() {
+        for (agent, field, says) in [
+            ("options = \"learned-1\"", "options", "`learned-1`: learned-N needs a whole N from 2 to 1000"),
+            ("options = \"learned-x\"", "options", "learned-N needs a whole N"),
+            ("options = \"learned-4\"\noois = \"none\"", "oois", "`learned-4` learns its OOIs"),
+            ("options = \"random-4\"\noois = \"sometimes\"", "oois", "use \"designed\", \"none\" or \"learned\""),
+            ("options = [\"listen\"]\noois = \"learned\"", "oois", "at least 2 options"),
+            (
+                "options = [\"free\", \"listen\"]\noois = \"learned\"\n[agents.after]\nfree = [\"listen\"]\nlisten = [\"free\"]",
+                "after",
+                "oois = \"learned\" learns which option follows which",
+            ),
+            (
+                "options = [\"free\", \"listen\"]\noois = \"learned\"\n[agents.in]\nfree = [\"hear-left\"]",
+                "in",
+                "remove `in`",
+            ),
+            ("options = \"learned-4\"\n[agents.in]\n\"ω1\" = [\"hear-left\"]", "options", "take no `after`, `start`, `in`"),
+        ] {
+            let e = tiger(&format!("[[agents]]\nname = \"a\"\n{agent}\n")).unwrap_err();
+            assert_eq!(e.field, format!("agents[0].{field}"), "{agent}: {e}");
+            assert!(e.message.contains(says), "{agent}: {}", e.message);
+        }
     }
 
     #[test]
