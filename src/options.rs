@@ -382,6 +382,24 @@ impl OptionSet {
         OptionSet { n_actions, options, initiation, learned_oois: false }
     }
 
+    /// `n` one-step options with learned OOIs: each learns its policy over
+    /// every primitive action and ends after one step, and the top level,
+    /// which sees the option that just ended, chooses the next one at every
+    /// step ([`OptionSet::with_learned_oois`]). With learned OOIs an option
+    /// that continues is the top level choosing it again, so one step loses
+    /// nothing and leaves no termination to learn: the top level over
+    /// (observation, previous option) is an `n`-node finite state
+    /// controller, each node's action drawn from its option's policy.
+    pub fn learned_controller(n: usize, n_actions: usize) -> OptionSet {
+        let options = (0..n)
+            .map(|i| OptionDef {
+                termination: Termination::Always,
+                ..OptionDef::learned(&format!("ω{}", i + 1), n_actions)
+            })
+            .collect();
+        OptionSet { n_actions, options, initiation: vec![InitiationSet::everywhere(n); n], learned_oois: true }
+    }
+
     /// Number of options |O|.
     pub fn n_options(&self) -> usize {
         self.options.len()

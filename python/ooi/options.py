@@ -424,20 +424,23 @@ class OptionSet:
 
     @classmethod
     def learned(cls, n: int) -> "OptionSet":
-        """``n`` learned options (policy over every action, learned termination) with **learned OOIs**.
+        """``n`` one-step options (each learns its policy over every action and ends after one step) with
+        **learned OOIs**.
 
         Every option may start anywhere, and the top level's input carries the option that just ended (none
         at the start of an episode), so its policy ``π(ω' | x, ω)`` learns which option follows which in which
         observation, where random OOIs draw it and designed ones are written by hand: a memoryless top level
-        over (observation, previous option) is a finite state controller whose nodes are the options. An
-        experiment file's ``options = "learned-N"`` (or ``oois = "learned"`` beside any set);
-        ``ooi explain --graph`` draws what was learned. ``n`` is a whole number from 2 to 1000.
+        over (observation, previous option) is an ``n``-node finite state controller whose nodes are the
+        options. (An option that goes on is the top level choosing it again, so one step loses nothing.) An
+        experiment file's ``options = "learned-N"``; :meth:`with_learned_oois` (a file's ``oois =
+        "learned"``) keeps a set's own options. ``ooi explain --graph`` draws what was learned. ``n`` is a
+        whole number from 2 to 1000. The default agent of ``ooi.Learner(None, …)`` over discrete actions.
 
         Raises ``ValueError`` for any other ``n``.
         """
         if isinstance(n, bool) or not isinstance(n, numbers.Integral) or not 2 <= int(n) <= 1000:
             raise ValueError(f"n: learned OOIs need a whole number of options from 2 to 1000, found {n!r}")
-        return cls([Option(f"ω{i + 1}") for i in range(int(n))]).with_learned_oois()
+        return cls([Option(f"ω{i + 1}", ends="always") for i in range(int(n))]).with_learned_oois()
 
     def with_learned_oois(self) -> "OptionSet":
         """The same options with learned OOIs (see :meth:`learned`; an experiment file's ``oois = "learned"``).

@@ -265,6 +265,16 @@ pub enum Normalisation {
 
 impl Default for LearnerConfig {
     fn default() -> Self {
+        LearnerConfig::paper()
+    }
+}
+
+impl LearnerConfig {
+    /// The paper's learner (section "Learning Algorithm", `reinforce.rs`)
+    /// with its published settings, but for two of the published code's
+    /// quirks (`normalisation = "decision"`, `single_option = "skip"`; the
+    /// paper's experiment files set `"batch"` and `"train"`).
+    pub fn paper() -> LearnerConfig {
         LearnerConfig {
             hidden: 100,
             learning_rate: 0.001,

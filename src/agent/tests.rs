@@ -163,6 +163,8 @@ fn learned_oois_give_the_top_level_the_previous_option() {
     let mut rng = Rng::seed_from_u64(3);
     let set = OptionSet::random_oois(4, 3, &mut rng).with_learned_oois();
     assert!(set.learned_oois());
+    assert!(!set.without_oois().learned_oois(), "without OOIs, no memory");
+    assert_eq!(OptionSet::learned_controller(4, 3).without_oois().n_option_inputs(), 4);
     let mut mask = vec![0.0; set.n_outputs()];
     for previous in [None, Some(0), Some(3)] {
         assert_eq!(set.top_mask(Some(5), previous, &mut mask), 4, "every option after {previous:?}");

@@ -442,9 +442,12 @@ pub enum RandomOois {
     Drawn,
     /// None: every option may start anywhere (`oois = "none"`).
     None,
-    /// Learned ([`OptionSet::with_learned_oois`]; `oois = "learned"`, the
-    /// default of `learned-N`).
+    /// Learned ([`OptionSet::with_learned_oois`]; `random-N` with `oois =
+    /// "learned"`): the random set's options, whose terminations are learned.
     Learned,
+    /// `learned-N`: N one-step options with learned OOIs
+    /// ([`OptionSet::learned_controller`]).
+    Controller,
 }
 
 impl AgentOptions {
@@ -460,6 +463,7 @@ impl AgentOptions {
                 let set = OptionSet::random_oois(*n, *n_actions, rng);
                 match oois {
                     RandomOois::Drawn => set,
+                    RandomOois::Controller => OptionSet::learned_controller(*n, *n_actions),
                     RandomOois::None => set.without_oois(),
                     RandomOois::Learned => set.with_learned_oois(),
                 }
@@ -776,7 +780,8 @@ impl AgentContext<'_> {
         let oois = match (kind, spec.oois.as_str()) {
             ("random", "designed") => RandomOois::Drawn,
             ("random", "none") => RandomOois::None,
-            (_, "learned") | ("learned", "designed") => RandomOois::Learned,
+            ("learned", "learned" | "designed") => RandomOois::Controller,
+            (_, "learned") => RandomOois::Learned,
             ("learned", other) => {
                 let m = format!(
                     "`learned-{n}` learns its OOIs: `{other}` contradicts it; use `random-{n}` with oois = \"{other}\""
@@ -786,7 +791,7 @@ impl AgentContext<'_> {
             (_, other) => return Err(at("oois")(unknown_oois(other))),
         };
         let env = self.env;
-        let n_inputs = if oois == RandomOois::Learned { 2 * n } else { n };
+        let n_inputs = if matches!(oois, RandomOois::Learned | RandomOois::Controller) { 2 * n } else { n };
         check_network(env.n_features(), n_inputs, n, env.n_actions(), learner).map_err(at("options"))?;
         Ok(AgentOptions::Random { n, n_actions: env.n_actions(), oois })
     }
