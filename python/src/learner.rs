@@ -197,7 +197,10 @@ impl LearnerCore {
         action_components: Option<Vec<(i64, usize)>>,
     ) -> PyResult<LearnerCore> {
         guard("Learner", || {
-            let table = crate::toml_table(config, "config")?;
+            let mut table = crate::toml_table(config, "config")?;
+            if options.set.learned_oois() {
+                LearnerConfig::apply_learned_oois_defaults(&mut table);
+            }
             let config: LearnerConfig =
                 parse_params(table).map_err(|e| PyValueError::new_err(format!("Learner: {e}")))?;
             config.check().map_err(|e| PyValueError::new_err(format!("Learner: {e}")))?;

@@ -104,6 +104,10 @@ pub enum RewardScaling {
     Returns,
 }
 
+/// PPO's entropy bonus for learned OOIs when the user sets none
+/// ([`LearnerConfig::apply_learned_oois_defaults`]).
+pub const LEARNED_OOIS_ENTROPY: f64 = 0.01;
+
 /// The most environments side by side (`envs`).
 const MAX_ENVS: usize = 4096;
 
@@ -270,6 +274,28 @@ impl Default for LearnerConfig {
 }
 
 impl LearnerConfig {
+    /// The defaults of an agent whose OOIs are learned (`learned-N`, `oois =
+    /// "learned"`, an agent without options), applied to `table`, the
+    /// settings a user wrote: unless `algorithm` is written, PPO; under PPO,
+    /// unless `entropy` is written, [`LEARNED_OOIS_ENTROPY`]. The paper's
+    /// rule, one Adam step every 10 episodes, is too slow a learner of which
+    /// option follows which (ABAB, 4 one-step options, 8 runs × 4,000
+    /// episodes: PPO 9.7–9.9 of 10 in every run, the paper's rule 5.4–5.5,
+    /// the level of a memoryless agent; docs/defaults.md). Designed and
+    /// random OOIs keep the paper's rule by default.
+    pub fn apply_learned_oois_defaults(table: &mut toml::Table) {
+        let ppo = match table.get("algorithm") {
+            None => {
+                table.insert("algorithm".into(), toml::Value::String("ppo".into()));
+                true
+            }
+            Some(v) => v.as_str() == Some("ppo"),
+        };
+        if ppo && !table.contains_key("entropy") {
+            table.insert("entropy".into(), toml::Value::Float(LEARNED_OOIS_ENTROPY));
+        }
+    }
+
     /// The paper's learner (section "Learning Algorithm", `reinforce.rs`)
     /// with its published settings, but for two of the published code's
     /// quirks (`normalisation = "decision"`, `single_option = "skip"`; the

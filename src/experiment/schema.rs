@@ -173,6 +173,12 @@ pub const LEARNER_SHORTHANDS: [&str; 6] =
     ["algorithm", "network", "lstm_units", "lstm_input", "lstm_gate", "lstm_recurrent_init"];
 
 impl AgentSpec {
+    /// Whether this agent's OOIs are learned: `learned-N`, `oois =
+    /// "learned"`, or no options (the default agent's `learned-N`).
+    fn learns_its_oois(&self) -> bool {
+        self.oois == "learned" || self.options.as_str().is_some_and(|s| s.starts_with("learned-"))
+    }
+
     /// The shorthands written, as (key, value), in [`LEARNER_SHORTHANDS`]'s
     /// order.
     pub fn learner_shorthands(&self) -> impl Iterator<Item = (&'static str, &toml::Spanned<toml::Value>)> {
@@ -699,7 +705,8 @@ impl AgentContext<'_> {
         if let Some(p) = &spec.published {
             p.0.check().map_err(|e| at("published")(e.to_string()))?;
         }
-        let learner = agent_learner(&self.file.learner, spec, self.text).map_err(|(f, m)| (f.to_owned(), m))?;
+        let learner = agent_learner(&self.file.learner, spec, self.text, spec.learns_its_oois())
+            .map_err(|(f, m)| (f.to_owned(), m))?;
         let set_name = match &spec.options {
             toml::Value::String(name) => Some(name.as_str()),
             toml::Value::Array(_) => None,
@@ -1175,12 +1182,28 @@ fn key_at(text: &str, at: usize) -> Option<String> {
 /// over both, each a key of the same table, read and checked by
 /// [`LearnerConfig`] alone. Errors as (field, message): a shorthand's
 /// bad value is located in `text` as a TOML error is.
-fn agent_learner(base: &LearnerConfig, spec: &AgentSpec, text: &str) -> Result<LearnerConfig, (&'static str, String)> {
+fn agent_learner(
+    base: &LearnerConfig,
+    spec: &AgentSpec,
+    text: &str,
+    learned_oois: bool,
+) -> Result<LearnerConfig, (&'static str, String)> {
     let mut config = *base;
-    if spec.learner.is_some() || spec.learner_shorthands().next().is_some() {
+    if learned_oois || spec.learner.is_some() || spec.learner_shorthands().next().is_some() {
         let mut table = toml::Table::try_from(base).map_err(|e| ("learner", e.to_string()))?;
-        table.extend(spec.learner.clone().unwrap_or_default());
-        table.extend(spec.learner_shorthands().map(|(key, value)| (key.to_owned(), value.get_ref().clone())));
+        let mut written = spec.learner.clone().unwrap_or_default();
+        written.extend(spec.learner_shorthands().map(|(key, value)| (key.to_owned(), value.get_ref().clone())));
+        if learned_oois {
+            // What the file's [learner] wrote counts as written too.
+            let file = text.parse::<toml::Table>().ok();
+            let file = file.as_ref().and_then(|t| t.get("learner")).and_then(|l| l.as_table());
+            let mut all = file.cloned().unwrap_or_default();
+            all.extend(written.clone());
+            let before: Vec<String> = all.keys().cloned().collect();
+            LearnerConfig::apply_learned_oois_defaults(&mut all);
+            written.extend(all.into_iter().filter(|(k, _)| !before.contains(k)));
+        }
+        table.extend(written);
         config = crate::task::parse_params(table).map_err(|e| {
             let written = match &e {
                 crate::task::ParamsError::Value { key: Some(key), message } => {
@@ -1454,6 +1477,24 @@ mod tests {
         let mut mask = vec![0.0; sets[3].n_outputs()];
         assert_eq!(sets[3].top_mask(Some(0), Some(1), &mut mask), 2, "any option after any");
         assert_eq!(sets[3].options()[1].name, "listen", "the file's options, kept");
+    }
+
+    /// An agent whose OOIs are learned trains with PPO and an entropy bonus
+    /// unless its file or itself says otherwise; designed and random OOIs
+    /// keep the paper's rule.
+    #[test]
+    fn learned_oois_default_to_ppo_unless_written() {
+        use crate::agent::Algorithm;
+        let e = tiger("[[agents]]\nname = \"d\"\n[[agents]]\nname = \"r\"\noptions = \"random-4\"\n[[agents]]\nname = \"w\"\noptions = \"learned-2\"\nalgorithm = \"reinforce\"\n[[agents]]\nname = \"p\"\noptions = \"learned-2\"\n[agents.learner]\nentropy = 0.1\n").unwrap();
+        let got: Vec<(Algorithm, f32)> =
+            e.agents.iter().map(|a| (a.learner.algorithm, a.learner.ppo().entropy)).collect();
+        assert_eq!(
+            got,
+            [(Algorithm::Ppo, 0.01), (Algorithm::Reinforce, 0.0), (Algorithm::Reinforce, 0.0), (Algorithm::Ppo, 0.1)]
+        );
+        let file = TIGER.replace("[environment]", "[learner]\nalgorithm = \"reinforce\"\n[environment]");
+        let e = Experiment::parse(&format!("{file}[[agents]]\nname = \"d\"\n"), "t.toml").unwrap();
+        assert_eq!(e.agents[0].learner.algorithm, Algorithm::Reinforce, "the file's [learner] is written too");
     }
 
     /// Learned OOIs beside what cannot take them, and out of range: one
