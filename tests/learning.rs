@@ -219,13 +219,13 @@ fn learned_option_policies_and_terminations_solve_abab() {
 /// not designed. (Measured over 8 runs × 4,000 episodes of `ooi run`: four
 /// options reached 9.7–9.9 in every run, two 7.5–9.9.) Their only memory is the previous option's one-hot in the top
 /// level's input; without it (the same options without OOIs) the agent
-/// stays near chance. PPO with the sweep's settings (docs/defaults.md); the
+/// stays near chance. PPO, as learned OOIs train by default (docs/defaults.md); the
 /// paper's rule, one Adam step every 10 episodes, had moved the
 /// probabilities from 0.50 to 0.52–0.56 by 5,000 episodes.
 #[test]
 fn learned_oois_solve_abab() {
     let mut env = Abab(Alternate { previous: None, t: 0 });
-    let config = LearnerConfig { algorithm: ooi::agent::Algorithm::Ppo, entropy: Some(0.01), ..LearnerConfig::paper() };
+    let config = LearnerConfig { algorithm: ooi::agent::Algorithm::Ppo, ..LearnerConfig::paper() };
     let set = OptionSet::learned_controller(4, 2);
     let returns = train_with(set.clone(), &mut env, config, 4_000, SEED);
     let last = mean(&returns[3_500..]);

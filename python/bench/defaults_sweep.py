@@ -38,17 +38,17 @@ import sys
 import time
 from pathlib import Path
 
-# The candidates: (name, option set, [learner] settings beside the file's gamma). The first is the learner's
-# defaults before the sweep (the paper's rule); the others change one thing at a time, then combine.
+# The candidates: (name, option set, [learner] settings beside the file's gamma). `default` is what an agent
+# without options gets (learned-4; learned OOIs train with PPO unless `algorithm` is written,
+# LearnerConfig::apply_learned_oois_defaults); the others change one thing.
 CANDIDATES: dict[str, tuple[str, dict]] = {
-    "reinforce": ("learned-4", {"algorithm": "reinforce"}),
-    "reinforce-rs": ("learned-4", {"algorithm": "reinforce", "reward_scaling": "returns"}),
-    "ppo": ("learned-4", {"algorithm": "ppo"}),
-    "ppo-rs-ent": ("learned-4", {"algorithm": "ppo", "reward_scaling": "returns", "entropy": 0.01}),
-    "ppo-rs-ent-8": ("learned-8", {"algorithm": "ppo", "reward_scaling": "returns", "entropy": 0.01}),
+    "default": ("learned-4", {}),
+    "default-8": ("learned-8", {}),
+    "default-rs": ("learned-4", {"reward_scaling": "returns"}),
+    "ppo-entropy": ("learned-4", {"algorithm": "ppo", "entropy": 0.01}),
+    "paper-rule": ("learned-4", {"algorithm": "reinforce"}),
     "lstm-ppo": ("primitive", {"algorithm": "ppo", "network": "lstm"}),
-    "lstm-ppo-rs-ent": ("primitive", {"algorithm": "ppo", "network": "lstm", "reward_scaling": "returns",
-                                      "entropy": 0.01}),
+    "lstm-ppo-entropy": ("primitive", {"algorithm": "ppo", "network": "lstm", "entropy": 0.01}),
 }
 
 # Best known levels of the sweep's level (the last 10% of training, undiscounted), for the score's 1:
@@ -62,7 +62,7 @@ BEST_KNOWN = {
 }
 
 FIELDS = ["task", "candidate", "seed", "episodes", "steps", "level", "mmer", "exact", "monte_carlo", "random",
-          "seconds", "steps_per_s", "valued_by", "note"]
+          "seconds", "steps_per_s", "random_steps_per_s", "valued_by", "note"]
 
 
 def gamma_of(path: Path) -> float:
@@ -176,15 +176,18 @@ def run_popgym_task(args, task: str, candidates: list[str], seeds: list[int], ro
 
     env = cls()
     env.action_space.seed(0)
-    rand = []
+    rand, steps, start = [], 0, time.perf_counter()
     for k in range(100):
         env.reset(seed=k)
         done, ret = False, 0.0
         while not done:
             _, r, term, trunc, _ = env.step(env.action_space.sample())
             ret += float(r)
+            steps += 1
             done = term or trunc
         rand.append(ret)
+    # The env's own pace with random actions, the limit of any learner's env steps/s.
+    random_rate = steps / (time.perf_counter() - start)
     for seed in seeds:
         for c in candidates:
             options, settings = CANDIDATES[c]
@@ -210,7 +213,7 @@ def run_popgym_task(args, task: str, candidates: list[str], seeds: list[int], ro
             row = {"task": task, "candidate": c, "seed": seed, "episodes": len(returns), "steps": sum(lengths),
                    "level": float(np.mean(tail)), "mmer": mmer(returns, lengths, args.batch),
                    "random": float(np.mean(rand)), "seconds": seconds, "steps_per_s": sum(lengths) / seconds,
-                   "valued_by": "last 10%"}
+                   "random_steps_per_s": random_rate, "valued_by": "last 10%"}
             rows.append(row)
             print_row(row)
 

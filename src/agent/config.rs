@@ -104,10 +104,6 @@ pub enum RewardScaling {
     Returns,
 }
 
-/// PPO's entropy bonus for learned OOIs when the user sets none
-/// ([`LearnerConfig::apply_learned_oois_defaults`]).
-pub const LEARNED_OOIS_ENTROPY: f64 = 0.01;
-
 /// The most environments side by side (`envs`).
 const MAX_ENVS: usize = 4096;
 
@@ -276,24 +272,16 @@ impl Default for LearnerConfig {
 impl LearnerConfig {
     /// The defaults of an agent whose OOIs are learned (`learned-N`, `oois =
     /// "learned"`, an agent without options), applied to `table`, the
-    /// settings a user wrote: unless `algorithm` is written, PPO; under PPO,
-    /// unless `entropy` is written, [`LEARNED_OOIS_ENTROPY`]. The paper's
-    /// rule, one Adam step every 10 episodes, is too slow a learner of which
-    /// option follows which (ABAB, 4 one-step options, 8 runs × 4,000
-    /// episodes: PPO 9.7–9.9 of 10 in every run, the paper's rule 5.4–5.5,
-    /// the level of a memoryless agent; docs/defaults.md). Designed and
-    /// random OOIs keep the paper's rule by default.
+    /// settings a user wrote: unless `algorithm` is written, PPO. The
+    /// paper's rule, one Adam step every 10 episodes, learns which option
+    /// follows which too slowly (ABAB over 4 one-step options, 3 runs × 4,000
+    /// episodes: exact values 5.50–5.57 of 10, the memoryless level, against
+    /// PPO's 9.93–9.98; docs/defaults.md). PPO's own defaults apply, entropy
+    /// 0 included: a bonus of 0.01 did a little worse on ABAB (9.84–9.94)
+    /// and much worse on Tiger. Designed and random OOIs keep the paper's
+    /// rule.
     pub fn apply_learned_oois_defaults(table: &mut toml::Table) {
-        let ppo = match table.get("algorithm") {
-            None => {
-                table.insert("algorithm".into(), toml::Value::String("ppo".into()));
-                true
-            }
-            Some(v) => v.as_str() == Some("ppo"),
-        };
-        if ppo && !table.contains_key("entropy") {
-            table.insert("entropy".into(), toml::Value::Float(LEARNED_OOIS_ENTROPY));
-        }
+        table.entry("algorithm").or_insert_with(|| toml::Value::String("ppo".into()));
     }
 
     /// The paper's learner (section "Learning Algorithm", `reinforce.rs`)

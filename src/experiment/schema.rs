@@ -1479,9 +1479,9 @@ mod tests {
         assert_eq!(sets[3].options()[1].name, "listen", "the file's options, kept");
     }
 
-    /// An agent whose OOIs are learned trains with PPO and an entropy bonus
-    /// unless its file or itself says otherwise; designed and random OOIs
-    /// keep the paper's rule.
+    /// An agent whose OOIs are learned trains with PPO unless its file or
+    /// itself says otherwise (its PPO settings are PPO's defaults, or its
+    /// own); designed and random OOIs keep the paper's rule.
     #[test]
     fn learned_oois_default_to_ppo_unless_written() {
         use crate::agent::Algorithm;
@@ -1490,7 +1490,7 @@ mod tests {
             e.agents.iter().map(|a| (a.learner.algorithm, a.learner.ppo().entropy)).collect();
         assert_eq!(
             got,
-            [(Algorithm::Ppo, 0.01), (Algorithm::Reinforce, 0.0), (Algorithm::Reinforce, 0.0), (Algorithm::Ppo, 0.1)]
+            [(Algorithm::Ppo, 0.0), (Algorithm::Reinforce, 0.0), (Algorithm::Reinforce, 0.0), (Algorithm::Ppo, 0.1)]
         );
         let file = TIGER.replace("[environment]", "[learner]\nalgorithm = \"reinforce\"\n[environment]");
         let e = Experiment::parse(&format!("{file}[[agents]]\nname = \"d\"\n"), "t.toml").unwrap();
