@@ -400,6 +400,15 @@ impl OptionSet {
         OptionSet { n_actions, options, initiation: vec![InitiationSet::everywhere(n); n], learned_oois: true }
     }
 
+    /// One option, `act`, that learns its policy over every primitive action
+    /// and ends after one step: the flat policy over actions, as a set (an
+    /// experiment file's `options = "primitive"`). With `network = "lstm"` it
+    /// is the recurrent agent over primitive actions.
+    pub fn primitive(n_actions: usize) -> OptionSet {
+        let act = OptionDef { termination: Termination::Always, ..OptionDef::learned("act", n_actions) };
+        OptionSet { n_actions, options: vec![act], initiation: vec![InitiationSet::everywhere(1)], learned_oois: false }
+    }
+
     /// Number of options |O|.
     pub fn n_options(&self) -> usize {
         self.options.len()

@@ -28,13 +28,13 @@ Example::
 from . import _core
 from .envs import OoiEnv, register_envs
 from .experiment import run
-from .learner import CACLA_CONFIG, LEARNER_CONFIG, Learner
+from .learner import CACLA_CONFIG, LEARNER_CONFIG, Learner, default_options
 from .options import Option, OptionSet
 from .vector import OoiVectorEnv
 from .wrappers import OptionsEnv
 
 __version__ = _core.__version__
-__all__ = ["Option", "OptionSet", "Learner", "OptionsEnv", "run", "OoiEnv", "OoiVectorEnv", "LEARNER_CONFIG",
+__all__ = ["Option", "OptionSet", "Learner", "default_options", "OptionsEnv", "run", "OoiEnv", "OoiVectorEnv", "LEARNER_CONFIG",
            "CACLA_CONFIG", "register_envs"]
 
 register_envs()

@@ -8,7 +8,8 @@ import numpy as np
 import numpy.typing as npt
 
 __version__: str
-DEFAULT_LEARNED_OPTIONS: int
+DEFAULT_OPTIONS: str
+DEFAULT_AGENT_LEARNER: dict[str, str]
 
 class EnvCore:
     """One built-in environment and its PCG generator."""

@@ -14,10 +14,10 @@ from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 
 from . import _core
-from .options import OptionSet
+from .options import Option, OptionSet
 from .spaces import Actions, Observations, space_from_json, space_to_json
 
-__all__ = ["Learner", "LEARNER_CONFIG", "CACLA_CONFIG"]
+__all__ = ["Learner", "LEARNER_CONFIG", "CACLA_CONFIG", "default_options"]
 
 #: The learner's hyperparameters (``LearnerConfig``) and their defaults, read
 #: from the Rust crate (one source): the paper's learner (``algorithm =
@@ -59,13 +59,26 @@ def _builtin_core(env: Any) -> Any:
     return env._core if isinstance(env, OoiEnv) else None
 
 
+def default_options() -> OptionSet:
+    """The default agent's options over discrete actions (``ooi::experiment::DEFAULT_OPTIONS``): ``primitive``
+    is one option, ``act``, that learns its policy over every action and ends after each step (the flat
+    policy; memory comes from the LSTM of ``DEFAULT_AGENT_LEARNER``); ``learned-N`` is
+    :meth:`OptionSet.learned`."""
+    name = _core.DEFAULT_OPTIONS
+    if name.startswith("learned-"):
+        return OptionSet.learned(int(name.removeprefix("learned-")))
+    return OptionSet([Option("act", policy="learned", ends="always")])
+
+
 class Learner:
     """The paper's learner over ``options``, for envs of these spaces.
 
     Args:
         options: an :class:`ooi.OptionSet`, or ``None`` for the default agent: over
-            discrete actions, ``OptionSet.learned(DEFAULT_LEARNED_OPTIONS)``
-            (learned options with learned OOIs, docs/defaults.md), over a
+            discrete actions, an experiment file's agent without ``options``
+            (:func:`default_options`, with the learner settings
+            ``_core.DEFAULT_AGENT_LEARNER`` where ``config`` gives none:
+            recurrent PPO, chosen by the sweep of docs/defaults.md); over a
             ``Box`` a Gaussian policy (below). One made with
             ``OptionSet.builtin(name, expert=True)`` brings the paper's fixed
             expert top level, which the learner follows instead of learning one.
@@ -124,8 +137,13 @@ class Learner:
                  observation_labels: list[str] | None = None, action_labels: list[str] | None = None,
                  ignore: Sequence[str] = (), **config: Any) -> None:
         continuous = isinstance(action_space, spaces.Box)
-        if options is None:
-            options = OptionSet.gaussian() if continuous else OptionSet.learned(_core.DEFAULT_LEARNED_OPTIONS)
+        if options is None and not continuous:
+            # The default agent, as an experiment file's agent without options: its options, and its learner
+            # settings where the caller gives none.
+            options = default_options()
+            config = {**_core.DEFAULT_AGENT_LEARNER, **config}
+        elif options is None:
+            options = OptionSet.gaussian()
         if not isinstance(options, OptionSet):
             raise TypeError(f"options: expected an ooi.OptionSet or None, found {type(options).__name__}")
         known = {**LEARNER_CONFIG, **CACLA_CONFIG} if continuous else LEARNER_CONFIG

@@ -76,9 +76,10 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(run::run_experiment, m)?)?;
     m.add_function(wrap_pyfunction!(learner::learner_defaults, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
-    // The options of the default agent, `learned-N` (an experiment file's
-    // agent without `options`): N, for `ooi.Learner(None, …)`.
-    let n: usize = ooi::experiment::DEFAULT_OPTIONS["learned-".len()..].parse().expect("learned-N");
-    m.add("DEFAULT_LEARNED_OPTIONS", n)?;
+    // The default agent (an experiment file's agent without `options`), for
+    // `ooi.Learner(None, …)`: its options and its learner settings.
+    m.add("DEFAULT_OPTIONS", ooi::experiment::DEFAULT_OPTIONS)?;
+    let learner: std::collections::BTreeMap<&str, &str> = ooi::agent::DEFAULT_AGENT_LEARNER.into_iter().collect();
+    m.add("DEFAULT_AGENT_LEARNER", learner)?;
     Ok(())
 }

@@ -31,11 +31,10 @@ class Abab(gym.Env):
         return 0, reward, False, self.t >= 10, {}
 
 
-def test_the_default_agent_learns_memory_without_a_designer():
+def test_learned_oois_learn_memory_without_a_designer():
     env = Abab()
-    learner = ooi.Learner(None, env.observation_space, env.action_space, seed=1)
+    learner = ooi.Learner(ooi.OptionSet.learned(4), env.observation_space, env.action_space, seed=1)
     assert learner.options.learned_oois
-    assert len(learner.options) == _core.DEFAULT_LEARNED_OPTIONS
     returns = learner.learn(env, episodes=4000, progress=False)
     # Memoryless at best 5.5 (the same options without OOIs cannot exceed it).
     assert returns[-500:].mean() >= 9.0, returns[-500:].mean()
@@ -48,6 +47,18 @@ def test_the_default_agent_learns_memory_without_a_designer():
         letters.append(a)
         obs, *_ = env.step(a)
     assert all(x != y for x, y in zip(letters, letters[1:])), letters
+
+
+def test_the_default_agent_is_the_experiment_files():
+    env = Abab()
+    learner = ooi.Learner(None, env.observation_space, env.action_space, seed=2)
+    assert learner.options.names == ooi.default_options().names
+    # Its learner settings are the files' default agent's, under the caller's.
+    assert learner.config == dict(_core.DEFAULT_AGENT_LEARNER)
+    assert ooi.Learner(None, env.observation_space, env.action_space, hidden=7).config["hidden"] == 7
+    runs = [ooi.Learner(None, env.observation_space, env.action_space, seed=2).learn(env, 30, progress=False)
+            for _ in range(2)]
+    np.testing.assert_array_equal(*runs)
 
 
 def test_learned_sets_are_one_step_options_that_see_the_previous_option():

@@ -104,6 +104,10 @@ pub enum RewardScaling {
     Returns,
 }
 
+/// The default agent's learner settings, over its options
+/// (`experiment::DEFAULT_OPTIONS`): recurrent PPO.
+pub const DEFAULT_AGENT_LEARNER: [(&str, &str); 2] = [("algorithm", "ppo"), ("network", "lstm")];
+
 /// The most environments side by side (`envs`).
 const MAX_ENVS: usize = 4096;
 
@@ -282,6 +286,17 @@ impl LearnerConfig {
     /// rule.
     pub fn apply_learned_oois_defaults(table: &mut toml::Table) {
         table.entry("algorithm").or_insert_with(|| toml::Value::String("ppo".into()));
+    }
+
+    /// The defaults of the default agent (an experiment file's agent without
+    /// `options`, Python's `ooi.Learner(None, …)` over discrete actions),
+    /// applied to `table`, the settings a user wrote: each of
+    /// [`DEFAULT_AGENT_LEARNER`] that is not written. Chosen by the sweep of
+    /// docs/defaults.md.
+    pub fn apply_default_agent_defaults(table: &mut toml::Table) {
+        for (key, value) in DEFAULT_AGENT_LEARNER {
+            table.entry(key).or_insert_with(|| toml::Value::String(value.into()));
+        }
     }
 
     /// The paper's learner (section "Learning Algorithm", `reinforce.rs`)

@@ -58,7 +58,7 @@ mod trace;
 pub use cacla::{ArgumentRule, Cacla, CaclaConfig, CaclaError, CaclaStats, CaclaWeightsError};
 pub use config::{
     Algorithm, ConfigError, FixedSteps, Gate, LearnerConfig, LstmInput, Network, Normalisation, Ppo, RecurrentInit,
-    RewardScaling, SingleOption,
+    RewardScaling, SingleOption, DEFAULT_AGENT_LEARNER,
 };
 pub use error::{LearnError, WeightsMismatch};
 use hierarchy::pick;

@@ -103,9 +103,11 @@ pub struct AgentSpec {
     pub name: String,
     /// A built-in option set of the environment (a string, `random-N` or
     /// `learned-N`), or a list of the file's `[[options]]` by name; left
-    /// out, the default agent's ([`DEFAULT_OPTIONS`]).
-    #[serde(default = "default_options")]
-    pub options: toml::Value,
+    /// out, the default agent's ([`DEFAULT_OPTIONS`], with the learner
+    /// settings of [`crate::agent::DEFAULT_AGENT_LEARNER`] where the file
+    /// writes none).
+    #[serde(default)]
+    pub options: Option<toml::Value>,
     /// `"designed"` or `"none"`.
     #[serde(default = "default_oois")]
     pub oois: String,
@@ -176,7 +178,12 @@ impl AgentSpec {
     /// Whether this agent's OOIs are learned: `learned-N`, `oois =
     /// "learned"`, or no options (the default agent's `learned-N`).
     fn learns_its_oois(&self) -> bool {
-        self.oois == "learned" || self.options.as_str().is_some_and(|s| s.starts_with("learned-"))
+        self.oois == "learned" || self.options().as_str().is_some_and(|s| s.starts_with("learned-"))
+    }
+
+    /// `options` as written, or the default agent's.
+    fn options(&self) -> toml::Value {
+        self.options.clone().unwrap_or_else(|| toml::Value::String(DEFAULT_OPTIONS.into()))
     }
 
     /// The shorthands written, as (key, value), in [`LEARNER_SHORTHANDS`]'s
@@ -354,14 +361,10 @@ fn default_top_level() -> String {
     "learned".into()
 }
 
-/// The options of an agent that names none: learned options with learned
-/// OOIs, the sweep's choice for a POMDP nobody designed options for
-/// (docs/defaults.md).
-pub const DEFAULT_OPTIONS: &str = "learned-4";
-
-fn default_options() -> toml::Value {
-    toml::Value::String(DEFAULT_OPTIONS.into())
-}
+/// The options of an agent that names none (the default agent): the
+/// sweep's choice for a POMDP nobody designed options for
+/// (docs/defaults.md), with [`crate::agent::DEFAULT_AGENT_LEARNER`].
+pub const DEFAULT_OPTIONS: &str = "primitive";
 
 fn default_oois() -> String {
     "designed".into()
@@ -705,9 +708,17 @@ impl AgentContext<'_> {
         if let Some(p) = &spec.published {
             p.0.check().map_err(|e| at("published")(e.to_string()))?;
         }
-        let learner = agent_learner(&self.file.learner, spec, self.text, spec.learns_its_oois())
-            .map_err(|(f, m)| (f.to_owned(), m))?;
-        let set_name = match &spec.options {
+        let defaults: Option<fn(&mut toml::Table)> = if spec.options.is_none() {
+            Some(LearnerConfig::apply_default_agent_defaults)
+        } else if spec.learns_its_oois() {
+            Some(LearnerConfig::apply_learned_oois_defaults)
+        } else {
+            None
+        };
+        let learner =
+            agent_learner(&self.file.learner, spec, self.text, defaults).map_err(|(f, m)| (f.to_owned(), m))?;
+        let options = spec.options();
+        let set_name = match &options {
             toml::Value::String(name) => Some(name.as_str()),
             toml::Value::Array(_) => None,
             other => {
@@ -739,7 +750,7 @@ impl AgentContext<'_> {
             let m = match set_name.filter(|n| {
                 self.task.option_set(n).is_none() && !n.starts_with("random-") && !n.starts_with("learned-")
             }) {
-                Some(name) => unknown_set(self.task, name),
+                Some(name) => unknown_set(self.task, name, false),
                 None => format!(
                     "the `{}` environment's actions are continuous only: give the agent one of its option sets over \
                      them ({}) or [[options]] with policy = \"controller:NAME\"",
@@ -754,6 +765,19 @@ impl AgentContext<'_> {
         }
         if let Some(n) = set_name.and_then(|s| s.strip_prefix("learned-")) {
             return Ok(agent(self.random(spec, "learned", n, &learner)?, None));
+        }
+        if set_name == Some("primitive") && self.task.option_set("primitive").is_none() {
+            if spec.oois != "designed"
+                || spec.after.is_some()
+                || spec.in_observations.is_some()
+                || spec.top_level != "learned"
+            {
+                let m = "`primitive` is one option over every action: it takes no `oois`, `after`, `in` or expert top level";
+                return Err(at("options")(m.into()));
+            }
+            let env = self.env;
+            check_network(env.n_features(), 1, 1, env.n_actions(), &learner).map_err(at("options"))?;
+            return Ok(agent(AgentOptions::Set(OptionSet::primitive(env.n_actions())), None));
         }
         let (options, top_level) = self.options(spec, set_name, used)?;
         let env = self.env;
@@ -813,9 +837,9 @@ impl AgentContext<'_> {
     ) -> Result<(OptionSet, Option<FixedTopLevel>), AgentError> {
         let task = self.task;
         let designed = match set_name {
-            Some(name) => task.option_set(name).ok_or_else(|| at("options")(unknown_set(task, name)))?,
+            Some(name) => task.option_set(name).ok_or_else(|| at("options")(unknown_set(task, name, true)))?,
             None => {
-                let names = labels_list(&spec.options).map_err(at("options"))?;
+                let names = labels_list(&spec.options()).map_err(at("options"))?;
                 file_options(&names, self.defined, used, task, self.env.n_actions()).map_err(at("options"))?
             }
         };
@@ -865,7 +889,7 @@ impl AgentContext<'_> {
             }
             return Ok(Some(set));
         }
-        let names = labels_list(&spec.options).map_err(at("options"))?;
+        let names = labels_list(&spec.options()).map_err(at("options"))?;
         let kind = |name: &String| self.defined.iter().position(|o| o.name() == name);
         let continuous = |j: usize| matches!(self.defined[j], FileOption::Continuous(_));
         let Some(first) = names.iter().find(|n| kind(n).is_some_and(continuous)) else { return Ok(None) };
@@ -968,13 +992,16 @@ impl AgentContext<'_> {
 }
 
 /// `unknown option set` and the sets the task has, discrete and continuous.
-fn unknown_set(task: &dyn Task, name: &str) -> String {
+fn unknown_set(task: &dyn Task, name: &str, discrete: bool) -> String {
     let mut known = task.option_set_names();
     known.extend(task.continuous_option_set_names());
+    // Every environment with discrete actions also takes these.
+    let generic =
+        if discrete { "; or random-N, learned-N, primitive, or no `options` (the default agent)" } else { "" };
     if known.is_empty() {
-        format!("unknown option set `{name}`; this environment has no built-in set: define [[options]] and list them, options = [\"…\"]")
+        format!("unknown option set `{name}`; this environment has no built-in set: define [[options]] and list them, options = [\"…\"]{generic}")
     } else {
-        format!("unknown option set `{name}`; this environment has: {}", known.join(", "))
+        format!("unknown option set `{name}`; this environment has: {}{generic}", known.join(", "))
     }
 }
 
@@ -1186,21 +1213,21 @@ fn agent_learner(
     base: &LearnerConfig,
     spec: &AgentSpec,
     text: &str,
-    learned_oois: bool,
+    defaults: Option<fn(&mut toml::Table)>,
 ) -> Result<LearnerConfig, (&'static str, String)> {
     let mut config = *base;
-    if learned_oois || spec.learner.is_some() || spec.learner_shorthands().next().is_some() {
+    if defaults.is_some() || spec.learner.is_some() || spec.learner_shorthands().next().is_some() {
         let mut table = toml::Table::try_from(base).map_err(|e| ("learner", e.to_string()))?;
         let mut written = spec.learner.clone().unwrap_or_default();
         written.extend(spec.learner_shorthands().map(|(key, value)| (key.to_owned(), value.get_ref().clone())));
-        if learned_oois {
+        if let Some(apply) = defaults {
             // What the file's [learner] wrote counts as written too.
             let file = text.parse::<toml::Table>().ok();
             let file = file.as_ref().and_then(|t| t.get("learner")).and_then(|l| l.as_table());
             let mut all = file.cloned().unwrap_or_default();
             all.extend(written.clone());
             let before: Vec<String> = all.keys().cloned().collect();
-            LearnerConfig::apply_learned_oois_defaults(&mut all);
+            apply(&mut all);
             written.extend(all.into_iter().filter(|(k, _)| !before.contains(k)));
         }
         table.extend(written);
@@ -1463,20 +1490,34 @@ mod tests {
         Experiment::parse(&format!("{TIGER}{agents}"), "t.toml")
     }
 
-    /// Learned OOIs (issue 31): `learned-N`, `oois = "learned"` beside a set,
-    /// and the default agent of a file that names no options.
+    /// Learned OOIs (issue 31): `learned-N` and `oois = "learned"` beside a
+    /// set; and the default agent of a file that names no options.
     #[test]
-    fn learned_oois_are_read_and_an_agent_without_options_gets_them() {
+    fn learned_oois_are_read_and_an_agent_without_options_is_the_default_agent() {
+        use crate::agent::{Algorithm, Network};
         let mut rng = crate::Rng::seed_from_u64(0);
         let e = tiger("[[agents]]\nname = \"d\"\n[[agents]]\nname = \"l\"\noptions = \"learned-3\"\n[[agents]]\nname = \"r\"\noptions = \"random-4\"\noois = \"learned\"\n[[agents]]\nname = \"f\"\noptions = [\"free\", \"listen\"]\noois = \"learned\"\n").unwrap();
         let sets: Vec<OptionSet> = e.agents.iter().map(|a| a.options.build(&mut rng)).collect();
         let n: Vec<usize> = sets.iter().map(|s| s.n_options()).collect();
-        let default_n: usize = DEFAULT_OPTIONS["learned-".len()..].parse().unwrap();
-        assert_eq!(n, [default_n, 3, 4, 2]);
-        assert!(sets.iter().all(|s| s.learned_oois()), "every set learns its OOIs");
+        assert_eq!(n[1..], [3, 4, 2]);
+        assert!(sets[1..].iter().all(|s| s.learned_oois()), "every set but the default agent's learns its OOIs");
         let mut mask = vec![0.0; sets[3].n_outputs()];
         assert_eq!(sets[3].top_mask(Some(0), Some(1), &mut mask), 2, "any option after any");
         assert_eq!(sets[3].options()[1].name, "listen", "the file's options, kept");
+        // The default agent: DEFAULT_OPTIONS under DEFAULT_AGENT_LEARNER.
+        let by_hand = tiger(&format!("[[agents]]\nname = \"d\"\noptions = \"{DEFAULT_OPTIONS}\"\n")).unwrap();
+        assert_eq!(sets[0], by_hand.agents[0].options.build(&mut rng));
+        let mut written = toml::Table::new();
+        LearnerConfig::apply_default_agent_defaults(&mut written);
+        let expected: LearnerConfig = crate::task::parse_params(written).unwrap();
+        assert_eq!(
+            (e.agents[0].learner.algorithm, e.agents[0].learner.network),
+            (expected.algorithm, expected.network)
+        );
+        assert_eq!((expected.algorithm, expected.network), (Algorithm::Ppo, Network::Lstm));
+        // What the file writes wins.
+        let e = tiger("[[agents]]\nname = \"d\"\nnetwork = \"mlp\"\n").unwrap();
+        assert_eq!((e.agents[0].learner.algorithm, e.agents[0].learner.network), (Algorithm::Ppo, Network::Mlp));
     }
 
     /// An agent whose OOIs are learned trains with PPO unless its file or
