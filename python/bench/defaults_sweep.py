@@ -14,8 +14,9 @@ Not part of CI (POPGym comes from PyPI in a venv of its own; see README-defaults
   ``popgym`` gives it; the levels are the last 10%'s mean return and POPGym's MMER (the best mean return
   of consecutive episodes holding ``--batch`` env steps, 65,536 in POPGym's paper).
 
-Each candidate is an option set (``learned-N``: N learned options with learned OOIs; ``primitive``: one
-learned one-step option, the policy acting on primitive actions) and ``[learner]`` settings. A task's score
+Each candidate is an option set (none: the default agent; ``learned-N``: N one-step options with learned
+OOIs; ``primitive``: one learned one-step option, the policy acting on primitive actions) and ``[learner]``
+settings. A task's score
 of a candidate is its level rescaled so that 0 is the task's random level (or the worst candidate's) and 1
 the best known level (the optimum, a published one, or the best candidate's); the winner has the best mean
 score over the suite. Writes ``OUT/sweep.csv`` (one row per task, candidate and seed: pandas reads it) and
@@ -38,16 +39,16 @@ import sys
 import time
 from pathlib import Path
 
-# The candidates: (name, option set, [learner] settings beside the file's gamma). `default` is what an agent
-# without options gets (learned-4; learned OOIs train with PPO unless `algorithm` is written,
-# LearnerConfig::apply_learned_oois_defaults); the others change one thing.
-CANDIDATES: dict[str, tuple[str, dict]] = {
-    "default": ("learned-4", {}),
-    "default-8": ("learned-8", {}),
-    "default-rs": ("learned-4", {"reward_scaling": "returns"}),
-    "ppo-entropy": ("learned-4", {"algorithm": "ppo", "entropy": 0.01}),
-    "paper-rule": ("learned-4", {"algorithm": "reinforce"}),
-    "lstm-ppo": ("primitive", {"algorithm": "ppo", "network": "lstm"}),
+# The candidates: (name, option set, [learner] settings beside the file's gamma). `default` writes no options
+# (the default agent: `primitive` under recurrent PPO, DEFAULT_AGENT_LEARNER); `learned-4` is learned OOIs as
+# they train by default (PPO, LearnerConfig::apply_learned_oois_defaults); the others change one thing.
+CANDIDATES: dict[str, tuple[str | None, dict]] = {
+    "default": (None, {}),
+    "learned-4": ("learned-4", {}),
+    "learned-8": ("learned-8", {}),
+    "learned-4-rs": ("learned-4", {"reward_scaling": "returns"}),
+    "learned-4-entropy": ("learned-4", {"algorithm": "ppo", "entropy": 0.01}),
+    "learned-4-paper-rule": ("learned-4", {"algorithm": "reinforce"}),
     "lstm-ppo-entropy": ("primitive", {"algorithm": "ppo", "network": "lstm", "entropy": 0.01}),
 }
 
@@ -75,10 +76,8 @@ def pomdp_path(repo: Path, name: str) -> Path:
     return shipped if shipped.exists() else Path(name).resolve()
 
 
-def options_toml(options: str) -> str:
-    if options == "primitive":
-        return 'options = ["act"]\n'
-    return f'options = "{options}"\n'
+def options_toml(options: str | None) -> str:
+    return "" if options is None else f'options = "{options}"\n'
 
 
 def learner_toml(settings: dict) -> str:
@@ -99,11 +98,8 @@ def run_file_task(args, task: str, candidates: list[str], seeds: list[int], rows
     else:
         env = f'[environment]\nkind = "{name}"\n'
         learner = "[learner]\n"
-    primitive = '[[options]]\nname = "act"\npolicy = "learned"\nends = "always"\n'
     for seed in seeds:
         text = f'name = "sweep"\nruns = 1\nepisodes = {args.episodes}\nseed = {seed}\n{env}{learner}'
-        if any(CANDIDATES[c][0] == "primitive" for c in candidates):
-            text += primitive
         for c in candidates:
             options, settings = CANDIDATES[c]
             text += f'[[agents]]\nname = "{c}"\n{options_toml(options)}[agents.learner]\n{learner_toml(settings)}'
@@ -191,7 +187,8 @@ def run_popgym_task(args, task: str, candidates: list[str], seeds: list[int], ro
     for seed in seeds:
         for c in candidates:
             options, settings = CANDIDATES[c]
-            opts = ooi.OptionSet([ooi.Option("act", policy="learned", ends="always")]) if options == "primitive" \
+            opts = None if options is None else \
+                ooi.OptionSet([ooi.Option("act", policy="learned", ends="always")]) if options == "primitive" \
                 else ooi.OptionSet.learned(int(options.split("-")[1]))
             env = Count(cls())
             env.lengths = []
