@@ -43,6 +43,12 @@ fn oversized_inputs_exit_2_naming_the_field_and_the_limit() {
         (format!("{HEAD}[environment]\nkind = \"object-gathering\"\nmax_steps = 100000000000\n[[agents]]\nname = \"a\"\noptions = \"object-gathering-12\"\n"), "max_steps", "1000000"),
         (format!("{HEAD}[environment]\nkind = \"khepera\"\nmax_steps = 100000000000\n[[agents]]\nname = \"a\"\noptions = \"khepera-12\"\n"), "max_steps", "1000000"),
         (format!("{HEAD}[environment]\nkind = \"pomdp\"\nfile = \"/dev/zero\"\nmax_steps = 10\n[[agents]]\nname = \"a\"\noptions = \"random-2\"\n"), "file", "regular file"),
+        // Learned OOIs (issue 31): out of range, and beside what cannot take them.
+        (format!("{HEAD}{tm}[[agents]]\nname = \"a\"\noptions = \"learned-100000000000\"\n"), "agents[0].options", "2 to 1000"),
+        (format!("{HEAD}{tm}[[agents]]\nname = \"a\"\noptions = \"learned-4\"\noois = \"none\"\n"), "agents[0].oois", "learns its OOIs"),
+        (format!("{HEAD}{tm}{agent}oois = \"learned\"\n[agents.after]\n\"000\" = [\"010\"]\n"), "agents[0].after", "oois = \"learned\""),
+        (format!("{HEAD}[environment]\nkind = \"object-gathering\"\n[[agents]]\nname = \"a\"\noptions = \"object-gathering-12\"\noois = \"learned\"\ntop_level = \"expert\"\n"), "agents[0].top_level", "designed OOIs"),
+        (format!("{HEAD}[environment]\nkind = \"dial\"\n[[agents]]\nname = \"a\"\noptions = \"dial-4\"\noois = \"learned\"\n"), "agents[0].oois", "discrete actions"),
     ];
     let dir = tempfile::tempdir().unwrap();
     for (i, (text, field, limit)) in cases.iter().enumerate() {
