@@ -27,12 +27,23 @@
 use crate::pomdp::Pomdp;
 use crate::Rng;
 use rand::{Rng as _, SeedableRng};
+use std::time::Instant;
+
+mod sawtooth;
+pub use sawtooth::{solve, Progress, Solution, SolveSettings, Stop};
 
 /// Iterations stop when no value moves by more than this.
 pub const TOLERANCE: f64 = 1e-9;
 
 /// Perseus stops when no belief of its set would gain more than this.
 pub const PERSEUS_TOLERANCE: f64 = 1e-7;
+
+/// `ooi bounds --seconds`'s default: every file of the classic collection
+/// within a minute, with room to spare on a shared machine.
+pub const DEFAULT_SECONDS: f64 = 20.0;
+
+/// `ooi bounds --max-states`'s default.
+pub const MAX_STATES: usize = 2000;
 
 /// Iterations never exceed this many sweeps.
 pub const MAX_ITERATIONS: usize = 100_000;
@@ -181,10 +192,14 @@ fn check(h: Horizon) -> Result<(), BoundsError> {
 /// stops short of the fixed point Q*, by at most γ/(1 − γ) times the last
 /// change (the operator is a γ-contraction): that much is added, so that
 /// the bound stays one.
+///
+/// Past `deadline` (infinite horizon) it stops where it is and adds the same
+/// slack, which bounds the distance to Q* after any sweep, not only the last.
 fn iterate(
     what: &'static str,
     h: Horizon,
     q: &mut Vec<Vec<f64>>,
+    deadline: Option<Instant>,
     mut sweep: impl FnMut(&[Vec<f64>], &mut Vec<Vec<f64>>),
 ) -> Result<usize, BoundsError> {
     let mut next = q.clone();
@@ -193,7 +208,8 @@ fn iterate(
         sweep(q, &mut next);
         let change = q.iter().flatten().zip(next.iter().flatten()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
         std::mem::swap(q, &mut next);
-        if h.steps.is_none() && change <= TOLERANCE {
+        let late = deadline.is_some_and(|d| Instant::now() >= d);
+        if h.steps.is_none() && (change <= TOLERANCE || late) {
             let slack = change * h.gamma / (1.0 - h.gamma);
             q.iter_mut().flatten().for_each(|v| *v += slack);
             return Ok(i);
@@ -207,10 +223,15 @@ fn iterate(
 
 /// The QMDP upper bound, and its vectors `Q(·, a)`.
 pub fn qmdp(m: &Pomdp, h: Horizon) -> Result<(Bound, Vec<Vec<f64>>), BoundsError> {
+    qmdp_until(m, h, None)
+}
+
+/// [`qmdp`], stopped at `deadline` (still a bound, looser).
+pub fn qmdp_until(m: &Pomdp, h: Horizon, deadline: Option<Instant>) -> Result<(Bound, Vec<Vec<f64>>), BoundsError> {
     check(h)?;
     let model = Model::new(m);
     let mut q = vec![vec![0.0; model.ns]; model.na];
-    iterate("QMDP", h, &mut q, |q, next| {
+    iterate("QMDP", h, &mut q, deadline, |q, next| {
         let best: Vec<f64> =
             (0..model.ns).map(|s| (0..model.na).map(|a| q[a][s]).fold(f64::NEG_INFINITY, f64::max)).collect();
         for (a, row) in next.iter_mut().enumerate() {
@@ -224,6 +245,11 @@ pub fn qmdp(m: &Pomdp, h: Horizon) -> Result<(Bound, Vec<Vec<f64>>), BoundsError
 
 /// The fast informed upper bound, and its vectors `Q(·, a)`.
 pub fn fib(m: &Pomdp, h: Horizon) -> Result<(Bound, Vec<Vec<f64>>), BoundsError> {
+    fib_until(m, h, None)
+}
+
+/// [`fib`], stopped at `deadline` (still a bound, looser).
+pub fn fib_until(m: &Pomdp, h: Horizon, deadline: Option<Instant>) -> Result<(Bound, Vec<Vec<f64>>), BoundsError> {
     check(h)?;
     let model = Model::new(m);
     let (ns, na) = (model.ns, model.na);
@@ -234,7 +260,7 @@ pub fn fib(m: &Pomdp, h: Horizon) -> Result<(Bound, Vec<Vec<f64>>), BoundsError>
     let mut acc = vec![vec![0.0; na]; ns];
     let mut seen = vec![false; ns];
     let mut touched: Vec<usize> = vec![];
-    iterate("the fast informed bound", h, &mut q, |q, next| {
+    iterate("the fast informed bound", h, &mut q, deadline, |q, next| {
         for (a, row) in next.iter_mut().enumerate() {
             row.copy_from_slice(&model.reward[a]);
             for entries in &model.by_observation[a] {
@@ -397,8 +423,16 @@ fn blind(model: &Model, m: &Pomdp, gamma: f64, start: f64) -> Vec<Vec<f64>> {
 pub fn perseus(m: &Pomdp, h: Horizon, settings: PerseusSettings) -> Result<Lower, BoundsError> {
     check(h)?;
     let model = Model::new(m);
+    Ok(perseus_on(&model, h, settings, None).0)
+}
+
+/// Perseus on `model`, and its α-vectors. Past `deadline` (infinite
+/// horizon) it stops within a stage, keeping the vectors of the stage before
+/// and those of the stage begun: each is a policy's value.
+fn perseus_on(model: &Model, h: Horizon, settings: PerseusSettings, deadline: Option<Instant>) -> (Lower, Vec<Vec<f64>>) {
+    let m = model.m;
     let mut rng = Rng::seed_from_u64(settings.seed);
-    let beliefs = explore(&model, h, settings.beliefs.max(1), &mut rng);
+    let beliefs = explore(model, h, settings.beliefs.max(1), &mut rng);
     // The worst reward forever (infinite horizon) or nothing yet (finite).
     let start = match h.steps {
         Some(_) => 0.0,
@@ -406,20 +440,30 @@ pub fn perseus(m: &Pomdp, h: Horizon, settings: PerseusSettings) -> Result<Lower
     };
     let mut vectors = match h.steps {
         Some(_) => vec![vec![start; model.ns]],
-        None => blind(&model, m, h.gamma, start),
+        None => blind(model, m, h.gamma, start),
     };
     let stages = h.steps.unwrap_or(settings.max_iterations);
     let mut values: Vec<f64> = beliefs.iter().map(|b| Model::value(&vectors, b)).collect();
     let mut iterations = 0;
+    let late = || h.steps.is_none() && deadline.is_some_and(|d| Instant::now() >= d);
     for _ in 0..stages {
+        if late() {
+            break;
+        }
         iterations += 1;
         let mut next: Vec<Vec<f64>> = vec![];
         let mut next_values = vec![f64::NEG_INFINITY; beliefs.len()];
         // Beliefs whose value the new function does not yet reach.
         let mut open: Vec<usize> = (0..beliefs.len()).collect();
         while !open.is_empty() {
+            if late() {
+                // The stage cut short: its vectors beside the previous ones.
+                next.append(&mut vectors);
+                next_values = beliefs.iter().map(|b| Model::value(&next, b)).collect();
+                break;
+            }
             let i = open[rng.random_range(0..open.len())];
-            let mut alpha = backup(&model, h.gamma, &vectors, &beliefs[i]);
+            let mut alpha = backup(model, h.gamma, &vectors, &beliefs[i]);
             // Finite horizon: every belief is backed up (exact stages).
             if h.steps.is_none() && dot(&alpha, &beliefs[i]) < values[i] {
                 let k = (0..vectors.len())
@@ -443,14 +487,15 @@ pub fn perseus(m: &Pomdp, h: Horizon, settings: PerseusSettings) -> Result<Lower
             let gain = beliefs
                 .iter()
                 .zip(&values)
-                .map(|(b, &v)| dot(&backup(&model, h.gamma, &vectors, b), b) - v)
+                .map(|(b, &v)| dot(&backup(model, h.gamma, &vectors, b), b) - v)
                 .fold(0.0, f64::max);
             if gain <= PERSEUS_TOLERANCE {
                 break;
             }
         }
     }
-    Ok(Lower { bound: model.bound(&vectors), beliefs: beliefs.len(), iterations, vectors: vectors.len() })
+    let lower = Lower { bound: model.bound(&vectors), beliefs: beliefs.len(), iterations, vectors: vectors.len() };
+    (lower, vectors)
 }
 
 #[cfg(test)]

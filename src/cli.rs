@@ -228,18 +228,28 @@ enum Command {
         #[arg(long, default_value = "auto", value_parser = ["auto", "dense", "iterative"])]
         solver: String,
     },
-    /// Bounds on the optimal value of an explicit POMDP: QMDP and the fast
-    /// informed bound above, Perseus below.
+    /// Bounds on the optimal value of an explicit POMDP: QMDP, the fast
+    /// informed bound and the sawtooth bound above, Perseus and a search
+    /// below, within --seconds.
     ///
     /// From the start distribution: upper bounds by QMDP and the fast
     /// informed bound, a lower bound by Perseus (point-based value iteration
-    /// over beliefs reached from the start). Prints `upper: <value> (qmdp)`, `upper:
-    /// <value> (fib)` and `lower: <value> (perseus, <beliefs> beliefs,
-    /// <iterations> iterations)`, then the same three after the first
+    /// over beliefs reached from the start, given a quarter of the time),
+    /// then HSVI's search (Smith & Simmons): trials from the start along the
+    /// beliefs where the bounds disagree most, backing up the sawtooth upper
+    /// bound (points over the belief simplex, started from the fast informed
+    /// bound) and the lower bound's α-vectors, until the gap is at most
+    /// --gap or --seconds have passed. Prints `upper: <value> (qmdp)`,
+    /// `upper: <value> (fib)`, `upper: <value> (sawtooth, <n> points)` and
+    /// `lower: <value> (perseus, <beliefs> beliefs, <iterations> iterations,
+    /// then <k> search backups)`, then the same four after the first
     /// observation (`upper-x0:`, `lower-x0:`), the value to hold an `ooi`
-    /// agent against, since its episodes begin with an observation.
-    /// Discounted as the file's `discount` says, unless `--gamma`. Example:
-    /// `ooi bounds --pomdp tiger` (lower 19.37, the published optimum).
+    /// agent against, since its episodes begin with an observation, and
+    /// last `gap: <value>` (the least upper bound at the start minus the
+    /// lower). Progress goes to stderr when it is a terminal. Discounted as
+    /// the file's `discount` says, unless `--gamma`; with --horizon there is
+    /// no sawtooth line and the gap is FIB's. Example: `ooi bounds --pomdp
+    /// tiger` (19.37, the published optimum, to 0.001 in under a second).
     Bounds {
         /// A `.pomdp` file, or a shipped one: tiger, load-unload, abab.
         #[arg(long)]
@@ -259,6 +269,18 @@ enum Command {
         /// Seed of the belief exploration.
         #[arg(long, default_value_t = 0)]
         seed: u64,
+        /// Wall time for all the bounds, in seconds: the search stops there
+        /// (the bounds stay bounds, the gap wider).
+        #[arg(long, default_value_t = ooi::bounds::DEFAULT_SECONDS)]
+        seconds: f64,
+        /// Stop when upper − lower at the start (and after the first
+        /// observation) is at most this.
+        #[arg(long, default_value_t = 1e-3)]
+        gap: f64,
+        /// The most states a problem may have: larger ones are refused (one
+        /// backup of the search grows with |S|·|A|·|Ω| and the points kept).
+        #[arg(long, default_value_t = ooi::bounds::MAX_STATES)]
+        max_states: usize,
     },
     /// Show what a trained agent does: the top level's choice in each
     /// observation after each previous option, and each option's action and
@@ -553,26 +575,83 @@ fn explain_graph(dir: &Path, agent: &str, run: usize, out: &Path, min_prob: f64,
     Ok(())
 }
 
-/// `ooi bounds`: QMDP, FIB and Perseus at b₀ and after the first
-/// observation.
-fn bounds(pomdp: &str, horizon: Option<usize>, gamma: Option<f64>, s: ooi::bounds::PerseusSettings) -> Result<()> {
+/// `ooi bounds`: QMDP, FIB, Perseus and the sawtooth search, at b₀ and
+/// after the first observation, then the gap.
+fn bounds(
+    pomdp: &str,
+    horizon: Option<usize>,
+    gamma: Option<f64>,
+    s: ooi::bounds::SolveSettings,
+    max_states: usize,
+) -> Result<()> {
     use ooi::bounds;
-    let model = ooi::pomdp::load(pomdp).map_err(anyhow::Error::msg)?;
-    let h = bounds::Horizon { gamma: gamma.unwrap_or(model.discount), steps: horizon };
-    if s.beliefs == 0 {
+    use std::io::IsTerminal;
+    if !(s.seconds.is_finite() && s.seconds > 0.0) {
+        anyhow::bail!("--seconds {}: the time for the bounds must be a positive number of seconds", s.seconds);
+    }
+    if !(s.gap.is_finite() && s.gap >= 0.0) {
+        anyhow::bail!("--gap {}: the target gap must be a number ≥ 0", s.gap);
+    }
+    if s.perseus.beliefs == 0 {
         anyhow::bail!("--beliefs: the lower bound needs at least 1 belief");
     }
-    let fail = |e: bounds::BoundsError| anyhow::anyhow!("{pomdp}: {e}");
-    let (q, _) = bounds::qmdp(&model, h).map_err(fail)?;
-    let (f, _) = bounds::fib(&model, h).map_err(fail)?;
-    let l = bounds::perseus(&model, h, s).map_err(fail)?;
-    let how = format!("perseus, {} beliefs, {} iterations", l.beliefs, l.iterations);
-    outln!("upper: {} (qmdp)", q.start);
-    outln!("upper: {} (fib)", f.start);
-    outln!("lower: {} ({how})", l.bound.start);
-    outln!("upper-x0: {} (qmdp)", q.first_observation);
-    outln!("upper-x0: {} (fib)", f.first_observation);
-    outln!("lower-x0: {} ({how})", l.bound.first_observation);
+    let model = ooi::pomdp::load(pomdp).map_err(anyhow::Error::msg)?;
+    let ns = model.states.len();
+    if ns > max_states {
+        anyhow::bail!(
+            "{pomdp}: {ns} states, over the limit of {max_states} for the bounds' search (each backup costs |S|·|A|·|Ω| \
+             and more per point kept, so --seconds {} would leave a wide gap): give --max-states {ns} to allow it",
+            s.seconds
+        );
+    }
+    let h = bounds::Horizon { gamma: gamma.unwrap_or(model.discount), steps: horizon };
+    let terminal = std::io::stderr().is_terminal();
+    let mut shown = false;
+    let mut progress = |p: &bounds::Progress| {
+        if terminal {
+            eprint!(
+                "\r{:.1} s: lower {:.6}, upper {:.6}, gap {:.6}, {} points   ",
+                p.seconds,
+                p.lower,
+                p.upper,
+                p.upper - p.lower,
+                p.points
+            );
+            shown = true;
+        }
+    };
+    let sol = bounds::solve(&model, h, &s, &mut progress).map_err(|e| anyhow::anyhow!("{pomdp}: {e}"))?;
+    if shown {
+        eprintln!();
+    }
+    let l = &sol.perseus;
+    let how = format!(
+        "perseus, {} beliefs, {} iterations, then {} search backups",
+        l.beliefs, l.iterations, sol.backups
+    );
+    let saw = |v: f64| format!("{v} (sawtooth, {} points)", sol.points);
+    outln!("upper: {} (qmdp)", sol.qmdp.start);
+    outln!("upper: {} (fib)", sol.fib.start);
+    if let Some(u) = sol.upper {
+        outln!("upper: {}", saw(u.start));
+    }
+    outln!("lower: {} ({how})", sol.lower.start);
+    outln!("upper-x0: {} (qmdp)", sol.qmdp.first_observation);
+    outln!("upper-x0: {} (fib)", sol.fib.first_observation);
+    if let Some(u) = sol.upper {
+        outln!("upper-x0: {}", saw(u.first_observation));
+    }
+    outln!("lower-x0: {} ({how})", sol.lower.first_observation);
+    outln!("gap: {}", sol.gap());
+    let why = match sol.stop {
+        bounds::Stop::Gap => format!("the gap reached --gap {}", s.gap),
+        bounds::Stop::Time => format!("--seconds {} ran out", s.seconds),
+        bounds::Stop::FiniteHorizon => "a finite horizon has no search".to_string(),
+    };
+    eprintln!(
+        "{:.2} s, {} trials, {} α-vectors; stopped: {why}",
+        sol.seconds, sol.trials, sol.vectors
+    );
     Ok(())
 }
 
@@ -625,8 +704,10 @@ fn real_main(kinds: &TaskKinds) -> Result<()> {
             out!("{}", fsc.reduce().describe(&|x| format!("observation {x}")));
             Ok(())
         }
-        Command::Bounds { pomdp, horizon, gamma, beliefs, iterations, seed } => {
-            bounds(&pomdp, horizon, gamma, ooi::bounds::PerseusSettings { beliefs, max_iterations: iterations, seed })
+        Command::Bounds { pomdp, horizon, gamma, beliefs, iterations, seed, seconds, gap, max_states } => {
+            let perseus = ooi::bounds::PerseusSettings { beliefs, max_iterations: iterations, seed };
+            let s = ooi::bounds::SolveSettings { seconds, gap, perseus, ..Default::default() };
+            bounds(&pomdp, horizon, gamma, s, max_states)
         }
         Command::Evaluate { pomdp, fsc, agent, agent_name, run, episodes, seed, solver } => {
             let what = match (&fsc, &agent) {

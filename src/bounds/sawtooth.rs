@@ -1,0 +1,615 @@
+//! The point-based upper bound of HSVI2 and SARSOP, improved together with
+//! the lower bound where they disagree most along beliefs reached from b₀.
+//!
+//! **The upper bound** is a set of beliefs with values known to be at least
+//! V* there: the corners `e_s` (started from the fast informed bound's
+//! `max_a Q(s, a)`) and interior points `(b_i, v_i)`. Since V* is convex,
+//! for any belief b, with `λ = min_{s ∈ supp b_i} b(s) / b_i(s)`, b is
+//! `λ b_i + (1 − λ) b'` for a belief b' and
+//! `V*(b) ≤ λ v_i + (1 − λ) c(b') = c(b) + λ (v_i − c(b_i))`, `c` the
+//! corners' linear interpolation: the **sawtooth** bound
+//! `U(b) = c(b) + min(0, min_i λ_i(b) (v_i − c(b_i)))` (Hauskrecht 2000;
+//! Smith & Simmons 2005), also held under the fast informed bound's
+//! `max_a b·Q(·, a)`: the lesser of two upper bounds is one. U is positively
+//! homogeneous, so it is read at unnormalised successors `τ(b, a, x)`,
+//! whose weight is `P(x | b, a)`.
+//!
+//! **A point** is added at b with the Bellman backup of U,
+//! `max_a R(b, a) + γ Σ_x U(τ(b, a, x))`, which is ≥ V*(b) because U ≥ V*
+//! and the backup is monotone; a corner's value is lowered in place.
+//! **The lower bound** is Perseus's α-vectors ([`super::perseus`], given a
+//! share of the time), and at each belief the same search visits, the
+//! point-based α backup ([`super::backup`]), kept when it gains there.
+//!
+//! **The search** (HSVI, Smith & Simmons 2004): a trial starts at b₀ (every
+//! other trial at the first-observation belief with the largest weighted
+//! gap, so that the `-x0` bound closes too), takes the action of the best
+//! upper Q and the observation of the largest weighted excess gap
+//! `P(x | b, a) (U − L)(τ) − ε γ^{-(t+1)}`, and stops where the gap is under
+//! `ε γ^{-t}`; then both bounds are backed up along the path, deepest
+//! first. ε is half the gap at the trial's root (at least the target gap),
+//! so trials go deeper as the bounds close.
+//!
+//! **Stopping**: at the target gap (`upper − lower ≤ gap` at b₀ and after
+//! the first observation), or at the deadline, checked at every step.
+
+use super::{backup, check, dot, fib_until, perseus_on, qmdp_until, Bound, BoundsError, Horizon, Lower, Model};
+use super::PerseusSettings;
+use std::time::{Duration, Instant};
+
+/// Settings of [`solve`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SolveSettings {
+    /// Wall time for everything, in seconds.
+    pub seconds: f64,
+    /// Stop when `upper − lower` at b₀ (and after the first observation) is
+    /// at most this.
+    pub gap: f64,
+    /// Perseus's settings (its belief set and stages).
+    pub perseus: PerseusSettings,
+    /// The share of `seconds` Perseus may take before the search starts.
+    pub perseus_share: f64,
+}
+
+impl Default for SolveSettings {
+    fn default() -> Self {
+        SolveSettings { seconds: super::DEFAULT_SECONDS, gap: 1e-3, perseus: PerseusSettings::default(), perseus_share: 0.25 }
+    }
+}
+
+/// Why [`solve`] stopped.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stop {
+    /// The gap reached the target.
+    Gap,
+    /// The time ran out.
+    Time,
+    /// A finite horizon: no sawtooth search (its bounds would need one
+    /// value function per step).
+    FiniteHorizon,
+}
+
+/// Every bound [`solve`] computed.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Solution {
+    /// QMDP.
+    pub qmdp: Bound,
+    /// The fast informed bound.
+    pub fib: Bound,
+    /// Perseus alone, before the search.
+    pub perseus: Lower,
+    /// The lower bound after the search (Perseus's vectors and the search's).
+    pub lower: Bound,
+    /// The sawtooth upper bound (`None` over a finite horizon).
+    pub upper: Option<Bound>,
+    /// Interior points of the sawtooth bound.
+    pub points: usize,
+    /// α-vectors of the lower bound.
+    pub vectors: usize,
+    /// Trials of the search.
+    pub trials: usize,
+    /// Beliefs backed up by the search.
+    pub backups: usize,
+    /// Wall time taken.
+    pub seconds: f64,
+    /// Why it stopped.
+    pub stop: Stop,
+}
+
+impl Solution {
+    /// The gap at b₀: the least upper bound minus the lower.
+    pub fn gap(&self) -> f64 {
+        self.upper.map_or(self.fib.start, |u| u.start).min(self.fib.start) - self.lower.start
+    }
+}
+
+/// How far [`solve`] is, for a progress line.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Progress {
+    /// Seconds so far.
+    pub seconds: f64,
+    /// The lower bound at b₀.
+    pub lower: f64,
+    /// The sawtooth upper bound at b₀.
+    pub upper: f64,
+    /// Interior points.
+    pub points: usize,
+}
+
+struct Point {
+    support: Vec<u32>,
+    p: Vec<f64>,
+    value: f64,
+    /// `value − c(b)` under the current corners.
+    delta: f64,
+}
+
+struct Upper {
+    corner: Vec<f64>,
+    fib: Vec<Vec<f64>>,
+    points: Vec<Point>,
+}
+
+impl Upper {
+    /// U at `b` (dense, maybe unnormalised) whose non-zeros are `support`.
+    fn value(&self, b: &[f64], support: &[usize]) -> f64 {
+        let c: f64 = support.iter().map(|&s| b[s] * self.corner[s]).sum();
+        let mut best = 0.0f64;
+        for pt in &self.points {
+            if pt.delta >= 0.0 {
+                continue;
+            }
+            let mut ratio = f64::INFINITY;
+            for (&s, &p) in pt.support.iter().zip(&pt.p) {
+                let r = b[s as usize] / p;
+                if r < ratio {
+                    ratio = r;
+                    if ratio == 0.0 {
+                        break;
+                    }
+                }
+            }
+            best = best.min(ratio * pt.delta);
+        }
+        let fib = self
+            .fib
+            .iter()
+            .map(|q| support.iter().map(|&s| q[s] * b[s]).sum::<f64>())
+            .fold(f64::NEG_INFINITY, f64::max);
+        (c + best).min(fib)
+    }
+
+    fn refresh(&mut self) {
+        for pt in &mut self.points {
+            let c: f64 = pt.support.iter().zip(&pt.p).map(|(&s, &p)| p * self.corner[s as usize]).sum();
+            pt.delta = pt.value - c;
+        }
+    }
+
+    /// Drops the points that the others (and the corners) already bound as
+    /// low.
+    fn prune(&mut self, ns: usize) {
+        let mut dense = vec![0.0; ns];
+        let mut keep = vec![true; self.points.len()];
+        for i in 0..self.points.len() {
+            let pt = &self.points[i];
+            let support: Vec<usize> = pt.support.iter().map(|&s| s as usize).collect();
+            for (&s, &p) in support.iter().zip(&pt.p) {
+                dense[s] = p;
+            }
+            let c: f64 = support.iter().map(|&s| dense[s] * self.corner[s]).sum();
+            let mut best = 0.0f64;
+            for (j, other) in self.points.iter().enumerate() {
+                if j == i || !keep[j] || other.delta >= 0.0 {
+                    continue;
+                }
+                let mut ratio = f64::INFINITY;
+                for (&s, &p) in other.support.iter().zip(&other.p) {
+                    ratio = ratio.min(dense[s as usize] / p);
+                }
+                best = best.min(ratio * other.delta);
+            }
+            if c + best <= pt.value + 1e-12 {
+                keep[i] = false;
+            }
+            for &s in &support {
+                dense[s] = 0.0;
+            }
+        }
+        let mut k = keep.iter();
+        self.points.retain(|_| *k.next().expect("one flag a point"));
+    }
+}
+
+/// The search's state.
+struct Search<'a> {
+    model: &'a Model<'a>,
+    gamma: f64,
+    upper: Upper,
+    vectors: Vec<Vec<f64>>,
+    /// Beliefs the α-vectors are kept for when they are pruned.
+    kept_at: Vec<Vec<f64>>,
+    tau: Vec<f64>,
+    tau_support: Vec<usize>,
+    backups: usize,
+}
+
+fn support_of(b: &[f64]) -> Vec<usize> {
+    (0..b.len()).filter(|&s| b[s] != 0.0).collect()
+}
+
+impl Search<'_> {
+    /// τ(b, a, x) unnormalised into `self.tau` (support in
+    /// `self.tau_support`), and its weight P(x | b, a).
+    fn successor(&mut self, b: &[f64], a: usize, x: usize) -> f64 {
+        for &s in &self.tau_support {
+            self.tau[s] = 0.0;
+        }
+        self.tau_support.clear();
+        let mut px = 0.0;
+        for &(s, s2, p) in &self.model.by_observation[a][x] {
+            let (s, s2) = (s as usize, s2 as usize);
+            if b[s] != 0.0 {
+                if self.tau[s2] == 0.0 {
+                    self.tau_support.push(s2);
+                }
+                self.tau[s2] += b[s] * p;
+                px += b[s] * p;
+            }
+        }
+        px
+    }
+
+    fn lower_at(&self, b: &[f64], support: &[usize]) -> f64 {
+        self.vectors
+            .iter()
+            .map(|v| support.iter().map(|&s| v[s] * b[s]).sum::<f64>())
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    fn gap_at(&self, b: &[f64]) -> f64 {
+        let support = support_of(b);
+        self.upper.value(b, &support) - self.lower_at(b, &support)
+    }
+
+    /// The upper bound's Q(b, a) for every action.
+    fn q_upper(&mut self, b: &[f64]) -> Vec<f64> {
+        let support = support_of(b);
+        (0..self.model.na)
+            .map(|a| {
+                let mut q: f64 = support.iter().map(|&s| b[s] * self.model.reward[a][s]).sum();
+                for x in 0..self.model.no {
+                    if self.successor(b, a, x) > 0.0 {
+                        q += self.gamma * self.upper.value(&self.tau, &self.tau_support);
+                    }
+                }
+                q
+            })
+            .collect()
+    }
+
+    /// Backs up both bounds at `b`.
+    fn update(&mut self, b: &[f64]) {
+        self.backups += 1;
+        let support = support_of(b);
+        let v = self.q_upper(b).into_iter().fold(f64::NEG_INFINITY, f64::max);
+        if v < self.upper.value(b, &support) - 1e-12 {
+            if support.len() == 1 {
+                let s = support[0];
+                self.upper.corner[s] = self.upper.corner[s].min(v / b[s]);
+                self.upper.refresh();
+            } else {
+                let c: f64 = support.iter().map(|&s| b[s] * self.upper.corner[s]).sum();
+                let same = self.upper.points.iter_mut().find(|pt| {
+                    pt.support.len() == support.len()
+                        && pt.support.iter().zip(&pt.p).all(|(&s, &p)| (b[s as usize] - p).abs() < 1e-12)
+                });
+                match same {
+                    Some(pt) => {
+                        pt.value = pt.value.min(v);
+                        pt.delta = pt.value - c;
+                    }
+                    None => self.upper.points.push(Point {
+                        support: support.iter().map(|&s| s as u32).collect(),
+                        p: support.iter().map(|&s| b[s]).collect(),
+                        value: v,
+                        delta: v - c,
+                    }),
+                }
+            }
+        }
+        let alpha = backup(self.model, self.gamma, &self.vectors, b);
+        if dot(&alpha, b) > self.lower_at(b, &support) + 1e-12 {
+            self.vectors.push(alpha);
+            self.kept_at.push(b.to_vec());
+        }
+    }
+
+    /// Keeps the α-vectors best at some belief the search or Perseus kept.
+    fn prune_vectors(&mut self) {
+        let mut keep = vec![false; self.vectors.len()];
+        for b in &self.kept_at {
+            let k = (0..self.vectors.len())
+                .max_by(|&i, &j| dot(&self.vectors[i], b).total_cmp(&dot(&self.vectors[j], b)))
+                .expect("vectors");
+            keep[k] = true;
+        }
+        let mut k = keep.iter();
+        self.vectors.retain(|_| *k.next().expect("one flag a vector"));
+    }
+
+    /// One HSVI trial from `root` with excess-gap threshold `eps`.
+    fn trial(&mut self, root: &[f64], eps: f64, deadline: Instant) {
+        let mut path: Vec<Vec<f64>> = vec![];
+        let mut b = root.to_vec();
+        let mut threshold = eps;
+        for _ in 0..MAX_DEPTH {
+            if Instant::now() >= deadline {
+                break;
+            }
+            let q = self.q_upper(&b);
+            let support = support_of(&b);
+            let u = q.iter().copied().fold(f64::NEG_INFINITY, f64::max).min(self.upper.value(&b, &support));
+            if u - self.lower_at(&b, &support) <= threshold {
+                // Closed here by the backup, which is still to be stored.
+                path.push(b);
+                break;
+            }
+            let a = (0..q.len()).max_by(|&i, &j| q[i].total_cmp(&q[j])).expect("an action");
+            threshold /= self.gamma;
+            let mut best: Option<(f64, Vec<f64>)> = None;
+            for x in 0..self.model.no {
+                let px = self.successor(&b, a, x);
+                if px <= 0.0 {
+                    continue;
+                }
+                let (t, ts) = (&self.tau, &self.tau_support);
+                let excess = self.upper.value(t, ts) - self.lower_at(t, ts) - threshold * px;
+                if best.as_ref().is_none_or(|(e, _)| excess > *e) {
+                    let next: Vec<f64> = self.tau.iter().map(|v| v / px).collect();
+                    best = Some((excess, next));
+                }
+            }
+            path.push(b);
+            match best {
+                Some((e, next)) if e > 0.0 => b = next,
+                _ => break,
+            }
+        }
+        for b in path.iter().rev() {
+            self.update(b);
+        }
+    }
+}
+
+/// Trials never go deeper than this (γ = 0.95 shrinks a gap of 10⁶ to 10⁻⁶
+/// in 540 steps).
+pub const MAX_DEPTH: usize = 1000;
+
+/// QMDP, the fast informed bound, Perseus and then the sawtooth search, all
+/// within `s.seconds`; `progress` is called about every quarter second.
+pub fn solve(
+    m: &crate::pomdp::Pomdp,
+    h: Horizon,
+    s: &SolveSettings,
+    progress: &mut dyn FnMut(&Progress),
+) -> Result<Solution, BoundsError> {
+    check(h)?;
+    let started = Instant::now();
+    let deadline = started + Duration::from_secs_f64(s.seconds.max(0.0));
+    let (qmdp, _) = qmdp_until(m, h, Some(deadline))?;
+    let (fib, q_fib) = fib_until(m, h, Some(deadline))?;
+    let model = Model::new(m);
+    let perseus_deadline = started + Duration::from_secs_f64(s.seconds.max(0.0) * s.perseus_share);
+    let (perseus, vectors) = perseus_on(&model, h, s.perseus, Some(perseus_deadline));
+    let done = |lower: Bound, upper, search: Option<&Search>, trials, stop| Solution {
+        qmdp,
+        fib,
+        perseus,
+        lower,
+        upper,
+        points: search.map_or(0, |x| x.upper.points.len()),
+        vectors: search.map_or(perseus.vectors, |x| x.vectors.len()),
+        trials,
+        backups: search.map_or(0, |x| x.backups),
+        seconds: started.elapsed().as_secs_f64(),
+        stop,
+    };
+    if h.steps.is_some() {
+        return Ok(done(perseus.bound, None, None, 0, Stop::FiniteHorizon));
+    }
+    let corner: Vec<f64> =
+        (0..model.ns).map(|st| (0..model.na).map(|a| q_fib[a][st]).fold(f64::NEG_INFINITY, f64::max)).collect();
+    let mut search = Search {
+        model: &model,
+        gamma: h.gamma,
+        upper: Upper { corner, fib: q_fib, points: vec![] },
+        kept_at: vec![],
+        vectors,
+        tau: vec![0.0; model.ns],
+        tau_support: vec![],
+        backups: 0,
+    };
+    // The α-vectors Perseus ended with are kept at its beliefs' roots.
+    let firsts = model.first_beliefs();
+    search.kept_at.push(m.start.clone());
+    search.kept_at.extend(firsts.iter().map(|(_, b)| b.clone()));
+    let bounds = |search: &Search| {
+        let u = |b: &[f64]| search.upper.value(b, &support_of(b));
+        let upper = Bound {
+            start: u(&m.start),
+            first_observation: firsts.iter().map(|(p, b)| p * u(b)).sum(),
+        };
+        (model.bound(&search.vectors), upper)
+    };
+    let mut trials = 0;
+    let mut last_report = started;
+    let (mut prune_points, mut prune_vectors) = (64, 2 * search.vectors.len().max(64));
+    loop {
+        let (lower, upper) = bounds(&search);
+        let gap = (upper.start - lower.start).max(upper.first_observation - lower.first_observation);
+        if gap <= s.gap {
+            return Ok(done(lower, Some(upper), Some(&search), trials, Stop::Gap));
+        }
+        if Instant::now() >= deadline {
+            return Ok(done(lower, Some(upper), Some(&search), trials, Stop::Time));
+        }
+        if last_report.elapsed() >= Duration::from_millis(250) {
+            last_report = Instant::now();
+            progress(&Progress {
+                seconds: started.elapsed().as_secs_f64(),
+                lower: lower.start,
+                upper: upper.start,
+                points: search.upper.points.len(),
+            });
+        }
+        // Every other trial from the first-observation belief whose gap
+        // weighs most, when that gap is still open.
+        let from_first = (trials % 2 == 1)
+            .then(|| {
+                firsts
+                    .iter()
+                    .map(|(p, b)| (p * search.gap_at(b), b))
+                    .max_by(|x, y| x.0.total_cmp(&y.0))
+                    .filter(|(g, _)| *g > s.gap)
+                    .map(|(_, b)| b.clone())
+            })
+            .flatten();
+        let root = from_first.unwrap_or_else(|| m.start.clone());
+        let eps = (0.5 * search.gap_at(&root)).max(0.5 * s.gap);
+        search.trial(&root, eps, deadline);
+        trials += 1;
+        if search.upper.points.len() >= prune_points {
+            search.upper.prune(model.ns);
+            prune_points = 2 * search.upper.points.len().max(32);
+        }
+        if search.vectors.len() >= prune_vectors {
+            search.prune_vectors();
+            prune_vectors = 2 * search.vectors.len().max(64);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::evaluate::tests::{random_fsc, random_pomdp};
+    use crate::Rng;
+    use rand::SeedableRng;
+
+    fn infinite(m: &crate::pomdp::Pomdp) -> Horizon {
+        Horizon { gamma: m.discount, steps: None }
+    }
+
+    fn quick(seconds: f64) -> SolveSettings {
+        SolveSettings {
+            seconds,
+            gap: 1e-6,
+            perseus: PerseusSettings { beliefs: 100, max_iterations: 300, seed: 3 },
+            ..Default::default()
+        }
+    }
+
+    /// Tiger closes to 0.01 in a fraction of its budget, around the
+    /// published 19.37, and the sawtooth bound is far below FIB's 87.18.
+    #[test]
+    fn tiger_bounds_close_at_the_optimum() {
+        let m = crate::pomdp::load("tiger").unwrap();
+        let s = SolveSettings { gap: 0.01, ..quick(5.0) };
+        let sol = solve(&m, infinite(&m), &s, &mut |_| {}).unwrap();
+        let u = sol.upper.unwrap();
+        assert_eq!(sol.stop, Stop::Gap, "{sol:?}");
+        assert!(u.start >= sol.lower.start && u.start - sol.lower.start <= 0.01, "{sol:?}");
+        assert!((sol.lower.start - 19.37).abs() < 0.01 && u.start < sol.fib.start - 60.0, "{sol:?}");
+        assert!(u.first_observation >= sol.lower.first_observation - 1e-9);
+    }
+
+    /// Over 30 random POMDPs: the sawtooth bound lies under FIB and above
+    /// the lower bound, at b₀ and after x₀, and above the exact value of
+    /// every controller tried after x₀ (random FSCs, the best memoryless
+    /// policy found by enumeration, an independent Perseus run with more
+    /// beliefs at b₀): all of them are at most the optimum.
+    #[test]
+    fn sawtooth_is_above_every_controller_on_random_pomdps() {
+        let mut rng = Rng::seed_from_u64(32);
+        let eps = 1e-7;
+        for case in 0..30 {
+            let m = random_pomdp(&mut rng);
+            let sol = solve(&m, infinite(&m), &quick(0.1), &mut |_| {}).unwrap();
+            let u = sol.upper.unwrap();
+            let l = sol.lower;
+            assert!(l.start <= u.start + eps && u.start <= sol.fib.start + eps, "case {case}: {sol:?}");
+            assert!(l.first_observation <= u.first_observation + eps, "case {case}: {sol:?}");
+            assert!(u.first_observation <= sol.fib.first_observation + eps, "case {case}: {sol:?}");
+            let other = super::super::perseus(
+                &m,
+                infinite(&m),
+                PerseusSettings { beliefs: 400, max_iterations: 1000, seed: case },
+            )
+            .unwrap();
+            assert!(other.bound.start <= u.start + eps, "case {case}: Perseus {other:?} above {u:?}");
+            for _ in 0..5 {
+                let v = crate::evaluate::fsc_value(&m, &random_fsc(&m, &mut rng)).unwrap();
+                assert!(v <= u.first_observation + eps, "case {case}: FSC {v} above {u:?}");
+            }
+            if let Ok((v, _)) = crate::evaluate::best_without_oois(&m) {
+                assert!(v <= u.first_observation + eps, "case {case}: memoryless {v} above {u:?}");
+            }
+        }
+    }
+
+    /// A fully observable POMDP (the observation is the next state): its
+    /// optimum is the MDP's, which QMDP computes exactly, at every belief;
+    /// the sawtooth bound comes down to it and meets the lower bound.
+    #[test]
+    fn bounds_meet_on_a_fully_observable_problem() {
+        let mut rng = Rng::seed_from_u64(7);
+        for case in 0..5 {
+            let m = random_pomdp(&mut rng);
+            let ns = m.states.len();
+            let mut text = format!(
+                "discount: {}\nstates: {ns}\nactions: {}\nobservations: {ns}\n",
+                m.discount,
+                m.actions.len()
+            );
+            for a in 0..m.actions.len() {
+                for s in 0..ns {
+                    for (s2, p) in m.transitions(s, a) {
+                        text += &format!("T: {a} : {s} : {s2} {p}\n");
+                    }
+                    text += &format!("R: {a} : {s} : * : * {}\n", m.expected_reward(s, a));
+                }
+            }
+            for s in 0..ns {
+                text += &format!("O: * : {s} : {s} 1.0\n");
+            }
+            let start: Vec<String> = m.start.iter().map(|p| p.to_string()).collect();
+            text += &format!("start: {}\n", start.join(" "));
+            let full = crate::pomdp::Pomdp::parse(&text).unwrap();
+            let sol = solve(&full, infinite(&full), &SolveSettings { gap: 1e-6, ..quick(2.0) }, &mut |_| {}).unwrap();
+            let u = sol.upper.unwrap();
+            assert_eq!(sol.stop, Stop::Gap, "case {case}: {sol:?}");
+            // After x₀ the state is known: QMDP is the optimum there.
+            assert!((u.first_observation - sol.qmdp.first_observation).abs() < 1e-5, "case {case}: {sol:?}");
+            assert!(u.first_observation - sol.lower.first_observation <= 1e-6, "case {case}: {sol:?}");
+        }
+    }
+
+    /// The shipped controllers (Tiger's, ABAB's, Tag's uniform one) are
+    /// under the sawtooth bound of their POMDP after x₀, and ABAB's
+    /// two-node controller, optimal, meets it.
+    #[test]
+    fn shipped_fscs_are_under_the_sawtooth_bound() {
+        let dir = env!("CARGO_MANIFEST_DIR");
+        for (pomdp, fsc, seconds) in [
+            ("tiger", "fscs/tiger-listen-open.toml", 1.0),
+            ("abab", "fscs/abab.toml", 1.0),
+            ("tests/data/pomdp/tag.pomdp", "tests/data/pomdp/tag-uniform.toml", 2.0),
+        ] {
+            let path = |p: &str| if p.contains('/') { format!("{dir}/{p}") } else { p.to_string() };
+            let m = crate::pomdp::load(&path(pomdp)).unwrap();
+            let v = crate::evaluate::fsc_value(&m, &crate::fsc::Fsc::load(&path(fsc)).unwrap()).unwrap();
+            let s = SolveSettings { gap: 1e-4, ..quick(seconds) };
+            let sol = solve(&m, infinite(&m), &s, &mut |_| {}).unwrap();
+            let u = sol.upper.unwrap();
+            assert!(v <= u.first_observation + 1e-9, "{fsc}: {v} above {u:?}");
+            assert!(u.first_observation <= sol.fib.first_observation + 1e-9, "{fsc}: {sol:?}");
+            if pomdp == "abab" {
+                assert!(u.first_observation - v < 1e-3, "{fsc}: {v} vs {u:?}");
+            }
+        }
+    }
+
+    /// The time limit holds on Tag (870 states) even with a gap it cannot
+    /// reach, and the bounds it leaves are still ordered.
+    #[test]
+    fn the_time_limit_holds() {
+        let m = crate::pomdp::load(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/pomdp/tag.pomdp")).unwrap();
+        let t = Instant::now();
+        let sol = solve(&m, infinite(&m), &SolveSettings { gap: 0.0, ..quick(1.0) }, &mut |_| {}).unwrap();
+        assert!(t.elapsed().as_secs_f64() < 2.5, "{:?}", t.elapsed());
+        assert_eq!(sol.stop, Stop::Time);
+        let u = sol.upper.unwrap();
+        assert!(sol.lower.start <= u.start && u.start <= sol.fib.start + 1e-9, "{sol:?}");
+    }
+}
