@@ -30,7 +30,7 @@ use rand::{Rng as _, SeedableRng};
 use std::time::Instant;
 
 mod sawtooth;
-pub use sawtooth::{solve, Progress, Solution, SolveSettings, Stop};
+pub use sawtooth::{search, Progress, SearchSettings, Solution, Stop};
 
 /// Iterations stop when no value moves by more than this.
 pub const TOLERANCE: f64 = 1e-9;
@@ -426,10 +426,26 @@ pub fn perseus(m: &Pomdp, h: Horizon, settings: PerseusSettings) -> Result<Lower
     Ok(perseus_on(&model, h, settings, None).0)
 }
 
+/// Perseus's lower bound and its α-vectors, stopped at `deadline`.
+pub fn perseus_vectors(
+    m: &Pomdp,
+    h: Horizon,
+    settings: PerseusSettings,
+    deadline: Option<Instant>,
+) -> Result<(Lower, Vec<Vec<f64>>), BoundsError> {
+    check(h)?;
+    Ok(perseus_on(&Model::new(m), h, settings, deadline))
+}
+
 /// Perseus on `model`, and its α-vectors. Past `deadline` (infinite
 /// horizon) it stops within a stage, keeping the vectors of the stage before
 /// and those of the stage begun: each is a policy's value.
-fn perseus_on(model: &Model, h: Horizon, settings: PerseusSettings, deadline: Option<Instant>) -> (Lower, Vec<Vec<f64>>) {
+fn perseus_on(
+    model: &Model,
+    h: Horizon,
+    settings: PerseusSettings,
+    deadline: Option<Instant>,
+) -> (Lower, Vec<Vec<f64>>) {
     let m = model.m;
     let mut rng = Rng::seed_from_u64(settings.seed);
     let beliefs = explore(model, h, settings.beliefs.max(1), &mut rng);

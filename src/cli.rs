@@ -282,6 +282,44 @@ enum Command {
         #[arg(long, default_value_t = ooi::bounds::MAX_STATES)]
         max_states: usize,
     },
+    /// A K-node finite state controller found from an explicit POMDP, and
+    /// its Theorem 1 options with OOIs as an experiment file.
+    ///
+    /// The method: gradient ascent on the controller's exact value (the
+    /// linear system `ooi evaluate --fsc` solves, differentiated through one
+    /// more solve for the occupancy), from random softmax logits; the
+    /// stochastic controller it ends in is rounded to a deterministic one and
+    /// improved one entry at a time (an action, a successor node), each
+    /// candidate valued exactly; restarts until --seconds. Why: it needs
+    /// only the exact evaluation, the printed value is exact, and a
+    /// deterministic controller is what options with OOIs in an experiment
+    /// file express (bounded policy iteration would need a linear-program
+    /// solver). Prints `value: <v>` (the controller's exact value, as `ooi
+    /// evaluate --fsc` computes it, episodes beginning with an observation)
+    /// and writes DIR/controller.fsc.toml and DIR/experiment.toml: one
+    /// one-step option per pair of nodes and per start node, and two agents,
+    /// `ooi` (the reduction's OOIs, top level learned) and `controller` (the
+    /// OOIs also filtered by observation, so that it follows the
+    /// controller). `ooi run DIR/experiment.toml` trains them. Example: `ooi
+    /// solve --pomdp tiger --nodes 4 --out tiger-4`.
+    Solve {
+        /// A `.pomdp` file, or a shipped one: tiger, load-unload, abab.
+        #[arg(long)]
+        pomdp: String,
+        /// Nodes of the controller.
+        #[arg(long)]
+        nodes: usize,
+        /// The directory to write (created if needed).
+        #[arg(long)]
+        out: PathBuf,
+        /// Wall time of the search, in seconds (its first restart is always
+        /// finished).
+        #[arg(long, default_value_t = 10.0)]
+        seconds: f64,
+        /// Seed of the random starts.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
     /// Show what a trained agent does: the top level's choice in each
     /// observation after each previous option, and each option's action and
     /// termination in each observation (discrete environments); for an agent
@@ -581,7 +619,7 @@ fn bounds(
     pomdp: &str,
     horizon: Option<usize>,
     gamma: Option<f64>,
-    s: ooi::bounds::SolveSettings,
+    s: ooi::bounds::SearchSettings,
     max_states: usize,
 ) -> Result<()> {
     use ooi::bounds;
@@ -620,15 +658,13 @@ fn bounds(
             shown = true;
         }
     };
-    let sol = bounds::solve(&model, h, &s, &mut progress).map_err(|e| anyhow::anyhow!("{pomdp}: {e}"))?;
+    let sol = bounds::search(&model, h, &s, &mut progress).map_err(|e| anyhow::anyhow!("{pomdp}: {e}"))?;
     if shown {
         eprintln!();
     }
     let l = &sol.perseus;
-    let how = format!(
-        "perseus, {} beliefs, {} iterations, then {} search backups",
-        l.beliefs, l.iterations, sol.backups
-    );
+    let how =
+        format!("perseus, {} beliefs, {} iterations, then {} search backups", l.beliefs, l.iterations, sol.backups);
     let saw = |v: f64| format!("{v} (sawtooth, {} points)", sol.points);
     outln!("upper: {} (qmdp)", sol.qmdp.start);
     outln!("upper: {} (fib)", sol.fib.start);
@@ -648,10 +684,37 @@ fn bounds(
         bounds::Stop::Time => format!("--seconds {} ran out", s.seconds),
         bounds::Stop::FiniteHorizon => "a finite horizon has no search".to_string(),
     };
-    eprintln!(
-        "{:.2} s, {} trials, {} α-vectors; stopped: {why}",
-        sol.seconds, sol.trials, sol.vectors
-    );
+    eprintln!("{:.2} s, {} trials, {} α-vectors; stopped: {why}", sol.seconds, sol.trials, sol.vectors);
+    Ok(())
+}
+
+/// `ooi solve`: a K-node controller, its value and its experiment file.
+fn solve(pomdp: &str, nodes: usize, out: &Path, seconds: f64, seed: u64) -> Result<()> {
+    if nodes == 0 {
+        anyhow::bail!("--nodes 0: a controller needs at least 1 node");
+    }
+    if !(seconds.is_finite() && seconds > 0.0) {
+        anyhow::bail!("--seconds {seconds}: the time for the search must be a positive number of seconds");
+    }
+    let model = ooi::pomdp::load(pomdp).map_err(anyhow::Error::msg)?;
+    let s = ooi::solve::SolveSettings { nodes, seconds, seed, ..Default::default() };
+    let solved = ooi::solve::solve(&model, &s).map_err(|e| anyhow::anyhow!("{pomdp}: --nodes {nodes}: {e}"))?;
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    // A file by the path that works from anywhere; a shipped name as it is.
+    let file = match std::fs::canonicalize(pomdp) {
+        Ok(p) => p.to_string_lossy().into_owned(),
+        Err(_) => pomdp.to_string(),
+    };
+    let stem = Path::new(pomdp).file_stem().map_or("pomdp".into(), |s| s.to_string_lossy().into_owned());
+    let name = format!("{}-{nodes}-nodes", stem.replace(|c: char| !c.is_ascii_alphanumeric() && c != '-', "-"));
+    let fsc_text = toml::to_string(&solved.fsc).context("writing the controller as TOML")?;
+    let fsc_path = out.join("controller.fsc.toml");
+    std::fs::write(&fsc_path, fsc_text).with_context(|| format!("writing {}", fsc_path.display()))?;
+    let exp_path = out.join("experiment.toml");
+    let exp = ooi::solve::experiment_toml(&model, &solved.fsc, &file, &name);
+    std::fs::write(&exp_path, exp).with_context(|| format!("writing {}", exp_path.display()))?;
+    outln!("value: {}", solved.value);
+    eprintln!("{} restarts; wrote {} and {}", solved.restarts, fsc_path.display(), exp_path.display());
     Ok(())
 }
 
@@ -706,9 +769,10 @@ fn real_main(kinds: &TaskKinds) -> Result<()> {
         }
         Command::Bounds { pomdp, horizon, gamma, beliefs, iterations, seed, seconds, gap, max_states } => {
             let perseus = ooi::bounds::PerseusSettings { beliefs, max_iterations: iterations, seed };
-            let s = ooi::bounds::SolveSettings { seconds, gap, perseus, ..Default::default() };
+            let s = ooi::bounds::SearchSettings { seconds, gap, perseus, ..Default::default() };
             bounds(&pomdp, horizon, gamma, s, max_states)
         }
+        Command::Solve { pomdp, nodes, out, seconds, seed } => solve(&pomdp, nodes, &out, seconds, seed),
         Command::Evaluate { pomdp, fsc, agent, agent_name, run, episodes, seed, solver } => {
             let what = match (&fsc, &agent) {
                 (Some(fsc), _) => Valued::Fsc(fsc),

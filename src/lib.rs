@@ -72,6 +72,7 @@ pub mod option_sets;
 pub mod options;
 pub mod pomdp;
 pub mod scene;
+pub mod solve;
 pub mod space;
 pub mod task;
 

@@ -33,13 +33,13 @@
 //! **Stopping**: at the target gap (`upper − lower ≤ gap` at b₀ and after
 //! the first observation), or at the deadline, checked at every step.
 
-use super::{backup, check, dot, fib_until, perseus_on, qmdp_until, Bound, BoundsError, Horizon, Lower, Model};
 use super::PerseusSettings;
+use super::{backup, check, dot, fib_until, perseus_on, qmdp_until, Bound, BoundsError, Horizon, Lower, Model};
 use std::time::{Duration, Instant};
 
 /// Settings of [`solve`].
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct SolveSettings {
+pub struct SearchSettings {
     /// Wall time for everything, in seconds.
     pub seconds: f64,
     /// Stop when `upper − lower` at b₀ (and after the first observation) is
@@ -51,9 +51,14 @@ pub struct SolveSettings {
     pub perseus_share: f64,
 }
 
-impl Default for SolveSettings {
+impl Default for SearchSettings {
     fn default() -> Self {
-        SolveSettings { seconds: super::DEFAULT_SECONDS, gap: 1e-3, perseus: PerseusSettings::default(), perseus_share: 0.25 }
+        SearchSettings {
+            seconds: super::DEFAULT_SECONDS,
+            gap: 1e-3,
+            perseus: PerseusSettings::default(),
+            perseus_share: 0.25,
+        }
     }
 }
 
@@ -241,10 +246,7 @@ impl Search<'_> {
     }
 
     fn lower_at(&self, b: &[f64], support: &[usize]) -> f64 {
-        self.vectors
-            .iter()
-            .map(|v| support.iter().map(|&s| v[s] * b[s]).sum::<f64>())
-            .fold(f64::NEG_INFINITY, f64::max)
+        self.vectors.iter().map(|v| support.iter().map(|&s| v[s] * b[s]).sum::<f64>()).fold(f64::NEG_INFINITY, f64::max)
     }
 
     fn gap_at(&self, b: &[f64]) -> f64 {
@@ -368,10 +370,10 @@ pub const MAX_DEPTH: usize = 1000;
 
 /// QMDP, the fast informed bound, Perseus and then the sawtooth search, all
 /// within `s.seconds`; `progress` is called about every quarter second.
-pub fn solve(
+pub fn search(
     m: &crate::pomdp::Pomdp,
     h: Horizon,
-    s: &SolveSettings,
+    s: &SearchSettings,
     progress: &mut dyn FnMut(&Progress),
 ) -> Result<Solution, BoundsError> {
     check(h)?;
@@ -416,10 +418,7 @@ pub fn solve(
     search.kept_at.extend(firsts.iter().map(|(_, b)| b.clone()));
     let bounds = |search: &Search| {
         let u = |b: &[f64]| search.upper.value(b, &support_of(b));
-        let upper = Bound {
-            start: u(&m.start),
-            first_observation: firsts.iter().map(|(p, b)| p * u(b)).sum(),
-        };
+        let upper = Bound { start: u(&m.start), first_observation: firsts.iter().map(|(p, b)| p * u(b)).sum() };
         (model.bound(&search.vectors), upper)
     };
     let mut trials = 0;
@@ -481,8 +480,8 @@ mod tests {
         Horizon { gamma: m.discount, steps: None }
     }
 
-    fn quick(seconds: f64) -> SolveSettings {
-        SolveSettings {
+    fn quick(seconds: f64) -> SearchSettings {
+        SearchSettings {
             seconds,
             gap: 1e-6,
             perseus: PerseusSettings { beliefs: 100, max_iterations: 300, seed: 3 },
@@ -495,8 +494,8 @@ mod tests {
     #[test]
     fn tiger_bounds_close_at_the_optimum() {
         let m = crate::pomdp::load("tiger").unwrap();
-        let s = SolveSettings { gap: 0.01, ..quick(5.0) };
-        let sol = solve(&m, infinite(&m), &s, &mut |_| {}).unwrap();
+        let s = SearchSettings { gap: 0.01, ..quick(5.0) };
+        let sol = search(&m, infinite(&m), &s, &mut |_| {}).unwrap();
         let u = sol.upper.unwrap();
         assert_eq!(sol.stop, Stop::Gap, "{sol:?}");
         assert!(u.start >= sol.lower.start && u.start - sol.lower.start <= 0.01, "{sol:?}");
@@ -515,7 +514,7 @@ mod tests {
         let eps = 1e-7;
         for case in 0..30 {
             let m = random_pomdp(&mut rng);
-            let sol = solve(&m, infinite(&m), &quick(0.1), &mut |_| {}).unwrap();
+            let sol = search(&m, infinite(&m), &quick(0.1), &mut |_| {}).unwrap();
             let u = sol.upper.unwrap();
             let l = sol.lower;
             assert!(l.start <= u.start + eps && u.start <= sol.fib.start + eps, "case {case}: {sol:?}");
@@ -547,11 +546,8 @@ mod tests {
         for case in 0..5 {
             let m = random_pomdp(&mut rng);
             let ns = m.states.len();
-            let mut text = format!(
-                "discount: {}\nstates: {ns}\nactions: {}\nobservations: {ns}\n",
-                m.discount,
-                m.actions.len()
-            );
+            let mut text =
+                format!("discount: {}\nstates: {ns}\nactions: {}\nobservations: {ns}\n", m.discount, m.actions.len());
             for a in 0..m.actions.len() {
                 for s in 0..ns {
                     for (s2, p) in m.transitions(s, a) {
@@ -566,7 +562,7 @@ mod tests {
             let start: Vec<String> = m.start.iter().map(|p| p.to_string()).collect();
             text += &format!("start: {}\n", start.join(" "));
             let full = crate::pomdp::Pomdp::parse(&text).unwrap();
-            let sol = solve(&full, infinite(&full), &SolveSettings { gap: 1e-6, ..quick(2.0) }, &mut |_| {}).unwrap();
+            let sol = search(&full, infinite(&full), &SearchSettings { gap: 1e-6, ..quick(2.0) }, &mut |_| {}).unwrap();
             let u = sol.upper.unwrap();
             assert_eq!(sol.stop, Stop::Gap, "case {case}: {sol:?}");
             // After x₀ the state is known: QMDP is the optimum there.
@@ -589,8 +585,8 @@ mod tests {
             let path = |p: &str| if p.contains('/') { format!("{dir}/{p}") } else { p.to_string() };
             let m = crate::pomdp::load(&path(pomdp)).unwrap();
             let v = crate::evaluate::fsc_value(&m, &crate::fsc::Fsc::load(&path(fsc)).unwrap()).unwrap();
-            let s = SolveSettings { gap: 1e-4, ..quick(seconds) };
-            let sol = solve(&m, infinite(&m), &s, &mut |_| {}).unwrap();
+            let s = SearchSettings { gap: 1e-4, ..quick(seconds) };
+            let sol = search(&m, infinite(&m), &s, &mut |_| {}).unwrap();
             let u = sol.upper.unwrap();
             assert!(v <= u.first_observation + 1e-9, "{fsc}: {v} above {u:?}");
             assert!(u.first_observation <= sol.fib.first_observation + 1e-9, "{fsc}: {sol:?}");
@@ -606,7 +602,7 @@ mod tests {
     fn the_time_limit_holds() {
         let m = crate::pomdp::load(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/pomdp/tag.pomdp")).unwrap();
         let t = Instant::now();
-        let sol = solve(&m, infinite(&m), &SolveSettings { gap: 0.0, ..quick(1.0) }, &mut |_| {}).unwrap();
+        let sol = search(&m, infinite(&m), &SearchSettings { gap: 0.0, ..quick(1.0) }, &mut |_| {}).unwrap();
         assert!(t.elapsed().as_secs_f64() < 2.5, "{:?}", t.elapsed());
         assert_eq!(sol.stop, Stop::Time);
         let u = sol.upper.unwrap();
