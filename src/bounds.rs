@@ -40,7 +40,7 @@ pub const PERSEUS_TOLERANCE: f64 = 1e-7;
 
 /// `ooi bounds --seconds`'s default: every file of the classic collection
 /// within a minute, with room to spare on a shared machine.
-pub const DEFAULT_SECONDS: f64 = 20.0;
+pub const DEFAULT_SECONDS: f64 = 30.0;
 
 /// `ooi bounds --max-states`'s default.
 pub const MAX_STATES: usize = 2000;

@@ -285,23 +285,29 @@ enum Command {
     /// A K-node finite state controller found from an explicit POMDP, and
     /// its Theorem 1 options with OOIs as an experiment file.
     ///
-    /// The method: gradient ascent on the controller's exact value (the
-    /// linear system `ooi evaluate --fsc` solves, differentiated through one
-    /// more solve for the occupancy), from random softmax logits; the
-    /// stochastic controller it ends in is rounded to a deterministic one and
-    /// improved one entry at a time (an action, a successor node), each
-    /// candidate valued exactly; restarts until --seconds. Why: it needs
-    /// only the exact evaluation, the printed value is exact, and a
-    /// deterministic controller is what options with OOIs in an experiment
-    /// file express (bounded policy iteration would need a linear-program
-    /// solver). Prints `value: <v>` (the controller's exact value, as `ooi
-    /// evaluate --fsc` computes it, episodes beginning with an observation)
-    /// and writes DIR/controller.fsc.toml and DIR/experiment.toml: one
-    /// one-step option per pair of nodes and per start node, and two agents,
-    /// `ooi` (the reduction's OOIs, top level learned) and `controller` (the
-    /// OOIs also filtered by observation, so that it follows the
-    /// controller). `ooi run DIR/experiment.toml` trains them. Example: `ooi
-    /// solve --pomdp tiger --nodes 4 --out tiger-4`.
+    /// The method: first the point-based policy's graph (Perseus's
+    /// α-vectors; the K most visited beliefs of their greedy policy are the
+    /// nodes, each acting greedily and moving to the node nearest its
+    /// successor belief; a node's belief swapped for another while the exact
+    /// value gains), then restarts of gradient ascent on the controller's
+    /// exact value (the linear system `ooi evaluate --fsc` solves,
+    /// differentiated through one more solve) from random logits, each
+    /// rounded to a deterministic controller; every controller is improved
+    /// one entry at a time (an action, a successor node), each candidate
+    /// valued exactly, until --seconds; the best is kept. Why: it needs only
+    /// the exact evaluation, the printed value is exact, and a deterministic
+    /// controller is what options with OOIs in an experiment file express;
+    /// gradient ascent alone stalls (on Tiger at "listen forever"), the
+    /// point-based graph starts it near the optimum. Prints `value: <v>`
+    /// (the controller's exact value, as `ooi evaluate --fsc` computes it:
+    /// episodes begin with an observation) and writes
+    /// DIR/controller.fsc.toml and DIR/experiment.toml: one one-step option
+    /// per pair of nodes and per start node, and two agents, `ooi` (the
+    /// reduction's OOIs, top level learned) and `controller` (the OOIs also
+    /// filtered by observation, so that it follows the controller). `ooi run
+    /// DIR/experiment.toml` trains them. Example: `ooi solve --pomdp tiger
+    /// --nodes 5 --out tiger-5` (21.44, the optimum after the first
+    /// observation; no deterministic 4-node controller of Tiger beats −14.82).
     Solve {
         /// A `.pomdp` file, or a shipped one: tiger, load-unload, abab.
         #[arg(long)]
@@ -312,8 +318,7 @@ enum Command {
         /// The directory to write (created if needed).
         #[arg(long)]
         out: PathBuf,
-        /// Wall time of the search, in seconds (its first restart is always
-        /// finished).
+        /// Wall time of the search, in seconds.
         #[arg(long, default_value_t = 10.0)]
         seconds: f64,
         /// Seed of the random starts.

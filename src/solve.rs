@@ -1,33 +1,44 @@
 //! `ooi solve`: a K-node finite state controller found from the model, and
 //! its Theorem 1 options with OOIs as an experiment file.
 //!
-//! **The method: gradient ascent on the exact value, then a deterministic
-//! local search.** The value of an FSC at the start is the one
-//! [`crate::evaluate::fsc_value`] solves, `J = cᵀ V` with `V = r + P V` on
-//! (state, node); it is differentiable in softmax logits of ψ, η and η⁰, and
-//! its gradient costs one more linear solve, for the occupancy
-//! `w = (I − Pᵀ)⁻¹ c`:
-//! `∂J/∂ψ(n, a) = Σ_s w(s, n) [R(s, a) + γ Σ_{x, n'} η(n, x, n') G(s, a, x, n')]`,
-//! `∂J/∂η(n, x, n') = γ Σ_s w(s, n) Σ_a ψ(n, a) G(s, a, x, n')` and
-//! `∂J/∂η⁰(x, n) = Σ_s b₀(s) O(a₀, s, x) V(s, n)`, with
-//! `G(s, a, x, n') = Σ_{s'} T(s, a, s') O(a, s', x) V(s', n')` (Meuleau et
-//! al. 1999; Aberdeen & Baxter 2002 follow the same gradient by sampling).
-//! The ascent (Adam) ends in a stochastic controller; its most likely
-//! action and successors make a deterministic one, which a local search
-//! improves one entry at a time (ψ(n), η(n, x), η⁰(x)), each candidate valued
-//! exactly, and restarts from new random logits while time is left; the best
-//! deterministic controller is kept.
+//! **The method.** Three steps, all valued by the exact evaluation of
+//! [`crate::evaluate::fsc_value`]:
 //!
-//! **Why this method.** It needs nothing but the exact evaluation the crate
-//! already has, its result is valued exactly (the printed value is what
-//! `ooi evaluate --fsc` computes), and a deterministic controller is what
-//! the experiment file can write: one-step options with an action per
-//! observation, and OOIs (from the option that ended, and by observation)
-//! that leave exactly the controller's choice. Bounded policy iteration
-//! (Poupart & Boutilier 2003) needs a linear-program solver, which the crate
-//! has not; a controller read off the point-based policy has as many nodes
-//! as α-vectors, not K. Gradient ascent alone stalls in local optima (on
-//! Tiger, "listen forever"), hence the restarts and the local search.
+//! 1. *The point-based policy's graph.* Perseus's α-vectors
+//!    ([`crate::bounds::perseus_vectors`]) give a greedy policy on beliefs;
+//!    the beliefs it reaches from the first observation's are weighed by
+//!    their discounted visits, the K heaviest become nodes (each takes the
+//!    greedy action at its belief and moves to the node nearest, in L1, to
+//!    its successor belief), and one node's belief is swapped for another
+//!    candidate while the exact value gains.
+//! 2. *Gradient ascent on the exact value*, from random softmax logits of ψ,
+//!    η and η⁰: `J = cᵀ V` with `V = r + P V` on (state, node), whose
+//!    gradient costs one more solve, for the occupancy `w = (I − Pᵀ)⁻¹ c`:
+//!    `∂J/∂ψ(n, a) = Σ_s w(s, n) [R(s, a) + γ Σ_{x, n'} η(n, x, n') G(s, a, x, n')]`,
+//!    `∂J/∂η(n, x, n') = γ Σ_s w(s, n) Σ_a ψ(n, a) G(s, a, x, n')`,
+//!    `∂J/∂η⁰(x, n) = Σ_s b₀(s) O(a₀, s, x) V(s, n)`, with
+//!    `G(s, a, x, n') = Σ_{s'} T(s, a, s') O(a, s', x) V(s', n')` (Meuleau et
+//!    al. 1999). Adam, then the most likely action and successors.
+//! 3. *A local search* on each deterministic controller: one entry changed
+//!    at a time (ψ(n), η(n, x), η⁰(x)), the change kept when the exact value
+//!    gains. Restarts of 2–3 until the time is spent; the best is kept.
+//!
+//! **Why.** It needs nothing but the exact evaluation the crate already
+//! has; the printed value is exact (what `ooi evaluate --fsc` computes); and
+//! a deterministic controller is what an experiment file can write: one-step
+//! options with an action per observation, and OOIs (from the option that
+//! ended, and by observation) that leave exactly the controller's choice.
+//! Gradient ascent alone stalls in local optima (on Tiger, "listen
+//! forever", −20); the point-based graph starts near the optimum when K
+//! covers the beliefs the optimal policy visits. Bounded policy iteration
+//! (Poupart & Boutilier 2003) would need a linear-program solver, which the
+//! crate has not.
+//!
+//! On Tiger (γ = 0.95) five nodes reach 21.4435, the optimum after the
+//! first observation (the sawtooth bound closes on it); no deterministic
+//! controller of four nodes beats −14.82 (all 85 million enumerated once:
+//! both doors and the "undecided" belief need a node each, beside the two
+//! leaning beliefs).
 
 use crate::fsc::Fsc;
 use crate::pomdp::Pomdp;
@@ -41,7 +52,8 @@ use std::time::{Duration, Instant};
 pub struct SolveSettings {
     /// Nodes of the controller.
     pub nodes: usize,
-    /// Wall time, in seconds (one restart at least is finished).
+    /// Wall time, in seconds (a restart cut short still gives its rounded
+    /// controller).
     pub seconds: f64,
     /// Seed of the random starts.
     pub seed: u64,
@@ -491,8 +503,9 @@ fn from_point_based(
     Ok(Some(best))
 }
 
-/// A deterministic K-node controller for `m`, within `s.seconds` (at least
-/// one restart is finished, however long it takes).
+/// A deterministic K-node controller for `m`, within `s.seconds` (past
+/// them, one controller is still valued: the best found, or the rounding of
+/// the first restart).
 pub fn solve(m: &Pomdp, s: &SolveSettings) -> Result<Solved, SolveError> {
     let k = s.nodes;
     if k == 0 {
@@ -522,8 +535,7 @@ pub fn solve(m: &Pomdp, s: &SolveSettings) -> Result<Solved, SolveError> {
     }
     let mut restarts = 0;
     while restarts == 0 || Instant::now() < deadline {
-        // The first restart is never cut short by the deadline.
-        let until = if restarts == 0 { Instant::now() + Duration::from_secs(3600) } else { deadline };
+        let until = deadline;
         let n_theta = k * na + k * no * k + no * k;
         let mut layout = Logits { k, na, no, theta: (0..n_theta).map(|_| rng.random_range(-1.0..1.0)).collect() };
         ascend(&model, &mut layout, s.steps, until);

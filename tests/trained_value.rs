@@ -164,25 +164,116 @@ fn big_pomdp(n: usize) -> String {
     s
 }
 
-/// `ooi bounds` prints its six lines, lower below upper.
+/// `ooi bounds` prints its nine lines, lower below the sawtooth bound below
+/// FIB below QMDP, and on Tiger the gap closes to the default 0.001 around
+/// the published 19.37.
 #[test]
 fn bounds_prints_upper_and_lower_lines() {
     let o = ooi(&["bounds", "--pomdp", "tiger"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let text = String::from_utf8_lossy(&o.stdout).into_owned();
     let lines: Vec<&str> = text.lines().collect();
-    assert_eq!(lines.len(), 6, "{text}");
+    assert_eq!(lines.len(), 9, "{text}");
     let value = |line: &str, key: &str| -> f64 {
         line.strip_prefix(key).and_then(|r| r.split(' ').next()).unwrap_or_else(|| panic!("{line}")).parse().unwrap()
     };
-    let (q, f, l) = (value(lines[0], "upper: "), value(lines[1], "upper: "), value(lines[2], "lower: "));
+    let (q, f, saw, l) = (
+        value(lines[0], "upper: "),
+        value(lines[1], "upper: "),
+        value(lines[2], "upper: "),
+        value(lines[3], "lower: "),
+    );
     assert!(lines[0].ends_with("(qmdp)") && lines[1].ends_with("(fib)"), "{text}");
-    assert!(lines[2].contains("(perseus, ") && lines[2].contains(" beliefs, ") && lines[2].ends_with(" iterations)"));
-    assert!(l <= f && f <= q, "{text}");
-    assert!((l - 19.37).abs() < 0.2, "{text}");
+    assert!(lines[2].contains("(sawtooth, ") && lines[2].ends_with(" points)"), "{text}");
+    assert!(
+        lines[3].contains("(perseus, ") && lines[3].contains(" beliefs, ") && lines[3].ends_with(" search backups)")
+    );
+    assert!(l <= saw && saw <= f && f <= q, "{text}");
+    assert!((l - 19.37).abs() < 0.01, "{text}");
+    for (i, key) in [(4, "upper-x0: "), (5, "upper-x0: "), (6, "upper-x0: "), (7, "lower-x0: ")] {
+        value(lines[i], key);
+    }
+    assert!(value(lines[7], "lower-x0: ") <= value(lines[6], "upper-x0: "), "{text}");
+    let gap = value(lines[8], "gap: ");
+    assert!((gap - (saw - l)).abs() < 1e-12 && (0.0..=1e-3).contains(&gap), "{text}");
     let o = ooi(&["bounds", "--pomdp", "tiger", "--gamma", "1"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("needs a discount below 1"), "{}", stderr(&o));
+}
+
+/// Bad input to `ooi bounds` and `ooi solve` exits 2 with one line naming
+/// the flag: a time that is not positive, no nodes, a problem over the size
+/// limit (5,000 states), with the flag that allows it.
+#[test]
+fn bounds_and_solve_refuse_bad_input_naming_the_flag() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path().join("out");
+    let d = d.to_str().unwrap();
+    let large = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/pomdp/large-sparse.pomdp");
+    for (args, flag) in [
+        (vec!["bounds", "--pomdp", "tiger", "--seconds", "0"], "--seconds 0"),
+        (vec!["bounds", "--pomdp", "tiger", "--seconds=-1"], "--seconds -1"),
+        (vec!["bounds", "--pomdp", "tiger", "--gap=-1"], "--gap -1"),
+        (vec!["bounds", "--pomdp", large], "--max-states 5000"),
+        (vec!["solve", "--pomdp", "tiger", "--nodes", "0", "--out", d], "--nodes 0"),
+        (vec!["solve", "--pomdp", "tiger", "--nodes", "2", "--out", d, "--seconds", "0"], "--seconds 0"),
+    ] {
+        let o = ooi(&args);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {e}");
+        assert!(e.contains(flag) && e.trim().lines().count() == 1, "{args:?}: {e}");
+    }
+    assert!(!Path::new(d).exists(), "nothing written on bad input");
+}
+
+/// `ooi solve` on Tiger: five nodes reach the optimum after the first
+/// observation (21.44 ≥ 19.30), and the files it writes are read back:
+/// `ooi evaluate --fsc` gives the same value, `ooi run` trains the
+/// experiment from its own directory, and its `controller` agent, valued
+/// exactly, is the controller.
+#[test]
+fn solve_writes_a_controller_and_its_options_that_are_read_back() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path().join("tiger-5");
+    let pomdp = write(
+        dir.path(),
+        "tiger.pomdp",
+        &std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/pomdps/tiger.pomdp")).unwrap(),
+    );
+    let o = ooi(&["solve", "--pomdp", &pomdp, "--nodes", "5", "--out", d.to_str().unwrap(), "--seconds", "1"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout).into_owned();
+    let value: f64 = text.trim().strip_prefix("value: ").unwrap_or_else(|| panic!("{text}")).parse().unwrap();
+    assert!(value >= 21.44, "{text}");
+    let fsc = d.join("controller.fsc.toml");
+    let o = ooi(&["evaluate", "--pomdp", &pomdp, "--fsc", fsc.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = String::from_utf8_lossy(&o.stdout).into_owned();
+    let fsc_value: f64 = out.lines().next().and_then(|l| l.strip_prefix("fsc: ")).unwrap().parse().unwrap();
+    assert!((fsc_value - value).abs() < 1e-9, "{out} vs {value}");
+    // From the written directory itself: the .pomdp path works from there.
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_ooi"))
+        .args(["run", "experiment.toml", "--runs", "1", "--episodes", "30", "--out", "results", "--quiet"])
+        .current_dir(&d)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let results = d.join("results");
+    let o = ooi(&[
+        "evaluate",
+        "--pomdp",
+        &pomdp,
+        "--agent",
+        results.to_str().unwrap(),
+        "--agent-name",
+        "controller",
+        "--episodes",
+        "100",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = String::from_utf8_lossy(&o.stdout).into_owned();
+    let exact: f64 = out.lines().next().and_then(|l| l.strip_prefix("exact: ")).unwrap().parse().unwrap();
+    assert!((exact - value).abs() < 1e-9, "the controller agent {exact}, the controller {value}");
 }
 
 /// `ooi explain --graph` writes DOT, SVG and PNG; Graphviz's `dot` (which

@@ -144,12 +144,14 @@ impl Upper {
             if pt.delta >= 0.0 {
                 continue;
             }
+            // λ only falls along the support and δ < 0: once λ δ is no
+            // lower than the best, this point cannot beat it.
             let mut ratio = f64::INFINITY;
             for (&s, &p) in pt.support.iter().zip(&pt.p) {
                 let r = b[s as usize] / p;
                 if r < ratio {
                     ratio = r;
-                    if ratio == 0.0 {
+                    if ratio * pt.delta >= best {
                         break;
                     }
                 }
