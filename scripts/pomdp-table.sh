@@ -100,7 +100,11 @@ for file in "${files[@]}"; do
     continue
   fi
   b=() # qmdp fib lower qmdp_x0 fib_x0 lower_x0
-  while read -r v; do b+=("$v"); done < <(awk '{print $2}' "$work/bounds.txt")
+  # By key: `ooi bounds` also prints the sawtooth lines and the gap.
+  while read -r v; do b+=("$v"); done < <(awk '
+    /^upper: .*\(qmdp\)/ {q = $2} /^upper: .*\(fib\)/ {f = $2} /^lower:/ {l = $2}
+    /^upper-x0: .*\(qmdp\)/ {qx = $2} /^upper-x0: .*\(fib\)/ {fx = $2} /^lower-x0:/ {lx = $2}
+    END {print q; print f; print l; print qx; print fx; print lx}' "$work/bounds.txt")
   # Episodes long enough for γ^t to fall to 5%, between 10 and 100 steps.
   max_steps=$(python3 -c "import math; g=float('$gamma'); print(min(100, max(10, math.ceil(math.log(0.05)/math.log(g)))) if g > 0 else 10)")
   cat >"$work/experiment.toml" <<EOT
