@@ -236,6 +236,17 @@ fn value_benches(c: &mut Criterion) {
         b.iter(|| evaluate_decisions(&tag, black_box(&d), Solver::Auto).unwrap())
     });
     g.finish();
+    // The sawtooth search's time to the default gap 0.001 on the shipped
+    // Tiger (QMDP, FIB, Perseus and the trials; ooi bounds' whole work).
+    let tiger = ooi::pomdp::Pomdp::parse(include_str!("../pomdps/tiger.pomdp")).expect("tiger reads");
+    let ht = Horizon { gamma: tiger.discount, steps: None };
+    let s = ooi::bounds::SearchSettings { seconds: 60.0, gap: 1e-3, ..Default::default() };
+    let mut g = c.benchmark_group("bounds_search");
+    g.sample_size(10);
+    g.bench_function("tiger_to_gap_0.001", |b| {
+        b.iter(|| ooi::bounds::search(black_box(&tiger), ht, &s, &mut |_| {}).unwrap())
+    });
+    g.finish();
 }
 
 /// One episode of the expert over `khepera-12` from `seed`; its steps.
