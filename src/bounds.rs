@@ -30,7 +30,7 @@ use rand::{Rng as _, SeedableRng};
 use std::time::Instant;
 
 mod sawtooth;
-pub use sawtooth::{search, Progress, SearchSettings, Solution, Stop};
+pub use sawtooth::{after, search, Progress, SearchSettings, Solution, Stop};
 
 /// Iterations stop when no value moves by more than this.
 pub const TOLERANCE: f64 = 1e-9;

@@ -45,7 +45,7 @@ use crate::pomdp::Pomdp;
 use crate::Rng;
 use nalgebra::{DMatrix, DVector};
 use rand::{Rng as _, SeedableRng};
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 /// Settings of [`solve`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -512,10 +512,9 @@ pub fn solve(m: &Pomdp, s: &SolveSettings) -> Result<Solved, SolveError> {
         return Err(SolveError::NoNodes);
     }
     let ns = m.states.len();
-    if ns * k > MAX_UNKNOWNS {
+    if ns.checked_mul(k).is_none_or(|n| n > MAX_UNKNOWNS) {
         return Err(SolveError::TooLarge(format!(
-            "{ns} states × {k} nodes = {} unknowns, over the dense solver's {MAX_UNKNOWNS}: use fewer --nodes",
-            ns * k
+            "{ns} states × {k} nodes are over the dense solver's {MAX_UNKNOWNS} unknowns: use fewer --nodes"
         )));
     }
     if m.discount >= 1.0 {
@@ -524,11 +523,11 @@ pub fn solve(m: &Pomdp, s: &SolveSettings) -> Result<Solved, SolveError> {
     let model = Model::new(m);
     let (na, no) = (model.na, model.no);
     let started = Instant::now();
-    let deadline = started + Duration::from_secs_f64(s.seconds.max(0.0));
+    let deadline = crate::bounds::after(started, s.seconds);
     let mut rng = Rng::seed_from_u64(s.seed);
     let mut best: Option<(f64, Deterministic)> = None;
     // First the point-based policy's graph, in a third of the time.
-    let third = started + Duration::from_secs_f64(s.seconds.max(0.0) / 3.0);
+    let third = crate::bounds::after(started, s.seconds / 3.0);
     if let Some((mut v, mut d)) = from_point_based(m, &model, k, third)? {
         local_search(m, &mut d, &mut v, deadline)?;
         best = Some((v, d));

@@ -366,6 +366,14 @@ impl Search<'_> {
     }
 }
 
+/// `start + seconds`, for any `seconds`: not a number or ≤ 0 is now, and
+/// past what an `Instant` holds (or a year) is a year on.
+pub fn after(start: Instant, seconds: f64) -> Instant {
+    let year = 365.0 * 86400.0;
+    let s = if seconds.is_nan() { 0.0 } else { seconds.clamp(0.0, year) };
+    start.checked_add(Duration::from_secs_f64(s)).unwrap_or(start)
+}
+
 /// Trials never go deeper than this (γ = 0.95 shrinks a gap of 10⁶ to 10⁻⁶
 /// in 540 steps).
 pub const MAX_DEPTH: usize = 1000;
@@ -380,11 +388,11 @@ pub fn search(
 ) -> Result<Solution, BoundsError> {
     check(h)?;
     let started = Instant::now();
-    let deadline = started + Duration::from_secs_f64(s.seconds.max(0.0));
+    let deadline = after(started, s.seconds);
     let (qmdp, _) = qmdp_until(m, h, Some(deadline))?;
     let (fib, q_fib) = fib_until(m, h, Some(deadline))?;
     let model = Model::new(m);
-    let perseus_deadline = started + Duration::from_secs_f64(s.seconds.max(0.0) * s.perseus_share);
+    let perseus_deadline = after(started, s.seconds * s.perseus_share);
     let (perseus, vectors) = perseus_on(&model, h, s.perseus, Some(perseus_deadline));
     let done = |lower: Bound, upper, search: Option<&Search>, trials, stop| Solution {
         qmdp,
