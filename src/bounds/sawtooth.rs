@@ -30,6 +30,9 @@
 //! first. ε is half the gap at the trial's root (at least the target gap),
 //! so trials go deeper as the bounds close.
 //!
+//! Every tenth trial also backs up every corner `e_s`: trials seldom reach
+//! a known state, and the corners' interpolation is under every point.
+//!
 //! **Stopping**: at the target gap (`upper − lower ≤ gap` at b₀ and after
 //! the first observation), or at the deadline, checked at every step.
 
@@ -468,6 +471,19 @@ pub fn search(
         let eps = (0.5 * search.gap_at(&root)).max(0.5 * s.gap);
         search.trial(&root, eps, deadline);
         trials += 1;
+        // Every tenth trial, the corners too: trials seldom reach a known
+        // state, and c(b), under every point, is read from them.
+        if trials % 10 == 0 {
+            let mut e = vec![0.0; model.ns];
+            for st in 0..model.ns {
+                if Instant::now() >= deadline {
+                    break;
+                }
+                e[st] = 1.0;
+                search.update(&e);
+                e[st] = 0.0;
+            }
+        }
         if search.upper.points.len() >= prune_points {
             search.upper.prune(model.ns);
             prune_points = 2 * search.upper.points.len().max(32);
