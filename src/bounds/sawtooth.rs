@@ -30,8 +30,9 @@
 //! first. ε is half the gap at the trial's root (at least the target gap),
 //! so trials go deeper as the bounds close.
 //!
-//! Every tenth trial also backs up every corner `e_s`: trials seldom reach
-//! a known state, and the corners' interpolation is under every point.
+//! Every corner `e_s` is backed up too, whenever the trials have made 2|S|
+//! backups since the last sweep: trials seldom reach a known state, and the
+//! corners' interpolation is under every point.
 //!
 //! **Stopping**: at the target gap (`upper − lower ≤ gap` at b₀ and after
 //! the first observation), or at the deadline, checked at every step.
@@ -437,6 +438,7 @@ pub fn search(
     let mut trials = 0;
     let mut last_report = started;
     let (mut prune_points, mut prune_vectors) = (64, 2 * search.vectors.len().max(64));
+    let mut corner_sweep = 0;
     loop {
         let (lower, upper) = bounds(&search);
         let gap = (upper.start - lower.start).max(upper.first_observation - lower.first_observation);
@@ -471,9 +473,11 @@ pub fn search(
         let eps = (0.5 * search.gap_at(&root)).max(0.5 * s.gap);
         search.trial(&root, eps, deadline);
         trials += 1;
-        // Every tenth trial, the corners too: trials seldom reach a known
-        // state, and c(b), under every point, is read from them.
-        if trials % 10 == 0 {
+        // The corners too, once the trials have made twice as many backups
+        // since the last sweep (a third of the time at most): trials seldom
+        // reach a known state, and c(b), under every point, is read from them.
+        if search.backups >= corner_sweep + 2 * model.ns {
+            corner_sweep = search.backups + model.ns;
             let mut e = vec![0.0; model.ns];
             for st in 0..model.ns {
                 if Instant::now() >= deadline {
