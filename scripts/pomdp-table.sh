@@ -149,7 +149,7 @@ EOT
           --run "$k" --episodes "$mc_episodes" >"$log.txt" 2>"$log.err"
         status=$?
         if [[ $status -eq 0 ]]; then
-          exact=$(awk '$1 == "exact:" {print $2}' "$log.txt")
+          exact=$(awk '$1 == "exact:" {print $2; exit}' "$log.txt")
           read -r mean se < <(awk '$1 == "monte-carlo:" {print $2, $4}' "$log.txt")
         elif [[ $status -eq 124 ]]; then
           # One exact value slower than the limit: the others would be too.

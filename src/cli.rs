@@ -195,6 +195,13 @@ enum Command {
     /// lines, `exact:` and `monte-carlo: <mean> ± <standard error> (<n>
     /// episodes)`, which must agree).
     ///
+    /// How each value was solved goes to stderr under its own label, so
+    /// that `exact:`, `fsc:` and `reduction:` each begin one line only:
+    /// `solver: dense LU on 380 unknowns, 1520 entries, residual 2.2e-16`
+    /// (with `--agent`), `solver (fsc): …` and `solver (reduction): …`
+    /// (with `--fsc`). Until issue 34 these lines began `exact:`, `fsc:` and
+    /// `reduction:`.
+    ///
     /// A trained agent's top level and options are read from its weights
     /// and run as the Markov chain over (state, observation, running
     /// option); the Monte-Carlo line replays its frozen policy at the same
@@ -481,9 +488,10 @@ fn evaluate(pomdp: &str, what: Valued, solver: &str, kinds: &TaskKinds) -> Resul
     let r = ooi::evaluate::evaluate_options(&model, &controller.reduce(), solver).map_err(anyhow::Error::msg)?;
     outln!("fsc: {}", v.value);
     outln!("reduction: {}", r.value);
-    // The method and residual on stderr: stdout stays two values.
-    eprintln!("fsc: {v}");
-    eprintln!("reduction: {r}");
+    // The method and residual on stderr, under their own label: stdout
+    // stays two values, and no prefix names two things.
+    eprintln!("solver (fsc): {v}");
+    eprintln!("solver (reduction): {r}");
     Ok(())
 }
 
@@ -524,7 +532,7 @@ fn evaluate_agent(
     let (mean, se) = trained.monte_carlo(std::sync::Arc::new(model), episodes, seed)?;
     outln!("exact: {}", exact.value);
     outln!("monte-carlo: {mean} ± {se} ({episodes} episodes)");
-    eprintln!("exact: {exact}");
+    eprintln!("solver: {exact}");
     Ok(())
 }
 
@@ -655,6 +663,9 @@ fn render(source: &str, agent: &str, run: usize, episode: usize, gif: bool, out:
     let src = render::Source::open(source).map_err(anyhow::Error::msg)?;
     let name = format!("render-{agent}-run{run}-episode{episode}");
     let prefix = out.unwrap_or_else(|| src.results.as_ref().map_or_else(|| PathBuf::from(&name), |d| d.join(&name)));
+    if let Some(dir) = &src.results {
+        render::check_weights(dir, &src.experiment, agent, run).map_err(anyhow::Error::msg)?;
+    }
     let bar = indicatif::ProgressBar::new(episode as u64 + 1);
     bar.set_style(
         indicatif::ProgressStyle::with_template("replaying {wide_bar} {pos}/{len} episodes  ETA {eta}")

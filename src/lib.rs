@@ -71,6 +71,7 @@ pub mod nn;
 pub mod option_sets;
 pub mod options;
 pub mod pomdp;
+pub mod progress;
 pub mod scene;
 pub mod space;
 pub mod task;

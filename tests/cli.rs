@@ -320,6 +320,17 @@ options = "khepera-12"
     let o = ooi(&["render", out.to_str().unwrap(), "--agent", "ooi", "--episode", "3"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("never overwritten"), "{}", stderr(&o));
+    // Weights that are not of this experiment's agent: refused before the
+    // replay, naming the field (issue 34).
+    let weights = out.join("runs/ooi/run-0.weights.json");
+    let good = std::fs::read_to_string(&weights).unwrap();
+    std::fs::write(&weights, good.replace("\"hidden\":8,", "\"hidden\":9,")).unwrap();
+    let o = ooi(&["render", out.to_str().unwrap(), "--agent", "ooi", "--episode", "2"]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
+    assert!(e.contains("run-0.weights.json: `hidden` is 9 in the weights file, but the agent is built with 8"), "{e}");
+    assert!(!out.join("render-ooi-run0-episode2.svg").exists());
+    std::fs::write(&weights, good).unwrap();
     let o = ooi(&["render", "treemaze", "--agent", "ooi-14", "--episode", "0"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("not a khepera experiment"), "{}", stderr(&o));

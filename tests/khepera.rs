@@ -47,7 +47,7 @@ fn tail_mean(returns: &[f32], n: usize) -> f32 {
 #[test]
 fn oois_learn_the_robot_task_and_no_oois_do_not() {
     let exp = Experiment::load("khepera").unwrap();
-    let hidden = indicatif::ProgressBar::hidden();
+    let hidden = ooi::progress::NoProgress;
     let agent = |name: &str| exp.agents.iter().position(|a| a.name == name).unwrap();
     let level = |name: &str, seed: u64| {
         let (record, _, _) = train_run(&exp, agent(name), 3_000, seed, &hidden).unwrap();

@@ -32,7 +32,7 @@ fn level(
     let mut exp = Experiment::load(experiment).unwrap();
     let a = exp.agents.iter().position(|x| x.name == agent).unwrap();
     change(&mut exp.agents[a].learner);
-    let hidden = indicatif::ProgressBar::hidden();
+    let hidden = ooi::progress::NoProgress;
     let (record, _, _) = train_run(&exp, a, episodes, seed, &hidden).unwrap();
     let m = mean(&record.returns[episodes - tail..]);
     eprintln!("{experiment} {agent} seed {seed}: {m:.3} over the last {tail} of {episodes} episodes");

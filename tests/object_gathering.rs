@@ -138,7 +138,7 @@ fn learn(oois: bool, learning_rate: f32, episodes: usize, seed: u64) -> f32 {
     let name = if oois { "ooi" } else { "no-ooi" };
     let a = exp.agents.iter().position(|x| x.name == name).unwrap();
     exp.agents[a].learner.learning_rate = learning_rate;
-    let hidden = indicatif::ProgressBar::hidden();
+    let hidden = ooi::progress::NoProgress;
     let (record, _, _) = ooi::experiment::train_run(&exp, a, episodes, seed, &hidden).unwrap();
     let tail = episodes / 4;
     let level = record.returns[episodes - tail..].iter().sum::<f32>() / tail as f32;

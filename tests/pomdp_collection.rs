@@ -285,7 +285,7 @@ fn ooi_evaluate_reports_the_method_and_residual() {
     let values: Vec<f64> = out.lines().map(|l| l.split(": ").nth(1).unwrap().parse().unwrap()).collect();
     assert_eq!(values.len(), 2, "{out}");
     assert!((values[0] - values[1]).abs() < 1e-8, "{out}");
-    assert!(err.contains("fsc: dense LU on 870 unknowns"), "{err}");
-    assert!(err.contains("reduction: value iteration ("), "{err}");
+    assert!(err.contains("solver (fsc): dense LU on 870 unknowns"), "{err}");
+    assert!(err.contains("solver (reduction): value iteration ("), "{err}");
     assert!(err.contains("on 52200 unknowns"), "{err}");
 }

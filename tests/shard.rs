@@ -193,3 +193,36 @@ fn slurm_array_then_merge_is_the_local_run() {
     assert_eq!(finals(&local), finals(&out));
     assert!(logs().contains("of shard 2/2"), "{}", logs());
 }
+
+/// A claim that cannot be read (here a directory in its place) stops the
+/// worker with exit 2 naming the path and the OS error, instead of leaving
+/// the run as taken by another worker (issue 34); the other runs it had
+/// finished stay.
+#[test]
+fn a_claim_that_cannot_be_read_stops_the_worker() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = write(dir.path(), "small.toml", SMALL);
+    let out = dir.path().join("r");
+    let run = |out: &Path| {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_ooi"));
+        c.args(["run", &file, "--agents", "ooi", "--runs", "2", "--episodes", "5", "--jobs", "1", "-q", "--resume"]);
+        c.args(["--out", out.to_str().unwrap()]).output().unwrap()
+    };
+    let o = run(&out);
+    assert!(o.status.success(), "{}", text(&o));
+    // Run 1 unfinished, and its claim unreadable.
+    let csv = out.join("runs/ooi/run-1.csv");
+    let finished = std::fs::read(&csv).unwrap();
+    std::fs::remove_file(&csv).unwrap();
+    let claim = out.join("runs/ooi/run-1.claim");
+    std::fs::create_dir(&claim).unwrap();
+    let o = run(&out);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(e.trim_end().lines().count(), 1, "{e}");
+    assert!(e.contains(&format!("{}: could not read the claim: Is a directory", claim.display())), "{e}");
+    std::fs::remove_dir(&claim).unwrap();
+    let o = run(&out);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(std::fs::read(&csv).unwrap(), finished, "trained again, the same");
+}

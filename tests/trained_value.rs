@@ -54,6 +54,13 @@ fn values(pomdp: &str, out: &Path, agent: &str) -> (f64, f64, f64) {
     let lines: Vec<&str> = text.lines().collect();
     assert_eq!(lines.len(), 2, "{text}");
     let exact: f64 = lines[0].strip_prefix("exact: ").expect("exact line").parse().unwrap();
+    // One line begins `exact:` (issue 34); the solver's report is labelled
+    // `solver:`, on stderr.
+    let err = stderr(&o);
+    assert!(!err.lines().any(|l| l.starts_with("exact")), "{err}");
+    let solver: Vec<&str> = err.lines().filter_map(|l| l.strip_prefix("solver: ")).collect();
+    assert_eq!(solver.len(), 1, "{err}");
+    assert!(solver[0].starts_with("dense LU on ") && solver[0].contains(" unknowns, "), "{err}");
     let mc = lines[1].strip_prefix("monte-carlo: ").expect("monte-carlo line");
     let (mean, rest) = mc.split_once(" ± ").unwrap();
     let (se, n) = rest.split_once(' ').unwrap();
@@ -129,7 +136,7 @@ fn agents_without_an_exact_value_are_refused_with_the_reason() {
     // The weights file of another agent, put in this one's place.
     let runs = out.join("runs");
     std::fs::copy(runs.join("lstm/run-0.weights.json"), runs.join("mlp/run-0.weights.json")).unwrap();
-    refused(&agent("mlp"), "the weights of agent `lstm`, not of `mlp`");
+    refused(&agent("mlp"), "`agent` is `lstm` in the weights file, but the agent is built with `mlp`");
     // A non-POMDP experiment.
     let small = write(d, "small.toml", common::SMALL);
     let tm = d.join("small");
@@ -149,6 +156,64 @@ fn agents_without_an_exact_value_are_refused_with_the_reason() {
         &["evaluate", "--pomdp", &big, "--agent", b.to_str().unwrap(), "--agent-name", "a", "--solver", "dense"],
         "too large for the dense solver",
     );
+}
+
+/// A weights file whose header contradicts the agent the experiment builds
+/// (issue 34) is refused by `ooi explain` and `ooi evaluate --agent` with
+/// exit 2, on one line naming the file, the field and both values; the
+/// file as written loads.
+#[test]
+fn hostile_weights_headers_are_refused_naming_the_field() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let exp = experiment(d, "tiger", "tiger", 20, "[[agents]]\nname = \"mlp\"\noptions = \"random-2\"\n");
+    let exp = std::fs::read_to_string(&exp).unwrap().replace("episodes = 1500", "episodes = 20");
+    let exp = write(d, "short.toml", &exp);
+    let out = d.join("tiger");
+    train(&exp, &out);
+    let path = out.join("runs/mlp/run-0.weights.json");
+    let good = std::fs::read_to_string(&path).unwrap();
+    let dir_s = out.to_str().unwrap();
+    let explain = ["explain", dir_s, "--agent", "mlp"];
+    let evaluate = ["evaluate", "--pomdp", "tiger", "--agent", dir_s, "--agent-name", "mlp", "--episodes", "10"];
+    for args in [&explain[..], &evaluate[..]] {
+        let o = ooi(args);
+        assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+    }
+    let header: serde_json::Value = serde_json::from_str(&good).unwrap();
+    let (inputs, hidden, outputs) = (&header["inputs"], &header["hidden"], &header["outputs"]);
+    let cases = [
+        (
+            "\"hidden\":",
+            "1000000000000",
+            format!("`hidden` is 1000000000000 in the weights file, but the agent is built with {hidden}"),
+        ),
+        (
+            "\"network\":",
+            "\"lstm\"",
+            "`network` is \"lstm\" in the weights file, but the agent is built with \"mlp\"".into(),
+        ),
+        ("\"inputs\":", "99", format!("`inputs` is 99 in the weights file, but the agent is built with {inputs}")),
+        ("\"outputs\":", "3", format!("`outputs` is 3 in the weights file, but the agent is built with {outputs}")),
+        (
+            "\"format\":",
+            "\"ooi-weights-0\"",
+            "`format` is `ooi-weights-0` in the weights file, but the agent is built with `ooi-weights-1`".into(),
+        ),
+        ("\"agent\":", "\"other\"", "`agent` is `other` in the weights file, but the agent is built with `mlp`".into()),
+    ];
+    for (key, value, needle) in cases {
+        let at = good.find(key).unwrap() + key.len();
+        let end = at + good[at..].find([',', '}']).unwrap();
+        std::fs::write(&path, format!("{}{value}{}", &good[..at], &good[end..])).unwrap();
+        for args in [&explain[..], &evaluate[..]] {
+            let o = ooi(args);
+            let e = stderr(&o);
+            assert_eq!(o.status.code(), Some(2), "{key}{value} {args:?}: {e}");
+            assert_eq!(e.trim_end().lines().count(), 1, "{e}");
+            assert!(e.contains(&format!("{}: {needle}", path.display())), "{key}{value} {args:?}: {e}");
+        }
+    }
 }
 
 /// A ring of `n` states, two actions, two observations: 4,200 states × 2

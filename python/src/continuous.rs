@@ -19,7 +19,7 @@ use crate::{guard, toml_table};
 use numpy::{IntoPyArray, PyArray1, PyArrayDyn, PyArrayMethods};
 use ooi::action::{ActionError, Bounds, BoundsError, ContinuousEnvironment};
 use ooi::agent::{ArgumentRule, Cacla, CaclaConfig, CaclaError, Hierarchy};
-use ooi::experiment::results::{self, ArgumentWeights, Weights, WeightsArguments, WEIGHTS_FORMAT};
+use ooi::experiment::results::{self, ArgumentWeights, Weights, WEIGHTS_FORMAT};
 use ooi::options::parametric::{ActArgument, ContinuousController, ContinuousOption, ContinuousOptions};
 use ooi::task::parse_params;
 use ooi::{LearnError, LearnerConfig, Observation, Rng, Step};
@@ -628,16 +628,15 @@ impl ContinuousLearnerCore {
     /// Replaces the networks by those of [`ContinuousLearnerCore::weights_json`]'s text.
     fn load_weights_json(&mut self, json: &str) -> PyResult<()> {
         let bad = |m: String| PyValueError::new_err(format!("path: {m}"));
-        let w: Weights = serde_json::from_str(json).map_err(|e| bad(e.to_string()))?;
-        if w.format != WEIGHTS_FORMAT {
-            return Err(bad(format!("format `{}`, expected `{WEIGHTS_FORMAT}`", w.format)));
-        }
-        let extra: WeightsArguments = serde_json::from_str(json).map_err(|e| bad(format!("arguments: {e}")))?;
-        let Some(arguments) = extra.arguments else {
-            return Err(bad(
-                "no argument actor (`arguments`): the weights are of a learner over Discrete actions".into()
-            ));
+        let shape = results::WeightsShape {
+            agent: None,
+            run: None,
+            network: self.config.network,
+            top: self.cacla.learner().actor_shape(),
+            arguments: Some(self.cacla.actor_shape()),
         };
+        let (w, arguments) = results::read_weights(json, &shape).map_err(|e| bad(e.to_string()))?;
+        let arguments = arguments.expect("checked against the shape");
         self.cacla.load_weights(&w.actor, &w.critic, &arguments.actor).map_err(|e| bad(e.to_string()))
     }
 }

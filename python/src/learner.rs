@@ -10,7 +10,7 @@ use crate::spaces::{space_from_json, ActionKind};
 use indicatif::{ProgressBar, ProgressStyle};
 use numpy::{IntoPyArray, PyArray1, PyArrayMethods};
 use ooi::agent::Hierarchy;
-use ooi::experiment::results::{Weights, WEIGHTS_FORMAT};
+use ooi::experiment::results::{read_weights, Weights, WeightsShape, WEIGHTS_FORMAT};
 use ooi::task::parse_params;
 use ooi::{Environment, LearnError, Learner, LearnerConfig, Observation, Rng};
 use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
@@ -362,10 +362,14 @@ impl LearnerCore {
 
     /// Replaces the networks by those of the weights file's JSON text.
     fn load_weights_json(&mut self, json: &str) -> PyResult<()> {
-        let w: Weights = serde_json::from_str(json).map_err(|e| PyValueError::new_err(format!("path: {e}")))?;
-        if w.format != WEIGHTS_FORMAT {
-            return Err(PyValueError::new_err(format!("path: format `{}`, expected `{WEIGHTS_FORMAT}`", w.format)));
-        }
+        let shape = WeightsShape {
+            agent: None,
+            run: None,
+            network: self.config.network,
+            top: self.learner.actor_shape(),
+            arguments: None,
+        };
+        let (w, _) = read_weights(json, &shape).map_err(|e| PyValueError::new_err(format!("path: {e}")))?;
         self.learner.load_weights(&w.actor, &w.critic).map_err(|e| PyValueError::new_err(format!("path: {e}")))
     }
 }

@@ -204,7 +204,8 @@ def test_save_and_load_keep_the_argument_actor(tmp_path):
     with pytest.raises(ValueError) as e:
         ooi.Learner.load(tmp_path / "d.json", options=ooi.OptionSet.gaussian(), observation_space=spaces.Discrete(2),
                          action_space=spaces.Box(-1, 1, (1,)))
-    assert str(e.value) == "path: no argument actor (`arguments`): the weights are of a learner over Discrete actions"
+    assert str(e.value) == ("path: `arguments` is absent in the weights file, but the agent is built with an argument "
+                            "actor (its options are parametric)")
 
 
 def test_an_unbounded_env_trains_in_a_bounded_box_and_float64_actions():

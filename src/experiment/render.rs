@@ -73,6 +73,15 @@ pub enum RenderError {
     /// The drawing library failed (its message, as it gives it).
     #[error("drawing the arena: {0}")]
     Draw(String),
+    /// The run's weights file contradicts the agent the experiment builds:
+    /// the results are not of this experiment.
+    #[error("{}: {source}", .path.display())]
+    Weights {
+        /// The weights file.
+        path: PathBuf,
+        /// The field and both values.
+        source: super::results::WeightsError,
+    },
     /// The GIF could not be started (the drawing library's message).
     #[error("{}: {detail}", .path.display())]
     Gif {
@@ -149,7 +158,7 @@ pub fn replay(
     run: usize,
     seed: u64,
     episode: usize,
-    progress: &indicatif::ProgressBar,
+    progress: &dyn crate::progress::Progress,
 ) -> Result<Trajectory, RenderError> {
     let names: Vec<&str> = exp.agents.iter().map(|a| a.name.as_str()).collect();
     let found = names.iter().position(|&n| n == agent);
@@ -182,6 +191,27 @@ pub fn replay(
     })
 }
 
+/// Checks the header of run `run`'s weights file of `agent` in the results
+/// directory `dir` against the agent the experiment builds
+/// ([`super::results::read_weights`]): a replay of results that are not of
+/// this experiment is refused. A run without a weights file (not finished)
+/// passes: its replay is checked against nothing.
+pub fn check_weights(dir: &Path, exp: &Experiment, agent: &str, run: usize) -> Result<(), RenderError> {
+    let Some(a) = exp.agents.iter().position(|x| x.name == agent) else {
+        let known = exp.agents.iter().map(|x| x.name.as_str()).collect::<Vec<_>>().join(", ");
+        return Err(RenderError::UnknownAgent { agent: agent.to_string(), known });
+    };
+    let path = super::results::run_weights(dir, agent, run);
+    let text = match std::fs::read_to_string(&path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(source) => return Err(RenderError::Read { path, source }),
+    };
+    let (learner, _) = super::runner::new_agent_learner(exp, a, run_seed(exp.seed, agent, run));
+    let shape = learner.weights_shape(exp, a, run);
+    super::results::read_weights(&text, &shape).map(|_| ()).map_err(|source| RenderError::Weights { path, source })
+}
+
 /// [`replay`] for an agent over continuous options: CACLA trained as
 /// `ooi run` trains it ([`new_cacla`]), on the task's continuous
 /// environment.
@@ -191,7 +221,7 @@ fn replay_continuous(
     run: usize,
     seed: u64,
     episode: usize,
-    progress: &indicatif::ProgressBar,
+    progress: &dyn crate::progress::Progress,
 ) -> Result<Trajectory, RenderError> {
     let agent = exp.agents[a].name.as_str();
     let no_scene = || RenderError::NoScene { experiment: exp.name.clone() };
@@ -517,8 +547,8 @@ mod tests {
         assert_eq!(option_colour("ω3", 2), option_colour("forward", 2));
     }
 
-    fn hidden() -> indicatif::ProgressBar {
-        indicatif::ProgressBar::hidden()
+    fn hidden() -> crate::progress::NoProgress {
+        crate::progress::NoProgress
     }
 
     /// The expert's replayed episode is a real one: rewards from arrivals,

@@ -314,6 +314,155 @@ pub fn weights_json(weights: &Weights, arguments: Option<&ArgumentWeights>) -> S
 /// The format tag of [`Weights`].
 pub const WEIGHTS_FORMAT: &str = "ooi-weights-1";
 
+/// What a weights file's header must say to load into an agent: the agent
+/// as the experiment (or the Python learner) builds it. `None` fields are
+/// not checked (Python's learner has no agent name or run).
+#[derive(Clone, Debug, PartialEq)]
+pub struct WeightsShape {
+    /// The agent's name.
+    pub agent: Option<String>,
+    /// The run.
+    pub run: Option<usize>,
+    /// The hidden layer.
+    pub network: crate::agent::Network,
+    /// (inputs, hidden, outputs) of the policy network.
+    pub top: (usize, usize, usize),
+    /// (inputs, hidden, outputs) of the argument actor, for an agent over
+    /// parametric options; `None` for one without.
+    pub arguments: Option<(usize, usize, usize)>,
+}
+
+/// Why a weights file's text does not load into an agent. Each variant names
+/// the field.
+#[derive(Debug, thiserror::Error, PartialEq)]
+#[non_exhaustive]
+pub enum WeightsError {
+    /// The text is no JSON object.
+    #[error("not a weights file: {message}")]
+    Syntax {
+        /// The parser's message.
+        message: String,
+    },
+    /// A field is missing or of the wrong type.
+    #[error("`{field}`: {message}")]
+    Field {
+        /// The field (`hidden`, `arguments.outputs`).
+        field: String,
+        /// What is wrong with it.
+        message: String,
+    },
+    /// A field contradicts the agent.
+    #[error("`{field}` is {found} in the weights file, but the agent is built with {expected}")]
+    Mismatch {
+        /// The field (`hidden`, `arguments.outputs`).
+        field: String,
+        /// What the file says.
+        found: String,
+        /// What the agent has.
+        expected: String,
+    },
+}
+
+/// Reads the text of a weights file for an agent of shape `shape`: every
+/// header field (format, agent, run, network, inputs, hidden, outputs, then
+/// the argument actor's) is checked against `shape` before any parameter is
+/// taken, so a file that contradicts its agent is refused naming the field
+/// and both values. The parameters' counts are the loader's to check
+/// ([`crate::Learner::load_weights`]).
+pub fn read_weights(text: &str, shape: &WeightsShape) -> Result<(Weights, Option<ArgumentWeights>), WeightsError> {
+    use serde_json::Value;
+    let mut map: serde_json::Map<String, Value> = match serde_json::from_str(text) {
+        Ok(Value::Object(m)) => m,
+        Ok(_) => return Err(WeightsError::Syntax { message: "a JSON object was expected".into() }),
+        Err(e) => return Err(WeightsError::Syntax { message: e.to_string() }),
+    };
+    fn field<T: serde::de::DeserializeOwned>(
+        map: &mut serde_json::Map<String, Value>,
+        prefix: &str,
+        key: &str,
+        default: Option<T>,
+    ) -> Result<T, WeightsError> {
+        let name = || format!("{prefix}{key}");
+        match (map.remove(key), default) {
+            (None, Some(d)) => Ok(d),
+            (None, None) => Err(WeightsError::Field { field: name(), message: "missing".into() }),
+            (Some(v), _) => {
+                serde_json::from_value(v).map_err(|e| WeightsError::Field { field: name(), message: e.to_string() })
+            }
+        }
+    }
+    fn same<T: PartialEq + std::fmt::Display>(field: &str, found: T, expected: T) -> Result<(), WeightsError> {
+        if found == expected {
+            return Ok(());
+        }
+        Err(WeightsError::Mismatch { field: field.into(), found: found.to_string(), expected: expected.to_string() })
+    }
+    let quoted = |s: &str| format!("`{s}`");
+    let format: String = field(&mut map, "", "format", None)?;
+    same("format", quoted(&format), quoted(WEIGHTS_FORMAT))?;
+    let agent: String = field(&mut map, "", "agent", None)?;
+    if let Some(a) = &shape.agent {
+        same("agent", quoted(&agent), quoted(a))?;
+    }
+    let run: usize = field(&mut map, "", "run", None)?;
+    if let Some(r) = shape.run {
+        same("run", run, r)?;
+    }
+    let network: crate::agent::Network = field(&mut map, "", "network", Some(crate::agent::Network::Mlp))?;
+    let name = |n: crate::agent::Network| serde_json::to_string(&n).expect("serialisable");
+    same("network", name(network), name(shape.network))?;
+    // Whether the agent has an argument actor before any size: of the
+    // agent's kind, it says the most.
+    let arguments = match (map.remove("arguments"), shape.arguments) {
+        (None | Some(Value::Null), None) => None,
+        (None | Some(Value::Null), Some(_)) => {
+            return Err(WeightsError::Mismatch {
+                field: "arguments".into(),
+                found: "absent".into(),
+                expected: "an argument actor (its options are parametric)".into(),
+            })
+        }
+        (Some(_), None) => {
+            return Err(WeightsError::Mismatch {
+                field: "arguments".into(),
+                found: "an argument actor".into(),
+                expected: "none (its options take no arguments)".into(),
+            })
+        }
+        (Some(Value::Object(a)), Some(shape)) => Some((a, shape)),
+        (Some(_), Some(_)) => {
+            return Err(WeightsError::Field { field: "arguments".into(), message: "a JSON object was expected".into() })
+        }
+    };
+    let (inputs, hidden, outputs) = shape.top;
+    same("inputs", field::<usize>(&mut map, "", "inputs", None)?, inputs)?;
+    same("hidden", field::<usize>(&mut map, "", "hidden", None)?, hidden)?;
+    same("outputs", field::<usize>(&mut map, "", "outputs", None)?, outputs)?;
+    let arguments = match arguments {
+        None => None,
+        Some((mut a, (inputs, hidden, outputs))) => {
+            let p = "arguments.";
+            same("arguments.inputs", field::<usize>(&mut a, p, "inputs", None)?, inputs)?;
+            same("arguments.hidden", field::<usize>(&mut a, p, "hidden", None)?, hidden)?;
+            same("arguments.outputs", field::<usize>(&mut a, p, "outputs", None)?, outputs)?;
+            let actor = field(&mut a, p, "actor", None)?;
+            Some(ArgumentWeights { inputs, hidden, outputs, actor })
+        }
+    };
+    let weights = Weights {
+        format,
+        agent,
+        run,
+        network,
+        inputs,
+        hidden,
+        outputs,
+        actor: field(&mut map, "", "actor", None)?,
+        critic: field(&mut map, "", "critic", None)?,
+    };
+    Ok((weights, arguments))
+}
+
 /// A run's metadata.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RunMeta {
@@ -502,6 +651,100 @@ impl Loaded {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A weights file of agent `a`, run 1, an MLP of (3, 4, 2), and the
+    /// argument actor (3, 5, 1) if `arguments`.
+    fn weights_text(arguments: bool) -> (String, WeightsShape) {
+        let w = Weights {
+            format: WEIGHTS_FORMAT.into(),
+            agent: "a".into(),
+            run: 1,
+            network: crate::agent::Network::Mlp,
+            inputs: 3,
+            hidden: 4,
+            outputs: 2,
+            actor: vec![0.5; 3],
+            critic: vec![0.25; 2],
+        };
+        let args = ArgumentWeights { inputs: 3, hidden: 5, outputs: 1, actor: vec![1.5] };
+        let shape = WeightsShape {
+            agent: Some("a".into()),
+            run: Some(1),
+            network: crate::agent::Network::Mlp,
+            top: (3, 4, 2),
+            arguments: arguments.then_some((3, 5, 1)),
+        };
+        (weights_json(&w, arguments.then_some(&args)), shape)
+    }
+
+    /// Each header field set to a value the agent does not have is refused
+    /// naming the field and both values (issue 34), in the order the
+    /// header reads; a file that agrees loads whole.
+    #[test]
+    fn a_weights_header_that_contradicts_its_agent_is_refused_naming_the_field() {
+        for arguments in [false, true] {
+            let (text, shape) = weights_text(arguments);
+            let (w, a) = read_weights(&text, &shape).unwrap();
+            assert_eq!((w.actor, w.critic), (vec![0.5; 3], vec![0.25; 2]));
+            assert_eq!(a.map(|a| a.actor), arguments.then(|| vec![1.5]));
+        }
+        let mismatch = |field: &str, found: &str, expected: &str| WeightsError::Mismatch {
+            field: field.into(),
+            found: found.into(),
+            expected: expected.into(),
+        };
+        let (text, shape) = weights_text(true);
+        let cases = [
+            (
+                "\"format\":\"ooi-weights-1\"",
+                "\"format\":\"ooi-weights-2\"",
+                mismatch("format", "`ooi-weights-2`", "`ooi-weights-1`"),
+            ),
+            ("\"agent\":\"a\"", "\"agent\":\"b\"", mismatch("agent", "`b`", "`a`")),
+            ("\"run\":1", "\"run\":0", mismatch("run", "0", "1")),
+            ("\"network\":\"mlp\"", "\"network\":\"lstm\"", mismatch("network", "\"lstm\"", "\"mlp\"")),
+            ("\"inputs\":3,\"hidden\":4", "\"inputs\":30,\"hidden\":4", mismatch("inputs", "30", "3")),
+            ("\"hidden\":4", "\"hidden\":1000000000000", mismatch("hidden", "1000000000000", "4")),
+            ("\"outputs\":2", "\"outputs\":7", mismatch("outputs", "7", "2")),
+            ("\"inputs\":3,\"hidden\":5", "\"inputs\":4,\"hidden\":5", mismatch("arguments.inputs", "4", "3")),
+            ("\"hidden\":5", "\"hidden\":6", mismatch("arguments.hidden", "6", "5")),
+            ("\"hidden\":5,\"outputs\":1", "\"hidden\":5,\"outputs\":2", mismatch("arguments.outputs", "2", "1")),
+        ];
+        for (from, to, expected) in cases {
+            assert_eq!(text.matches(from).count(), 1, "{from} in {text}");
+            let hostile = text.replace(from, to);
+            assert_eq!(read_weights(&hostile, &shape).unwrap_err(), expected, "{to}");
+        }
+        let e = read_weights(&text.replace("\"hidden\":4", "\"hidden\":-4"), &shape).unwrap_err();
+        assert!(matches!(&e, WeightsError::Field { field, .. } if field == "hidden"), "{e}");
+        assert!(e.to_string().starts_with("`hidden`: invalid value: integer `-4`"), "{e}");
+        let e = read_weights(&text.replace("\"critic\"", "\"kritic\""), &shape).unwrap_err();
+        assert_eq!(e, WeightsError::Field { field: "critic".into(), message: "missing".into() });
+        assert!(matches!(read_weights("[1]", &shape), Err(WeightsError::Syntax { .. })));
+        assert!(matches!(read_weights("{", &shape), Err(WeightsError::Syntax { .. })));
+        // An argument actor where the agent has none, and none where it has one.
+        let (plain, plain_shape) = weights_text(false);
+        assert_eq!(
+            read_weights(&text, &plain_shape).unwrap_err().to_string(),
+            "`arguments` is an argument actor in the weights file, but the agent is built with none (its options \
+             take no arguments)"
+        );
+        assert!(
+            matches!(read_weights(&plain, &shape), Err(WeightsError::Mismatch { field, .. }) if field == "arguments")
+        );
+        // `network` absent reads as "mlp" (files before LSTM); a file that
+        // names no agent or run is still checked on its shape by a reader
+        // that knows neither (Python's learner).
+        let old = plain.replace("\"network\":\"mlp\",", "");
+        assert_ne!(old, plain);
+        read_weights(&old, &plain_shape).unwrap();
+        let anyone = WeightsShape { agent: None, run: None, ..plain_shape.clone() };
+        read_weights(&plain.replace("\"agent\":\"a\"", "\"agent\":\"python\""), &anyone).unwrap();
+        assert_eq!(
+            read_weights(&plain.replace("\"hidden\":4", "\"hidden\":5"), &anyone).unwrap_err(),
+            mismatch("hidden", "5", "4")
+        );
+    }
 
     #[test]
     fn csv_round_trips_and_final_mean_is_last_tenth() {

@@ -9,8 +9,8 @@ use super::schema::{Experiment, MAX_EPISODES, MAX_RUNS};
 use super::shard::Shard;
 use crate::action::ContinuousEnvironment;
 use crate::agent::Cacla;
+use crate::progress::Progress;
 use crate::{LearnError, Learner, Rng};
-use indicatif::{ProgressBar, ProgressStyle};
 use rand::SeedableRng;
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
@@ -69,7 +69,8 @@ pub struct RunOptions {
     pub agents: Option<Vec<String>>,
     /// Continue an interrupted experiment in `out`.
     pub resume: bool,
-    /// Draw a progress bar on stderr.
+    /// Draw a progress bar on stderr (with the `progress` feature; without
+    /// it, there is none to draw).
     pub progress: bool,
 }
 
@@ -112,6 +113,10 @@ pub enum RunError {
     /// Reading or writing results failed.
     #[error(transparent)]
     Io(#[from] results::IoError),
+    /// A run could not be claimed (any error but "another worker has it"):
+    /// the worker stops.
+    #[error(transparent)]
+    Claim(#[from] claim::ClaimError),
     /// Results could not be read back or aggregated.
     #[error(transparent)]
     Results(#[from] results::ResultsError),
@@ -170,6 +175,18 @@ impl AgentLearner {
         match self {
             AgentLearner::Discrete(_) => None,
             AgentLearner::Continuous(c) => Some(c),
+        }
+    }
+    /// What the header of run `run`'s weights file of agent `agent` says
+    /// (the networks' shapes), as [`train_run`] writes it and readers check
+    /// it ([`results::read_weights`]).
+    pub fn weights_shape(&self, exp: &Experiment, agent: usize, run: usize) -> results::WeightsShape {
+        results::WeightsShape {
+            agent: Some(exp.agents[agent].name.clone()),
+            run: Some(run),
+            network: exp.agents[agent].learner.network,
+            top: self.top_level().actor_shape(),
+            arguments: self.cacla().map(Cacla::actor_shape),
         }
     }
 }
@@ -231,7 +248,7 @@ pub fn train_run(
     agent: usize,
     episodes: usize,
     seed: u64,
-    progress: &ProgressBar,
+    progress: &dyn Progress,
 ) -> Result<(RunRecord, f64, AgentLearner), LearnError> {
     crate::nn::flush_subnormals();
     let start = Instant::now();
@@ -362,13 +379,13 @@ pub fn run_shared(exp: &Experiment, options: &RunOptions, workers: &Workers) -> 
             }
             let (a, k) = jobs[i];
             let job = Job { exp, out, agent: a, name: &all[a], run: k, seed, episodes: episodes_of(a) };
-            if let Err(e) = job.run(workers, &done, &counts, &bar) {
+            if let Err(e) = job.run(workers, &done, &counts, bar.as_ref()) {
                 stop.store(true, Ordering::Relaxed);
                 return Err(e);
             }
         })
     });
-    bar.finish_and_clear();
+    bar.finish();
     outcome?;
     let loaded = results::Loaded::read(out)?;
     let summary = loaded.write(out)?;
@@ -417,17 +434,23 @@ fn cost(exp: &Experiment, episodes: usize, a: usize) -> f64 {
     episodes as f64 * per_episode * rule
 }
 
-/// The bar over every episode to train, or a hidden one.
-fn progress_bar(total: usize, show: bool, jobs: usize) -> ProgressBar {
-    let bar = if show { ProgressBar::new(total as u64) } else { ProgressBar::hidden() };
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} episodes  {per_sec}  ETA {eta}  {msg}",
-        )
-        .expect("valid template"),
-    );
-    bar.set_message(format!("{jobs} runs to do"));
-    bar
+/// The bar over every episode to train (with the `progress` feature), or
+/// none.
+fn progress_bar(total: usize, show: bool, jobs: usize) -> Box<dyn Progress> {
+    #[cfg(feature = "progress")]
+    if show {
+        let bar = indicatif::ProgressBar::new(total as u64);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} episodes  {per_sec}  ETA {eta}  {msg}",
+            )
+            .expect("valid template"),
+        );
+        bar.set_message(format!("{jobs} runs to do"));
+        return Box::new(bar);
+    }
+    let _ = (total, show, jobs);
+    Box::new(crate::progress::NoProgress)
 }
 
 /// What the workers of one `run_shared` counted.
@@ -458,16 +481,12 @@ impl Job<'_> {
         workers: &Workers,
         done: &dyn Fn(usize, usize) -> bool,
         counts: &Counts,
-        bar: &ProgressBar,
+        bar: &dyn Progress,
     ) -> Result<(), RunError> {
         let (a, k) = (self.agent, self.run);
         let claim_path = results::run_claim(self.out, self.name, k);
-        let claimed = claim::try_claim(&claim_path, workers.stale_after).map_err(|source| results::IoError {
-            path: claim_path.clone(),
-            what: "could not claim the run",
-            source,
-        })?;
-        if let Outcome::Taken(_) = claimed {
+        let claimed = claim::try_claim(&claim_path, workers.stale_after)?;
+        if claimed != Outcome::Claimed {
             counts.left.fetch_add(1, Ordering::Relaxed);
             bar.inc(self.episodes as u64);
             return Ok(());
@@ -505,7 +524,7 @@ fn train_and_write(
     k: usize,
     seed: u64,
     episodes: usize,
-    bar: &ProgressBar,
+    bar: &dyn Progress,
 ) -> Result<Option<FailedRun>, RunError> {
     let s = run_seed(seed, name, k);
     let (record, seconds, learner) = match train_run(exp, a, episodes, s, bar) {

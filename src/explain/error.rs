@@ -35,6 +35,15 @@ pub enum ExplainError {
         /// What does not fit.
         message: String,
     },
+    /// The weights file's header contradicts the agent the experiment builds
+    /// (or is no weights file).
+    #[error("{}: {source}", path.display())]
+    Header {
+        /// The weights file.
+        path: PathBuf,
+        /// The field and both values.
+        source: crate::experiment::results::WeightsError,
+    },
     /// The agent is no memoryless policy over (observation, option, previous
     /// option), so it has no finite chain to value or graph to draw.
     #[error("agent `{agent}` has no exact value or policy graph: {reason}")]

@@ -8,7 +8,7 @@ use super::graph::OptionGraph;
 use crate::agent::Cacla;
 use crate::evaluate::Decisions;
 use crate::experiment::behaviour::Behaviour;
-use crate::experiment::results::{self, RunMeta, Weights, WeightsArguments, WEIGHTS_FORMAT};
+use crate::experiment::results::{self, read_weights, RunMeta, WeightsShape};
 use crate::experiment::{new_cacla, new_learner, Experiment};
 use crate::pomdp::{Pomdp, PomdpEnv};
 use crate::{Environment, Learner, Observation, Rng, TaskKinds};
@@ -56,29 +56,25 @@ impl Trained {
         })?;
         let meta: RunMeta = read(&results::run_meta(dir, agent, run))?;
         let weights_path = results::run_weights(dir, agent, run);
-        let weights: Weights = read(&weights_path)?;
+        let text = std::fs::read_to_string(&weights_path)
+            .map_err(|e| ExplainError::Read { path: weights_path.clone(), message: e.to_string() })?;
         let bad_weights = |message: String| ExplainError::Weights { path: weights_path.clone(), message };
-        if weights.format != WEIGHTS_FORMAT {
-            return Err(bad_weights(format!(
-                "weights of format `{}`; this version reads `{WEIGHTS_FORMAT}`",
-                weights.format
-            )));
-        }
-        if weights.agent != agent {
-            return Err(bad_weights(format!("the weights of agent `{}`, not of `{agent}`", weights.agent)));
-        }
+        let header = |source| ExplainError::Header { path: weights_path.clone(), source };
+        let network = experiment.agents[a].learner.network;
         let env = experiment.task.environment();
         let recorded = results::run_behaviour(dir, agent, run);
         if experiment.agents[a].options.continuous().is_some() {
             let continuous = experiment.task.continuous_environment().expect("a continuous agent's task");
             let (mut cacla, _) = new_cacla(&experiment, a, continuous.as_ref(), meta.seed);
-            let text = std::fs::read_to_string(&weights_path).map_err(|e| bad_weights(e.to_string()))?;
-            let arguments: WeightsArguments = serde_json::from_str(&text).map_err(|e| bad_weights(e.to_string()))?;
-            let Some(arguments) = arguments.arguments else {
-                return Err(bad_weights(format!(
-                    "no `arguments` (the argument actor), which agent `{agent}` over parametric options needs"
-                )));
+            let shape = WeightsShape {
+                agent: Some(agent.into()),
+                run: Some(run),
+                network,
+                top: cacla.learner().actor_shape(),
+                arguments: Some(cacla.actor_shape()),
             };
+            let (weights, arguments) = read_weights(&text, &shape).map_err(header)?;
+            let arguments = arguments.expect("checked against the shape");
             cacla
                 .load_weights(&weights.actor, &weights.critic, &arguments.actor)
                 .map_err(|e| bad_weights(e.to_string()))?;
@@ -86,6 +82,14 @@ impl Trained {
             return Ok(Trained { experiment, agent: a, run, meta, learner, cacla: Some(cacla), env, recorded });
         }
         let (mut learner, _) = new_learner(&experiment, a, env.as_ref(), meta.seed);
+        let shape = WeightsShape {
+            agent: Some(agent.into()),
+            run: Some(run),
+            network,
+            top: learner.actor_shape(),
+            arguments: None,
+        };
+        let (weights, _) = read_weights(&text, &shape).map_err(header)?;
         learner.load_weights(&weights.actor, &weights.critic).map_err(|e| bad_weights(e.to_string()))?;
         Ok(Trained { experiment, agent: a, run, meta, learner, cacla: None, env, recorded })
     }
