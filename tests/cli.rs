@@ -4,7 +4,7 @@
 use std::path::Path;
 
 mod common;
-use common::{ooi, stderr, write, SMALL};
+use common::{ooi, run_files, stderr, write, SMALL};
 
 /// Every run's CSV and weights file, in a fixed order.
 fn read_runs(out: &Path) -> Vec<(String, Vec<u8>)> {
@@ -238,6 +238,85 @@ fn list_shows_the_built_in_experiments() {
     assert!(o.status.success());
     let s = String::from_utf8_lossy(&o.stdout);
     assert!(s.contains("treemaze") && s.contains("ooi-14") && s.contains("no-ooi-4"), "{s}");
+}
+
+/// `--resume` adds runs and agents to a finished experiment (issue 34): a
+/// 2-run experiment resumed as 4 runs with one more agent keeps every file
+/// it had byte for byte, and its new runs are those of a fresh 4-run
+/// experiment; a changed setting of an agent it trained, or fewer runs, is
+/// refused naming what changed, and nothing is touched.
+#[test]
+fn resume_adds_runs_and_agents_and_refuses_a_changed_setting() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let two = write(d, "two.toml", &SMALL.replace("runs = 3", "runs = 2"));
+    let extra = "\n[[agents]]\nname = \"extra\"\noptions = \"random-4\"\n";
+    let four = write(d, "four.toml", &(SMALL.replace("runs = 3", "runs = 4") + extra));
+    let (out, fresh) = (d.join("grown"), d.join("fresh"));
+    let run = |file: &str, out: &Path, more: &[&str]| {
+        let mut args = vec!["run", file, "-q", "--jobs", "2", "--out", out.to_str().unwrap()];
+        args.extend_from_slice(more);
+        ooi(&args)
+    };
+    let o = run(&two, &out, &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let every = |out: &Path| -> std::collections::BTreeMap<std::path::PathBuf, Vec<u8>> {
+        let mut files = std::collections::BTreeMap::new();
+        for agent in std::fs::read_dir(out.join("runs")).unwrap() {
+            for f in std::fs::read_dir(agent.unwrap().path()).unwrap() {
+                let p = f.unwrap().path();
+                files.insert(p.strip_prefix(out).unwrap().to_path_buf(), std::fs::read(&p).unwrap());
+            }
+        }
+        files
+    };
+    let before = every(&out);
+    assert_eq!(before.len(), 2 * 2 * 4, "csv, json, weights, behaviour of 2 agents × 2 runs");
+    let o = run(&four, &out, &["--resume"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("trained 8"), "{}", String::from_utf8_lossy(&o.stdout));
+    let after = every(&out);
+    for (path, bytes) in &before {
+        assert!(after[path] == *bytes, "{} changed", path.display());
+    }
+    let o = run(&four, &fresh, &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let files = run_files(&fresh);
+    assert_eq!(files.len(), 3 * 4 * 3);
+    assert_eq!(run_files(&out), files);
+    for f in &files {
+        assert!(std::fs::read(out.join(f)).unwrap() == std::fs::read(fresh.join(f)).unwrap(), "{}", f.display());
+    }
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!((manifest["runs"].as_u64(), manifest["agents"].as_array().unwrap().len()), (Some(4), 3));
+    assert_eq!(std::fs::read_to_string(out.join("experiment.toml")).unwrap(), std::fs::read_to_string(&four).unwrap());
+    // Refused, exit 2, one line naming the agent or key and both values.
+    let grown = every(&out);
+    let refused = |text: String, more: &[&str], needle: &str| {
+        let file = write(d, "changed.toml", &text);
+        let o = run(&file, &out, &[&["--resume"], more].concat());
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{e}");
+        assert_eq!(e.trim_end().lines().count(), 1, "{e}");
+        assert!(e.contains("cannot resume: ") && e.contains(needle), "{needle}: {e}");
+        assert!(every(&out) == grown, "files touched by a refused resume");
+    };
+    let base = SMALL.replace("runs = 3", "runs = 4") + extra;
+    refused(
+        base.replace("hidden = 16", "hidden = 12"),
+        &[],
+        "`learner.hidden` was 16, now 12, a setting of every agent",
+    );
+    refused(
+        base.replace("\"treemaze-8\"", "\"treemaze-14\""),
+        &[],
+        "agent `flat`: `options` was \"treemaze-8\", now \"treemaze-14\"",
+    );
+    refused(base.replace("random-4", "random-2"), &[], "agent `extra`: `options` was \"random-4\", now \"random-2\"");
+    refused(base.replace("corridor = 3", "corridor = 4"), &[], "`environment.corridor` was 3, now 4");
+    refused(base.clone(), &["--runs", "3"], "it has 4 runs, this run asks for 3");
+    refused(base.replace(extra, ""), &[], "agent `extra` is in it, not in this run");
 }
 
 /// `ooi explain` rebuilds a trained agent from its results directory and

@@ -90,6 +90,15 @@ pub enum RunError {
         /// The requested ones.
         wanted: String,
     },
+    /// `--resume` with a setting changed that the directory's finished
+    /// runs were trained with (runs and agents may only be added).
+    #[error("{}: cannot resume: {what}; --resume may add runs and agents, not change or remove what was trained (use another --out, or a new agent under another name)", .path.display())]
+    Changed {
+        /// The directory.
+        path: PathBuf,
+        /// What changed, naming the agent, the key and both values.
+        what: String,
+    },
     /// `--agents` named an agent the experiment does not have.
     #[error("unknown agent `{0}`; the experiment has: {1}")]
     UnknownAgent(String, String),
@@ -574,6 +583,106 @@ fn train_and_write(
     Ok(None)
 }
 
+/// Checks that `wanted` (of experiment text `new`) only adds runs or agents
+/// to the directory `out`'s `found` (of its stored text `old`): the same
+/// experiment, seed and episodes; no fewer runs; every agent found still
+/// there with its episodes; and every setting the found agents were trained
+/// with unchanged, read from the two files' TOML (the agent's own table, the
+/// tables every agent shares, the `[[options]]` entries by name).
+fn check_growth(out: &Path, found: &Manifest, wanted: &Manifest, old: &str, new: &str) -> Result<(), RunError> {
+    let changed = |what: String| RunError::Changed { path: out.to_path_buf(), what };
+    if wanted.runs < found.runs {
+        return Err(changed(format!("it has {} runs, this run asks for {}", found.runs, wanted.runs)));
+    }
+    for (i, agent) in found.agents.iter().enumerate() {
+        let Some(j) = wanted.agents.iter().position(|a| a == agent) else {
+            return Err(changed(format!(
+                "agent `{agent}` is in it, not in this run (agents {})",
+                wanted.agents.join(",")
+            )));
+        };
+        let (was, now) = (found.agent_episodes.get(i), wanted.agent_episodes.get(j));
+        if was != now {
+            let show = |e: Option<&usize>| e.map_or("none".into(), |e| e.to_string());
+            return Err(changed(format!("agent `{agent}`: episodes was {}, now {}", show(was), show(now))));
+        }
+    }
+    let parse = |text: &str, what: &str| {
+        text.parse::<toml::Table>().map_err(|e| changed(format!("{what} does not parse: {}", e.message())))
+    };
+    let (old, new) = (parse(old, "its experiment.toml")?, parse(new, "this run's experiment")?);
+    // What every agent shares; runs, episodes and seed are the manifest's
+    // (the command line may override them), agents and options by name below.
+    let own = ["runs", "episodes", "seed", "description", "agents", "options"];
+    let keys: std::collections::BTreeSet<&String> =
+        old.keys().chain(new.keys()).filter(|k| !own.contains(&k.as_str())).collect();
+    for key in keys {
+        if let Some((at, was, now)) = first_difference(key, old.get(key), new.get(key)) {
+            return Err(changed(format!(
+                "`{at}` was {was}, now {now}, a setting of every agent (agents {})",
+                found.agents.join(",")
+            )));
+        }
+    }
+    let named = |t: &toml::Table, list: &str| -> Vec<(String, toml::Value)> {
+        let Some(toml::Value::Array(items)) = t.get(list) else { return vec![] };
+        items
+            .iter()
+            .map(|v| (v.get("name").and_then(|n| n.as_str()).unwrap_or_default().to_string(), v.clone()))
+            .collect()
+    };
+    let find =
+        |items: &[(String, toml::Value)], name: &str| items.iter().find(|(n, _)| n == name).map(|(_, v)| v.clone());
+    let (old_options, new_options) = (named(&old, "options"), named(&new, "options"));
+    for (name, value) in &old_options {
+        if let Some((at, was, now)) =
+            first_difference(&format!("options.{name}"), Some(value), find(&new_options, name).as_ref())
+        {
+            return Err(changed(format!("`{at}` was {was}, now {now}, options agents may be trained with")));
+        }
+    }
+    let (old_agents, new_agents) = (named(&old, "agents"), named(&new, "agents"));
+    for agent in &found.agents {
+        let was = find(&old_agents, agent);
+        if let Some((at, was, now)) = first_difference("", was.as_ref(), find(&new_agents, agent).as_ref()) {
+            let at = if at.is_empty() { "its table".to_string() } else { format!("`{}`", &at[1..]) };
+            return Err(changed(format!("agent `{agent}`: {at} was {was}, now {now}")));
+        }
+    }
+    // What the files do not show: the command line's --episodes and --seed,
+    // and the task's optimum.
+    let fixed = |m: &Manifest| (m.experiment.clone(), m.episodes, m.seed, m.optimum);
+    if fixed(found) != fixed(wanted) {
+        let describe = |m: &Manifest| {
+            format!(
+                "experiment {}, {} runs, {} episodes, seed {}, agents {}",
+                m.experiment,
+                m.runs,
+                m.episodes,
+                m.seed,
+                m.agents.join(",")
+            )
+        };
+        return Err(RunError::Mismatch { path: out.to_path_buf(), found: describe(found), wanted: describe(wanted) });
+    }
+    Ok(())
+}
+
+/// The first key under `at` where `a` and `b` differ (dotted), with both
+/// values as TOML (`absent` where a side has none); tables are compared key
+/// by key, in order.
+fn first_difference(at: &str, a: Option<&toml::Value>, b: Option<&toml::Value>) -> Option<(String, String, String)> {
+    if let (Some(toml::Value::Table(x)), Some(toml::Value::Table(y))) = (a, b) {
+        let keys: std::collections::BTreeSet<&String> = x.keys().chain(y.keys()).collect();
+        return keys.into_iter().find_map(|k| first_difference(&format!("{at}.{k}"), x.get(k), y.get(k)));
+    }
+    if a == b {
+        return None;
+    }
+    let show = |v: Option<&toml::Value>| v.map_or("absent".to_string(), |v| v.to_string());
+    Some((at.to_string(), show(a), show(b)))
+}
+
 /// Creates `out` for `manifest`, or checks that it may be resumed.
 fn prepare(out: &Path, manifest: &Manifest, exp: &Experiment, resume: bool) -> Result<(), RunError> {
     let path = out.join("manifest.json");
@@ -594,23 +703,21 @@ fn prepare(out: &Path, manifest: &Manifest, exp: &Experiment, resume: bool) -> R
         })?;
         let found: Manifest =
             serde_json::from_str(&text).map_err(|source| results::ResultsError::Json { path: path.clone(), source })?;
-        let describe = |m: &Manifest| {
-            format!(
-                "experiment {}, {} runs, {} episodes, seed {}, agents {}",
-                m.experiment,
-                m.runs,
-                m.episodes,
-                m.seed,
-                m.agents.join(",")
-            )
-        };
-        if found != *manifest {
-            return Err(RunError::Mismatch {
-                path: out.to_path_buf(),
-                found: describe(&found),
-                wanted: describe(manifest),
-            });
+        let stored = out.join("experiment.toml");
+        let old = std::fs::read_to_string(&stored).map_err(|source| results::IoError {
+            path: stored.clone(),
+            what: "could not read",
+            source,
+        })?;
+        check_growth(out, &found, manifest, &old, &exp.text)?;
+        if found == *manifest {
+            return Ok(());
         }
+        // More runs or agents: the directory's experiment and manifest are
+        // now this run's (the experiment file first: a manifest never names
+        // an agent the stored file lacks).
+        write_atomic(&stored, exp.text.as_bytes())?;
+        write_atomic(&path, serde_json::to_string_pretty(manifest).expect("serialisable").as_bytes())?;
         return Ok(());
     }
     write_atomic(&out.join("experiment.toml"), exp.text.as_bytes())?;
