@@ -660,6 +660,10 @@ fn real_main(kinds: &TaskKinds) -> Result<()> {
 
 fn render(source: &str, agent: &str, run: usize, episode: usize, gif: bool, out: Option<PathBuf>) -> Result<()> {
     use ooi::experiment::render;
+    // Replaying trains every episode before it: bounded as a run is.
+    if episode >= experiment::MAX_EPISODES {
+        bail!("--episode must be below {} (a run's most episodes), found {episode}", experiment::MAX_EPISODES);
+    }
     let src = render::Source::open(source).map_err(anyhow::Error::msg)?;
     let name = format!("render-{agent}-run{run}-episode{episode}");
     let prefix = out.unwrap_or_else(|| src.results.as_ref().map_or_else(|| PathBuf::from(&name), |d| d.join(&name)));
@@ -735,7 +739,11 @@ const BENCHMARKS: [(&str, &str); 12] = [
 
 fn bench(episodes: usize) -> Result<()> {
     use rayon::prelude::*;
-    let hidden = indicatif::ProgressBar::hidden();
+    // Bounded as a run's: the bench shows no progress until a line is done.
+    if episodes == 0 || episodes > experiment::MAX_EPISODES {
+        bail!("--episodes must be in 1..={}, found {episodes}", experiment::MAX_EPISODES);
+    }
+    let hidden = ooi::progress::NoProgress;
     let threads = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
     outln!("training from scratch, {episodes} episodes per run, {threads} cores");
     for (name, agent) in BENCHMARKS {

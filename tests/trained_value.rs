@@ -131,6 +131,13 @@ fn agents_without_an_exact_value_are_refused_with_the_reason() {
     };
     let agent = |name: &'static str| ["evaluate", "--pomdp", "tiger", "--agent", dir_s, "--agent-name", name];
     refused(&agent("lstm"), "its LSTM's memory is not finite");
+    // The Monte-Carlo check is bounded (issue 34): 10⁷ episodes of Tiger's
+    // 405 steps at γ = 0.95 are past 10⁹ steps.
+    refused(
+        &["evaluate", "--pomdp", "tiger", "--agent", dir_s, "--agent-name", "mlp", "--episodes", "10000000"],
+        "--episodes: 10000000 episodes of up to 405 steps (γ = 0.95) are more than the limit of 1000000000 steps; \
+         use at most 2469135 episodes",
+    );
     refused(&agent("nobody"), "unknown agent `nobody`; the experiment has: mlp, lstm");
     refused(&["evaluate", "--pomdp", "abab", "--agent", dir_s, "--agent-name", "mlp"], "abab has 2 actions");
     // The weights file of another agent, put in this one's place.

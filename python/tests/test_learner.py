@@ -1,5 +1,6 @@
 """The learner from Python: the published TreeMaze level, Python envs and options, errors, save/load."""
 
+import json
 import traceback
 
 import gymnasium as gym
@@ -144,6 +145,40 @@ def test_save_and_load(tmp_path):
                 obs, _, term, trunc, _ = env.step(a)
                 if term or trunc:
                     break
+
+
+def test_load_refuses_a_header_that_contradicts_the_learner(tmp_path):
+    # Issue 34: each header field is checked against the learner load builds; the field and both values are named.
+    env = gym.make("ooi/TreeMaze-v0")
+    learner = ooi.Learner(ooi.OptionSet.builtin("treemaze-14"), env.observation_space, env.action_space, seed=1, hidden=20)
+    good = tmp_path / "w.json"
+    learner.save(good)
+    weights = json.loads(good.read_text())
+    built = "in the weights file, but the agent is built with"
+    cases = [
+        ("inputs", 99, f"path: `inputs` is 99 {built} {weights['inputs']}"),
+        ("outputs", 3, f"path: `outputs` is 3 {built} {weights['outputs']}"),
+        ("format", "ooi-weights-0", f"path: `format` is `ooi-weights-0` {built} `ooi-weights-1`"),
+    ]
+    for key, value, message in cases:
+        hostile = tmp_path / f"{key}.json"
+        hostile.write_text(json.dumps({**weights, key: value}))
+        with pytest.raises(ValueError) as e:
+            ooi.Learner.load(hostile)
+        assert str(e.value) == message
+    # The file's own sizes against the ones asked for.
+    with pytest.raises(ValueError) as e:
+        ooi.Learner.load(good, hidden=16)
+    assert str(e.value) == f"path: `hidden` is 20 {built} 16"
+    with pytest.raises(ValueError) as e:
+        ooi.Learner.load(good, network="lstm")
+    assert str(e.value) == f'path: `network` is "mlp" {built} "lstm"'
+    # A hidden layer past the learner's limit is refused before anything is built.
+    huge = tmp_path / "huge.json"
+    huge.write_text(json.dumps({**weights, "hidden": 10**12}))
+    with pytest.raises(ValueError, match="hidden"):
+        ooi.Learner.load(huge)
+    assert ooi.Learner.load(good).act(env.reset(seed=0)[0], greedy=True) in range(env.action_space.n)
 
 
 def test_the_issue_example_runs():

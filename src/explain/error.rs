@@ -53,6 +53,18 @@ pub enum ExplainError {
         /// Why.
         reason: String,
     },
+    /// The Monte-Carlo check would run longer than its bound.
+    #[error("--episodes: {episodes} episodes of up to {horizon} steps (γ = {gamma}) are more than the limit of {limit} steps; use at most {} episodes", limit / *horizon as u64)]
+    TooLong {
+        /// Episodes asked for.
+        episodes: usize,
+        /// Steps per episode (γ^t < 10⁻⁹).
+        horizon: usize,
+        /// The discount.
+        gamma: f64,
+        /// [`super::trained::MAX_MONTE_CARLO_STEPS`].
+        limit: u64,
+    },
     /// Replaying the agent failed.
     #[error("replaying agent `{agent}`, run {run}: {source}")]
     Replay {

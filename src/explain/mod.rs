@@ -38,7 +38,7 @@ mod trained;
 use error::read;
 pub use error::ExplainError;
 pub use graph::OptionGraph;
-pub use trained::Trained;
+pub use trained::{Trained, MAX_MONTE_CARLO_STEPS};
 
 use crate::experiment::results::{self, RunMeta};
 use crate::options::Choice;

@@ -16,6 +16,14 @@ use rand::SeedableRng;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+/// Most steps [`Trained::monte_carlo`] runs (episodes × the horizon where
+/// γ^t < 10⁻⁹). Measured on Tiger (γ = 0.95, 405 steps an episode) on two
+/// cores under a load of 12: 200,000 episodes, 81 million steps, in 123 s,
+/// so the limit is about 25 minutes there and less on an idle core;
+/// `ooi evaluate --agent`'s default of 20,000 episodes stays below it up to
+/// 50,000 steps an episode (γ ≈ 0.9996).
+pub const MAX_MONTE_CARLO_STEPS: u64 = 1_000_000_000;
+
 /// Run `run` of one agent of a results directory, its weights loaded.
 pub struct Trained {
     /// The experiment, as the results directory stores it.
@@ -148,9 +156,20 @@ impl Trained {
     /// policy on `model` at its discount (mean, standard error), each run
     /// until γ^t < 10⁻⁹, where what is left of any return is below 10⁻⁹ of
     /// its largest reward over 1 − γ: a sample of the exact value.
+    /// At most [`MAX_MONTE_CARLO_STEPS`] steps (episodes times that
+    /// horizon) are run: more is refused before the first.
     pub fn monte_carlo(&mut self, model: Arc<Pomdp>, episodes: usize, seed: u64) -> Result<(f64, f64), ExplainError> {
         let gamma = model.discount;
         let horizon = if gamma > 0.0 && gamma < 1.0 { (1e-9f64.ln() / gamma.ln()).ceil() as usize } else { 1 };
+        let steps = (episodes as u128) * (horizon.max(1) as u128);
+        if steps > MAX_MONTE_CARLO_STEPS as u128 {
+            return Err(ExplainError::TooLong {
+                episodes,
+                horizon: horizon.max(1),
+                gamma,
+                limit: MAX_MONTE_CARLO_STEPS,
+            });
+        }
         let mut env = PomdpEnv::new(model, horizon.max(1));
         let mut rng = Rng::seed_from_u64(seed);
         let mut obs = Observation::for_env(&env);
