@@ -418,6 +418,34 @@ mod tests {
         assert_eq!(outcome, Outcome::Taken(live.clone()));
         assert!(p.exists(), "a claim not the stale one is not removed");
         release(&p);
+        // The stale claim gone before ours removes it (another taker was
+        // faster, then released): claimed; any other error reading it then
+        // stops the worker.
+        std::fs::write(&p, &stale).unwrap();
+        let mut reads = 0;
+        let outcome = try_claim_with(&p, DAY, SystemTime::now(), &mut |path| {
+            reads += 1;
+            if reads == 1 {
+                return Ok(stale.clone());
+            }
+            std::fs::remove_file(path).unwrap();
+            Err(ErrorKind::NotFound.into())
+        });
+        assert_eq!((outcome.unwrap(), reads), (Outcome::Claimed, 2));
+        release(&p);
+        std::fs::write(&p, &stale).unwrap();
+        let mut reads = 0;
+        let e = try_claim_with(&p, DAY, SystemTime::now(), &mut |_| {
+            reads += 1;
+            if reads == 1 {
+                return Ok(stale.clone());
+            }
+            Err(ErrorKind::PermissionDenied.into())
+        })
+        .unwrap_err();
+        assert_eq!((e.doing, e.source.kind(), reads), ("read the claim", ErrorKind::PermissionDenied, 2));
+        assert_eq!(std::fs::read_to_string(&p).unwrap(), stale, "not removed unread");
+        release(&p);
         // Another stale claim (another text) after ours took one over.
         let other_dead = Claim { pid: u32::MAX - 2, ..dead() };
         std::fs::write(&p, &stale).unwrap();
