@@ -261,6 +261,40 @@ mod tests {
         assert!(dot.trim_end().ends_with('}'));
     }
 
+    /// A node's label groups the observations where the option does the
+    /// same, in the order met, three a line; the DOT leaves out an option
+    /// nothing starts and that starts nothing, and always draws ∅ (issue 34:
+    /// mutants of the grouping and of the filter survived the tests above).
+    #[test]
+    fn labels_group_observations_and_unreached_options_are_left_out() {
+        let act = |x: &str, a: &str, p, end| (x.to_string(), a.to_string(), p, end);
+        let node = Node {
+            name: "a".into(),
+            acts: vec![
+                act("x", "left", 1.0, 0.0),
+                act("y", "right", 0.5, 1.0),
+                act("z", "left", 1.0, 0.0),
+                act("u", "left", 1.0, 0.0),
+                act("v", "left", 1.0, 0.0),
+            ],
+        };
+        assert_eq!(node.act_lines(), ["left 1.00, ends 0.00 in: x, z, u", "    v", "right 0.50, ends 1.00 in: y"]);
+        let mut b = behaviour();
+        b.options.push("c".into());
+        let g = OptionGraph::new("t".into(), &b, None, 0.0);
+        assert_eq!(g.nodes.len(), 4);
+        let dot = g.dot();
+        assert!(dot.contains("  n0 [label=\"∅\", shape=circle];\n"), "{dot}");
+        assert!(dot.contains("  n1 [label=\"a\\n") && dot.contains("  n2 [label=\"b\\n"), "{dot}");
+        assert!(!dot.contains("n3"), "c is neither started nor ends: {dot}");
+        // An option only started (no edge leaves it) is drawn; ∅ too when
+        // every edge from it fell under the threshold.
+        let only = OptionGraph { edges: vec![Edge { from: 1, to: 2, when: vec![("y".into(), 1.0)] }], ..g.clone() };
+        let dot = only.dot();
+        assert!(dot.contains("  n0 [label=\"∅\", shape=circle];"), "{dot}");
+        assert!(dot.contains("  n1 [label=") && dot.contains("  n2 [label=") && !dot.contains("n3"), "{dot}");
+    }
+
     /// The layout reads the DOT, self-loops and reversed edges included,
     /// and both pictures are written.
     #[cfg(feature = "plots")]
