@@ -446,6 +446,18 @@ mod tests {
         assert_eq!((e.doing, e.source.kind(), reads), ("read the claim", ErrorKind::PermissionDenied, 2));
         assert_eq!(std::fs::read_to_string(&p).unwrap(), stale, "not removed unread");
         release(&p);
+        // Read as the stale one, then gone before ours removes it: claimed.
+        std::fs::write(&p, &stale).unwrap();
+        let mut reads = 0;
+        let outcome = try_claim_with(&p, DAY, SystemTime::now(), &mut |path| {
+            reads += 1;
+            if reads == 2 {
+                std::fs::remove_file(path).unwrap();
+            }
+            Ok(stale.clone())
+        });
+        assert_eq!((outcome.unwrap(), reads), (Outcome::Claimed, 2));
+        release(&p);
         // Another stale claim (another text) after ours took one over.
         let other_dead = Claim { pid: u32::MAX - 2, ..dead() };
         std::fs::write(&p, &stale).unwrap();
