@@ -9,8 +9,8 @@ use super::schema::{Experiment, MAX_EPISODES, MAX_RUNS};
 use super::shard::Shard;
 use crate::action::ContinuousEnvironment;
 use crate::agent::Cacla;
+use crate::progress::Progress;
 use crate::{LearnError, Learner, Rng};
-use indicatif::{ProgressBar, ProgressStyle};
 use rand::SeedableRng;
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
@@ -69,7 +69,8 @@ pub struct RunOptions {
     pub agents: Option<Vec<String>>,
     /// Continue an interrupted experiment in `out`.
     pub resume: bool,
-    /// Draw a progress bar on stderr.
+    /// Draw a progress bar on stderr (with the `progress` feature; without
+    /// it, there is none to draw).
     pub progress: bool,
 }
 
@@ -88,6 +89,15 @@ pub enum RunError {
         found: String,
         /// The requested ones.
         wanted: String,
+    },
+    /// `--resume` with a setting changed that the directory's finished
+    /// runs were trained with (runs and agents may only be added).
+    #[error("{}: cannot resume: {what}; --resume may add runs and agents, not change or remove what was trained (use another --out, or a new agent under another name)", .path.display())]
+    Changed {
+        /// The directory.
+        path: PathBuf,
+        /// What changed, naming the agent, the key and both values.
+        what: String,
     },
     /// `--agents` named an agent the experiment does not have.
     #[error("unknown agent `{0}`; the experiment has: {1}")]
@@ -112,6 +122,10 @@ pub enum RunError {
     /// Reading or writing results failed.
     #[error(transparent)]
     Io(#[from] results::IoError),
+    /// A run could not be claimed (any error but "another worker has it"):
+    /// the worker stops.
+    #[error(transparent)]
+    Claim(#[from] claim::ClaimError),
     /// Results could not be read back or aggregated.
     #[error(transparent)]
     Results(#[from] results::ResultsError),
@@ -170,6 +184,18 @@ impl AgentLearner {
         match self {
             AgentLearner::Discrete(_) => None,
             AgentLearner::Continuous(c) => Some(c),
+        }
+    }
+    /// What the header of run `run`'s weights file of agent `agent` says
+    /// (the networks' shapes), as [`train_run`] writes it and readers check
+    /// it ([`results::read_weights`]).
+    pub fn weights_shape(&self, exp: &Experiment, agent: usize, run: usize) -> results::WeightsShape {
+        results::WeightsShape {
+            agent: Some(exp.agents[agent].name.clone()),
+            run: Some(run),
+            network: exp.agents[agent].learner.network,
+            top: self.top_level().actor_shape(),
+            arguments: self.cacla().map(Cacla::actor_shape),
         }
     }
 }
@@ -231,7 +257,7 @@ pub fn train_run(
     agent: usize,
     episodes: usize,
     seed: u64,
-    progress: &ProgressBar,
+    progress: &dyn Progress,
 ) -> Result<(RunRecord, f64, AgentLearner), LearnError> {
     crate::nn::flush_subnormals();
     let start = Instant::now();
@@ -362,13 +388,13 @@ pub fn run_shared(exp: &Experiment, options: &RunOptions, workers: &Workers) -> 
             }
             let (a, k) = jobs[i];
             let job = Job { exp, out, agent: a, name: &all[a], run: k, seed, episodes: episodes_of(a) };
-            if let Err(e) = job.run(workers, &done, &counts, &bar) {
+            if let Err(e) = job.run(workers, &done, &counts, bar.as_ref()) {
                 stop.store(true, Ordering::Relaxed);
                 return Err(e);
             }
         })
     });
-    bar.finish_and_clear();
+    bar.finish();
     outcome?;
     let loaded = results::Loaded::read(out)?;
     let summary = loaded.write(out)?;
@@ -417,17 +443,23 @@ fn cost(exp: &Experiment, episodes: usize, a: usize) -> f64 {
     episodes as f64 * per_episode * rule
 }
 
-/// The bar over every episode to train, or a hidden one.
-fn progress_bar(total: usize, show: bool, jobs: usize) -> ProgressBar {
-    let bar = if show { ProgressBar::new(total as u64) } else { ProgressBar::hidden() };
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} episodes  {per_sec}  ETA {eta}  {msg}",
-        )
-        .expect("valid template"),
-    );
-    bar.set_message(format!("{jobs} runs to do"));
-    bar
+/// The bar over every episode to train (with the `progress` feature), or
+/// none.
+fn progress_bar(total: usize, show: bool, jobs: usize) -> Box<dyn Progress> {
+    #[cfg(feature = "progress")]
+    if show {
+        let bar = indicatif::ProgressBar::new(total as u64);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} episodes  {per_sec}  ETA {eta}  {msg}",
+            )
+            .expect("valid template"),
+        );
+        bar.set_message(format!("{jobs} runs to do"));
+        return Box::new(bar);
+    }
+    let _ = (total, show, jobs);
+    Box::new(crate::progress::NoProgress)
 }
 
 /// What the workers of one `run_shared` counted.
@@ -458,16 +490,12 @@ impl Job<'_> {
         workers: &Workers,
         done: &dyn Fn(usize, usize) -> bool,
         counts: &Counts,
-        bar: &ProgressBar,
+        bar: &dyn Progress,
     ) -> Result<(), RunError> {
         let (a, k) = (self.agent, self.run);
         let claim_path = results::run_claim(self.out, self.name, k);
-        let claimed = claim::try_claim(&claim_path, workers.stale_after).map_err(|source| results::IoError {
-            path: claim_path.clone(),
-            what: "could not claim the run",
-            source,
-        })?;
-        if let Outcome::Taken(_) = claimed {
+        let claimed = claim::try_claim(&claim_path, workers.stale_after)?;
+        if claimed != Outcome::Claimed {
             counts.left.fetch_add(1, Ordering::Relaxed);
             bar.inc(self.episodes as u64);
             return Ok(());
@@ -505,7 +533,7 @@ fn train_and_write(
     k: usize,
     seed: u64,
     episodes: usize,
-    bar: &ProgressBar,
+    bar: &dyn Progress,
 ) -> Result<Option<FailedRun>, RunError> {
     let s = run_seed(seed, name, k);
     let (record, seconds, learner) = match train_run(exp, a, episodes, s, bar) {
@@ -555,6 +583,106 @@ fn train_and_write(
     Ok(None)
 }
 
+/// Checks that `wanted` (of experiment text `new`) only adds runs or agents
+/// to the directory `out`'s `found` (of its stored text `old`): the same
+/// experiment, seed and episodes; no fewer runs; every agent found still
+/// there with its episodes; and every setting the found agents were trained
+/// with unchanged, read from the two files' TOML (the agent's own table, the
+/// tables every agent shares, the `[[options]]` entries by name).
+fn check_growth(out: &Path, found: &Manifest, wanted: &Manifest, old: &str, new: &str) -> Result<(), RunError> {
+    let changed = |what: String| RunError::Changed { path: out.to_path_buf(), what };
+    if wanted.runs < found.runs {
+        return Err(changed(format!("it has {} runs, this run asks for {}", found.runs, wanted.runs)));
+    }
+    for (i, agent) in found.agents.iter().enumerate() {
+        let Some(j) = wanted.agents.iter().position(|a| a == agent) else {
+            return Err(changed(format!(
+                "agent `{agent}` is in it, not in this run (agents {})",
+                wanted.agents.join(",")
+            )));
+        };
+        let (was, now) = (found.agent_episodes.get(i), wanted.agent_episodes.get(j));
+        if was != now {
+            let show = |e: Option<&usize>| e.map_or("none".into(), |e| e.to_string());
+            return Err(changed(format!("agent `{agent}`: episodes was {}, now {}", show(was), show(now))));
+        }
+    }
+    let parse = |text: &str, what: &str| {
+        text.parse::<toml::Table>().map_err(|e| changed(format!("{what} does not parse: {}", e.message())))
+    };
+    let (old, new) = (parse(old, "its experiment.toml")?, parse(new, "this run's experiment")?);
+    // What every agent shares; runs, episodes and seed are the manifest's
+    // (the command line may override them), agents and options by name below.
+    let own = ["runs", "episodes", "seed", "description", "agents", "options"];
+    let keys: std::collections::BTreeSet<&String> =
+        old.keys().chain(new.keys()).filter(|k| !own.contains(&k.as_str())).collect();
+    for key in keys {
+        if let Some((at, was, now)) = first_difference(key, old.get(key), new.get(key)) {
+            return Err(changed(format!(
+                "`{at}` was {was}, now {now}, a setting of every agent (agents {})",
+                found.agents.join(",")
+            )));
+        }
+    }
+    let named = |t: &toml::Table, list: &str| -> Vec<(String, toml::Value)> {
+        let Some(toml::Value::Array(items)) = t.get(list) else { return vec![] };
+        items
+            .iter()
+            .map(|v| (v.get("name").and_then(|n| n.as_str()).unwrap_or_default().to_string(), v.clone()))
+            .collect()
+    };
+    let find =
+        |items: &[(String, toml::Value)], name: &str| items.iter().find(|(n, _)| n == name).map(|(_, v)| v.clone());
+    let (old_options, new_options) = (named(&old, "options"), named(&new, "options"));
+    for (name, value) in &old_options {
+        if let Some((at, was, now)) =
+            first_difference(&format!("options.{name}"), Some(value), find(&new_options, name).as_ref())
+        {
+            return Err(changed(format!("`{at}` was {was}, now {now}, options agents may be trained with")));
+        }
+    }
+    let (old_agents, new_agents) = (named(&old, "agents"), named(&new, "agents"));
+    for agent in &found.agents {
+        let was = find(&old_agents, agent);
+        if let Some((at, was, now)) = first_difference("", was.as_ref(), find(&new_agents, agent).as_ref()) {
+            let at = if at.is_empty() { "its table".to_string() } else { format!("`{}`", &at[1..]) };
+            return Err(changed(format!("agent `{agent}`: {at} was {was}, now {now}")));
+        }
+    }
+    // What the files do not show: the command line's --episodes and --seed,
+    // and the task's optimum.
+    let fixed = |m: &Manifest| (m.experiment.clone(), m.episodes, m.seed, m.optimum);
+    if fixed(found) != fixed(wanted) {
+        let describe = |m: &Manifest| {
+            format!(
+                "experiment {}, {} runs, {} episodes, seed {}, agents {}",
+                m.experiment,
+                m.runs,
+                m.episodes,
+                m.seed,
+                m.agents.join(",")
+            )
+        };
+        return Err(RunError::Mismatch { path: out.to_path_buf(), found: describe(found), wanted: describe(wanted) });
+    }
+    Ok(())
+}
+
+/// The first key under `at` where `a` and `b` differ (dotted), with both
+/// values as TOML (`absent` where a side has none); tables are compared key
+/// by key, in order.
+fn first_difference(at: &str, a: Option<&toml::Value>, b: Option<&toml::Value>) -> Option<(String, String, String)> {
+    if let (Some(toml::Value::Table(x)), Some(toml::Value::Table(y))) = (a, b) {
+        let keys: std::collections::BTreeSet<&String> = x.keys().chain(y.keys()).collect();
+        return keys.into_iter().find_map(|k| first_difference(&format!("{at}.{k}"), x.get(k), y.get(k)));
+    }
+    if a == b {
+        return None;
+    }
+    let show = |v: Option<&toml::Value>| v.map_or("absent".to_string(), |v| v.to_string());
+    Some((at.to_string(), show(a), show(b)))
+}
+
 /// Creates `out` for `manifest`, or checks that it may be resumed.
 fn prepare(out: &Path, manifest: &Manifest, exp: &Experiment, resume: bool) -> Result<(), RunError> {
     let path = out.join("manifest.json");
@@ -575,23 +703,21 @@ fn prepare(out: &Path, manifest: &Manifest, exp: &Experiment, resume: bool) -> R
         })?;
         let found: Manifest =
             serde_json::from_str(&text).map_err(|source| results::ResultsError::Json { path: path.clone(), source })?;
-        let describe = |m: &Manifest| {
-            format!(
-                "experiment {}, {} runs, {} episodes, seed {}, agents {}",
-                m.experiment,
-                m.runs,
-                m.episodes,
-                m.seed,
-                m.agents.join(",")
-            )
-        };
-        if found != *manifest {
-            return Err(RunError::Mismatch {
-                path: out.to_path_buf(),
-                found: describe(&found),
-                wanted: describe(manifest),
-            });
+        let stored = out.join("experiment.toml");
+        let old = std::fs::read_to_string(&stored).map_err(|source| results::IoError {
+            path: stored.clone(),
+            what: "could not read",
+            source,
+        })?;
+        check_growth(out, &found, manifest, &old, &exp.text)?;
+        if found == *manifest {
+            return Ok(());
         }
+        // More runs or agents: the directory's experiment and manifest are
+        // now this run's (the experiment file first: a manifest never names
+        // an agent the stored file lacks).
+        write_atomic(&stored, exp.text.as_bytes())?;
+        write_atomic(&path, serde_json::to_string_pretty(manifest).expect("serialisable").as_bytes())?;
         return Ok(());
     }
     write_atomic(&out.join("experiment.toml"), exp.text.as_bytes())?;

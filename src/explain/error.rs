@@ -35,6 +35,15 @@ pub enum ExplainError {
         /// What does not fit.
         message: String,
     },
+    /// The weights file's header contradicts the agent the experiment builds
+    /// (or is no weights file).
+    #[error("{}: {source}", path.display())]
+    Header {
+        /// The weights file.
+        path: PathBuf,
+        /// The field and both values.
+        source: crate::experiment::results::WeightsError,
+    },
     /// The agent is no memoryless policy over (observation, option, previous
     /// option), so it has no finite chain to value or graph to draw.
     #[error("agent `{agent}` has no exact value or policy graph: {reason}")]
@@ -43,6 +52,18 @@ pub enum ExplainError {
         agent: String,
         /// Why.
         reason: String,
+    },
+    /// The Monte-Carlo check would run longer than its bound.
+    #[error("--episodes: {episodes} episodes of up to {horizon} steps (γ = {gamma}) are more than the limit of {limit} steps; use at most {} episodes", limit / *horizon as u64)]
+    TooLong {
+        /// Episodes asked for.
+        episodes: usize,
+        /// Steps per episode (γ^t < 10⁻⁹).
+        horizon: usize,
+        /// The discount.
+        gamma: f64,
+        /// [`super::trained::MAX_MONTE_CARLO_STEPS`].
+        limit: u64,
     },
     /// Replaying the agent failed.
     #[error("replaying agent `{agent}`, run {run}: {source}")]
