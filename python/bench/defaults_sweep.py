@@ -49,6 +49,7 @@ CANDIDATES: dict[str, tuple[str | None, dict]] = {
     "learned-4-rs": ("learned-4", {"reward_scaling": "returns"}),
     "learned-4-entropy": ("learned-4", {"algorithm": "ppo", "entropy": 0.01}),
     "learned-4-paper-rule": ("learned-4", {"algorithm": "reinforce"}),
+    "lstm-ppo": ("primitive", {"algorithm": "ppo", "network": "lstm"}),  # the default agent, written out
     "lstm-ppo-entropy": ("primitive", {"algorithm": "ppo", "network": "lstm", "entropy": 0.01}),
 }
 
