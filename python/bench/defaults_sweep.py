@@ -51,6 +51,10 @@ CANDIDATES: dict[str, tuple[str | None, dict]] = {
     "learned-4-paper-rule": ("learned-4", {"algorithm": "reinforce"}),
     "lstm-ppo": ("primitive", {"algorithm": "ppo", "network": "lstm"}),  # the default agent, written out
     "lstm-ppo-entropy": ("primitive", {"algorithm": "ppo", "network": "lstm", "entropy": 0.01}),
+    # The paper's turnkey agent and its control, at their defaults (the paper's rule): 4 learned options
+    # with random OOIs drawn by the run's seed, and the same options without OOIs.
+    "random-4": ("random-4", {}),
+    "none-4": ("none-4", {}),
 }
 
 # Best known levels of the sweep's level (the last 10% of training, undiscounted), for the score's 1:
@@ -78,7 +82,11 @@ def pomdp_path(repo: Path, name: str) -> Path:
 
 
 def options_toml(options: str | None) -> str:
-    return "" if options is None else f'options = "{options}"\n'
+    if options is None:
+        return ""
+    if options.startswith("none-"):  # random-N's options without their OOIs
+        return f'options = "random-{options[5:]}"\noois = "none"\n'
+    return f'options = "{options}"\n'
 
 
 def learner_toml(settings: dict) -> str:
@@ -150,6 +158,24 @@ def mmer(returns: list[float], lengths: list[int], batch: int) -> float:
     return best if best > -math.inf else (sum(group) / len(group) if group else math.nan)
 
 
+def popgym_options(options: str | None, action_space, seed: int):
+    """A candidate's option set over a POPGym env's (flattened) actions; None for the default agent."""
+    import numpy as np
+
+    import ooi
+
+    if options is None:
+        return None
+    if options == "primitive":
+        return ooi.OptionSet([ooi.Option("act", policy="learned", ends="always")])
+    kind, n = options.split("-")
+    if kind == "learned":
+        return ooi.OptionSet.learned(int(n))
+    n_actions = int(np.prod(action_space.nvec)) if hasattr(action_space, "nvec") else int(action_space.n)
+    drawn = ooi.OptionSet.random(int(n), n_actions, seed)
+    return drawn if kind == "random" else drawn.without_oois()
+
+
 def run_popgym_task(args, task: str, candidates: list[str], seeds: list[int], rows: list[dict]) -> None:
     import gymnasium as gym
     import numpy as np
@@ -188,11 +214,9 @@ def run_popgym_task(args, task: str, candidates: list[str], seeds: list[int], ro
     for seed in seeds:
         for c in candidates:
             options, settings = CANDIDATES[c]
-            opts = None if options is None else \
-                ooi.OptionSet([ooi.Option("act", policy="learned", ends="always")]) if options == "primitive" \
-                else ooi.OptionSet.learned(int(options.split("-")[1]))
             env = Count(cls())
             env.lengths = []
+            opts = popgym_options(options, env.action_space, seed)
             start = time.perf_counter()
             try:
                 learner = ooi.Learner(opts, env.observation_space, env.action_space, seed=seed, **settings)
