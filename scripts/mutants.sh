@@ -39,7 +39,7 @@ for file in "$@"; do
     echo "== $file: tests matching '$filter'" >&2
     status=0
     cargo mutants -p ooi -f "$file" --profile mutants --jobs 1 --timeout "$timeout" --output "$out" \
-        --cargo-test-arg=--lib -- "$filter" || status=$?
+        --cargo-arg=--lib -- "$filter" || status=$?
     # cargo-mutants exits 2 when mutants were missed, 3 on timeouts: the
     # counts are the result, not a failure of this script.
     [[ $status -le 3 ]] || exit "$status"

@@ -50,15 +50,17 @@ def main() -> int:
         tol = max(1e-3, 1e-3 * abs(lx)) if lx is not None else None
         cells = [r["problem"], r["states"], fmt(num(r["lower"])), fmt(num(r["upper"])), fmt(num(r["gap"]), 4)]
         cells += [r["points"] or "–", fmt(lx), fmt(num(r["upper_x0"])), fmt(num(r["bounds_seconds"]), 1)]
-        first = None
+        first, ran = None, []
         for k in ks:
             v = num(r[f"solve_{k}"])
+            if v is not None:
+                ran.append(k)
             hit = v is not None and lx is not None and v >= lx - tol
             if hit:
                 reached[k] += 1
                 first = first or k
             cells.append(("**" + fmt(v) + "**") if hit else fmt(v))
-        cells.append(first if first else f"more than {ks[-1]}" if ks else "–")
+        cells.append(first if first else f"more than {ran[-1]}" if ran else "–")
         a = agents.get(r["problem"], {})
         cells.append(fmt(num(a.get("random_oois"))))
         print("| " + " | ".join(cells) + " |")
@@ -68,6 +70,10 @@ def main() -> int:
         + ", ".join(f"{reached[k]} at K={k}" for k in ks)
         + "."
     )
+    noted = [r for r in rows if num(r["lower"]) is not None and r["note"]]
+    if noted:
+        print()
+        print("Notes: " + "; ".join(f"`{r['problem']}`: {r['note']}" for r in noted) + ".")
     left = [r for r in rows if num(r["lower"]) is None]
     if left:
         print()

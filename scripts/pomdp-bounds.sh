@@ -77,7 +77,7 @@ for file in "${files[@]}"; do
   fi
   if [[ -n $note ]]; then
     echo "$base: left out: $note" >&2
-    printf '%s,%s,%s,%s,%s,,,,,,,' "$problem" "$ns" "$na" "$no" "$gamma" >>"$csv"
+    printf '%s,%s,%s,%s,%s,,,,,,,,' "$problem" "$ns" "$na" "$no" "$gamma" >>"$csv"
     for _ in $nodes; do printf ',' >>"$csv"; done
     printf '%s\n' "$(q "$note")" >>"$csv"
     continue
@@ -88,6 +88,11 @@ for file in "${files[@]}"; do
   t1=$(date +%s.%N)
   if [[ $status -ne 0 ]]; then
     note="ooi bounds: $(tail -1 "$work/bounds.err")"
+    echo "$base: left out: $note" >&2
+    printf '%s,%s,%s,%s,%s,,,,,,,,' "$problem" "$ns" "$na" "$no" "$gamma" >>"$csv"
+    for _ in $nodes; do printf ',' >>"$csv"; done
+    printf '%s\n' "$(q "$note")" >>"$csv"
+    continue
   fi
   # upper: the least of the sawtooth, FIB and QMDP lines (the sawtooth one
   # when it is there); points: the sawtooth's.
