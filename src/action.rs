@@ -432,6 +432,46 @@ mod tests {
         }
     }
 
+    /// A walk that counts the steps it accepted.
+    struct Counting {
+        walk: Walk,
+        accepted: usize,
+    }
+
+    impl ContinuousEnvironment for Counting {
+        fn name(&self) -> &'static str {
+            self.walk.name()
+        }
+        fn n_features(&self) -> usize {
+            self.walk.n_features()
+        }
+        fn n_observations(&self) -> Option<usize> {
+            self.walk.n_observations()
+        }
+        fn action_bounds(&self) -> &Bounds {
+            self.walk.action_bounds()
+        }
+        fn reset(&mut self, rng: &mut Rng, observation: &mut Observation) {
+            self.walk.reset(rng, observation)
+        }
+        fn step(&mut self, action: &[f32], rng: &mut Rng, observation: &mut Observation) -> Result<Step, ActionError> {
+            let step = self.walk.step(action, rng, observation);
+            self.accepted += step.is_ok() as usize;
+            step
+        }
+    }
+
+    /// The report's steps are the episodes' steps: each episode is played
+    /// three times (twice, then with refused actions between its steps),
+    /// so the walk accepts three times as many.
+    #[test]
+    fn the_report_counts_each_episodes_steps_once() {
+        let mut env = Counting { walk: Walk::new(Bug::None), accepted: 0 };
+        let report = check(&mut env, 3).unwrap();
+        assert!(report.steps > CHECK_EPISODES, "{report:?}");
+        assert_eq!(3 * report.steps, env.accepted);
+    }
+
     /// Each bug is found, with its message.
     #[test]
     fn the_continuous_checker_finds_each_bug() {
