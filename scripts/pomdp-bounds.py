@@ -75,9 +75,15 @@ def main() -> int:
         print()
         print("Notes: " + "; ".join(f"`{r['problem']}`: {r['note']}" for r in noted) + ".")
     left = [r for r in rows if num(r["lower"]) is None]
-    if left:
+    undiscounted = [r["problem"] for r in left if r["note"].startswith("discount 1")]
+    if undiscounted:
         print()
-        print("Left out: " + "; ".join(f"`{r['problem']}` ({r['note']})" for r in left) + ".")
+        print(f"Left out for their discount of 1 (an infinite-horizon bound needs a discount below 1), {len(undiscounted)}: "
+              + ", ".join(f"`{p}`" for p in sorted(undiscounted)) + ".")
+    others = [r for r in left if r["problem"] not in undiscounted]
+    if others:
+        print()
+        print("Left out: " + "; ".join(f"`{r['problem']}` ({r['note']})" for r in others) + ".")
     return 0
 
 

@@ -112,7 +112,9 @@ for file in "${files[@]}"; do
     else
       values+=("")
       why=$(tail -1 "$work/solve-$k.err")
-      note="${note:+$note; }K=$k: ${why##*: }"
+      why=${why#error: }
+      why=${why#"$file: --nodes $k: "}
+      note="${note:+$note; }K=$k: $why"
     fi
   done
   fields=()
