@@ -45,6 +45,7 @@ from pathlib import Path
 CANDIDATES: dict[str, tuple[str | None, dict]] = {
     "default": (None, {}),
     "learned-4": ("learned-4", {}),
+    "learned-5": ("learned-5", {}),
     "learned-8": ("learned-8", {}),
     "learned-4-rs": ("learned-4", {"reward_scaling": "returns"}),
     "learned-4-entropy": ("learned-4", {"algorithm": "ppo", "entropy": 0.01}),
