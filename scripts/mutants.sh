@@ -26,6 +26,11 @@ if [[ $# -eq 0 ]]; then
 fi
 command -v cargo-mutants >/dev/null || { echo "error: cargo-mutants missing: cargo install cargo-mutants" >&2; exit 1; }
 timeout=${OOI_MUTANTS_TIMEOUT:-120}
+# One target directory for every copy cargo-mutants makes, so that the
+# dependencies are built once for all files and runs, not once per file
+# (the first build of a copy took 13–25 minutes here; mutants build one at
+# a time, so they do not collide).
+export CARGO_TARGET_DIR=${OOI_MUTANTS_TARGET:-$PWD/target/mutants-build}
 for file in "$@"; do
     [[ -f $file ]] || { echo "error: $file: no such file" >&2; exit 2; }
     module=${file#src/}
