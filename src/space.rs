@@ -443,6 +443,35 @@ mod tests {
         assert!(ObservationSpace::new(Part::Tuple(vec![])).is_err());
     }
 
+    /// A box is scaled by `(v − low) / (high − low)` per value, and a value
+    /// whose bounds meet is 0 (not NaN); `n_values` counts every raw value.
+    #[test]
+    fn a_box_is_scaled_from_low_and_a_point_box_is_zero() {
+        let s = ObservationSpace::new(Part::Tuple(vec![
+            Part::Discrete { n: 2, start: 0 },
+            Part::Box { len: 3, scale: Some((vec![-1.0, 2.0, 10.0], vec![1.0, 2.0, 14.0])) },
+        ]))
+        .unwrap();
+        assert_eq!(s.n_values(), 4);
+        assert_eq!(s.n_features(), 5);
+        let (f, _) = features(&s, &[1.0, 0.5, 2.0, 13.0]);
+        assert_eq!(f, vec![0.0, 1.0, 0.75, 0.0, 0.75]);
+    }
+
+    /// Each condition of a malformed part is refused on its own: an empty
+    /// MultiDiscrete as well as one with a component of no value, and a
+    /// box whose high bounds alone have the wrong length.
+    #[test]
+    fn each_malformed_part_is_refused_alone() {
+        let refused = |p: Part| ObservationSpace::new(p).unwrap_err().to_string();
+        assert!(refused(Part::MultiDiscrete { nvec: vec![], start: vec![] }).contains("MultiDiscrete([])"));
+        assert!(refused(Part::MultiDiscrete { nvec: vec![3, 0], start: vec![0, 0] }).contains("MultiDiscrete([3, 0])"));
+        let e = refused(Part::Box { len: 2, scale: Some((vec![0.0, 0.0], vec![1.0])) });
+        assert!(e.contains("bounds of 2 and 1 values for 2"), "{e}");
+        let e = refused(Part::Box { len: 2, scale: Some((vec![0.0], vec![1.0, 1.0])) });
+        assert!(e.contains("bounds of 1 and 2 values for 2"), "{e}");
+    }
+
     #[test]
     fn too_many_observations_leave_the_space_unindexed() {
         let s = ObservationSpace::new(Part::MultiBinary { n: 17 }).unwrap();
