@@ -978,3 +978,37 @@ fn lanes_run_the_episodes_of_single_runs_from_the_lanes_seeds() {
         }
     }
 }
+
+/// Lanes driven through their public accessors, as the Python crate's
+/// vector envs drive them: a lane runs no episode until its first action,
+/// then runs one until a step ends it; each lane acts on the observation
+/// written into it (a fixed option acting by the observation's index: the
+/// action is the index written into that lane, not another lane's).
+#[test]
+fn lanes_act_on_the_observation_written_into_them() {
+    let o =
+        OptionDef { name: "o".into(), policy: OptionPolicy::Fixed(vec![2, 0, 1]), termination: Termination::Always };
+    let set = OptionSet::new(3, vec![o], vec![InitiationSet::everywhere(1)]).unwrap();
+    let mut rng = Rng::seed_from_u64(5);
+    let mut l = Learner::new(set, 3, LearnerConfig::default(), &mut rng);
+    assert!(l.lanes(0, &mut rng).is_empty());
+    let mut lanes = l.lanes(2, &mut rng);
+    assert!(!lanes.is_empty());
+    assert_eq!(lanes.len(), 2);
+    for round in 0..3 {
+        for k in 0..2 {
+            let index = (k + round) % 3;
+            let obs = lanes.observation_mut(k);
+            obs.features = (0..3).map(|i| (i == index) as u8 as f32).collect();
+            obs.index = Some(index);
+            assert_eq!(lanes.running(k), round > 0, "round {round}, lane {k}");
+            assert_eq!(l.lane_act(&mut lanes, k).unwrap(), [2, 0, 1][index], "round {round}, lane {k}");
+            assert!(lanes.running(k));
+        }
+        for k in 0..2 {
+            let ended = l.lane_step(&mut lanes, k, 1.0, round == 2, &mut rng).unwrap();
+            assert_eq!(ended.is_some(), round == 2);
+            assert_eq!(lanes.running(k), round < 2);
+        }
+    }
+}
