@@ -96,6 +96,11 @@ impl fmt::Display for Evaluation {
     }
 }
 
+/// Whether `n` unknowns are too many for the dense solver's matrix.
+fn over_dense_limit(n: usize) -> bool {
+    n > DENSE_LIMIT_UNKNOWNS
+}
+
 /// `V = b + P V`, P stored row by row (rows in order; a column may repeat
 /// within a row, the entries then add up).
 struct Chain {
@@ -143,7 +148,7 @@ impl Chain {
             Solver::DenseLu => true,
             Solver::ValueIteration => false,
         };
-        if dense && n > DENSE_LIMIT_UNKNOWNS {
+        if dense && over_dense_limit(n) {
             return Err(EvaluateError::TooLarge(format!(
                 "{n} unknowns are too large for the dense solver (its matrix would take {:.1} GB; the limit is \
                  {DENSE_LIMIT_UNKNOWNS} unknowns): use the iterative solver",
@@ -459,6 +464,51 @@ pub(crate) mod tests {
     use crate::pomdp::{load, PomdpEnv};
     use crate::Rng;
     use rand::{Rng as _, SeedableRng};
+
+    /// The solver's report names the method and the system, the residual
+    /// in one significant digit.
+    #[test]
+    fn an_evaluation_reports_its_method_and_system() {
+        let e = |method| Evaluation { value: 1.5, method, residual: 2.2e-16, unknowns: 380, entries: 1520 }.to_string();
+        assert_eq!(e(Method::DenseLu), "dense LU on 380 unknowns, 1520 entries, residual 2.2e-16");
+        assert_eq!(
+            e(Method::ValueIteration { sweeps: 7 }),
+            "value iteration (7 sweeps) on 380 unknowns, 1520 entries, residual 2.2e-16"
+        );
+    }
+
+    /// The residual is ‖b + P v − v‖∞, and the solution's is within
+    /// rounding of 0. One unknown, `V = 1 + 0.5 V`: V = 2; at v = 1 the
+    /// residual is 0.5, at v = 3 it is 0.5 too.
+    #[test]
+    fn the_residual_is_the_largest_error_of_the_equations() {
+        let mut c = Chain::new(2);
+        c.b = vec![1.0, 0.0];
+        c.push(0, 0.5);
+        c.end_row();
+        c.push(0, 1.0);
+        c.end_row();
+        assert_eq!(c.residual(&[1.0, 1.0]), 0.5);
+        assert_eq!(c.residual(&[3.0, 3.0]), 0.5);
+        assert_eq!(c.residual(&[2.0, 1.0]), 1.0);
+        let (v, method, r) = c.solve(Solver::DenseLu, 0.5).unwrap();
+        assert_eq!(method, Method::DenseLu);
+        assert!((v[0] - 2.0).abs() < 1e-12 && (v[1] - 2.0).abs() < 1e-12, "{v:?}");
+        assert!((0.0..1e-12).contains(&r), "{r}");
+    }
+
+    /// The dense solver takes up to DENSE_LIMIT_UNKNOWNS unknowns and
+    /// refuses one more, before building anything.
+    #[test]
+    fn the_dense_solver_refuses_one_unknown_over_its_limit() {
+        assert!(!over_dense_limit(DENSE_LIMIT_UNKNOWNS));
+        assert!(over_dense_limit(DENSE_LIMIT_UNKNOWNS + 1));
+        let mut c = Chain::new(DENSE_LIMIT_UNKNOWNS + 1);
+        for _ in 0..c.n() {
+            c.end_row();
+        }
+        assert!(matches!(c.solve(Solver::DenseLu, 0.9), Err(EvaluateError::TooLarge(_))));
+    }
 
     /// Tiger with "listen, then open the door opposite the sound, then
     /// listen again": by hand, with γ = 0.95, listening pays −1 and the
