@@ -497,6 +497,22 @@ pub(crate) mod tests {
         assert!((0.0..1e-12).contains(&r), "{r}");
     }
 
+    /// Value iteration stops at the first sweep whose bound on the new
+    /// iterate's residual (γ times the sweep's change) is met and checked:
+    /// on `V = 1 + 0.5 V` from 0 the k-th sweep changes V by 0.5^(k−1), so
+    /// γ = 0.5 stops it at the first k with 0.5^k ≤ 1e-10, k = 34.
+    #[test]
+    fn value_iteration_stops_at_the_first_sweep_within_the_tolerance() {
+        let mut c = Chain::new(1);
+        c.b = vec![1.0];
+        c.push(0, 0.5);
+        c.end_row();
+        let (v, method, r) = c.solve(Solver::ValueIteration, 0.5).unwrap();
+        assert_eq!(method, Method::ValueIteration { sweeps: 34 });
+        assert_eq!(r, 0.5f64.powi(34));
+        assert!((v[0] - 2.0).abs() <= ITERATIVE_RESIDUAL * 2.0, "{v:?}");
+    }
+
     /// The dense solver takes up to DENSE_LIMIT_UNKNOWNS unknowns and
     /// refuses one more, before building anything.
     #[test]
