@@ -513,6 +513,32 @@ pub(crate) mod tests {
         assert!((v[0] - 2.0).abs() <= ITERATIVE_RESIDUAL * 2.0, "{v:?}");
     }
 
+    /// Options that do not fit the POMDP are refused, each way alone: μ
+    /// over the wrong number of observations, an option's policy over the
+    /// wrong number of observations, or over the wrong number of actions.
+    #[test]
+    fn options_that_do_not_fit_are_refused_each_way_alone() {
+        let m = load("tiger").unwrap();
+        let (no, na) = (m.observations.len(), m.actions.len());
+        let fits = OptionsPolicy {
+            names: vec!["o".into()],
+            initiation: vec![crate::options::InitiationSet::everywhere(1)],
+            mu: vec![vec![1.0]; no],
+            policy: vec![vec![vec![1.0 / na as f64; na]; no]],
+            termination: vec![vec![1.0; no]],
+        };
+        assert!(options_value(&m, &fits).is_ok());
+        let mut short_mu = fits.clone();
+        short_mu.mu.pop();
+        let mut short_policy = fits.clone();
+        short_policy.policy[0].pop();
+        let mut few_actions = fits.clone();
+        few_actions.policy[0][1].pop();
+        for p in [short_mu, short_policy, few_actions] {
+            assert!(matches!(options_value(&m, &p), Err(EvaluateError::DoesNotFit(_))), "{p:?}");
+        }
+    }
+
     /// The dense solver takes up to DENSE_LIMIT_UNKNOWNS unknowns and
     /// refuses one more, before building anything.
     #[test]
