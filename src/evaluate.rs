@@ -539,6 +539,97 @@ pub(crate) mod tests {
         }
     }
 
+    /// One state, reward 1 for action 0 and 0 for action 1, γ = 0.5, and
+    /// `observations` observations, each seen with the same probability.
+    fn two_actions(observations: usize) -> Pomdp {
+        let o: String = (0..observations).map(|x| format!(" {}", 1.0 / observations as f64)).collect();
+        Pomdp::parse(&format!(
+            "discount: 0.5\nvalues: reward\nstates: 1\nactions: 2\nobservations: {observations}\n\
+             T: * : 0 : 0 1.0\nO: * : 0{o}\nR: 0 : * : * : * 1.0\nR: 1 : * : * : * 0.0\n"
+        ))
+        .unwrap()
+    }
+
+    /// An option that may go on (β = 1/2) under a top level that splits
+    /// after it, by hand: ω0 acts 0 (reward 1) and ends with P = 1/2, then ω0
+    /// or ω1 each with P = 1/2; ω1 acts 1 (reward 0) and ends, then ω0. So
+    /// V0 = 1 + γ (V0/2 + (V0/2 + V1/2)/2) and V1 = γ V0: with γ = 1/2,
+    /// V0 = 1 + 7 V0 / 16, V0 = 16/9.
+    #[test]
+    fn an_option_that_may_go_on_by_hand() {
+        let m = two_actions(1);
+        let d = Decisions {
+            names: vec!["ω0".into(), "ω1".into()],
+            top: vec![vec![Some(vec![1.0, 0.0]), Some(vec![0.5, 0.5]), Some(vec![1.0, 0.0])]],
+            step: vec![vec![vec![(0, 1.0, 0.5)]], vec![vec![(1, 1.0, 1.0)]]],
+        };
+        let e = evaluate_decisions(&m, &d, Solver::DenseLu).unwrap();
+        assert!((e.value - 16.0 / 9.0).abs() < 1e-12, "{}", e.value);
+        // An option that never ends needs no option to follow it: V = 1 / (1 − γ).
+        let d = Decisions {
+            names: vec!["ω0".into()],
+            top: vec![vec![Some(vec![1.0]), None]],
+            step: vec![vec![vec![(0, 1.0, 0.0)]]],
+        };
+        let e = evaluate_decisions(&m, &d, Solver::DenseLu).unwrap();
+        assert!((e.value - 2.0).abs() < 1e-12, "{}", e.value);
+    }
+
+    /// An option needs an action only where it may be running: ω1 has none
+    /// in observation 1, which is no fault while ω1 only starts in 0 and
+    /// always ends; it is one once ω1 may start in 1, at the start or after
+    /// ω0, or may go on into 1.
+    #[test]
+    fn an_option_needs_an_action_only_where_it_may_run() {
+        let m = two_actions(2);
+        let step = |beta1: f64| vec![vec![vec![(0, 1.0, 1.0)]; 2], vec![vec![(1, 1.0, beta1)], vec![]]];
+        let top = |start1: f64, after0: f64| {
+            vec![
+                vec![Some(vec![0.5, 0.5]), Some(vec![0.5, 0.5]), Some(vec![1.0, 0.0])],
+                vec![Some(vec![1.0 - start1, start1]), Some(vec![1.0 - after0, after0]), Some(vec![1.0, 0.0])],
+            ]
+        };
+        let names = vec!["ω0".to_string(), "ω1".to_string()];
+        let d = |start1, after0, beta1| Decisions { names: names.clone(), top: top(start1, after0), step: step(beta1) };
+        assert!(evaluate_decisions(&m, &d(0.0, 0.0, 1.0), Solver::DenseLu).is_ok());
+        for (start1, after0, beta1) in [(0.5, 0.0, 1.0), (0.0, 0.5, 1.0), (0.0, 0.0, 0.5)] {
+            let e = evaluate_decisions(&m, &d(start1, after0, beta1), Solver::DenseLu).unwrap_err();
+            assert!(matches!(e, EvaluateError::NoOption(_)), "{start1} {after0} {beta1}: {e}");
+            assert!(e.to_string().contains("option ω1 may be running in observation"), "{e}");
+        }
+    }
+
+    /// Decisions that do not fit the POMDP are refused, each way alone.
+    #[test]
+    fn decisions_that_do_not_fit_are_refused_each_way_alone() {
+        let m = two_actions(2);
+        let fits = Decisions {
+            names: vec!["ω0".into()],
+            top: vec![vec![Some(vec![1.0]); 2]; 2],
+            step: vec![vec![vec![(0, 1.0, 1.0)]; 2]],
+        };
+        assert!(evaluate_decisions(&m, &fits, Solver::DenseLu).is_ok());
+        let mut bad = vec![fits.clone(); 5];
+        bad[0].top.pop();
+        bad[1].top[1].pop();
+        bad[2].step.push(vec![vec![(0, 1.0, 1.0)]; 2]);
+        bad[3].step[0].pop();
+        bad[4].step[0][1] = vec![(2, 1.0, 1.0)];
+        for (k, d) in bad.iter().enumerate() {
+            let e = evaluate_decisions(&m, d, Solver::DenseLu);
+            assert!(matches!(e, Err(EvaluateError::DoesNotFit(_))), "case {k}: {e:?}");
+        }
+    }
+
+    /// The best memoryless policy without OOIs, by enumeration: always the
+    /// rewarding action, worth 1 / (1 − γ) = 2.
+    #[test]
+    fn the_best_policy_without_oois_by_hand() {
+        let (v, map) = best_without_oois(&two_actions(2)).unwrap();
+        assert_eq!(map, vec![0, 0]);
+        assert!((v - 2.0).abs() < 1e-12, "{v}");
+    }
+
     /// The dense solver takes up to DENSE_LIMIT_UNKNOWNS unknowns and
     /// refuses one more, before building anything.
     #[test]
