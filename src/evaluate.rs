@@ -630,6 +630,24 @@ pub(crate) mod tests {
         assert!((v - 2.0).abs() < 1e-12, "{v}");
     }
 
+    /// Where the best action depends on the observation, enumeration finds
+    /// that map: two states, seen as observations 0 and 1, the action equal
+    /// to the state paying 1, the state drawn anew each step; observation 2
+    /// is never seen, so its action ties, and the first map of the
+    /// enumeration (observation 0's action the fastest digit) is kept.
+    #[test]
+    fn the_best_policy_without_oois_follows_the_observation() {
+        let m = Pomdp::parse(
+            "discount: 0.5\nvalues: reward\nstates: 2\nactions: 2\nobservations: 3\n\
+             T: * : 0 : 0 0.5\nT: * : 0 : 1 0.5\nT: * : 1 : 0 0.5\nT: * : 1 : 1 0.5\n\
+             O: * : 0 : 0 1.0\nO: * : 1 : 1 1.0\nR: 0 : 0 : * : * 1.0\nR: 1 : 1 : * : * 1.0\n",
+        )
+        .unwrap();
+        let (v, map) = best_without_oois(&m).unwrap();
+        assert_eq!(map, vec![0, 1, 0]);
+        assert!((v - 2.0).abs() < 1e-12, "{v}");
+    }
+
     /// The dense solver takes up to DENSE_LIMIT_UNKNOWNS unknowns and
     /// refuses one more, before building anything.
     #[test]
