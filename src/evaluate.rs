@@ -542,7 +542,7 @@ pub(crate) mod tests {
     /// One state, reward 1 for action 0 and 0 for action 1, γ = 0.5, and
     /// `observations` observations, each seen with the same probability.
     fn two_actions(observations: usize) -> Pomdp {
-        let o: String = (0..observations).map(|x| format!(" {}", 1.0 / observations as f64)).collect();
+        let o: String = (0..observations).map(|_| format!(" {}", 1.0 / observations as f64)).collect();
         Pomdp::parse(&format!(
             "discount: 0.5\nvalues: reward\nstates: 1\nactions: 2\nobservations: {observations}\n\
              T: * : 0 : 0 1.0\nO: * : 0{o}\nR: 0 : * : * : * 1.0\nR: 1 : * : * : * 0.0\n"
