@@ -434,7 +434,7 @@ class OptionSet:
         options. (An option that goes on is the top level choosing it again, so one step loses nothing.) An
         experiment file's ``options = "learned-N"``; :meth:`with_learned_oois` (a file's ``oois =
         "learned"``) keeps a set's own options. ``ooi explain --graph`` draws what was learned. ``n`` is a
-        whole number from 2 to 1000. The default agent of ``ooi.Learner(None, …)`` over discrete actions.
+        whole number from 2 to 1000.
 
         Raises ``ValueError`` for any other ``n``.
         """
