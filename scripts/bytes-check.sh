@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The paper's experiment files keep their bytes: short runs of every agent of
-# the built-in experiments, the LSTM variant files and a `.pomdp` experiment,
+# the built-in experiments (the continuous ones too), the LSTM variant files
+# and a `.pomdp` experiment,
 # by two ooi binaries, then `diff -r` of their results (run CSVs, weights,
 # behaviour files; not the run-time JSON, whose seconds differ).
 #
@@ -20,6 +21,8 @@ runs=(
   "duplicated-input|duplicated-input|2|3000"
   "abab|abab|2|1500"
   "khepera|khepera|1|60"
+  "dial|dial|2|1500"
+  "khepera-continuous|khepera-continuous|1|40"
   "treemaze-lstm|experiments/lstm/treemaze-lstm.toml|1|600"
   "object-gathering-lstm|experiments/lstm/object-gathering-lstm.toml|1|600"
   "duplicated-input-lstm|experiments/lstm/duplicated-input-lstm.toml|1|1500"

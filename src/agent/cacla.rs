@@ -36,8 +36,8 @@
 //! (the option's first step is then an entry of the batch, which fits
 //! `V(x, ω)`); other settings are refused ([`CaclaError`]).
 
-use super::{set_input, Algorithm, Episode, FixedSteps, Hierarchy, LearnError, Learner, LearnerConfig, Network};
-use super::{ArgumentPolicy, Recording};
+use super::ArgumentPolicy;
+use super::{set_input, EnvRef, Episode, FixedSteps, Hierarchy, LearnError, Learner, LearnerConfig, Network};
 use crate::action::{Bounds, ContinuousEnvironment};
 use crate::env::Observation;
 use crate::nn::{Adam, AdamConfig, Mlp};
@@ -179,13 +179,12 @@ struct Running {
     discount: f32,
 }
 
-/// The paper's learner for the top level, and CACLA for the arguments of
-/// parametric options, over an environment with continuous actions.
+/// The argument actor of CACLA: what the learner's episode loop
+/// ([`Learner::run`]) asks for a parametric option's θ when it starts, and
+/// tells of every step, so that the rule runs when the option ends.
 #[derive(Clone, Debug)]
-pub struct Cacla {
-    learner: Learner,
+pub(super) struct Arguments {
     config: CaclaConfig,
-    options: Arc<ContinuousOptions>,
     /// Features → every parametric option's head.
     actor: Mlp,
     adam: Adam,
@@ -196,7 +195,6 @@ pub struct Cacla {
     /// The option [`Cacla::act`] last started with an argument, and θ.
     started: Option<(usize, Vec<f32>)>,
     // Scratch.
-    action: Vec<f32>,
     h: Vec<f32>,
     dh: Vec<f32>,
     out: Vec<f32>,
@@ -204,25 +202,10 @@ pub struct Cacla {
     input: Vec<(u32, f32)>,
 }
 
-impl Cacla {
-    /// A learner over `options` for observations of `n_features` features:
-    /// the top level as `learner` configures it (built first, from `rng`,
-    /// as [`Learner::new`]), then the argument actor (its hidden layer
-    /// Glorot from `rng`, its output layer zero).
-    pub fn new(
-        options: ContinuousOptions,
-        n_features: usize,
-        learner: LearnerConfig,
-        config: CaclaConfig,
-        rng: &mut Rng,
-    ) -> Result<Cacla, CaclaError> {
-        config.check(&learner)?;
-        let options = Arc::new(options);
-        let mut learner = Learner::new(options.set().clone(), n_features, learner, rng);
-        learner.hierarchy = Hierarchy::with_continuous(options.clone(), learner.config.single_option);
-        // The arguments learn even where the top level has nothing to: the
-        // batch is kept so that the critic is fitted.
-        learner.learns = true;
+impl Arguments {
+    /// The actor for `options`' arguments: its hidden layer Glorot from
+    /// `rng`, its output layer zero.
+    fn new(options: &ContinuousOptions, n_features: usize, config: CaclaConfig, rng: &mut Rng) -> Arguments {
         let mut heads = Vec::with_capacity(options.options().len());
         let mut n_out = 0;
         for o in options.options() {
@@ -237,219 +220,77 @@ impl Cacla {
         actor.params[o.offset..o.offset + o.size()].fill(0.0);
         let adam =
             Adam::new(actor.params.len(), AdamConfig { learning_rate: config.learning_rate, ..Default::default() });
-        Ok(Cacla {
-            action: vec![0.0; options.actions().dim()],
+        Arguments {
             h: vec![0.0; config.hidden],
             dh: vec![0.0; config.hidden],
             out: vec![0.0; actor.n_out()],
             dout: vec![0.0; actor.n_out()],
             input: Vec::with_capacity(n_features),
-            learner,
             config,
-            options,
             actor,
             adam,
             heads,
             running: None,
             stats: CaclaStats::default(),
             started: None,
-        })
-    }
-
-    /// The top level's learner (its networks, episodes, last update).
-    pub fn learner(&self) -> &Learner {
-        &self.learner
-    }
-    /// The options.
-    pub fn options(&self) -> &ContinuousOptions {
-        &self.options
-    }
-    /// Starts (`true`) or stops logging the option behind every primitive
-    /// step of training ([`Cacla::take_option_log`]); changes nothing else.
-    pub fn log_options(&mut self, on: bool) {
-        self.learner.log_options(on);
-    }
-    /// The options logged since the last call, one per primitive step.
-    pub fn take_option_log(&mut self) -> Vec<usize> {
-        self.learner.take_option_log()
-    }
-    /// What CACLA did so far.
-    pub fn stats(&self) -> CaclaStats {
-        self.stats
-    }
-    /// The argument actor's parameters (flat, as `nn` lays them out).
-    pub fn actor_params(&self) -> &[f32] {
-        &self.actor.params
-    }
-    /// (inputs, hidden units, outputs) of the argument actor: the outputs
-    /// are every parametric option's head in option order, `d_ω` each (1 if
-    /// no option takes an argument).
-    pub fn actor_shape(&self) -> (usize, usize, usize) {
-        (self.actor.n_in(), self.actor.n_hidden(), self.actor.n_out())
-    }
-    /// The settings.
-    pub fn config(&self) -> &CaclaConfig {
-        &self.config
-    }
-
-    /// Replaces the top level's networks (as [`Learner::load_weights`]) and
-    /// the argument actor's parameters by saved ones (a run's weights file,
-    /// `experiment::results`); every size must match. Adam's moments start
-    /// again: the weights are for acting, or for training on from them.
-    pub fn load_weights(&mut self, actor: &[f32], critic: &[f32], arguments: &[f32]) -> Result<(), CaclaWeightsError> {
-        let needs = self.actor.params.len();
-        if arguments.len() != needs {
-            return Err(CaclaWeightsError::Arguments { found: arguments.len(), needs });
         }
-        self.learner.load_weights(actor, critic)?;
-        self.actor.params.copy_from_slice(arguments);
-        Ok(())
     }
 
-    /// A copy that acts with the current policy and arguments and learns
-    /// nothing (as [`Learner::frozen`]).
-    pub fn frozen(&self) -> Cacla {
-        let mut copy = self.clone();
-        copy.learner = self.learner.frozen();
-        copy.running = None;
-        copy
+    /// An episode starts: no option runs.
+    pub(super) fn start_episode(&mut self) {
+        self.running = None;
     }
 
-    /// The next continuous action at `observation` of the current policy,
-    /// written to `action`, run step by step in `hierarchy` (a clone of the
-    /// learner's [`Learner::hierarchy`], begun with
-    /// [`Hierarchy::start_episode`] at each episode's start): the top level
-    /// sampled from its policy (its most probable option with `greedy`),
-    /// each parametric option's argument the actor's mean μ(x), no
-    /// exploration. Learns nothing; [`Cacla::started`] then tells the
-    /// argument of an option this step started.
-    pub fn act(
-        &mut self,
-        hierarchy: &mut Hierarchy,
-        observation: &Observation,
-        greedy: bool,
-        action: &mut [f32],
-        rng: &mut Rng,
-    ) -> Result<super::Act, LearnError> {
-        self.started = None;
-        let n_features = self.learner.n_features;
-        let mut policy = super::Frozen { learner: &mut self.learner, greedy };
-        let mut mean = Mean {
+    /// The hierarchy's [`ArgumentPolicy`] in training: θ drawn around the
+    /// mean, the option's start kept for its update (`V(x, ω)` from
+    /// `critic`).
+    pub(super) fn sampler<'a>(
+        &'a mut self,
+        critic: &'a mut dyn super::network::Network,
+        n_features: usize,
+    ) -> impl ArgumentPolicy + 'a {
+        Sampler {
             actor: &self.actor,
+            critic,
             heads: &self.heads,
+            sigma: self.config.sigma,
             n_features,
             h: &mut self.h,
             out: &mut self.out,
             input: &mut self.input,
-            started: &mut self.started,
-        };
-        hierarchy.act_continuous(observation, &mut policy, &mut mean, action, rng)
-    }
-
-    /// The parametric option the last [`Cacla::act`] started, and the
-    /// argument θ it gave it (`None` if that step continued an option or
-    /// started one without argument).
-    pub fn started(&self) -> Option<(usize, &[f32])> {
-        self.started.as_ref().map(|(o, theta)| (*o, theta.as_slice()))
-    }
-
-    /// The actor's mean argument μ(x) of `option` at `observation`, clipped
-    /// to its box, into `theta` (empty for an option without argument): the
-    /// learned argument, as a greedy agent would take it.
-    pub fn mean(&mut self, observation: &Observation, option: usize, theta: &mut [f32]) {
-        let bounds = &self.options.options()[option].argument;
-        let scratch = (&mut self.input, &mut self.h[..], &mut self.out[..]);
-        let n = self.learner.n_features;
-        draw_argument(&self.actor, &self.heads, n, scratch, observation, option, bounds, None, theta);
-    }
-
-    /// Runs one episode, learning from it: the top level as
-    /// [`Learner::run_episode`] does (its update every `update_every`
-    /// episodes), each parametric option's argument by CACLA as it ends.
-    pub fn run_episode(&mut self, env: &mut dyn ContinuousEnvironment, rng: &mut Rng) -> Result<Episode, LearnError> {
-        crate::nn::flush_subnormals();
-        let l = &mut self.learner;
-        let first = l.trace.len();
-        l.trace.episode_start.push(first);
-        l.actor.start_episode();
-        l.hierarchy.start_episode(l.episodes);
-        self.running = None;
-        let mut obs = std::mem::take(&mut l.observation);
-        env.reset(rng, &mut obs);
-        let result = self.act_episode(env, rng, &mut obs);
-        let l = &mut self.learner;
-        l.observation = obs;
-        let episode = result?;
-        match l.config.algorithm {
-            Algorithm::Reinforce => l.learn_from_episode(first, rng)?,
-            Algorithm::Ppo => l.ppo_after_episode(rng)?,
+            running: &mut self.running,
         }
-        l.episodes += 1;
-        Ok(episode)
     }
 
-    /// The episode's steps: the hierarchy's decisions recorded in the
-    /// learner's trace (as `Learner::act_episode` does), θ drawn when a
-    /// parametric option starts, the CACLA rule when it ends.
-    fn act_episode(
+    /// After a primitive step with `reward` (`terminated` and `done` as the
+    /// environment said; `act` the hierarchy's): the running option's return
+    /// so far, and CACLA's rule if it ended, with `value(x′, ω)` the critic
+    /// ([`value_of`]) for the TD error of the choice.
+    pub(super) fn after_step(
         &mut self,
-        env: &mut dyn ContinuousEnvironment,
-        rng: &mut Rng,
-        obs: &mut Observation,
-    ) -> Result<Episode, LearnError> {
-        let gamma = self.learner.config.gamma;
-        let mut episode = Episode { ret: 0.0, length: 0 };
-        loop {
-            let l = &mut self.learner;
-            let mut recording = Recording {
-                learned_oois: super::learned_oois(l.hierarchy.options()),
-                actor: l.actor.as_mut(),
-                trace: &mut l.trace,
-                input: &mut l.input,
-                out: &mut l.out,
-                n_features: l.n_features,
-                config: &l.config,
-                episode: l.episodes,
-                folded: false,
-            };
-            let mut sampler = Sampler {
-                actor: &self.actor,
-                critic: l.critic.as_mut(),
-                heads: &self.heads,
-                sigma: self.config.sigma,
-                n_features: l.n_features,
-                h: &mut self.h,
-                out: &mut self.out,
-                input: &mut self.input,
-                running: &mut self.running,
-            };
-            let act = l.hierarchy.act_continuous(obs, &mut recording, &mut sampler, &mut self.action, rng)?;
-            let step = env.step(&self.action, rng, obs)?;
-            // `fixed_steps = "keep"`: every step is an entry of its own.
-            l.trace.reward.push(step.reward);
-            l.trace.discount.push(gamma);
-            episode.ret += step.reward;
-            episode.length += 1;
-            if let Some(r) = &mut self.running {
-                r.ret += r.discount * step.reward;
-                r.discount *= gamma;
-            }
-            if act.end || step.done() {
-                if let Some(r) = self.running.take() {
-                    let next = match (step.terminated, act.end) {
-                        (true, _) => 0.0,
-                        (false, true) => self.learner.value(obs, None),
-                        (false, false) => self.learner.value(obs, Some(act.option)),
-                    };
-                    let delta = r.ret + r.discount * next - r.value;
-                    self.stats.ended += 1;
-                    if self.update(&r, delta) {
-                        self.stats.updates += 1;
-                    }
+        act: &super::Act,
+        reward: f32,
+        gamma: f32,
+        terminated: bool,
+        done: bool,
+        value: &mut dyn FnMut(Option<usize>) -> f32,
+    ) {
+        if let Some(r) = &mut self.running {
+            r.ret += r.discount * reward;
+            r.discount *= gamma;
+        }
+        if act.end || done {
+            if let Some(r) = self.running.take() {
+                let next = match (terminated, act.end) {
+                    (true, _) => 0.0,
+                    (false, true) => value(None),
+                    (false, false) => value(Some(act.option)),
+                };
+                let delta = r.ret + r.discount * next - r.value;
+                self.stats.ended += 1;
+                if self.update(&r, delta) {
+                    self.stats.updates += 1;
                 }
-            }
-            if step.done() {
-                return Ok(episode);
             }
         }
     }
@@ -478,6 +319,158 @@ impl Cacla {
         self.actor.backward(&r.input, &self.h, &self.dout, &mut self.dh);
         self.adam.step(&mut self.actor.params, &mut self.actor.grads);
         true
+    }
+}
+
+/// The paper's learner for the top level, and CACLA for the arguments of
+/// parametric options, over an environment with continuous actions: one
+/// [`Learner`], whose episode loop runs both action kinds, and the
+/// argument actor it asks and tells.
+#[derive(Clone, Debug)]
+pub struct Cacla {
+    learner: Learner,
+    options: Arc<ContinuousOptions>,
+    arguments: Arguments,
+}
+
+impl Cacla {
+    /// A learner over `options` for observations of `n_features` features:
+    /// the top level as `learner` configures it (built first, from `rng`,
+    /// as [`Learner::new`]), then the argument actor (its hidden layer
+    /// Glorot from `rng`, its output layer zero).
+    pub fn new(
+        options: ContinuousOptions,
+        n_features: usize,
+        learner: LearnerConfig,
+        config: CaclaConfig,
+        rng: &mut Rng,
+    ) -> Result<Cacla, CaclaError> {
+        config.check(&learner)?;
+        let options = Arc::new(options);
+        let mut learner = Learner::new(options.set().clone(), n_features, learner, rng);
+        learner.set_continuous(options.clone());
+        // The arguments learn even where the top level has nothing to: the
+        // batch is kept so that the critic is fitted.
+        learner.learns = true;
+        let arguments = Arguments::new(&options, n_features, config, rng);
+        Ok(Cacla { learner, options, arguments })
+    }
+
+    /// The top level's learner (its networks, episodes, last update).
+    pub fn learner(&self) -> &Learner {
+        &self.learner
+    }
+    /// The options.
+    pub fn options(&self) -> &ContinuousOptions {
+        &self.options
+    }
+    /// Starts (`true`) or stops logging the option behind every primitive
+    /// step of training ([`Cacla::take_option_log`]); changes nothing else.
+    pub fn log_options(&mut self, on: bool) {
+        self.learner.log_options(on);
+    }
+    /// The options logged since the last call, one per primitive step.
+    pub fn take_option_log(&mut self) -> Vec<usize> {
+        self.learner.take_option_log()
+    }
+    /// What CACLA did so far.
+    pub fn stats(&self) -> CaclaStats {
+        self.arguments.stats
+    }
+    /// The argument actor's parameters (flat, as `nn` lays them out).
+    pub fn actor_params(&self) -> &[f32] {
+        &self.arguments.actor.params
+    }
+    /// (inputs, hidden units, outputs) of the argument actor: the outputs
+    /// are every parametric option's head in option order, `d_ω` each (1 if
+    /// no option takes an argument).
+    pub fn actor_shape(&self) -> (usize, usize, usize) {
+        let a = &self.arguments.actor;
+        (a.n_in(), a.n_hidden(), a.n_out())
+    }
+    /// The settings.
+    pub fn config(&self) -> &CaclaConfig {
+        &self.arguments.config
+    }
+
+    /// Replaces the top level's networks (as [`Learner::load_weights`]) and
+    /// the argument actor's parameters by saved ones (a run's weights file,
+    /// `experiment::results`); every size must match. Adam's moments start
+    /// again: the weights are for acting, or for training on from them.
+    pub fn load_weights(&mut self, actor: &[f32], critic: &[f32], arguments: &[f32]) -> Result<(), CaclaWeightsError> {
+        let needs = self.arguments.actor.params.len();
+        if arguments.len() != needs {
+            return Err(CaclaWeightsError::Arguments { found: arguments.len(), needs });
+        }
+        self.learner.load_weights(actor, critic)?;
+        self.arguments.actor.params.copy_from_slice(arguments);
+        Ok(())
+    }
+
+    /// A copy that acts with the current policy and arguments and learns
+    /// nothing (as [`Learner::frozen`]).
+    pub fn frozen(&self) -> Cacla {
+        let mut copy = self.clone();
+        copy.learner = self.learner.frozen();
+        copy.arguments.running = None;
+        copy
+    }
+
+    /// The next continuous action at `observation` of the current policy,
+    /// written to `action`, run step by step in `hierarchy` (a clone of the
+    /// learner's [`Learner::hierarchy`], begun with
+    /// [`Hierarchy::start_episode`] at each episode's start): the top level
+    /// sampled from its policy (its most probable option with `greedy`),
+    /// each parametric option's argument the actor's mean μ(x), no
+    /// exploration. Learns nothing; [`Cacla::started`] then tells the
+    /// argument of an option this step started.
+    pub fn act(
+        &mut self,
+        hierarchy: &mut Hierarchy,
+        observation: &Observation,
+        greedy: bool,
+        action: &mut [f32],
+        rng: &mut Rng,
+    ) -> Result<super::Act, LearnError> {
+        let a = &mut self.arguments;
+        a.started = None;
+        let n_features = self.learner.n_features;
+        let mut policy = super::Frozen { learner: &mut self.learner, greedy };
+        let mut mean = Mean {
+            actor: &a.actor,
+            heads: &a.heads,
+            n_features,
+            h: &mut a.h,
+            out: &mut a.out,
+            input: &mut a.input,
+            started: &mut a.started,
+        };
+        hierarchy.act_continuous(observation, &mut policy, &mut mean, action, rng)
+    }
+
+    /// The parametric option the last [`Cacla::act`] started, and the
+    /// argument θ it gave it (`None` if that step continued an option or
+    /// started one without argument).
+    pub fn started(&self) -> Option<(usize, &[f32])> {
+        self.arguments.started.as_ref().map(|(o, theta)| (*o, theta.as_slice()))
+    }
+
+    /// The actor's mean argument μ(x) of `option` at `observation`, clipped
+    /// to its box, into `theta` (empty for an option without argument): the
+    /// learned argument, as a greedy agent would take it.
+    pub fn mean(&mut self, observation: &Observation, option: usize, theta: &mut [f32]) {
+        let bounds = &self.options.options()[option].argument;
+        let a = &mut self.arguments;
+        let scratch = (&mut a.input, &mut a.h[..], &mut a.out[..]);
+        let n = self.learner.n_features;
+        draw_argument(&a.actor, &a.heads, n, scratch, observation, option, bounds, None, theta);
+    }
+
+    /// Runs one episode, learning from it: the top level as
+    /// [`Learner::run_episode`] does (its update every `update_every`
+    /// episodes), each parametric option's argument by CACLA as it ends.
+    pub fn run_episode(&mut self, env: &mut dyn ContinuousEnvironment, rng: &mut Rng) -> Result<Episode, LearnError> {
+        self.learner.run(EnvRef::Continuous(env), Some(&mut self.arguments), rng)
     }
 }
 
@@ -609,7 +602,7 @@ impl Cacla {
         action: &mut [f32],
     ) -> Result<super::Act, LearnError> {
         /// The actor's arguments, apart from training (no record is kept).
-        struct Arguments<'a> {
+        struct Drawn<'a> {
             actor: &'a Mlp,
             heads: &'a [usize],
             sigma: f32,
@@ -619,7 +612,7 @@ impl Cacla {
             out: &'a mut [f32],
             input: &'a mut Vec<(u32, f32)>,
         }
-        impl ArgumentPolicy for Arguments<'_> {
+        impl ArgumentPolicy for Drawn<'_> {
             fn argument(
                 &mut self,
                 observation: &Observation,
@@ -634,15 +627,16 @@ impl Cacla {
                 draw_argument(actor, heads, n, scratch, observation, option, bounds, noise, theta);
             }
         }
-        let mut arguments = Arguments {
-            actor: &self.actor,
-            heads: &self.heads,
-            sigma: self.config.sigma,
+        let a = &mut self.arguments;
+        let mut arguments = Drawn {
+            actor: &a.actor,
+            heads: &a.heads,
+            sigma: a.config.sigma,
             greedy,
             n_features: self.learner.n_features,
-            h: &mut self.h,
-            out: &mut self.out,
-            input: &mut self.input,
+            h: &mut a.h,
+            out: &mut a.out,
+            input: &mut a.input,
         };
         let mut top = super::Frozen { learner: &mut self.learner, greedy };
         hierarchy.act_continuous(observation, &mut top, &mut arguments, action, rng)
@@ -678,7 +672,7 @@ mod tests {
         let config = CaclaConfig { learning_rate: lr, ..Default::default() };
         let mut c = Cacla::new(dial::options(true), 4, LearnerConfig::default(), config, &mut rng).unwrap();
         let (set0, set1) = (2, 3);
-        assert_eq!(c.heads, [0, 0, 0, 1], "one head of one output per parametric option");
+        assert_eq!(c.arguments.heads, [0, 0, 0, 1], "one head of one output per parametric option");
         let obs = knob(0);
         let mut theta = [0.0];
         c.mean(&obs, set0, &mut theta);
@@ -686,22 +680,22 @@ mod tests {
         let mut input = vec![];
         set_input(&mut input, 4, &obs, None);
         let r = Running { option: set0, input: input.clone(), target: vec![0.25], value: 0.0, ret: 0.0, discount: 1.0 };
-        let params = c.actor.params.clone();
+        let params = c.arguments.actor.params.clone();
         for delta in [-1.0, 0.0, f32::NAN] {
-            assert!(!c.update(&r, delta), "δ = {delta}");
-            assert_eq!(c.actor.params, params, "δ = {delta} leaves the actor");
+            assert!(!c.arguments.update(&r, delta), "δ = {delta}");
+            assert_eq!(c.arguments.actor.params, params, "δ = {delta} leaves the actor");
         }
         let (mut h, mut out) = (vec![0.0; 20], vec![0.0; 2]);
-        c.actor.forward(&input, &mut h, &mut out);
+        c.arguments.actor.forward(&input, &mut h, &mut out);
         let expected = 2.0 + 2.0 * lr * (1.0 + h.iter().map(|v| v.abs()).sum::<f32>());
-        assert!(c.update(&r, 0.3));
+        assert!(c.arguments.update(&r, 0.3));
         c.mean(&obs, set0, &mut theta);
         assert!((theta[0] - expected).abs() < 1e-5, "{} against {expected}", theta[0]);
         assert!(theta[0] > 2.0 && theta[0] < 2.5, "towards θ, not past it");
         c.mean(&obs, set1, &mut theta);
         assert_eq!(theta, [2.0]);
         // A second step with the same positive δ goes on towards θ.
-        assert!(c.update(&r, 1e-6));
+        assert!(c.arguments.update(&r, 1e-6));
         c.mean(&obs, set0, &mut theta);
         assert!(theta[0] > expected && theta[0] < 2.5);
     }
@@ -724,24 +718,24 @@ mod tests {
         set_input(&mut input, 4, &obs, None);
         let r = Running { option: 2, input: input.clone(), target: vec![0.25], value: 0.0, ret: 0.0, discount: 1.0 };
         let mut c = fresh(ArgumentRule::Gradient);
-        let params = c.actor.params.clone();
+        let params = c.arguments.actor.params.clone();
         for delta in [0.0, f32::NAN, f32::INFINITY] {
-            assert!(!c.update(&r, delta), "δ = {delta}");
-            assert_eq!(c.actor.params, params);
+            assert!(!c.arguments.update(&r, delta), "δ = {delta}");
+            assert_eq!(c.arguments.actor.params, params);
         }
         let (mut h, mut out) = (vec![0.0; 20], vec![0.0; 2]);
-        c.actor.forward(&input, &mut h, &mut out);
+        c.arguments.actor.forward(&input, &mut h, &mut out);
         let step = 2.0 * lr * (1.0 + h.iter().map(|v| v.abs()).sum::<f32>());
         let mut theta = [0.0];
-        assert!(c.update(&r, -0.5));
+        assert!(c.arguments.update(&r, -0.5));
         c.mean(&obs, 2, &mut theta);
         assert!((theta[0] - (2.0 - step)).abs() < 1e-5, "away from θ = 2.5: {}", theta[0]);
         let mut c = fresh(ArgumentRule::Gradient);
-        assert!(c.update(&r, 0.5));
+        assert!(c.arguments.update(&r, 0.5));
         c.mean(&obs, 2, &mut theta);
         assert!((theta[0] - (2.0 + step)).abs() < 1e-5, "towards θ = 2.5: {}", theta[0]);
         let mut c = fresh(ArgumentRule::Cacla);
-        assert!(!c.update(&r, -0.5), "CACLA ignores δ < 0");
+        assert!(!c.arguments.update(&r, -0.5), "CACLA ignores δ < 0");
         let rule: CaclaConfig = toml::from_str("rule = \"gradient\"").unwrap();
         assert_eq!(rule.rule, ArgumentRule::Gradient);
     }

@@ -65,11 +65,14 @@ use hierarchy::pick;
 pub use hierarchy::{Act, ArgumentPolicy, At, Decision, Hierarchy, Policy};
 pub use lanes::Lanes;
 
+use crate::action::ContinuousEnvironment;
 use crate::env::{Environment, Observation};
 use crate::nn::{sigmoid, Adam, AdamConfig, Lstm, LstmNet, Mlp};
+use crate::options::parametric::ContinuousOptions;
 use crate::options::{FixedTopLevel, OptionSet};
 use crate::Rng;
 use rand::Rng as _;
+use std::sync::Arc;
 use trace::{Trace, NO_SLOT};
 
 /// One finished episode.
@@ -136,6 +139,8 @@ pub struct Learner {
     advantages: Vec<f32>,
     /// The returns seen, for `reward_scaling = "returns"`.
     returns: RunningStd,
+    /// The continuous action of the step, over a box.
+    action: Vec<f32>,
 }
 
 /// Welford's running mean and variance.
@@ -213,6 +218,7 @@ impl Learner {
             dout: vec![0.0; m],
             advantages: Vec::new(),
             returns: RunningStd::default(),
+            action: Vec::new(),
             hierarchy,
         }
     }
@@ -362,10 +368,7 @@ impl Learner {
     /// The value network's estimate at `observation` in `option` (the
     /// baseline of the policy gradient); an LSTM's as [`Learner::policy`].
     pub fn value(&mut self, observation: &Observation, option: Option<usize>) -> f32 {
-        set_input(&mut self.input, self.n_features, observation, option);
-        let mut v = [0.0];
-        self.critic.inspect(&self.input, &mut v);
-        v[0]
+        value_of(self.critic.as_mut(), &mut self.input, self.n_features, observation, option)
     }
 
     /// Runs one episode, learning from it (every `update_every` episodes).
@@ -374,14 +377,33 @@ impl Learner {
     /// ([`crate::nn::flush_subnormals`]), so that every caller, `ooi run` or
     /// a library user, gets the same numbers.
     pub fn run_episode(&mut self, env: &mut dyn Environment, rng: &mut Rng) -> Result<Episode, LearnError> {
+        self.run(EnvRef::Discrete(env), None, rng)
+    }
+
+    /// One episode in `env`, whichever its actions, learning from it: the
+    /// one episode loop of every learner. With continuous actions, the
+    /// options' arguments are asked of `arguments` (CACLA's actor, told of
+    /// every step), or are their boxes' centres without.
+    fn run(
+        &mut self,
+        mut env: EnvRef,
+        mut arguments: Option<&mut cacla::Arguments>,
+        rng: &mut Rng,
+    ) -> Result<Episode, LearnError> {
         crate::nn::flush_subnormals();
         let first = self.trace.len();
         self.trace.episode_start.push(first);
         self.actor.start_episode();
         self.hierarchy.start_episode(self.episodes);
+        if let Some(a) = arguments.as_deref_mut() {
+            a.start_episode();
+        }
         let mut obs = std::mem::take(&mut self.observation);
-        env.reset(rng, &mut obs);
-        let result = self.act_episode(env, rng, &mut obs);
+        match &mut env {
+            EnvRef::Discrete(env) => env.reset(rng, &mut obs),
+            EnvRef::Continuous(env) => env.reset(rng, &mut obs),
+        }
+        let result = self.act_episode(&mut env, arguments, rng, &mut obs);
         self.observation = obs;
         let episode = result?;
         match self.config.algorithm {
@@ -390,6 +412,14 @@ impl Learner {
         }
         self.episodes += 1;
         Ok(episode)
+    }
+
+    /// Runs the options of `options` over continuous actions
+    /// ([`Hierarchy::with_continuous`]); the learner was built over their
+    /// [`ContinuousOptions::set`].
+    fn set_continuous(&mut self, options: Arc<ContinuousOptions>) {
+        self.action = vec![0.0; options.actions().dim()];
+        self.hierarchy = Hierarchy::with_continuous(options, self.config.single_option);
     }
 
     /// Empties the batch and what the networks kept of it.
@@ -403,7 +433,8 @@ impl Learner {
     /// recorded in the trace.
     fn act_episode(
         &mut self,
-        env: &mut dyn Environment,
+        env: &mut EnvRef,
+        mut arguments: Option<&mut cacla::Arguments>,
         rng: &mut Rng,
         obs: &mut Observation,
     ) -> Result<Episode, LearnError> {
@@ -421,9 +452,25 @@ impl Learner {
                 episode: self.episodes,
                 folded: false,
             };
-            let act = self.hierarchy.act(obs, &mut recording, rng)?;
+            let (act, step) = match env {
+                EnvRef::Discrete(env) => {
+                    let act = self.hierarchy.act(obs, &mut recording, rng)?;
+                    (act, env.step(act.action, rng, obs)?)
+                }
+                EnvRef::Continuous(env) => {
+                    let act = match arguments.as_deref_mut() {
+                        Some(a) => {
+                            let mut sampler = a.sampler(self.critic.as_mut(), self.n_features);
+                            self.hierarchy.act_continuous(obs, &mut recording, &mut sampler, &mut self.action, rng)?
+                        }
+                        None => {
+                            self.hierarchy.act_continuous(obs, &mut recording, &mut Centre, &mut self.action, rng)?
+                        }
+                    };
+                    (act, env.step(&self.action, rng, obs)?)
+                }
+            };
             let folded = recording.folded;
-            let step = env.step(act.action, rng, obs)?;
             let t = &mut self.trace;
             if folded {
                 let e = t.len() - 1;
@@ -435,11 +482,51 @@ impl Learner {
             }
             episode.ret += step.reward;
             episode.length += 1;
+            if let Some(a) = arguments.as_deref_mut() {
+                let (critic, input, n) = (self.critic.as_mut(), &mut self.input, self.n_features);
+                let mut value = |option| value_of(critic, input, n, obs, option);
+                a.after_step(&act, step.reward, gamma, step.terminated, step.done(), &mut value);
+            }
             if step.done() {
                 return Ok(episode);
             }
         }
     }
+}
+
+/// The environment of an episode, whichever its actions.
+enum EnvRef<'a> {
+    /// Actions `0..n`.
+    Discrete(&'a mut dyn Environment),
+    /// A box of reals, through continuous options.
+    Continuous(&'a mut dyn ContinuousEnvironment),
+}
+
+/// Every argument at its box's centre: the options' arguments where
+/// nothing learns them.
+struct Centre;
+
+impl ArgumentPolicy for Centre {
+    fn argument(&mut self, _: &Observation, _: usize, bounds: &crate::action::Bounds, theta: &mut [f32], _: &mut Rng) {
+        for (i, t) in theta.iter_mut().enumerate() {
+            *t = 0.5 * (bounds.low()[i] + bounds.high()[i]);
+        }
+    }
+}
+
+/// `critic`'s value at `observation` in `option` (`None`: the top level),
+/// with `input` as scratch.
+fn value_of(
+    critic: &mut dyn network::Network,
+    input: &mut Vec<(u32, f32)>,
+    n_features: usize,
+    observation: &Observation,
+    option: Option<usize>,
+) -> f32 {
+    set_input(input, n_features, observation, option);
+    let mut v = [0.0];
+    critic.inspect(input, &mut v);
+    v[0]
 }
 
 /// What a decision's input carries besides the observation: the running
