@@ -41,7 +41,7 @@ use super::{set_input, EnvRef, Episode, FixedSteps, Hierarchy, LearnError, Learn
 use crate::action::{Bounds, ContinuousEnvironment};
 use crate::env::Observation;
 use crate::nn::{Adam, AdamConfig, Mlp};
-use crate::options::parametric::ContinuousOptions;
+use crate::options::parametric::{ContinuousOption, ContinuousOptions};
 use crate::Rng;
 use rand::Rng as _;
 use std::sync::Arc;
@@ -125,6 +125,12 @@ impl CaclaConfig {
         if learner.fixed_steps != FixedSteps::Keep {
             return Err(CaclaError::FixedSteps);
         }
+        self.check_settings()
+    }
+
+    /// Whether `sigma`, `learning_rate` and `hidden` are in range, whatever
+    /// the top level's settings.
+    pub fn check_settings(&self) -> Result<(), CaclaError> {
         if !(self.sigma > 0.0 && self.sigma.is_finite()) {
             return Err(CaclaError::Setting { field: "sigma", expected: "a positive number", found: self.sigma });
         }
@@ -345,10 +351,15 @@ impl Cacla {
         config: CaclaConfig,
         rng: &mut Rng,
     ) -> Result<Cacla, CaclaError> {
-        config.check(&learner)?;
+        // Without a parametric option the argument actor has nothing to
+        // learn, and the critic's inputs need not be CACLA's.
+        if options.options().iter().any(ContinuousOption::is_parametric) {
+            config.check(&learner)?;
+        } else {
+            config.check_settings()?;
+        }
         let options = Arc::new(options);
-        let mut learner = Learner::new(options.set().clone(), n_features, learner, rng);
-        learner.set_continuous(options.clone());
+        let mut learner = Learner::continuous(options.clone(), n_features, learner, rng);
         // The arguments learn even where the top level has nothing to: the
         // batch is kept so that the critic is fitted.
         learner.learns = true;
@@ -530,7 +541,7 @@ fn draw_argument(
 }
 
 /// A standard normal draw (Box–Muller; `rand_distr` is not a dependency).
-fn standard_normal(rng: &mut Rng) -> f32 {
+pub(super) fn standard_normal(rng: &mut Rng) -> f32 {
     let u1 = 1.0 - rng.random::<f32>(); // in (0, 1]: ln is finite
     let u2 = rng.random::<f32>();
     (-2.0 * u1.ln()).sqrt() * (std::f32::consts::TAU * u2).cos()

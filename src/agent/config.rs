@@ -80,6 +80,10 @@ pub struct LearnerConfig {
     /// How rewards are scaled before learning (both rules); unset, `"none"`.
     /// See [`RewardScaling`].
     pub reward_scaling: Option<RewardScaling>,
+    /// Learned Gaussian options over a box of actions: the standard
+    /// deviation σ of their Gaussian before learning, in units of the box's
+    /// half-width (unset: 0.5). The network's log-σ head learns from there.
+    pub gaussian_sigma: Option<f32>,
 }
 
 /// How rewards are scaled before the learner sees them.
@@ -288,6 +292,11 @@ impl LearnerConfig {
         table.entry("algorithm").or_insert_with(|| toml::Value::String("ppo".into()));
     }
 
+    /// σ of a learned Gaussian option before learning ([`LearnerConfig::gaussian_sigma`]).
+    pub fn gaussian_sigma(&self) -> f32 {
+        self.gaussian_sigma.unwrap_or(0.5)
+    }
+
     /// The defaults of the default agent (an experiment file's agent without
     /// `options`, Python's `ooi.Learner(None, …)` over discrete actions),
     /// applied to `table`, the settings a user wrote: each of
@@ -331,6 +340,7 @@ impl LearnerConfig {
             rollout: None,
             envs: None,
             reward_scaling: None,
+            gaussian_sigma: None,
         }
     }
 }
@@ -431,6 +441,11 @@ impl LearnerConfig {
         }
         if !(0.0..=1.0).contains(&self.gamma) {
             return Err(ConfigError::Fraction { key: "gamma", found: self.gamma });
+        }
+        if let Some(found) = self.gaussian_sigma {
+            if !(found > 0.0 && found.is_finite()) {
+                return Err(ConfigError::Positive { key: "gaussian_sigma", found });
+            }
         }
         self.check_ppo()
     }

@@ -25,15 +25,18 @@
 //! [`ArgumentPolicy`] for a parametric option's argument θ when the option
 //! starts, keeps it while the option runs ([`Hierarchy::argument`]) and
 //! writes the controller's action at each step. The top level's choice is
-//! the one [`Hierarchy::act`] makes, with the same masks; an option's step
-//! is the one fixed output its controller implies, told to the policy.
-//! Without continuous options nothing of this runs.
+//! the one [`Hierarchy::act`] makes, with the same masks; a controller's
+//! step is the one fixed output it implies, told to the policy. A learned
+//! Gaussian option's step is asked of the policy
+//! ([`Policy::sample_gaussian`]): "continue" or "end" as its termination
+//! allows, and the action drawn from the network's Gaussian head. Without
+//! continuous options nothing of this runs.
 
 use super::error::LearnError;
 use super::SingleOption;
 use crate::action::Bounds;
 use crate::env::Observation;
-use crate::options::parametric::ContinuousOptions;
+use crate::options::parametric::{ContinuousOptions, ContinuousPolicy};
 use crate::options::{Choice, FixedTopLevel, OptionPolicy, OptionSet, Termination};
 use crate::Rng;
 use std::sync::Arc;
@@ -56,6 +59,19 @@ pub trait Policy {
     /// or the one the mask allows): the policy may record it or move a
     /// state, as training does.
     fn take(&mut self, observation: &Observation, at: At, k: usize);
+    /// A step of a learned Gaussian option: chooses one output among those
+    /// `mask` allows (one or more: "continue" and "end" of the placeholder
+    /// action, as the termination allows) and draws the action `x` from the
+    /// network's Gaussian head, in units of the action box (its centre 0,
+    /// its half-width 1; the hierarchy maps and clips it).
+    fn sample_gaussian(
+        &mut self,
+        observation: &Observation,
+        at: At,
+        mask: &[f32],
+        x: &mut [f32],
+        rng: &mut Rng,
+    ) -> Result<usize, LearnError>;
 }
 
 /// What picks a parametric option's argument θ when the option starts
@@ -299,19 +315,35 @@ impl Hierarchy {
                 o
             }
         };
-        let controller = &continuous.options()[option].controller;
-        controller.act(&observation.features, &self.argument, action);
-        continuous.actions().clip(action);
-        let end = controller.ends(&observation.features, &self.argument);
+        let at = At { option: Some(option), previous: self.previous };
         // The placeholder action is column |O| of either half.
         let n = self.options.n_options();
-        let k = if end { n + n + self.options.n_actions() } else { n };
-        policy.take(observation, At { option: Some(option), previous: self.previous }, k);
+        let (end, sampled) = match &continuous.options()[option].policy {
+            ContinuousPolicy::Controller(controller) => {
+                controller.act(&observation.features, &self.argument, action);
+                let end = controller.ends(&observation.features, &self.argument);
+                let k = if end { n + n + self.options.n_actions() } else { n };
+                policy.take(observation, at, k);
+                (end, false)
+            }
+            ContinuousPolicy::Gaussian(_) => {
+                self.options.option_mask_at(option, observation, &mut self.mask);
+                let k = policy.sample_gaussian(observation, at, &self.mask, action, rng)?;
+                // x in units of the box: a = c + h x.
+                let bounds = continuous.actions();
+                for (i, a) in action.iter_mut().enumerate() {
+                    let (lo, hi) = (bounds.low()[i], bounds.high()[i]);
+                    *a = 0.5 * (lo + hi) + 0.5 * (hi - lo) * *a;
+                }
+                (self.options.output(k).end, true)
+            }
+        };
+        continuous.actions().clip(action);
         self.finish_step(option, observation, 0, end);
         if end {
             self.argument.clear();
         }
-        Ok(Act { option, action: 0, end, sampled: false })
+        Ok(Act { option, action: 0, end, sampled })
     }
 
     /// The top level's choice among the options allowed after `previous`.
@@ -442,6 +474,18 @@ mod tests {
         fn take(&mut self, _: &Observation, at: At, k: usize) {
             self.told.push((at, k));
         }
+        /// Answers the next output and x = 0.5 in every entry.
+        fn sample_gaussian(
+            &mut self,
+            o: &Observation,
+            at: At,
+            mask: &[f32],
+            x: &mut [f32],
+            rng: &mut Rng,
+        ) -> Result<usize, LearnError> {
+            x.fill(0.5);
+            self.sample(o, at, mask, rng)
+        }
     }
 
     /// Two options over two actions: `a` acts 0 and ends (one allowed
@@ -548,6 +592,49 @@ mod tests {
             self.0.push((option, theta.len()));
             theta.fill(5.0);
         }
+    }
+
+    /// A learned Gaussian option's step is asked of the policy with its
+    /// mask ("continue" and "end" of the placeholder action, columns 2 and 5
+    /// of two options over one action; only "end" for a one-step option):
+    /// the draw x = 0.5 in units of the box [0, 4] acts 2 + 2 · 0.5 = 3, and
+    /// the output chosen says whether the option ends.
+    #[test]
+    fn a_gaussian_option_asks_for_its_step_and_its_action() {
+        use crate::options::parametric::{ContinuousOption, ContinuousOptions, GaussianEnds};
+        let options = vec![
+            ContinuousOption::gaussian("g", GaussianEnds::Learned),
+            ContinuousOption::gaussian("one", GaussianEnds::Always),
+        ];
+        let actions = Bounds::new("actions", vec![0.0], vec![4.0]).unwrap();
+        let set = ContinuousOptions::new(actions, options, vec![InitiationSet::everywhere(2); 2]).unwrap();
+        assert_eq!(set.gaussian_dim(), 1);
+        let mut h = Hierarchy::with_continuous(Arc::new(set), SingleOption::Skip);
+        // Top level: g; g continues (2), then ends (5); top level: one, which ends (5).
+        let mut p = Script { answers: vec![0, 2, 5, 1, 5], ..Default::default() };
+        let (mut rng, mut action) = (Rng::seed_from_u64(0), [0.0]);
+        let obs = Observation { features: vec![0.0], index: None };
+        h.start_episode(0);
+        let mut acts = vec![];
+        for _ in 0..3 {
+            acts.push(h.act_continuous(&obs, &mut p, &mut Five::default(), &mut action, &mut rng).unwrap());
+            assert_eq!(action, [3.0]);
+        }
+        let act = |option, end| Act { option, action: 0, end, sampled: true };
+        assert_eq!(acts, [act(0, false), act(0, true), act(1, true)]);
+        let top = |previous| (At { option: None, previous }, vec![0, 1]);
+        let inside = |option, previous, allowed| (At { option: Some(option), previous }, allowed);
+        assert_eq!(
+            p.asked,
+            [
+                top(None),
+                inside(0, None, vec![2, 5]),
+                inside(0, None, vec![2, 5]),
+                top(Some(0)),
+                inside(1, Some(0), vec![5])
+            ]
+        );
+        assert!(p.told.is_empty(), "nothing is taken without asking");
     }
 
     /// Continuous options through the same top level: `go`'s argument is

@@ -138,6 +138,7 @@ impl Learner {
             config: &self.config,
             episode: self.episodes,
             folded: false,
+            gaussian: self.gaussian,
         };
         let act = lane.hierarchy.act(&lane.observation, &mut recording, &mut lane.rng)?;
         lane.folded = recording.folded;
@@ -173,7 +174,7 @@ impl Learner {
         lane.running = false;
         lane.actor.end_batch();
         let first = self.trace.len();
-        self.trace.append_episode(&lane.trace, self.out.len());
+        self.trace.append_episode(&lane.trace, self.mask.len());
         let episode = lane.episode;
         match self.config.algorithm {
             Algorithm::Reinforce => {
@@ -192,7 +193,8 @@ impl Learner {
     /// `first`), which the paper's rule backpropagates through; each sampled
     /// decision's masked sigmoids become the current weights'.
     fn replay(&mut self, first: usize) {
-        let m = self.out.len();
+        let (m, d) = (self.mask.len(), self.gaussian);
+        let ln_sigma0 = self.config.gaussian_sigma().ln();
         self.actor.start_episode();
         for e in first..self.trace.len() {
             let slot = self.trace.slot[e];
@@ -205,6 +207,14 @@ impl Learner {
             for (y, &z) in yhat.iter_mut().zip(&self.out) {
                 if *y > 0.0 {
                     *y = sigmoid(z);
+                }
+            }
+            // A Gaussian's draw keeps its x, from the current mean and σ.
+            if d > 0 && self.trace.has_gaussian[slot as usize] {
+                let g = &mut self.trace.gaussian[3 * d * slot as usize..3 * d * (slot as usize + 1)];
+                for i in 0..d {
+                    g[d + i] = self.out[m + i];
+                    g[2 * d + i] = super::log_sigma(self.out[m + d + i], ln_sigma0).0;
                 }
             }
         }

@@ -141,6 +141,10 @@ pub struct Learner {
     returns: RunningStd,
     /// The continuous action of the step, over a box.
     action: Vec<f32>,
+    /// Entries of the Gaussian head (the action box's dimension, with
+    /// learned Gaussian options; else 0): the networks' outputs are the
+    /// `M = 2(|O|+|A|)` of the masks, then `d` means and `d` log σ.
+    gaussian: usize,
 }
 
 /// Welford's running mean and variance.
@@ -175,8 +179,40 @@ impl RunningStd {
 impl Learner {
     /// A learner for `options` over observations of `n_features` features.
     pub fn new(options: OptionSet, n_features: usize, config: LearnerConfig, rng: &mut Rng) -> Learner {
+        Learner::build(options, n_features, config, 0, rng)
+    }
+
+    /// A learner for options over continuous actions: controllers (their
+    /// arguments, if they take any, at their boxes' centres: [`Cacla`]
+    /// learns them) and learned Gaussian options, whose mean and log σ are
+    /// `2d` more outputs of the policy network (`d` the action box's
+    /// dimension), starting at zero weights: every mean at the box's
+    /// centre, σ at [`LearnerConfig::gaussian_sigma`]. Run it with
+    /// [`Learner::run_continuous_episode`].
+    pub fn new_continuous(
+        options: ContinuousOptions,
+        n_features: usize,
+        config: LearnerConfig,
+        rng: &mut Rng,
+    ) -> Learner {
+        Learner::continuous(Arc::new(options), n_features, config, rng)
+    }
+
+    /// [`Learner::new_continuous`], over shared options.
+    fn continuous(options: Arc<ContinuousOptions>, n_features: usize, config: LearnerConfig, rng: &mut Rng) -> Learner {
+        let d = options.gaussian_dim();
+        let mut learner = Learner::build(options.set().clone(), n_features, config, d, rng);
+        let m = learner.mask.len();
+        learner.actor.zero_outputs(m..m + 2 * d);
+        learner.set_continuous(options);
+        learner
+    }
+
+    /// A learner with `gaussian` entries of Gaussian head.
+    fn build(options: OptionSet, n_features: usize, config: LearnerConfig, gaussian: usize, rng: &mut Rng) -> Learner {
         let n_in = n_features + options.n_option_inputs();
-        let m = options.n_outputs();
+        let n_mask = options.n_outputs();
+        let m = n_mask + 2 * gaussian;
         let layer = Lstm {
             gate: config.lstm_gate,
             recurrent_init: config.lstm_recurrent_init,
@@ -213,12 +249,13 @@ impl Learner {
             observation: Observation { features: vec![0.0; n_features], index: None },
             input: Vec::with_capacity(n_in),
             out: vec![0.0; m],
-            mask: vec![0.0; m],
-            probabilities: vec![0.0; m],
+            mask: vec![0.0; n_mask],
+            probabilities: vec![0.0; n_mask],
             dout: vec![0.0; m],
             advantages: Vec::new(),
             returns: RunningStd::default(),
             action: Vec::new(),
+            gaussian,
             hierarchy,
         }
     }
@@ -365,6 +402,21 @@ impl Learner {
         hierarchy.act(observation, &mut Frozen { learner: self, greedy }, rng)
     }
 
+    /// As [`Learner::act`] over continuous actions (a learner of
+    /// [`Learner::new_continuous`]): the next action written to `action`;
+    /// a learned Gaussian's draw is its mean with `greedy`; a parametric
+    /// option's argument is its box's centre.
+    pub fn act_continuous(
+        &mut self,
+        hierarchy: &mut Hierarchy,
+        observation: &Observation,
+        greedy: bool,
+        action: &mut [f32],
+        rng: &mut Rng,
+    ) -> Result<Act, LearnError> {
+        hierarchy.act_continuous(observation, &mut Frozen { learner: self, greedy }, &mut Centre, action, rng)
+    }
+
     /// The value network's estimate at `observation` in `option` (the
     /// baseline of the policy gradient); an LSTM's as [`Learner::policy`].
     pub fn value(&mut self, observation: &Observation, option: Option<usize>) -> f32 {
@@ -378,6 +430,17 @@ impl Learner {
     /// a library user, gets the same numbers.
     pub fn run_episode(&mut self, env: &mut dyn Environment, rng: &mut Rng) -> Result<Episode, LearnError> {
         self.run(EnvRef::Discrete(env), None, rng)
+    }
+
+    /// Runs one episode over continuous actions (a learner of
+    /// [`Learner::new_continuous`]), learning from it as
+    /// [`Learner::run_episode`] does.
+    pub fn run_continuous_episode(
+        &mut self,
+        env: &mut dyn ContinuousEnvironment,
+        rng: &mut Rng,
+    ) -> Result<Episode, LearnError> {
+        self.run(EnvRef::Continuous(env), None, rng)
     }
 
     /// One episode in `env`, whichever its actions, learning from it: the
@@ -451,6 +514,7 @@ impl Learner {
                 config: &self.config,
                 episode: self.episodes,
                 folded: false,
+                gaussian: self.gaussian,
             };
             let (act, step) = match env {
                 EnvRef::Discrete(env) => {
@@ -529,6 +593,25 @@ fn value_of(
     v[0]
 }
 
+/// log σ of a Gaussian head's output `z`, `ln σ₀ + z` kept within
+/// [`LOG_SIGMA`], and whether it is inside (else its gradient is 0).
+pub(super) fn log_sigma(z: f32, ln_sigma0: f32) -> (f32, bool) {
+    let ls = ln_sigma0 + z;
+    let (lo, hi) = LOG_SIGMA;
+    if ls < lo {
+        (lo, false)
+    } else if ls > hi {
+        (hi, false)
+    } else {
+        (ls, true)
+    }
+}
+
+/// The range of a Gaussian's log σ, in units of the box's half-width: from
+/// about 0.001 (a deterministic action, as far as an f32 box can tell) to
+/// e ≈ 2.7 (beyond, every draw is clipped to the box's faces).
+pub(super) const LOG_SIGMA: (f32, f32) = (-7.0, 1.0);
+
 /// What a decision's input carries besides the observation: the running
 /// option's one-hot inside an option; at the top level nothing, but for an
 /// LSTM that skips the fixed steps, which would otherwise never see which
@@ -580,6 +663,8 @@ struct Recording<'a> {
     /// The last decision was an option's fixed step folded into the
     /// decision before it (`fixed_steps = "skip"`): it has no entry.
     folded: bool,
+    /// Entries of the Gaussian head ([`Learner::new_continuous`]), 0 without.
+    gaussian: usize,
 }
 
 impl Recording<'_> {
@@ -599,13 +684,24 @@ impl Recording<'_> {
     }
 }
 
-impl Policy for Recording<'_> {
-    fn sample(&mut self, observation: &Observation, at: At, mask: &[f32], rng: &mut Rng) -> Result<usize, LearnError> {
+impl Recording<'_> {
+    /// A new entry for the decision at `at`, the actor run on it and one
+    /// output sampled among those `mask` allows, from the masked sigmoids
+    /// (kept in the trace; the outputs past the mask's, a Gaussian head's,
+    /// stay in `out` as the network gave them).
+    fn sample_output(
+        &mut self,
+        observation: &Observation,
+        at: At,
+        mask: &[f32],
+        rng: &mut Rng,
+    ) -> Result<usize, LearnError> {
         self.folded = false;
         let e = self.record(observation, at);
         let t = &mut *self.trace;
         self.actor.act(t, e, Some(self.out));
-        let slot = t.yhat.len() / self.out.len();
+        let m = mask.len();
+        let slot = t.yhat.len() / m;
         let mut sum = 0.0f32;
         for (z, m) in self.out.iter_mut().zip(mask) {
             *z = if *m > 0.0 { sigmoid(*z) } else { 0.0 };
@@ -617,7 +713,7 @@ impl Policy for Recording<'_> {
         let u = rng.random::<f32>() * sum;
         let mut acc = 0.0;
         let mut k = 0;
-        for (j, &y) in self.out.iter().enumerate() {
+        for (j, &y) in self.out[..m].iter().enumerate() {
             if y > 0.0 {
                 k = j;
                 acc += y;
@@ -628,7 +724,48 @@ impl Policy for Recording<'_> {
         }
         t.chosen.push(k as u32);
         t.slot.push(slot as u32);
-        t.yhat.extend_from_slice(self.out);
+        t.yhat.extend_from_slice(&self.out[..m]);
+        Ok(k)
+    }
+}
+
+impl Policy for Recording<'_> {
+    fn sample(&mut self, observation: &Observation, at: At, mask: &[f32], rng: &mut Rng) -> Result<usize, LearnError> {
+        let k = self.sample_output(observation, at, mask, rng)?;
+        if self.gaussian > 0 {
+            let t = &mut *self.trace;
+            t.gaussian.extend(std::iter::repeat_n(0.0, 3 * self.gaussian));
+            t.has_gaussian.push(false);
+        }
+        Ok(k)
+    }
+
+    fn sample_gaussian(
+        &mut self,
+        observation: &Observation,
+        at: At,
+        mask: &[f32],
+        x: &mut [f32],
+        rng: &mut Rng,
+    ) -> Result<usize, LearnError> {
+        let k = self.sample_output(observation, at, mask, rng)?;
+        let (m, d) = (mask.len(), self.gaussian);
+        debug_assert_eq!(x.len(), d, "the action box's dimension");
+        let ln_sigma0 = self.config.gaussian_sigma().ln();
+        let t = &mut *self.trace;
+        let start = t.gaussian.len();
+        t.gaussian.resize(start + 3 * d, 0.0);
+        let g = &mut t.gaussian[start..];
+        for i in 0..d {
+            let mu = self.out[m + i];
+            let (ls, _) = log_sigma(self.out[m + d + i], ln_sigma0);
+            x[i] = mu + ls.exp() * cacla::standard_normal(rng);
+            (g[i], g[d + i], g[2 * d + i]) = (x[i], mu, ls);
+        }
+        if !x.iter().all(|v| v.is_finite()) {
+            return Err(LearnError::NonFinite { episode: self.episode, what: "the Gaussian's action" });
+        }
+        t.has_gaussian.push(true);
         Ok(k)
     }
 
@@ -684,6 +821,28 @@ impl Policy for Frozen<'_> {
         self.probabilities(observation, at, Some(mask), &mut p);
         let k = pick(&p, self.greedy, rng);
         self.learner.probabilities = p;
+        Ok(k)
+    }
+
+    fn sample_gaussian(
+        &mut self,
+        observation: &Observation,
+        at: At,
+        mask: &[f32],
+        x: &mut [f32],
+        rng: &mut Rng,
+    ) -> Result<usize, LearnError> {
+        let k = self.sample(observation, at, mask, rng)?;
+        // `probabilities` left the raw outputs in `out`: the head's past the mask's.
+        let l = &*self.learner;
+        let (m, d) = (mask.len(), l.gaussian);
+        let ln_sigma0 = l.config.gaussian_sigma().ln();
+        for (i, x) in x.iter_mut().enumerate() {
+            *x = l.out[m + i];
+            if !self.greedy {
+                *x += log_sigma(l.out[m + d + i], ln_sigma0).0.exp() * cacla::standard_normal(rng);
+            }
+        }
         Ok(k)
     }
 

@@ -41,6 +41,9 @@ pub(super) trait Network: std::fmt::Debug + Send + Sync {
     fn weights_changed(&mut self) {}
     /// (inputs, hidden units, outputs).
     fn shape(&self) -> (usize, usize, usize);
+    /// Sets the weights and biases of the outputs in `outputs` to zero
+    /// (those outputs are then 0 whatever the input, until trained).
+    fn zero_outputs(&mut self, outputs: std::ops::Range<usize>);
 
     /// An episode starts: a state goes back to zero.
     fn start_episode(&mut self) {}
@@ -123,7 +126,21 @@ macro_rules! shared {
                 *g *= s;
             }
         }
+        fn zero_outputs(&mut self, outputs: std::ops::Range<usize>) {
+            let layer = self.output_layer();
+            zero_columns(&mut self.net.params, layer, outputs);
+            self.weights_changed();
+        }
     };
+}
+
+/// Zeroes the weights and biases of `outputs` in `layer` (its weights are
+/// stored input by input, `n_out` per input, then the biases).
+fn zero_columns(params: &mut [f32], layer: crate::nn::Dense, outputs: std::ops::Range<usize>) {
+    for i in 0..=layer.n_in {
+        let row = layer.offset + i * layer.n_out;
+        params[row + outputs.start..row + outputs.end].fill(0.0);
+    }
 }
 
 impl Clone for Box<dyn Network> {
@@ -149,6 +166,12 @@ impl Memoryless {
     pub(super) fn new(net: Mlp) -> Memoryless {
         let (n, m) = (net.n_hidden(), net.n_out());
         Memoryless { net, kept: vec![], h: vec![0.0; n], dh: vec![0.0; n], out: vec![0.0; m], dout: vec![0.0; m] }
+    }
+}
+
+impl Memoryless {
+    fn output_layer(&self) -> crate::nn::Dense {
+        self.net.output
     }
 }
 
@@ -238,6 +261,12 @@ impl Recurrent {
         for e in range {
             t = net.push(tape, trace.input(e), t);
         }
+    }
+}
+
+impl Recurrent {
+    fn output_layer(&self) -> crate::nn::Dense {
+        self.net.head
     }
 }
 
@@ -419,6 +448,12 @@ impl Window {
         self.tape.clear();
         self.kept.clear();
         self.padding = 0;
+    }
+}
+
+impl Window {
+    fn output_layer(&self) -> crate::nn::Dense {
+        self.net.head
     }
 }
 

@@ -121,7 +121,8 @@ impl Learner {
     fn ppo_update(&mut self, rng: &mut Rng) -> Result<(), LearnError> {
         let p = self.config.ppo();
         let n = self.trace.len();
-        let m = self.out.len();
+        let (m, dg) = (self.mask.len(), self.gaussian);
+        let ln_sigma0 = self.config.gaussian_sigma().ln();
         if self.config.reward_scaling == Some(RewardScaling::Returns) {
             self.scale_rewards();
         }
@@ -156,14 +157,15 @@ impl Learner {
                     if slot == NO_SLOT {
                         return;
                     }
-                    let old = &t.yhat[slot as usize * m..(slot as usize + 1) * m];
-                    let d = Surrogate { clip: p.clip, c_pi, c_h }.gradient(
-                        z,
-                        old,
-                        t.chosen[e] as usize,
-                        normalised[e],
-                        dout,
-                    );
+                    let (s, k) = (slot as usize, t.chosen[e] as usize);
+                    let old = &t.yhat[s * m..(s + 1) * m];
+                    let surrogate = Surrogate { clip: p.clip, c_pi, c_h };
+                    let d = if dg > 0 && t.has_gaussian[s] {
+                        let drawn = &t.gaussian[3 * dg * s..3 * dg * (s + 1)];
+                        surrogate.gradient_gaussian(z, old, k, drawn, ln_sigma0, normalised[e], dout)
+                    } else {
+                        surrogate.gradient(z, old, k, normalised[e], dout)
+                    };
                     clipped += d.clipped as usize;
                     kl += (d.ratio - 1.0 - d.ratio.ln()) as f64;
                     entropy += d.entropy as f64;
@@ -279,6 +281,71 @@ impl Surrogate {
         }
         SurrogateStep { ratio, clipped, entropy: h }
     }
+
+    /// As [`Surrogate::gradient`], at a decision that also drew `x` from a
+    /// Gaussian head (`z`'s outputs past `old`'s: `d` means, then `d` log σ
+    /// as [`super::log_sigma`] reads them): `drawn` holds `x`, and the mean
+    /// and log σ it was drawn from. The ratio is the joint one,
+    /// `π(k) N(x; μ, σ) / (π_old(k) N(x; μ_old, σ_old))`; the entropy is the
+    /// discrete one plus the Gaussian's, `Σ_i (log σ_i + ½ ln 2πe)`.
+    #[allow(clippy::too_many_arguments)]
+    fn gradient_gaussian(
+        &self,
+        z: &[f32],
+        old: &[f32],
+        k: usize,
+        drawn: &[f32],
+        ln_sigma0: f32,
+        a: f32,
+        dout: &mut [f32],
+    ) -> SurrogateStep {
+        let (m, d) = (old.len(), drawn.len() / 3);
+        let old_pk = old[k] / old.iter().sum::<f32>();
+        let mut sum = 0.0f32;
+        for (dj, (&zj, &o)) in dout[..m].iter_mut().zip(z.iter().zip(old)) {
+            *dj = if o > 0.0 { sigmoid(zj) } else { 0.0 };
+            sum += *dj;
+        }
+        let mut h = 0.0f32;
+        for &y in &dout[..m] {
+            if y > 0.0 {
+                let p = y / sum;
+                h -= p * p.ln();
+            }
+        }
+        let mut log_ratio = (dout[k] / sum / old_pk).ln();
+        let mut h_gaussian = 0.0f32;
+        for i in 0..d {
+            let (x, mu_old, ls_old) = (drawn[i], drawn[d + i], drawn[2 * d + i]);
+            let mu = z[m + i];
+            let (ls, _) = super::log_sigma(z[m + d + i], ln_sigma0);
+            let (u, u_old) = (x - mu, x - mu_old);
+            log_ratio += -0.5 * u * u * (-2.0 * ls).exp() - ls + 0.5 * u_old * u_old * (-2.0 * ls_old).exp() + ls_old;
+            h_gaussian += ls + super::reinforce::GAUSSIAN_ENTROPY;
+        }
+        let ratio = log_ratio.exp();
+        let clipped = (a > 0.0 && ratio > 1.0 + self.clip) || (a < 0.0 && ratio < 1.0 - self.clip);
+        // ∂loss/∂ log π(k, x) of the surrogate.
+        let g = if clipped { 0.0 } else { -a * ratio * self.c_pi };
+        for (j, dj) in dout[..m].iter_mut().enumerate() {
+            let y = *dj;
+            if y > 0.0 {
+                let p = y / sum;
+                let delta = if j == k { 1.0 } else { 0.0 };
+                *dj = (1.0 - y) * (g * (delta - p) + self.c_h * p * (p.ln() + h));
+            }
+        }
+        for i in 0..d {
+            let mu = z[m + i];
+            let (ls, inside) = super::log_sigma(z[m + d + i], ln_sigma0);
+            let inv_var = (-2.0 * ls).exp();
+            let u = drawn[i] - mu;
+            dout[m + i] = g * u * inv_var;
+            // −c_H ∂H/∂ log σ_i = −c_H.
+            dout[m + d + i] = if inside { g * (u * u * inv_var - 1.0) - self.c_h } else { 0.0 };
+        }
+        SurrogateStep { ratio, clipped, entropy: h + h_gaussian }
+    }
 }
 
 #[cfg(test)]
@@ -298,6 +365,85 @@ mod tests {
         let surrogate = (ratio * a).min(ratio.clamp(1.0 - eps, 1.0 + eps) * a);
         let h: f64 = -p.iter().filter(|&&p| p > 0.0).map(|p| p * p.ln()).sum::<f64>();
         -(s.c_pi as f64) * surrogate - s.c_h as f64 * h
+    }
+
+    /// [`Surrogate::gradient_gaussian`]'s loss from its definition, in f64:
+    /// the joint ratio `π(k) N(x; μ, σ) / (π_old(k) N(x; μ_old, σ_old))`, the
+    /// entropy of the discrete part plus the Gaussian's.
+    fn loss_gaussian(s: Surrogate, z: &[f64], old: &[f32], k: usize, drawn: &[f32], ln_sigma0: f64, a: f64) -> f64 {
+        let (m, d) = (old.len(), drawn.len() / 3);
+        let yhat: Vec<f64> = (0..m).map(|j| if old[j] > 0.0 { 1.0 / (1.0 + (-z[j]).exp()) } else { 0.0 }).collect();
+        let sum: f64 = yhat.iter().sum();
+        let p: Vec<f64> = yhat.iter().map(|y| y / sum).collect();
+        let old_sum: f64 = old.iter().map(|&o| o as f64).sum();
+        let log_n = |x: f64, mu: f64, ls: f64| -0.5 * ((x - mu) / ls.exp()).powi(2) - ls;
+        let mut log_ratio = (p[k] / (old[k] as f64 / old_sum)).ln();
+        let mut h: f64 = -p.iter().filter(|&&p| p > 0.0).map(|p| p * p.ln()).sum::<f64>();
+        for i in 0..d {
+            let (x, mu_old, ls_old) = (drawn[i] as f64, drawn[d + i] as f64, drawn[2 * d + i] as f64);
+            let ls = ln_sigma0 + z[m + d + i];
+            log_ratio += log_n(x, z[m + i], ls) - log_n(x, mu_old, ls_old);
+            h += ls + 0.5 * (2.0 * std::f64::consts::PI * std::f64::consts::E).ln();
+        }
+        let ratio = log_ratio.exp();
+        let eps = s.clip as f64;
+        let surrogate = (ratio * a).min(ratio.clamp(1.0 - eps, 1.0 + eps) * a);
+        -(s.c_pi as f64) * surrogate - s.c_h as f64 * h
+    }
+
+    /// The joint gradient of a decision with a Gaussian part (two action
+    /// entries) against central differences of its loss, inside and
+    /// outside the clipping range, for both signs of the advantage; the
+    /// discrete part with a masked output.
+    #[test]
+    fn gaussian_surrogate_gradient_matches_finite_differences() {
+        let mut rng = Rng::seed_from_u64(6);
+        let s = Surrogate { clip: 0.2, c_pi: 0.25, c_h: 0.01 };
+        let (m, d, ln_sigma0) = (4, 2, 0.5f32.ln());
+        let (mut inside, mut outside) = (0, 0);
+        for case in 0..200 {
+            let old: Vec<f32> = (0..m).map(|j| if j == 1 { 0.0 } else { rng.random_range(0.05..0.95f32) }).collect();
+            let k = [0, 2, 3][case % 3];
+            let mut z: Vec<f32> = old
+                .iter()
+                .map(|&o| if o > 0.0 { (o / (1.0 - o)).ln() } else { 0.0 } + rng.random_range(-0.3..0.3f32))
+                .collect();
+            // The head: means near the old ones, log σ near ln σ₀ (inside its bounds).
+            let mu_old: Vec<f32> = (0..d).map(|_| rng.random_range(-0.5..0.5f32)).collect();
+            let ls_old: Vec<f32> = (0..d).map(|_| ln_sigma0 + rng.random_range(-0.3..0.3f32)).collect();
+            let x: Vec<f32> = (0..d).map(|i| mu_old[i] + ls_old[i].exp() * rng.random_range(-1.5..1.5f32)).collect();
+            z.extend((0..d).map(|i| mu_old[i] + rng.random_range(-0.2..0.2f32)));
+            z.extend((0..d).map(|i| ls_old[i] - ln_sigma0 + rng.random_range(-0.2..0.2f32)));
+            let drawn: Vec<f32> = x.iter().chain(&mu_old).chain(&ls_old).copied().collect();
+            let a = if case % 2 == 0 { 1.3 } else { -0.7 };
+            let mut dout = vec![0.0; m + 2 * d];
+            let step = s.gradient_gaussian(&z, &old, k, &drawn, ln_sigma0, a, &mut dout);
+            if step.clipped {
+                outside += 1;
+            } else {
+                inside += 1;
+            }
+            assert_eq!(dout[1], 0.0, "a masked output has no gradient");
+            let r = step.ratio as f64;
+            if (r - 1.2).abs() < 1e-3 || (r - 0.8).abs() < 1e-3 {
+                continue;
+            }
+            let z64: Vec<f64> = z.iter().map(|&v| v as f64).collect();
+            for j in 0..m + 2 * d {
+                let h = 1e-5;
+                let (mut up, mut down) = (z64.clone(), z64.clone());
+                up[j] += h;
+                down[j] -= h;
+                let f = |z: &[f64]| loss_gaussian(s, z, &old, k, &drawn, ln_sigma0 as f64, a as f64);
+                let numeric = (f(&up) - f(&down)) / (2.0 * h);
+                assert!(
+                    (dout[j] as f64 - numeric).abs() < 1e-4 + 1e-3 * numeric.abs(),
+                    "case {case}, output {j}: {} against {numeric}",
+                    dout[j]
+                );
+            }
+        }
+        assert!(inside > 20 && outside > 20, "both regions checked: {inside} inside, {outside} clipped");
     }
 
     /// The gradient against central differences of the loss, inside and

@@ -10,6 +10,8 @@ use crate::options::{Choice, InitiationSet, OptionDef, OptionPolicy, Output, Ter
 use crate::{Environment, Observation, Step};
 use rand::SeedableRng;
 
+mod gaussian;
+
 /// One observation, one action; the reward of step t is t; ends after 3.
 struct Chain(usize);
 impl Environment for Chain {
@@ -376,6 +378,7 @@ fn sampling_follows_the_policy() {
             config: &l.config,
             episode: 0,
             folded: false,
+            gaussian: 0,
         };
         let k = recording.sample(&obs, At { option: Some(0), previous: None }, &mask, &mut rng).unwrap();
         counts[k] += 1;

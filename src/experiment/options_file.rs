@@ -172,7 +172,11 @@ impl OptionTable {
         }
         let (low, high) = self.argument.clone().map_or((vec![], vec![]), |a| (a.low, a.high));
         let argument = Bounds::new("argument", low, high).map_err(|e| ("argument", without_field(&e)))?;
-        Ok(FileOption::Continuous(ContinuousOption { name: self.name.clone(), argument, controller: c }))
+        Ok(FileOption::Continuous(ContinuousOption {
+            name: self.name.clone(),
+            argument,
+            policy: crate::options::parametric::ContinuousPolicy::Controller(c),
+        }))
     }
 }
 

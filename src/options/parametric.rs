@@ -1,23 +1,28 @@
-//! Parametric options over continuous actions (the paper's future work):
-//! an option that takes an argument θ ∈ [low, high]^d, chosen when it
-//! starts and held while it runs, and whose policy maps (observation
-//! features, θ) to a continuous action.
+//! Options over continuous actions (the paper's future work): an option
+//! that takes an argument θ ∈ [low, high]^d, chosen when it starts and held
+//! while it runs, and whose policy maps (observation features, θ) to a
+//! continuous action.
 //!
-//! For this slice an option's policy is a closed-loop
+//! An option's policy ([`ContinuousPolicy`]) is either a closed-loop
 //! [`ContinuousController`] written in Rust (as the robot's discrete
 //! options are, [`crate::options::Controller`]), which also gives its
-//! termination. An option with `d = 0` is a plain continuous controller.
+//! termination, or a learned Gaussian over the environment's box, whose
+//! mean and log σ the learner's network outputs at `x ++ ω` and whose
+//! termination is learned or fixed ([`GaussianEnds`]). An option with
+//! `d = 0` is a plain controller.
 //!
 //! The discrete side is unchanged: a [`ContinuousOptions`] holds an
 //! [`OptionSet`] with the options' names and initiation sets (the OOIs), so
 //! that the top level picks among options with the paper's masks. The
 //! set's primitive-action layout has one placeholder action, "the running
-//! controller's action": an option's step through the hierarchy is then one
+//! option's action": a controller's step through the hierarchy is then one
 //! fixed output ("act, then continue" or "act, then end"), never sampled, as
-//! for a hand-written discrete option. The [`OptionDef`]s hold empty tables,
-//! so that the discrete path, which cannot run them, reports them uncovered
-//! instead of acting. What picks θ (CACLA) is the learner's
-//! (`agent/cacla.rs`).
+//! for a hand-written discrete option; its [`OptionDef`] holds empty
+//! tables, so that the discrete path, which cannot run it, reports it
+//! uncovered instead of acting. A Gaussian option's [`OptionDef`] is a
+//! learned policy over the placeholder action, so that its mask holds
+//! "continue" and "end" as its termination allows. What picks θ (CACLA) is
+//! the learner's (`agent/cacla.rs`).
 
 use crate::action::{Bounds, BoundsError};
 use crate::options::{InitiationSet, OptionDef, OptionPolicy, OptionSet, OptionSetError, Termination};
@@ -37,15 +42,38 @@ pub trait ContinuousController: Send + Sync + std::fmt::Debug {
 }
 
 /// One option over continuous actions: its name, the box of its argument
-/// (empty: no argument) and its controller.
+/// (empty: no argument) and its policy.
 #[derive(Clone, Debug)]
 pub struct ContinuousOption {
     /// Name, unique in its set.
     pub name: String,
     /// θ's box, chosen when the option starts.
     pub argument: Bounds,
-    /// π_ω(features, θ) and β_ω(features, θ).
-    pub controller: Arc<dyn ContinuousController>,
+    /// π_ω and β_ω.
+    pub policy: ContinuousPolicy,
+}
+
+/// What an option over continuous actions acts, and when it ends.
+#[derive(Clone, Debug)]
+pub enum ContinuousPolicy {
+    /// A controller of (features, θ), which also says when the option ends.
+    Controller(Arc<dyn ContinuousController>),
+    /// Learned: a Gaussian over the environment's box, whose mean and log σ
+    /// are outputs of the learner's network at `x ++ ω` (as a learned
+    /// discrete option's actions are), ending as [`GaussianEnds`] says.
+    Gaussian(GaussianEnds),
+}
+
+/// When a learned Gaussian option ends.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum GaussianEnds {
+    /// After every step: a one-step option.
+    Always,
+    /// When the episode ends.
+    Never,
+    /// Learned: the network's "end" output beside its action, sampled at
+    /// every step (as a discrete option's learned termination).
+    Learned,
 }
 
 impl ContinuousOption {
@@ -58,7 +86,18 @@ impl ContinuousOption {
         controller: Arc<dyn ContinuousController>,
     ) -> Result<ContinuousOption, BoundsError> {
         let argument = Bounds::new(&format!("option `{name}`: argument"), low, high)?;
-        Ok(ContinuousOption { name: name.into(), argument, controller })
+        Ok(ContinuousOption { name: name.into(), argument, policy: ContinuousPolicy::Controller(controller) })
+    }
+
+    /// A learned Gaussian option named `name`, without argument, ending as
+    /// `ends` says.
+    pub fn gaussian(name: &str, ends: GaussianEnds) -> ContinuousOption {
+        ContinuousOption { name: name.into(), argument: Bounds::empty(), policy: ContinuousPolicy::Gaussian(ends) }
+    }
+
+    /// Whether the option's policy is a learned Gaussian.
+    pub fn is_gaussian(&self) -> bool {
+        matches!(self.policy, ContinuousPolicy::Gaussian(_))
     }
 
     /// Whether the option takes an argument (`d > 0`).
@@ -85,12 +124,27 @@ impl ContinuousOptions {
         options: Vec<ContinuousOption>,
         initiation: Vec<InitiationSet>,
     ) -> Result<ContinuousOptions, OptionSetError> {
+        // A controller's option has empty tables (the discrete path reports
+        // it uncovered); a Gaussian one learns over the placeholder action,
+        // so that its mask holds "continue" and "end" as its termination
+        // allows.
         let defs = options
             .iter()
-            .map(|o| OptionDef {
-                name: o.name.clone(),
-                policy: OptionPolicy::Fixed(vec![]),
-                termination: Termination::Table(vec![]),
+            .map(|o| match o.policy {
+                ContinuousPolicy::Controller(_) => OptionDef {
+                    name: o.name.clone(),
+                    policy: OptionPolicy::Fixed(vec![]),
+                    termination: Termination::Table(vec![]),
+                },
+                ContinuousPolicy::Gaussian(ends) => OptionDef {
+                    name: o.name.clone(),
+                    policy: OptionPolicy::Learned { allowed: vec![true] },
+                    termination: match ends {
+                        GaussianEnds::Always => Termination::Always,
+                        GaussianEnds::Never => Termination::Never,
+                        GaussianEnds::Learned => Termination::Learned,
+                    },
+                },
             })
             .collect();
         let set = OptionSet::new(1, defs, initiation)?;
@@ -108,6 +162,16 @@ impl ContinuousOptions {
     /// The environment's box of actions.
     pub fn actions(&self) -> &Bounds {
         &self.actions
+    }
+    /// Entries of the action that a learned Gaussian draws: the box's
+    /// dimension if any option is one, else 0 (the learner's network then
+    /// has no Gaussian head).
+    pub fn gaussian_dim(&self) -> usize {
+        if self.options.iter().any(ContinuousOption::is_gaussian) {
+            self.actions.dim()
+        } else {
+            0
+        }
     }
 }
 
@@ -188,7 +252,11 @@ impl ContinuousOption {
     /// An option named `name` whose argument is an action in `actions`,
     /// acted for one step ([`ActArgument`]).
     pub fn primitive(name: &str, actions: &Bounds) -> ContinuousOption {
-        ContinuousOption { name: name.into(), argument: actions.clone(), controller: Arc::new(ActArgument) }
+        ContinuousOption {
+            name: name.into(),
+            argument: actions.clone(),
+            policy: ContinuousPolicy::Controller(Arc::new(ActArgument)),
+        }
     }
 }
 
@@ -246,9 +314,10 @@ mod tests {
         let o = &set.options()[0];
         assert_eq!((o.name.as_str(), &o.argument), ("gaussian", &actions));
         let mut action = [0.0; 2];
-        o.controller.act(&[5.0], &[0.25, 1.5], &mut action);
+        let ContinuousPolicy::Controller(c) = &o.policy else { panic!("a controller") };
+        c.act(&[5.0], &[0.25, 1.5], &mut action);
         assert_eq!(action, [0.25, 1.5]);
-        assert!(o.controller.ends(&[5.0], &[0.25, 1.5]));
+        assert!(c.ends(&[5.0], &[0.25, 1.5]));
         assert_eq!(set.set().n_options(), 1);
     }
 
