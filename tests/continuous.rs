@@ -245,6 +245,23 @@ fn bad_continuous_files_name_the_field() {
             format!("{dial}[[options]]\nname = \"r\"\npolicy = {{ \"*\" = 0 }}\n[[agents]]\nname = \"a\"\noptions = [\"r\"]\n"),
             "`options[0].policy`: the `dial` environment's actions are continuous only: an option is a controller",
         ),
+        // Learned Gaussian options.
+        (
+            format!("{dial}[learner]\ngaussian_sigma = 0\n[[options]]\nname = \"g\"\npolicy = \"gaussian\"\n[[agents]]\nname = \"a\"\noptions = [\"g\"]\n"),
+            "`learner`: gaussian_sigma must be a positive number, found 0",
+        ),
+        (
+            format!("{dial}[[options]]\nname = \"g\"\npolicy = \"gaussian\"\nends = [\"x\"]\n[[agents]]\nname = \"a\"\noptions = [\"g\"]\n"),
+            "`options[0].ends`: a learned Gaussian option ends \"learned\", \"always\" or \"never\"",
+        ),
+        (
+            format!("{dial}[[options]]\nname = \"g\"\npolicy = \"gaussian\"\nargument = {{ low = [0.0], high = [1.0] }}\n[[agents]]\nname = \"a\"\noptions = [\"g\"]\n"),
+            "`options[0].argument`: a learned Gaussian option takes no argument",
+        ),
+        (
+            format!("{tiger}[[options]]\nname = \"g\"\npolicy = \"gaussian\"\n[[agents]]\nname = \"a\"\noptions = [\"g\"]\n"),
+            "`options[0].policy`: \"gaussian\" is a learned Gaussian over continuous actions; the `pomdp` environment's actions are discrete",
+        ),
     ];
     for (i, (text, says)) in cases.iter().enumerate() {
         let file = write(dir.path(), &format!("bad-{i}.toml"), text);
@@ -254,4 +271,36 @@ fn bad_continuous_files_name_the_field() {
         assert_eq!(e.lines().count(), 1, "{e}");
         assert!(e.starts_with(&format!("error: {file}: {says}")), "expected `{says}`, found {e}");
     }
+}
+
+/// Learned Gaussian options from a file: `policy = "gaussian"` (or
+/// `"learned"`, the actions being continuous only) with learned
+/// terminations. Two of them carry Dial's cue into its second step (an
+/// option that runs on reads its own one-hot); one one-step Gaussian has no
+/// memory and stays near Dial's memoryless best, −0.5625. Measured at 6,000
+/// episodes, 2 runs: −0.21 against −0.59. An LSTM over one Gaussian trains
+/// too.
+#[test]
+fn learned_gaussian_options_train_from_a_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = "name = \"dial-gaussian\"\nruns = 2\nepisodes = 6000\n[environment]\nkind = \"dial\"\n\
+        [learner]\nhidden = 16\nlearning_rate = 0.003\n\
+        [[options]]\nname = \"a\"\npolicy = \"gaussian\"\n\
+        [[options]]\nname = \"b\"\npolicy = \"learned\"\nends = \"learned\"\n\
+        [[options]]\nname = \"one\"\npolicy = \"gaussian\"\nends = \"always\"\n\
+        [[agents]]\nname = \"two\"\noptions = [\"a\", \"b\"]\n\
+        [[agents]]\nname = \"one\"\noptions = [\"one\"]\n\
+        [[agents]]\nname = \"lstm\"\noptions = [\"one\"]\nnetwork = \"lstm\"\nalgorithm = \"ppo\"\n";
+    let file = write(dir.path(), "dial-gaussian.toml", text);
+    let out = dir.path().join("out");
+    let o = ooi(&["run", &file, "-q", "--jobs", "2", "--out", &s(&out)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    let level = |name: &str| {
+        let agents = summary["agents"].as_array().unwrap();
+        agents.iter().find(|a| a["name"] == name).unwrap()["final_mean"].as_f64().unwrap()
+    };
+    let (two, one) = (level("two"), level("one"));
+    assert!(two > one + 0.2 && one < -0.5, "two Gaussian options {two}, one {one}");
+    assert!(level("lstm").is_finite());
 }

@@ -39,6 +39,15 @@ LEARNER_CONFIG: dict[str, Any] = json.loads(_core.learner_defaults())
 CACLA_CONFIG: dict[str, Any] = json.loads(_core.cacla_defaults())
 
 
+def _config_json(config: dict[str, Any]) -> str:
+    """The learner's settings as the JSON the crate reads; a float setting that is NaN or infinite (which JSON
+    cannot carry) is a ``ValueError`` naming it, as the crate's own range checks are."""
+    for key, value in config.items():
+        if isinstance(value, (float, np.floating)) and not np.isfinite(value):
+            raise ValueError(f"Learner: {key} must be a finite number, found {value}")
+    return json.dumps(config)
+
+
 def _space_sizes(observation_space: Any, action_space: Any,
                  ignore: Sequence[str] = ()) -> tuple[Observations, Actions]:
     """The featuriser of the observations and the flat actions of spaces the learner can use (see
@@ -170,7 +179,7 @@ class Learner:
         self.config = dict(config)
         self._labels = (observation_labels, action_labels)
         self._sets = options._resolve(n_actions, n_obs, observation_labels, action_labels, observations, actions)
-        self._core = _core.LearnerCore(self._sets, n_actions, n_obs, observations.n_features, json.dumps(self.config),
+        self._core = _core.LearnerCore(self._sets, n_actions, n_obs, observations.n_features, _config_json(self.config),
                                        self.seed, observations.json, actions.components)
         self._n_obs = n_obs
 
@@ -180,9 +189,6 @@ class Learner:
         if not np.issubdtype(action_space.dtype, np.floating):
             raise TypeError(f"action_space: a Box of {action_space.dtype} actions; the learner takes a float Box "
                             "(continuous actions), or Discrete/MultiDiscrete ones")
-        if config.get("algorithm", "reinforce") != "reinforce":
-            raise ValueError(f"algorithm: over a Box action space the top level is REINFORCE's (CACLA for the "
-                             f"arguments); {config['algorithm']!r} is not implemented there")
         if int(config.get("envs", 1)) != 1:
             raise ValueError("envs: over a Box action space the learner trains on one env (vector envs are not "
                              "implemented for Box actions)")
@@ -206,7 +212,7 @@ class Learner:
         cacla = {**CACLA_CONFIG, **{k: config[k] for k in CACLA_CONFIG if k in config}}
         top = {k: v for k, v in config.items() if k not in CACLA_CONFIG}
         self._core = _core.ContinuousLearnerCore(self._sets, observations.n_observations, observations.n_features,
-                                                 json.dumps(top), seed, float(cacla["sigma"]),
+                                                 _config_json(top), seed, float(cacla["sigma"]),
                                                  float(cacla["argument_learning_rate"]),
                                                  int(cacla["argument_hidden"]), observations.json,
                                                  cacla["argument_rule"])

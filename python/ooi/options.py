@@ -109,6 +109,11 @@ class Option:
               argument's shape, empty without argument), returning an array
               of the action space's shape (a float for a box of one value);
               the learner clips it into the action box;
+            - ``"learned"`` (or ``"gaussian"``, which says so and is refused
+              over discrete actions): a learned Gaussian over the box, its
+              mean and log σ outputs of the learner's network at
+              ``(obs, option)`` as a discrete option's actions are (σ starts
+              at ``gaussian_sigma``, 0.5 of the half-width); no argument;
             - ``"argument"``: the option acts its argument (θ is the
               action; ``argument`` defaults to the action space), a Gaussian
               policy over the box when CACLA picks θ.
@@ -117,8 +122,10 @@ class Option:
             - ``"learned"`` (the default), ``"always"`` (one step), ``"never"``;
             - a list of observations: it ends after acting in one of them;
             - a callable ``ends(obs) -> bool``; over a ``Box`` action space
-              ``ends(obs, theta) -> bool`` (``"learned"`` and lists are for
-              ``Discrete`` actions only).
+              ``ends(obs, theta) -> bool``. Over a ``Box`` action space
+              ``"learned"`` is for a learned Gaussian option only (a
+              ``ValueError`` beside a callable policy), and lists are for
+              ``Discrete`` actions only.
         argument: makes the option parametric: θ is chosen when the option
             starts (by CACLA, :class:`ooi.Learner` over a ``Box`` action
             space) and held while it runs. A float ``gymnasium.spaces.Box``,
@@ -155,11 +162,11 @@ class Option:
         at = f"Option {self.name!r}: policy"
         if callable(policy) and not isinstance(policy, (str, Mapping)):
             return None, policy
-        if isinstance(policy, str) and policy in ("learned", "argument"):
+        if isinstance(policy, str) and policy in ("learned", "argument", "gaussian"):
             return policy, None
         if isinstance(policy, str):
             raise ValueError(f"{at}: unknown value {policy!r}; use \"learned\", {{\"learned\": [actions]}}, a table, a callable, "
-                             "or (Box actions) \"argument\"")
+                             "or (Box actions) \"argument\" or \"gaussian\"")
         if isinstance(policy, Mapping):
             if set(policy) == {"learned"}:
                 actions = policy["learned"]
@@ -213,6 +220,9 @@ class Option:
         if p == "argument":
             raise ValueError(f"{at}: \"argument\" acts the option's argument, for a Box action space; the action "
                              f"space is {space!r}")
+        if p == "gaussian":
+            raise ValueError(f"{at}: \"gaussian\" is a learned Gaussian over a Box action space; the action space is "
+                             f"{space!r} (use \"learned\" for a learned policy over its actions)")
         if isinstance(p, dict) and set(p) == {"learned"}:
             p = {"learned": [act(a, at) for a in p["learned"]]}
         elif isinstance(p, dict):
@@ -226,16 +236,24 @@ class Option:
     def _continuous_spec(self) -> tuple:
         """The Rust side's spec of an option over a ``Box`` action space (``ContinuousOptionsCore.build``)."""
         at = f"options: option `{self.name}`"
-        if self._policy_fn is None and self._policy_data != "argument":
-            raise ValueError(f"{at}: policy: over a Box action space an option's policy is a callable policy(obs, theta) "
-                             f"or \"argument\" (it acts its argument), found {self.policy!r}; learned option policies "
-                             "over a box are not implemented")
-        if self._ends_fn is None and self._ends_data not in ("always", "never"):
+        learned = self._policy_fn is None and self._policy_data in ("learned", "gaussian")
+        if self._policy_fn is None and self._policy_data not in ("argument", "learned", "gaussian"):
+            raise ValueError(f"{at}: policy: over a Box action space an option's policy is \"learned\" (a Gaussian "
+                             "over the box, its mean and log σ learned), a callable policy(obs, theta) or \"argument\" "
+                             f"(it acts its argument), found {self.policy!r}")
+        if learned and self._argument is not None:
+            raise ValueError(f"{at}: argument: a learned Gaussian option takes no argument (its action is learned "
+                             "whole); give it policy=callable(obs, theta) to act an argument")
+        if self._ends_fn is None and self._ends_data not in ("always", "never", "learned"):
             raise ValueError(f"{at}: ends: over a Box action space an option ends \"always\" (after one step), "
-                             f"\"never\" or by a callable ends(obs, theta), found {self.ends!r}; learned terminations "
-                             "over a box are not implemented")
-        return (self.name, None if self._policy_fn else self._policy_data, self._policy_fn, self._argument,
-                None if self._ends_fn else self._ends_data, self._ends_fn)
+                             f"\"never\", \"learned\" (with policy=\"learned\") or by a callable ends(obs, theta), "
+                             f"found {self.ends!r}")
+        if self._ends_fn is None and self._ends_data == "learned" and not learned:
+            raise ValueError(f"{at}: ends: \"learned\" needs policy=\"learned\" (a learned Gaussian option); a "
+                             "controller's option ends \"always\", \"never\" or by a callable ends(obs, theta)")
+        policy = "learned" if learned else None if self._policy_fn else self._policy_data
+        return (self.name, policy, self._policy_fn, self._argument, None if self._ends_fn else self._ends_data,
+                self._ends_fn)
 
     def _describe(self) -> dict | None:
         if self._policy_fn is not None or self._ends_fn is not None:

@@ -20,7 +20,7 @@ use numpy::{IntoPyArray, PyArray1, PyArrayDyn, PyArrayMethods};
 use ooi::action::{ActionError, Bounds, BoundsError, ContinuousEnvironment};
 use ooi::agent::{ArgumentRule, Cacla, CaclaConfig, CaclaError, Hierarchy};
 use ooi::experiment::results::{self, ArgumentWeights, Weights, WEIGHTS_FORMAT};
-use ooi::options::parametric::{ActArgument, ContinuousController, ContinuousOption, ContinuousOptions};
+use ooi::options::parametric::{ActArgument, ContinuousController, ContinuousOption, ContinuousOptions, GaussianEnds};
 use ooi::task::parse_params;
 use ooi::{LearnError, LearnerConfig, Observation, Rng, Step};
 use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
@@ -226,6 +226,24 @@ impl ContinuousOptionsCore {
             let mut python = false;
             for (name, acts, policy, argument, ends, ends_fn) in specs {
                 let at = |f: &str| format!("options: option `{name}`: {f}");
+                if let (Some("learned" | "gaussian"), None) = (acts.as_deref(), &policy) {
+                    // A learned Gaussian over the box (ooi.Option checked its
+                    // ends and that it takes no argument).
+                    let ends = match ends.as_deref() {
+                        Some("always") => GaussianEnds::Always,
+                        Some("never") => GaussianEnds::Never,
+                        Some("learned") => GaussianEnds::Learned,
+                        other => return Err(PyValueError::new_err(format!("{}: {other:?}", at("ends")))),
+                    };
+                    if ends_fn.is_some() || argument.is_some() {
+                        return Err(PyValueError::new_err(format!(
+                            "{}: a learned Gaussian option ends \"always\", \"never\" or \"learned\", and takes no argument",
+                            at("policy")
+                        )));
+                    }
+                    options.push(ContinuousOption::gaussian(&name, ends));
+                    continue;
+                }
                 let acts = match (acts.as_deref(), policy) {
                     (_, Some(f)) => Acts::Callable(f),
                     (Some("argument"), None) => Acts::Argument,

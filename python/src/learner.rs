@@ -35,6 +35,7 @@ pub fn learner_defaults() -> String {
         rollout: Some(p.rollout),
         envs: Some(p.envs),
         reward_scaling: Some(LearnerConfig::default().reward_scaling.unwrap_or_default()),
+        gaussian_sigma: Some(LearnerConfig::default().gaussian_sigma()),
         ..LearnerConfig::default()
     };
     let table = all.to_table();

@@ -112,6 +112,40 @@ def test_pendulum_learns_with_a_gaussian_policy():
     np.testing.assert_array_equal(a, learner.argument_mean(obs, "gaussian"))
 
 
+def test_pendulum_learns_with_two_learned_gaussian_options():
+    """Two learned Gaussian options with learned terminations (their means, log σ and ends outputs of the one
+    network, issue 33) learn Pendulum-v1 under PPO in 1,000 episodes (about 10 s). Measured at γ = 0.9, seeds 1–6,
+    the mean return of the first 100 episodes → of the last 100: −1,180 → −263, −1,189 → −307, −1,187 → −206,
+    −1,116 → −224, −1,196 → −195, −1,200 → −347 (margins 853 to 1,001). Under the paper's rule the same options
+    gain 27 (seed 1: Monte-Carlo returns over 200 steps); with network="lstm" (PPO) 83."""
+    env = gym.make("Pendulum-v1")
+    options = ooi.OptionSet([ooi.Option("swing", policy="learned", ends="learned"),
+                             ooi.Option("hold", policy="learned", ends="learned")])
+    learner = ooi.Learner(options, env.observation_space, env.action_space, seed=1, algorithm="ppo", gamma=0.9)
+    returns = learner.learn(env, 1000, progress=False)
+    first, last = returns[:100].mean(), returns[-100:].mean()
+    assert last - first > 800, (first, last)
+    obs, _ = env.reset(seed=0)
+    learner.begin_episode()
+    a = learner.act(obs, greedy=True)
+    assert a.shape == (1,) and a.dtype == np.float32 and env.action_space.contains(a)
+    assert learner.current_option in ("swing", "hold", None)
+
+
+def test_lstm_over_continuous_actions_remembers_the_cue():
+    """network="lstm" over a Box: one learned Gaussian option acting every step (no option can carry the cue) on
+    Dial. The LSTM's state holds the cue over the knob's step; the memoryless network cannot do better than
+    −0.5625 (the dial's mean over the cues)."""
+    env = Dial()
+    options = ooi.OptionSet([ooi.Option("g", policy="learned", ends="always")])
+    levels = {}
+    for network in ("mlp", "lstm"):
+        learner = ooi.Learner(options, env.observation_space, env.action_space, seed=1, algorithm="ppo",
+                              network=network, learning_rate=0.003)
+        levels[network] = learner.learn(env, 6000, progress=False)[-600:].mean()
+    assert levels["mlp"] < -0.5 and levels["lstm"] > -0.2, levels
+
+
 def test_parametric_options_with_oois_learn_the_best_argument():
     """Dial through ooi.Learner, with callable policies of (obs, θ) and the OOIs: the greedy top level reports each
     cue right, and the learned argument of the setter it then starts is within 5% of θ*(x, y) for all four (x, y)
@@ -260,11 +294,27 @@ def test_bad_arguments_and_spaces_are_value_errors_naming_the_field():
     # A table policy, a learned termination over Box actions.
     obs, actions = spaces.Discrete(2), spaces.Box(-1.0, 1.0, (1,), dtype=np.float32)
     assert error(lambda: ooi.Learner(ooi.OptionSet([ooi.Option("a", policy={0: 1})]), obs, actions)) == \
-        "options: option `a`: policy: over a Box action space an option's policy is a callable policy(obs, theta) " \
-        "or \"argument\" (it acts its argument), found {0: 1}; learned option policies over a box are not implemented"
+        "options: option `a`: policy: over a Box action space an option's policy is \"learned\" (a Gaussian over " \
+        "the box, its mean and log σ learned), a callable policy(obs, theta) or \"argument\" (it acts its " \
+        "argument), found {0: 1}"
     assert error(lambda: ooi.Learner(ooi.OptionSet([ooi.Option("a", policy=lambda o, t: t)]), obs, actions)) == \
-        "options: option `a`: ends: over a Box action space an option ends \"always\" (after one step), \"never\" " \
-        "or by a callable ends(obs, theta), found 'learned'; learned terminations over a box are not implemented"
+        "options: option `a`: ends: \"learned\" needs policy=\"learned\" (a learned Gaussian option); a " \
+        "controller's option ends \"always\", \"never\" or by a callable ends(obs, theta)"
+    # A learned Gaussian option: no argument; "gaussian" over Discrete actions; σ ≤ 0.
+    assert error(lambda: ooi.Learner(ooi.OptionSet([ooi.Option("g", policy="gaussian", argument=box)]), obs,
+                                     actions)) == \
+        "Option 'g': argument: a parametric option's policy is a callable policy(obs, theta) or \"argument\"; " \
+        "'gaussian' cannot take θ"
+    assert error(lambda: ooi.Learner(ooi.OptionSet([ooi.Option("g", policy="gaussian")]), obs,
+                                     spaces.Discrete(3))) == \
+        "options: option `g`: policy: \"gaussian\" is a learned Gaussian over a Box action space; the action space " \
+        "is Discrete(3) (use \"learned\" for a learned policy over its actions)"
+    gaussian = ooi.OptionSet([ooi.Option("g", policy="learned", ends="learned")])
+    for sigma in (0, -0.5):
+        assert error(lambda: ooi.Learner(gaussian, obs, actions, gaussian_sigma=sigma)) == \
+            f"Learner: gaussian_sigma must be a positive number, found {sigma:g}"
+    assert error(lambda: ooi.Learner(gaussian, obs, actions, gaussian_sigma=float("nan"))) == \
+        "Learner: gaussian_sigma must be a finite number, found nan"
     # Gymnasium's default unbounded Box.
     assert error(lambda: ooi.Learner(None, obs, spaces.Box(-np.inf, np.inf, (1,), dtype=np.float32))) == \
         "action_space: low[0] = -inf and high[0] = inf must be finite; CACLA explores in units of the box, so give " \

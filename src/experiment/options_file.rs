@@ -29,10 +29,19 @@
 //! argument = { low = [0.0], high = [4.0] }   # θ ∈ [low, high]; none: no argument
 //! ```
 //!
-//! Such an option ends when its controller says (no `ends`).
+//! Such an option ends when its controller says (no `ends`). A learned
+//! Gaussian option over the box takes no argument; its mean and log σ are
+//! outputs of the learner's network, and it ends as `ends` says:
+//!
+//! ```toml
+//! [[options]]
+//! name = "swing"
+//! policy = "gaussian"                        # or "learned", over continuous actions only
+//! ends = "learned"                           # or "always", "never"
+//! ```
 
 use crate::action::{Bounds, BoundsError};
-use crate::options::parametric::ContinuousOption;
+use crate::options::parametric::{ContinuousOption, GaussianEnds};
 use crate::options::{OptionDef, OptionPolicy, Termination};
 use crate::task::Task;
 use crate::Environment;
@@ -124,8 +133,16 @@ impl OptionTable {
     /// The option: a controller's (`policy = "controller:NAME"`) if the
     /// task has continuous actions, otherwise as [`OptionSpec::build`].
     pub fn build(&self, cx: &OptionContext) -> Result<FileOption, OptionError> {
-        let controller = self.policy.as_ref().and_then(|p| p.as_str()).and_then(|p| p.strip_prefix("controller:"));
+        let policy = self.policy.as_ref().and_then(|p| p.as_str());
+        let controller = policy.and_then(|p| p.strip_prefix("controller:"));
         let continuous = cx.task.continuous_environment().is_some();
+        // "gaussian", or "learned" where the actions are continuous only: a
+        // learned Gaussian over the box.
+        let learned_policy = self.policy.is_none() || policy == Some("learned");
+        let gaussian = policy == Some("gaussian") || (learned_policy && !cx.discrete);
+        if gaussian {
+            return self.gaussian(cx, continuous).map(FileOption::Continuous);
+        }
         let Some(controller) = controller else {
             if self.argument.is_some() {
                 let m = match continuous {
@@ -177,6 +194,37 @@ impl OptionTable {
             argument,
             policy: crate::options::parametric::ContinuousPolicy::Controller(c),
         }))
+    }
+}
+
+impl OptionTable {
+    /// A learned Gaussian option (`policy = "gaussian"`, or `"learned"` over
+    /// continuous actions only), ending as `ends` says: `"learned"` (the
+    /// default), `"always"` or `"never"`.
+    fn gaussian(&self, cx: &OptionContext, continuous: bool) -> Result<ContinuousOption, OptionError> {
+        if !continuous {
+            let m = format!(
+                "\"gaussian\" is a learned Gaussian over continuous actions; the `{}` environment's actions are \
+                 discrete (use \"learned\" for a learned policy over them)",
+                cx.env
+            );
+            return Err(("policy", m));
+        }
+        if self.argument.is_some() {
+            let m = "a learned Gaussian option takes no argument (its action is learned whole); an argument is a \
+                     controller's (policy = \"controller:NAME\")";
+            return Err(("argument", m.into()));
+        }
+        let ends = match self.ends.as_ref().map(|e| e.as_str()) {
+            None | Some(Some("learned")) => GaussianEnds::Learned,
+            Some(Some("always")) => GaussianEnds::Always,
+            Some(Some("never")) => GaussianEnds::Never,
+            Some(_) => {
+                let m = "a learned Gaussian option ends \"learned\", \"always\" or \"never\"";
+                return Err(("ends", m.into()));
+            }
+        };
+        Ok(ContinuousOption::gaussian(&self.name, ends))
     }
 }
 

@@ -959,7 +959,11 @@ impl AgentContext<'_> {
         let mut table = self.file.cacla.clone().unwrap_or_default();
         table.extend(spec.cacla.clone().unwrap_or_default());
         let cacla: CaclaConfig = crate::task::parse_params(table).map_err(|e| at("cacla")(e.to_string()))?;
-        cacla.check(learner).map_err(|e| match e {
+        // CACLA's constraints on the critic hold where an option takes an
+        // argument (as `Cacla::new` checks).
+        let parametric = options.options().iter().any(|o| o.is_parametric());
+        let checked = if parametric { cacla.check(learner) } else { cacla.check_settings() };
+        checked.map_err(|e| match e {
             crate::agent::CaclaError::Network => at("network")(
                 "parametric options need network = \"mlp\" (the critic reads V(x, ω) at the option's start)".into(),
             ),
@@ -975,7 +979,8 @@ impl AgentContext<'_> {
         }
         let env = self.env;
         let n = options.set().n_options();
-        check_network(env.n_features(), n, n, 1, learner).map_err(at("options"))?;
+        // One placeholder action, and a Gaussian head's 2d outputs as d more.
+        check_network(env.n_features(), n, n, 1 + options.gaussian_dim(), learner).map_err(at("options"))?;
         let heads: usize = options.options().iter().map(|o| o.argument.dim()).sum();
         let params = crate::nn::Mlp::n_params(env.n_features(), cacla.hidden, heads.max(1));
         if params > MAX_PARAMETERS {
