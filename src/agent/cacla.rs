@@ -36,6 +36,7 @@
 //! (the option's first step is then an entry of the batch, which fits
 //! `V(x, ω)`); other settings are refused ([`CaclaError`]).
 
+use super::gaussian::standard_normal;
 use super::ArgumentPolicy;
 use super::{set_input, EnvRef, Episode, FixedSteps, Hierarchy, LearnError, Learner, LearnerConfig, Network};
 use crate::action::{Bounds, ContinuousEnvironment};
@@ -43,7 +44,6 @@ use crate::env::Observation;
 use crate::nn::{Adam, AdamConfig, Mlp};
 use crate::options::parametric::{ContinuousOption, ContinuousOptions};
 use crate::Rng;
-use rand::Rng as _;
 use std::sync::Arc;
 
 /// CACLA's settings: an experiment file's `[cacla]` table (and an agent's
@@ -90,6 +90,13 @@ pub enum ArgumentRule {
     /// follows the expected return (REINFORCE over the argument, with the
     /// critic as baseline).
     Gradient,
+    /// θ is one more output of the learner's own network: a Gaussian head
+    /// per parametric option, drawn at the top-level decision that starts
+    /// it and trained with that decision by the learner's rule (the paper's
+    /// REINFORCE or PPO, its ratio the joint one of the option and θ); while
+    /// the option runs θ is an input of both networks, so that the critic is
+    /// `V(x, ω, θ)`. The argument actor of the other rules is not used.
+    Policy,
 }
 
 /// Settings CACLA cannot run with.
@@ -119,6 +126,10 @@ impl CaclaConfig {
     /// options' fixed steps kept, and `sigma`, `learning_rate` and `hidden`
     /// must be in range. The error names the key.
     pub fn check(&self, learner: &LearnerConfig) -> Result<(), CaclaError> {
+        if self.rule == ArgumentRule::Policy {
+            // The learner's own rule learns θ: no CACLA critic.
+            return self.check_settings();
+        }
         if learner.network != Network::Mlp {
             return Err(CaclaError::Network);
         }
@@ -359,7 +370,8 @@ impl Cacla {
             config.check_settings()?;
         }
         let options = Arc::new(options);
-        let mut learner = Learner::continuous(options.clone(), n_features, learner, rng);
+        let policy = config.rule == ArgumentRule::Policy;
+        let mut learner = Learner::continuous(options.clone(), n_features, learner, policy, rng);
         // The arguments learn even where the top level has nothing to: the
         // batch is kept so that the critic is fitted.
         learner.learns = true;
@@ -443,6 +455,7 @@ impl Cacla {
         action: &mut [f32],
         rng: &mut Rng,
     ) -> Result<super::Act, LearnError> {
+        let starting = hierarchy.current().is_none();
         let a = &mut self.arguments;
         a.started = None;
         let n_features = self.learner.n_features;
@@ -456,7 +469,18 @@ impl Cacla {
             input: &mut a.input,
             started: &mut a.started,
         };
-        hierarchy.act_continuous(observation, &mut policy, &mut mean, action, rng)
+        let act = hierarchy.act_continuous(observation, &mut policy, &mut mean, action, rng)?;
+        if a.config.rule == ArgumentRule::Policy && starting {
+            // The network drew θ (its mean) with the top-level choice.
+            let bounds = &self.options.options()[act.option].argument;
+            if bounds.dim() > 0 {
+                let mut theta = vec![0.0; bounds.dim()];
+                super::to_box(&self.learner.theta, bounds, &mut theta);
+                bounds.clip(&mut theta);
+                a.started = Some((act.option, theta));
+            }
+        }
+        Ok(act)
     }
 
     /// The parametric option the last [`Cacla::act`] started, and the
@@ -471,6 +495,10 @@ impl Cacla {
     /// learned argument, as a greedy agent would take it.
     pub fn mean(&mut self, observation: &Observation, option: usize, theta: &mut [f32]) {
         let bounds = &self.options.options()[option].argument;
+        if self.arguments.config.rule == ArgumentRule::Policy {
+            self.learner.argument_mean(observation, option, bounds, theta);
+            return;
+        }
         let a = &mut self.arguments;
         let scratch = (&mut a.input, &mut a.h[..], &mut a.out[..]);
         let n = self.learner.n_features;
@@ -481,7 +509,8 @@ impl Cacla {
     /// [`Learner::run_episode`] does (its update every `update_every`
     /// episodes), each parametric option's argument by CACLA as it ends.
     pub fn run_episode(&mut self, env: &mut dyn ContinuousEnvironment, rng: &mut Rng) -> Result<Episode, LearnError> {
-        self.learner.run(EnvRef::Continuous(env), Some(&mut self.arguments), rng)
+        let arguments = (self.arguments.config.rule != ArgumentRule::Policy).then_some(&mut self.arguments);
+        self.learner.run(EnvRef::Continuous(env), arguments, rng)
     }
 }
 
@@ -538,13 +567,6 @@ fn draw_argument(
         *t = 0.5 * (lo + hi) + 0.5 * (hi - lo) * *t;
     }
     bounds.clip(theta);
-}
-
-/// A standard normal draw (Box–Muller; `rand_distr` is not a dependency).
-pub(super) fn standard_normal(rng: &mut Rng) -> f32 {
-    let u1 = 1.0 - rng.random::<f32>(); // in (0, 1]: ln is finite
-    let u2 = rng.random::<f32>();
-    (-2.0 * u1.ln()).sqrt() * (std::f32::consts::TAU * u2).cos()
 }
 
 /// The argument actor as the hierarchy's [`ArgumentPolicy`] in training:

@@ -72,6 +72,20 @@ pub trait Policy {
         x: &mut [f32],
         rng: &mut Rng,
     ) -> Result<usize, LearnError>;
+    /// A parametric option starts: writes its argument θ into `theta` (of
+    /// `bounds`) and returns `true` if the policy draws it itself (an
+    /// argument head of the network, drawn with the top-level choice just
+    /// made); `false` (the default) leaves it to the [`ArgumentPolicy`].
+    fn argument(&mut self, _: &Observation, _: usize, _: &Bounds, _: &mut [f32], _: &mut Rng) -> bool {
+        false
+    }
+    /// Whether [`Policy::argument`] draws `option`'s θ: then a top-level
+    /// choice of it is sampled even where it is forced (a fixed top level,
+    /// a lone option under `single_option = "skip"`), from a mask of that
+    /// option alone, so that its θ is drawn and learned with it.
+    fn draws_argument(&self, _option: usize) -> bool {
+        false
+    }
 }
 
 /// What picks a parametric option's argument θ when the option starts
@@ -309,7 +323,9 @@ impl Hierarchy {
                 self.argument.clear();
                 self.argument.resize(bounds.dim(), 0.0);
                 if bounds.dim() > 0 {
-                    arguments.argument(observation, o, bounds, &mut self.argument, rng);
+                    if !policy.argument(observation, o, bounds, &mut self.argument, rng) {
+                        arguments.argument(observation, o, bounds, &mut self.argument, rng);
+                    }
                     bounds.clip(&mut self.argument);
                 }
                 o
@@ -377,12 +393,10 @@ impl Hierarchy {
                     })
                 }
             };
-            policy.take(observation, at, k);
-            k
+            self.take_choice(observation, at, k, policy, rng)?
         } else if allowed == 1 && self.single_option == SingleOption::Skip {
             let k = self.only_allowed();
-            policy.take(observation, at, k);
-            k
+            self.take_choice(observation, at, k, policy, rng)?
         } else {
             policy.sample(observation, at, &self.mask, rng)?
         };
@@ -393,6 +407,25 @@ impl Hierarchy {
             log.push(Decision::Top { observation: observation.index, previous, option });
         }
         Ok(option)
+    }
+
+    /// A forced top-level choice `k`: told to the policy, or sampled from a
+    /// mask of `k` alone where the policy draws its argument.
+    fn take_choice<P: Policy>(
+        &mut self,
+        observation: &Observation,
+        at: At,
+        k: usize,
+        policy: &mut P,
+        rng: &mut Rng,
+    ) -> Result<usize, LearnError> {
+        if !policy.draws_argument(k) {
+            policy.take(observation, at, k);
+            return Ok(k);
+        }
+        self.mask.fill(0.0);
+        self.mask[k] = 1.0;
+        policy.sample(observation, at, &self.mask, rng)
     }
 
     fn only_allowed(&self) -> usize {

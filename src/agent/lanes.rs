@@ -58,6 +58,8 @@ struct Lane {
     folded: bool,
     /// The actor's weights are those after this many Adam steps.
     steps: i32,
+    /// The running option's θ as the networks read it (argument heads).
+    theta: Vec<f32>,
     /// A reward the lane has not taken yet (and whether the episode ended
     /// with it): [`Learner::run_lanes`] stopped at its episode count.
     pending: Option<(f32, bool)>,
@@ -107,6 +109,7 @@ impl Learner {
             folded: false,
             steps: self.actor_adam.steps(),
             pending: None,
+            theta: Vec::new(),
         };
         Lanes { lanes: (0..n).map(|_| lane(rng)).collect() }
     }
@@ -138,7 +141,8 @@ impl Learner {
             config: &self.config,
             episode: self.episodes,
             folded: false,
-            gaussian: self.gaussian,
+            heads: &self.heads,
+            theta: &mut lane.theta,
         };
         let act = lane.hierarchy.act(&lane.observation, &mut recording, &mut lane.rng)?;
         lane.folded = recording.folded;
@@ -193,7 +197,7 @@ impl Learner {
     /// `first`), which the paper's rule backpropagates through; each sampled
     /// decision's masked sigmoids become the current weights'.
     fn replay(&mut self, first: usize) {
-        let (m, d) = (self.mask.len(), self.gaussian);
+        let m = self.mask.len();
         let ln_sigma0 = self.config.gaussian_sigma().ln();
         self.actor.start_episode();
         for e in first..self.trace.len() {
@@ -210,13 +214,7 @@ impl Learner {
                 }
             }
             // A Gaussian's draw keeps its x, from the current mean and σ.
-            if d > 0 && self.trace.has_gaussian[slot as usize] {
-                let g = &mut self.trace.gaussian[3 * d * slot as usize..3 * d * (slot as usize + 1)];
-                for i in 0..d {
-                    g[d + i] = self.out[m + i];
-                    g[2 * d + i] = super::log_sigma(self.out[m + d + i], ln_sigma0).0;
-                }
-            }
+            self.heads.refresh(&mut self.trace, slot as usize, &self.out, ln_sigma0);
         }
     }
 

@@ -48,6 +48,7 @@
 mod cacla;
 mod config;
 mod error;
+mod gaussian;
 mod hierarchy;
 mod lanes;
 mod network;
@@ -65,12 +66,13 @@ use hierarchy::pick;
 pub use hierarchy::{Act, ArgumentPolicy, At, Decision, Hierarchy, Policy};
 pub use lanes::Lanes;
 
-use crate::action::ContinuousEnvironment;
+use crate::action::{Bounds, ContinuousEnvironment};
 use crate::env::{Environment, Observation};
 use crate::nn::{sigmoid, Adam, AdamConfig, Lstm, LstmNet, Mlp};
 use crate::options::parametric::ContinuousOptions;
 use crate::options::{FixedTopLevel, OptionSet};
 use crate::Rng;
+use gaussian::Heads;
 use rand::Rng as _;
 use std::sync::Arc;
 use trace::{Trace, NO_SLOT};
@@ -141,10 +143,12 @@ pub struct Learner {
     returns: RunningStd,
     /// The continuous action of the step, over a box.
     action: Vec<f32>,
-    /// Entries of the Gaussian head (the action box's dimension, with
-    /// learned Gaussian options; else 0): the networks' outputs are the
-    /// `M = 2(|O|+|A|)` of the masks, then `d` means and `d` log σ.
-    gaussian: usize,
+    /// The Gaussian heads (`gaussian.rs`; none over discrete actions): the
+    /// networks' outputs are the `M = 2(|O|+|A|)` of the masks, then theirs.
+    heads: Heads,
+    /// The running option's θ, in units of its box, as the networks read
+    /// it (argument heads only).
+    theta: Vec<f32>,
 }
 
 /// Welford's running mean and variance.
@@ -179,7 +183,7 @@ impl RunningStd {
 impl Learner {
     /// A learner for `options` over observations of `n_features` features.
     pub fn new(options: OptionSet, n_features: usize, config: LearnerConfig, rng: &mut Rng) -> Learner {
-        Learner::build(options, n_features, config, 0, rng)
+        Learner::build(options, n_features, config, Heads::default(), rng)
     }
 
     /// A learner for options over continuous actions: controllers (their
@@ -188,31 +192,41 @@ impl Learner {
     /// `2d` more outputs of the policy network (`d` the action box's
     /// dimension), starting at zero weights: every mean at the box's
     /// centre, σ at [`LearnerConfig::gaussian_sigma`]. Run it with
-    /// [`Learner::run_continuous_episode`].
+    /// [`Learner::run_continuous_episode`]. (With `rule = "policy"`,
+    /// [`Cacla`] builds it with an argument head per parametric option too.)
     pub fn new_continuous(
         options: ContinuousOptions,
         n_features: usize,
         config: LearnerConfig,
         rng: &mut Rng,
     ) -> Learner {
-        Learner::continuous(Arc::new(options), n_features, config, rng)
+        Learner::continuous(Arc::new(options), n_features, config, false, rng)
     }
 
-    /// [`Learner::new_continuous`], over shared options.
-    fn continuous(options: Arc<ContinuousOptions>, n_features: usize, config: LearnerConfig, rng: &mut Rng) -> Learner {
-        let d = options.gaussian_dim();
-        let mut learner = Learner::build(options.set().clone(), n_features, config, d, rng);
-        let m = learner.mask.len();
-        learner.actor.zero_outputs(m..m + 2 * d);
+    /// [`Learner::new_continuous`], over shared options, with an argument
+    /// head per parametric option if `arguments`.
+    fn continuous(
+        options: Arc<ContinuousOptions>,
+        n_features: usize,
+        config: LearnerConfig,
+        arguments: bool,
+        rng: &mut Rng,
+    ) -> Learner {
+        let heads = Heads::new(&options, options.set().n_outputs(), arguments);
+        let outputs = heads.outputs();
+        let mut learner = Learner::build(options.set().clone(), n_features, config, heads, rng);
+        learner.actor.zero_outputs(outputs);
         learner.set_continuous(options);
         learner
     }
 
-    /// A learner with `gaussian` entries of Gaussian head.
-    fn build(options: OptionSet, n_features: usize, config: LearnerConfig, gaussian: usize, rng: &mut Rng) -> Learner {
-        let n_in = n_features + options.n_option_inputs();
+    /// A learner with the Gaussian heads `heads` (and the inputs of θ they
+    /// need).
+    fn build(options: OptionSet, n_features: usize, config: LearnerConfig, mut heads: Heads, rng: &mut Rng) -> Learner {
+        heads.theta_offset = n_features + options.n_option_inputs();
+        let n_in = heads.theta_offset + heads.theta_inputs;
         let n_mask = options.n_outputs();
-        let m = n_mask + 2 * gaussian;
+        let m = n_mask + heads.n_outputs();
         let layer = Lstm {
             gate: config.lstm_gate,
             recurrent_init: config.lstm_recurrent_init,
@@ -255,7 +269,8 @@ impl Learner {
             advantages: Vec::new(),
             returns: RunningStd::default(),
             action: Vec::new(),
-            gaussian,
+            heads,
+            theta: Vec::new(),
             hierarchy,
         }
     }
@@ -417,6 +432,22 @@ impl Learner {
         hierarchy.act_continuous(observation, &mut Frozen { learner: self, greedy }, &mut Centre, action, rng)
     }
 
+    /// The mean θ of parametric `option`'s argument head at `observation`
+    /// (the top level's input, after ∅), clipped to `bounds`, into `theta`
+    /// (a learner of `rule = "policy"`; the box's centre without a head).
+    fn argument_mean(&mut self, observation: &Observation, option: usize, bounds: &Bounds, theta: &mut [f32]) {
+        let at = At { option: None, previous: None };
+        let slot = input_option(&self.config, learned_oois(self.hierarchy.options()), at);
+        set_input(&mut self.input, self.n_features, observation, slot);
+        self.actor.inspect(&self.input, &mut self.out);
+        let mut x = vec![0.0; self.heads.theta_inputs.max(theta.len())];
+        if let Some(h) = self.heads.argument.get(option).copied().flatten() {
+            self.heads.draw(h, &self.out, self.config.gaussian_sigma().ln(), None, &mut x, None);
+        }
+        to_box(&x, bounds, theta);
+        bounds.clip(theta);
+    }
+
     /// The value network's estimate at `observation` in `option` (the
     /// baseline of the policy gradient); an LSTM's as [`Learner::policy`].
     pub fn value(&mut self, observation: &Observation, option: Option<usize>) -> f32 {
@@ -514,7 +545,8 @@ impl Learner {
                 config: &self.config,
                 episode: self.episodes,
                 folded: false,
-                gaussian: self.gaussian,
+                heads: &self.heads,
+                theta: &mut self.theta,
             };
             let (act, step) = match env {
                 EnvRef::Discrete(env) => {
@@ -566,6 +598,15 @@ enum EnvRef<'a> {
     Continuous(&'a mut dyn ContinuousEnvironment),
 }
 
+/// `x` in units of `bounds` (centre 0, half-width 1) as a point of the box,
+/// into `theta`.
+fn to_box(x: &[f32], bounds: &Bounds, theta: &mut [f32]) {
+    for (i, t) in theta.iter_mut().enumerate() {
+        let (lo, hi) = (bounds.low()[i], bounds.high()[i]);
+        *t = 0.5 * (lo + hi) + 0.5 * (hi - lo) * x[i];
+    }
+}
+
 /// Every argument at its box's centre: the options' arguments where
 /// nothing learns them.
 struct Centre;
@@ -593,24 +634,18 @@ fn value_of(
     v[0]
 }
 
-/// log σ of a Gaussian head's output `z`, `ln σ₀ + z` kept within
-/// [`LOG_SIGMA`], and whether it is inside (else its gradient is 0).
-pub(super) fn log_sigma(z: f32, ln_sigma0: f32) -> (f32, bool) {
-    let ls = ln_sigma0 + z;
-    let (lo, hi) = LOG_SIGMA;
-    if ls < lo {
-        (lo, false)
-    } else if ls > hi {
-        (hi, false)
-    } else {
-        (ls, true)
+/// The running option's θ (`theta`, in units of its box) as inputs after
+/// the option inputs, at an option's decision of a learner with argument
+/// heads.
+fn push_theta(input: &mut Vec<(u32, f32)>, heads: &Heads, at: At, theta: &[f32]) {
+    if heads.theta_inputs > 0 && at.option.is_some() {
+        for (i, &v) in theta.iter().enumerate() {
+            if v != 0.0 {
+                input.push(((heads.theta_offset + i) as u32, v));
+            }
+        }
     }
 }
-
-/// The range of a Gaussian's log σ, in units of the box's half-width: from
-/// about 0.001 (a deterministic action, as far as an f32 box can tell) to
-/// e ≈ 2.7 (beyond, every draw is clipped to the box's faces).
-pub(super) const LOG_SIGMA: (f32, f32) = (-7.0, 1.0);
 
 /// What a decision's input carries besides the observation: the running
 /// option's one-hot inside an option; at the top level nothing, but for an
@@ -663,14 +698,17 @@ struct Recording<'a> {
     /// The last decision was an option's fixed step folded into the
     /// decision before it (`fixed_steps = "skip"`): it has no entry.
     folded: bool,
-    /// Entries of the Gaussian head ([`Learner::new_continuous`]), 0 without.
-    gaussian: usize,
+    /// The network's Gaussian heads.
+    heads: &'a Heads,
+    /// The running option's θ, drawn from its argument head.
+    theta: &'a mut Vec<f32>,
 }
 
 impl Recording<'_> {
     /// A new entry of the trace for the decision at `at`; returns its index.
     fn record(&mut self, observation: &Observation, at: At) -> usize {
         set_input(self.input, self.n_features, observation, input_option(self.config, self.learned_oois, at));
+        push_theta(self.input, self.heads, at, self.theta);
         let t = &mut *self.trace;
         let e = t.len();
         t.inputs.extend_from_slice(self.input);
@@ -732,12 +770,40 @@ impl Recording<'_> {
 impl Policy for Recording<'_> {
     fn sample(&mut self, observation: &Observation, at: At, mask: &[f32], rng: &mut Rng) -> Result<usize, LearnError> {
         let k = self.sample_output(observation, at, mask, rng)?;
-        if self.gaussian > 0 {
-            let t = &mut *self.trace;
-            t.gaussian.extend(std::iter::repeat_n(0.0, 3 * self.gaussian));
-            t.has_gaussian.push(false);
+        if self.heads.stride == 0 {
+            return Ok(k);
+        }
+        // The top level chose option k: with an argument head, its θ now.
+        let head = match at.option {
+            None => {
+                self.theta.clear();
+                self.theta.resize(self.heads.theta_inputs, 0.0);
+                self.heads.argument.get(k).copied().flatten()
+            }
+            Some(_) => None,
+        };
+        match head {
+            Some(h) => {
+                let ln_sigma0 = self.config.gaussian_sigma().ln();
+                if !self.heads.draw(h, self.out, ln_sigma0, Some(rng), self.theta, Some(self.trace)) {
+                    return Err(LearnError::NonFinite { episode: self.episode, what: "the argument's draw" });
+                }
+            }
+            None => self.heads.no_draw(self.trace),
         }
         Ok(k)
+    }
+
+    fn argument(&mut self, _: &Observation, option: usize, bounds: &Bounds, theta: &mut [f32], _: &mut Rng) -> bool {
+        if !self.draws_argument(option) {
+            return false;
+        }
+        to_box(self.theta, bounds, theta);
+        true
+    }
+
+    fn draws_argument(&self, option: usize) -> bool {
+        self.heads.argument.get(option).is_some_and(Option::is_some)
     }
 
     fn sample_gaussian(
@@ -749,23 +815,11 @@ impl Policy for Recording<'_> {
         rng: &mut Rng,
     ) -> Result<usize, LearnError> {
         let k = self.sample_output(observation, at, mask, rng)?;
-        let (m, d) = (mask.len(), self.gaussian);
-        debug_assert_eq!(x.len(), d, "the action box's dimension");
+        let h = self.heads.action.expect("a learned Gaussian option has the action head");
         let ln_sigma0 = self.config.gaussian_sigma().ln();
-        let t = &mut *self.trace;
-        let start = t.gaussian.len();
-        t.gaussian.resize(start + 3 * d, 0.0);
-        let g = &mut t.gaussian[start..];
-        for i in 0..d {
-            let mu = self.out[m + i];
-            let (ls, _) = log_sigma(self.out[m + d + i], ln_sigma0);
-            x[i] = mu + ls.exp() * cacla::standard_normal(rng);
-            (g[i], g[d + i], g[2 * d + i]) = (x[i], mu, ls);
-        }
-        if !x.iter().all(|v| v.is_finite()) {
+        if !self.heads.draw(h, self.out, ln_sigma0, Some(rng), x, Some(self.trace)) {
             return Err(LearnError::NonFinite { episode: self.episode, what: "the Gaussian's action" });
         }
-        t.has_gaussian.push(true);
         Ok(k)
     }
 
@@ -802,6 +856,7 @@ impl Frozen<'_> {
             observation,
             input_option(&l.config, learned_oois(l.hierarchy.options()), at),
         );
+        push_theta(&mut l.input, &l.heads, at, &l.theta);
         l.actor.inspect(&l.input, &mut l.out);
         let mask = mask.unwrap_or(&l.mask);
         let mut sum = 0.0;
@@ -821,7 +876,29 @@ impl Policy for Frozen<'_> {
         self.probabilities(observation, at, Some(mask), &mut p);
         let k = pick(&p, self.greedy, rng);
         self.learner.probabilities = p;
+        let l = &mut *self.learner;
+        if l.heads.theta_inputs > 0 && at.option.is_none() {
+            // θ of the option chosen, from its argument head.
+            l.theta.clear();
+            l.theta.resize(l.heads.theta_inputs, 0.0);
+            if let Some(h) = l.heads.argument.get(k).copied().flatten() {
+                let noise = (!self.greedy).then_some(&mut *rng);
+                l.heads.draw(h, &l.out, l.config.gaussian_sigma().ln(), noise, &mut l.theta, None);
+            }
+        }
         Ok(k)
+    }
+
+    fn argument(&mut self, _: &Observation, option: usize, bounds: &Bounds, theta: &mut [f32], _: &mut Rng) -> bool {
+        if !self.draws_argument(option) {
+            return false;
+        }
+        to_box(&self.learner.theta, bounds, theta);
+        true
+    }
+
+    fn draws_argument(&self, option: usize) -> bool {
+        self.learner.heads.argument.get(option).is_some_and(Option::is_some)
     }
 
     fn sample_gaussian(
@@ -835,14 +912,9 @@ impl Policy for Frozen<'_> {
         let k = self.sample(observation, at, mask, rng)?;
         // `probabilities` left the raw outputs in `out`: the head's past the mask's.
         let l = &*self.learner;
-        let (m, d) = (mask.len(), l.gaussian);
-        let ln_sigma0 = l.config.gaussian_sigma().ln();
-        for (i, x) in x.iter_mut().enumerate() {
-            *x = l.out[m + i];
-            if !self.greedy {
-                *x += log_sigma(l.out[m + d + i], ln_sigma0).0.exp() * cacla::standard_normal(rng);
-            }
-        }
+        let h = l.heads.action.expect("a learned Gaussian option has the action head");
+        let noise = (!self.greedy).then_some(rng);
+        l.heads.draw(h, &l.out, l.config.gaussian_sigma().ln(), noise, x, None);
         Ok(k)
     }
 
@@ -859,6 +931,7 @@ impl Policy for Frozen<'_> {
                 observation,
                 input_option(&l.config, learned_oois(l.hierarchy.options()), at),
             );
+            push_theta(&mut l.input, &l.heads, at, &l.theta);
             l.actor.inspect(&l.input, &mut l.out);
         }
     }

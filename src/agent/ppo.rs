@@ -30,6 +30,7 @@
 //! where masked. An output whose sigmoid was 0 while acting (masked, or
 //! underflowed: it could not be sampled) stays masked in the update.
 
+use super::gaussian::{log_sigma, Head, GAUSSIAN_ENTROPY};
 use super::trace::NO_SLOT;
 use super::{LearnError, Learner, RewardScaling, UpdateStats};
 use crate::nn::{dot, sigmoid};
@@ -121,7 +122,8 @@ impl Learner {
     fn ppo_update(&mut self, rng: &mut Rng) -> Result<(), LearnError> {
         let p = self.config.ppo();
         let n = self.trace.len();
-        let (m, dg) = (self.mask.len(), self.gaussian);
+        let m = self.mask.len();
+        let heads = self.heads.clone();
         let ln_sigma0 = self.config.gaussian_sigma().ln();
         if self.config.reward_scaling == Some(RewardScaling::Returns) {
             self.scale_rewards();
@@ -160,11 +162,12 @@ impl Learner {
                     let (s, k) = (slot as usize, t.chosen[e] as usize);
                     let old = &t.yhat[s * m..(s + 1) * m];
                     let surrogate = Surrogate { clip: p.clip, c_pi, c_h };
-                    let d = if dg > 0 && t.has_gaussian[s] {
-                        let drawn = &t.gaussian[3 * dg * s..3 * dg * (s + 1)];
-                        surrogate.gradient_gaussian(z, old, k, drawn, ln_sigma0, normalised[e], dout)
-                    } else {
-                        surrogate.gradient(z, old, k, normalised[e], dout)
+                    let d = match heads.drawn(t, s) {
+                        Some((head, drawn)) => {
+                            let drawn = Drawn { head, values: drawn, stride: heads.stride };
+                            surrogate.gradient_gaussian(z, old, k, drawn, ln_sigma0, normalised[e], dout)
+                        }
+                        None => surrogate.gradient(z, old, k, normalised[e], dout),
                     };
                     clipped += d.clipped as usize;
                     kl += (d.ratio - 1.0 - d.ratio.ln()) as f64;
@@ -283,23 +286,25 @@ impl Surrogate {
     }
 
     /// As [`Surrogate::gradient`], at a decision that also drew `x` from a
-    /// Gaussian head (`z`'s outputs past `old`'s: `d` means, then `d` log σ
-    /// as [`super::log_sigma`] reads them): `drawn` holds `x`, and the mean
-    /// and log σ it was drawn from. The ratio is the joint one,
+    /// Gaussian head ([`Drawn`]: its outputs in `z` past `old`'s, `dim`
+    /// means then `dim` log σ as [`log_sigma`] reads them, and the draw kept
+    /// from acting). The ratio is the joint one,
     /// `π(k) N(x; μ, σ) / (π_old(k) N(x; μ_old, σ_old))`; the entropy is the
-    /// discrete one plus the Gaussian's, `Σ_i (log σ_i + ½ ln 2πe)`.
+    /// discrete one plus the Gaussian's, `Σ_i (log σ_i + ½ ln 2πe)`. `dout`
+    /// must be zero past the mask's outputs: only the head's are written.
     #[allow(clippy::too_many_arguments)]
     fn gradient_gaussian(
         &self,
         z: &[f32],
         old: &[f32],
         k: usize,
-        drawn: &[f32],
+        drawn: Drawn,
         ln_sigma0: f32,
         a: f32,
         dout: &mut [f32],
     ) -> SurrogateStep {
-        let (m, d) = (old.len(), drawn.len() / 3);
+        let m = old.len();
+        let (Head { offset, dim }, v, s) = (drawn.head, drawn.values, drawn.stride);
         let old_pk = old[k] / old.iter().sum::<f32>();
         let mut sum = 0.0f32;
         for (dj, (&zj, &o)) in dout[..m].iter_mut().zip(z.iter().zip(old)) {
@@ -315,13 +320,13 @@ impl Surrogate {
         }
         let mut log_ratio = (dout[k] / sum / old_pk).ln();
         let mut h_gaussian = 0.0f32;
-        for i in 0..d {
-            let (x, mu_old, ls_old) = (drawn[i], drawn[d + i], drawn[2 * d + i]);
-            let mu = z[m + i];
-            let (ls, _) = super::log_sigma(z[m + d + i], ln_sigma0);
+        for i in 0..dim {
+            let (x, mu_old, ls_old) = (v[i], v[s + i], v[2 * s + i]);
+            let mu = z[offset + i];
+            let (ls, _) = log_sigma(z[offset + dim + i], ln_sigma0);
             let (u, u_old) = (x - mu, x - mu_old);
             log_ratio += -0.5 * u * u * (-2.0 * ls).exp() - ls + 0.5 * u_old * u_old * (-2.0 * ls_old).exp() + ls_old;
-            h_gaussian += ls + super::reinforce::GAUSSIAN_ENTROPY;
+            h_gaussian += ls + GAUSSIAN_ENTROPY;
         }
         let ratio = log_ratio.exp();
         let clipped = (a > 0.0 && ratio > 1.0 + self.clip) || (a < 0.0 && ratio < 1.0 - self.clip);
@@ -335,17 +340,26 @@ impl Surrogate {
                 *dj = (1.0 - y) * (g * (delta - p) + self.c_h * p * (p.ln() + h));
             }
         }
-        for i in 0..d {
-            let mu = z[m + i];
-            let (ls, inside) = super::log_sigma(z[m + d + i], ln_sigma0);
+        for i in 0..dim {
+            let mu = z[offset + i];
+            let (ls, inside) = log_sigma(z[offset + dim + i], ln_sigma0);
             let inv_var = (-2.0 * ls).exp();
-            let u = drawn[i] - mu;
-            dout[m + i] = g * u * inv_var;
+            let u = v[i] - mu;
+            dout[offset + i] = g * u * inv_var;
             // −c_H ∂H/∂ log σ_i = −c_H.
-            dout[m + d + i] = if inside { g * (u * u * inv_var - 1.0) - self.c_h } else { 0.0 };
+            dout[offset + dim + i] = if inside { g * (u * u * inv_var - 1.0) - self.c_h } else { 0.0 };
         }
         SurrogateStep { ratio, clipped, entropy: h + h_gaussian }
     }
+}
+
+/// A decision's Gaussian draw as the trace keeps it: its head, and `x`, μ,
+/// log σ (`stride` values each).
+#[derive(Clone, Copy, Debug)]
+struct Drawn<'a> {
+    head: Head,
+    values: &'a [f32],
+    stride: usize,
 }
 
 #[cfg(test)]
@@ -417,7 +431,8 @@ mod tests {
             let drawn: Vec<f32> = x.iter().chain(&mu_old).chain(&ls_old).copied().collect();
             let a = if case % 2 == 0 { 1.3 } else { -0.7 };
             let mut dout = vec![0.0; m + 2 * d];
-            let step = s.gradient_gaussian(&z, &old, k, &drawn, ln_sigma0, a, &mut dout);
+            let head = Drawn { head: Head { offset: m, dim: d }, values: &drawn, stride: d };
+            let step = s.gradient_gaussian(&z, &old, k, head, ln_sigma0, a, &mut dout);
             if step.clipped {
                 outside += 1;
             } else {

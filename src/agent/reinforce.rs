@@ -12,7 +12,6 @@
 //! 4. **Critic.** Fitted to the returns (`network.rs`'s `fit`: Keras' `fit`,
 //!    as published).
 
-use super::trace::Trace;
 use super::{LearnError, Learner, Normalisation, RewardScaling, UpdateStats, NO_SLOT};
 use crate::nn::dot;
 use crate::Rng;
@@ -148,8 +147,8 @@ impl Learner {
                     entropy -= p * p.ln();
                 }
             }
-            if self.gaussian > 0 {
-                entropy += gaussian_gradient(&self.trace, s, self.gaussian, -advantage * c, &mut self.dout[m..]);
+            if self.heads.stride > 0 {
+                entropy += self.heads.gradient(&self.trace, s, -advantage * c, &mut self.dout);
             }
             self.actor.backward(&self.trace, e, s, &self.dout);
             stats.learned += 1;
@@ -170,31 +169,3 @@ impl Learner {
         stats
     }
 }
-
-/// The Gaussian head's part of the gradient at sampled decision `slot`,
-/// into `dout` (its `d` means then its `d` log σ): the loss there is
-/// `−A c log N(x; μ, σ)`, here with `g = −A c`, so
-/// `∂/∂μ_i = g (x_i − μ_i) / σ_i²` and `∂/∂ log σ_i = g ((x_i − μ_i)² / σ_i² − 1)`
-/// (0 where log σ is held at its bounds). Zero for a decision without a
-/// Gaussian part. Returns the Gaussian's entropy (0 without).
-pub(super) fn gaussian_gradient(trace: &Trace, slot: usize, d: usize, g: f32, dout: &mut [f32]) -> f32 {
-    if !trace.has_gaussian[slot] {
-        dout.fill(0.0);
-        return 0.0;
-    }
-    let v = &trace.gaussian[3 * d * slot..3 * d * (slot + 1)];
-    let (lo, hi) = super::LOG_SIGMA;
-    let mut entropy = 0.0;
-    for i in 0..d {
-        let (x, mu, ls) = (v[i], v[d + i], v[2 * d + i]);
-        let inv_var = (-2.0 * ls).exp();
-        let u = x - mu;
-        dout[i] = g * u * inv_var;
-        dout[d + i] = if ls > lo && ls < hi { g * (u * u * inv_var - 1.0) } else { 0.0 };
-        entropy += ls + GAUSSIAN_ENTROPY;
-    }
-    entropy
-}
-
-/// The entropy of a standard normal, `½ ln(2πe)`.
-pub(super) const GAUSSIAN_ENTROPY: f32 = 1.418_938_5;

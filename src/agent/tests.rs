@@ -378,7 +378,8 @@ fn sampling_follows_the_policy() {
             config: &l.config,
             episode: 0,
             folded: false,
-            gaussian: 0,
+            heads: &l.heads,
+            theta: &mut l.theta,
         };
         let k = recording.sample(&obs, At { option: Some(0), previous: None }, &mask, &mut rng).unwrap();
         counts[k] += 1;

@@ -23,14 +23,14 @@ pub(super) struct Trace {
     /// Masked sigmoids of sampled decisions, kept from acting: the actor's
     /// weights do not change until the update.
     pub(super) yhat: Vec<f32>,
-    /// A learned Gaussian's draw at each sampled decision, when the learner
-    /// has a Gaussian head of `d` entries (else empty): `x`, the mean μ and
-    /// log σ it was drawn from, `3d` values per slot (zeros where the
-    /// decision had no Gaussian part), in units of the action box.
+    /// A Gaussian's draw at each sampled decision, when the network has
+    /// Gaussian heads (`gaussian.rs`; else empty): `x`, the mean μ and log σ
+    /// it was drawn from, `stride` values each per slot (zeros where the
+    /// decision drew nothing), in units of the draw's box.
     pub(super) gaussian: Vec<f32>,
-    /// Whether sampled decision `slot` drew from the Gaussian (with a
-    /// Gaussian head; else empty).
-    pub(super) has_gaussian: Vec<bool>,
+    /// The head sampled decision `slot` drew from, `NO_SLOT` if none (with
+    /// Gaussian heads; else empty).
+    pub(super) gaussian_head: Vec<u32>,
     /// The return of each decision, once its episode has ended.
     pub(super) ret: Vec<f32>,
     /// Where each episode of the batch starts.
@@ -57,7 +57,7 @@ impl Trace {
         self.slot.clear();
         self.yhat.clear();
         self.gaussian.clear();
-        self.has_gaussian.clear();
+        self.gaussian_head.clear();
         self.ret.clear();
         self.episode_start.clear();
     }
@@ -74,7 +74,7 @@ impl Trace {
         self.slot.extend(other.slot.iter().map(|&s| if s == NO_SLOT { s } else { s + slots }));
         self.yhat.extend_from_slice(&other.yhat);
         self.gaussian.extend_from_slice(&other.gaussian);
-        self.has_gaussian.extend_from_slice(&other.has_gaussian);
+        self.gaussian_head.extend_from_slice(&other.gaussian_head);
     }
     /// The entries of each episode of the batch.
     pub(super) fn episodes(&self) -> impl Iterator<Item = std::ops::Range<usize>> + '_ {

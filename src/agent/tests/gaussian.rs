@@ -35,11 +35,12 @@ fn gaussian_actor_gradient_matches_finite_differences() {
     for _ in 0..4 {
         l.run_continuous_episode(&mut env, &mut rng).unwrap();
     }
-    let (n, m, d) = (l.trace.len(), l.mask.len(), l.gaussian);
+    let (n, m, d) = (l.trace.len(), l.mask.len(), l.heads.stride);
     assert_eq!((m, d), (2 * (2 + 1), 1), "two options and the placeholder action; a box of one");
     let learned: Vec<usize> = (0..n).filter(|&e| l.trace.slot[e] != NO_SLOT).collect();
-    let drew: Vec<bool> =
-        (0..n).map(|e| l.trace.slot[e] != NO_SLOT && l.trace.has_gaussian[l.trace.slot[e] as usize]).collect();
+    let drew: Vec<bool> = (0..n)
+        .map(|e| l.trace.slot[e] != NO_SLOT && l.trace.gaussian_head[l.trace.slot[e] as usize] != NO_SLOT)
+        .collect();
     let gaussian = |e: usize| drew[e];
     assert!(learned.iter().filter(|&&e| gaussian(e)).count() >= 4, "the options' steps draw from the head");
     assert!(learned.iter().any(|&e| !gaussian(e)), "the top level's choices do not");
@@ -95,7 +96,7 @@ fn a_gaussian_step_draws_around_the_head_and_maps_to_the_box() {
     for _ in 0..400 {
         l.run_continuous_episode(&mut env, &mut rng).unwrap();
         let t = &l.trace;
-        for s in (0..t.has_gaussian.len()).filter(|&s| t.has_gaussian[s]) {
+        for s in (0..t.gaussian_head.len()).filter(|&s| t.gaussian_head[s] != NO_SLOT) {
             let (x, mu, ls) = (t.gaussian[3 * s], t.gaussian[3 * s + 1], t.gaussian[3 * s + 2]);
             assert_eq!((mu, ls), (0.0, 0.25f32.ln()), "the untrained head");
             draws.push(x);
@@ -157,4 +158,108 @@ fn learned_gaussian_options_learn_dial() {
     eprintln!("one memoryless Gaussian: {level}");
     assert!(level < -0.5, "one memoryless Gaussian: {level}");
     assert_eq!(best_dial(1, 1) - best_dial(0, 1), 1.5, "the cue moves θ* by 1.5: 0.75 off its mean");
+}
+
+/// Dial's options with θ drawn from argument heads of the network
+/// (`rule = "policy"`): the learner's own rule, REINFORCE here.
+fn policy_learner(seed: u64, config: LearnerConfig) -> (Learner, Rng) {
+    let mut rng = Rng::seed_from_u64(seed);
+    let options = std::sync::Arc::new(crate::option_sets::dial::options(true));
+    let l = Learner::continuous(options, 4, config, true, &mut rng);
+    (l, rng)
+}
+
+/// The gradient of the paper's rule at top-level decisions that draw θ
+/// from an argument head (set-0 and set-1 each have their own, after the
+/// masks' 2(4 + 1) outputs), against central differences of the loss
+/// recomputed from the trace, whose inputs carry θ while a setter runs.
+#[test]
+fn argument_head_gradient_matches_finite_differences() {
+    let config = LearnerConfig { hidden: 6, update_every: 1000, gaussian_sigma: Some(0.3), ..Default::default() };
+    let (mut l, mut rng) = policy_learner(4, config);
+    assert_eq!(l.heads.list.len(), 2, "set-0's and set-1's");
+    assert_eq!((l.heads.theta_inputs, l.heads.theta_offset), (1, 4 + 4));
+    for w in l.actor.params_mut() {
+        *w += rng.random_range(-0.3..0.3f32);
+    }
+    l.episodes = 1;
+    let mut env = Dial::new();
+    for _ in 0..6 {
+        l.run_continuous_episode(&mut env, &mut rng).unwrap();
+    }
+    let (n, m, stride) = (l.trace.len(), l.mask.len(), l.heads.stride);
+    let learned: Vec<usize> = (0..n).filter(|&e| l.trace.slot[e] != NO_SLOT).collect();
+    let head = |e: usize| l.trace.gaussian_head[l.trace.slot[e] as usize];
+    let heads: Vec<u32> = learned.iter().map(|&e| head(e)).collect();
+    assert!(heads.iter().filter(|&&h| h != NO_SLOT).count() >= 6, "the setters' choices draw θ: {heads:?}");
+    assert!((0..n).any(|e| l.trace.input(e).iter().any(|&(i, _)| i == 8)), "θ is an input while a setter runs");
+    let critic = critic_mlp(&l);
+    let advantages: Vec<f64> = learned
+        .iter()
+        .map(|&e| {
+            let (mut h, mut v) = (vec![0.0; 6], [0.0]);
+            critic.forward(l.trace.input(e), &mut h, &mut v);
+            (l.trace.ret[e] - v[0]) as f64
+        })
+        .collect();
+    l.actor.zero_grad();
+    l.actor_gradient();
+    let analytic = l.actor.grads().to_vec();
+    let actor = actor_mlp(&l);
+    let list = l.heads.list.clone();
+    let ln_sigma0 = 0.3f64.ln();
+    let loss = |params: &[f64]| -> f64 {
+        let mut total = 0.0;
+        for (i, &e) in learned.iter().enumerate() {
+            let z = mlp_f64(&actor, params, l.trace.input(e));
+            let s = l.trace.slot[e] as usize;
+            let mask: Vec<f64> = l.trace.yhat[s * m..(s + 1) * m].iter().map(|&y| (y > 0.0) as u8 as f64).collect();
+            let yhat: Vec<f64> = (0..m).map(|j| mask[j] / (1.0 + (-z[j]).exp())).collect();
+            let k = l.trace.chosen[e] as usize;
+            let mut log_p = (yhat[k] / yhat.iter().sum::<f64>() + 1e-8).ln();
+            if heads[i] != NO_SLOT {
+                let h = list[heads[i] as usize];
+                let x = l.trace.gaussian[3 * stride * s] as f64;
+                let (mu, ls) = (z[h.offset], ln_sigma0 + z[h.offset + 1]);
+                log_p += -0.5 * ((x - mu) / ls.exp()).powi(2) - ls - 0.5 * (2.0 * std::f64::consts::PI).ln();
+            }
+            total -= advantages[i] * log_p;
+        }
+        total / (n * m) as f64
+    };
+    let numeric = numeric_gradient_f64(&actor.params, loss);
+    assert_gradients_match("actor with argument heads", &analytic, &numeric, 1e-3, 1e-5);
+}
+
+/// θ as the top level's output learns Dial's four interior optima
+/// θ*(x, y) under the paper's rule (the setter's argument head sees the
+/// knob; the OOIs make set-k follow report-k). Measured, seed 1, 30,000
+/// episodes: the last 10% return −0.0008, the four means within 0.4–1.8% of
+/// θ* (CACLA's 20-run test: within 2.8%); the box's centre, where they
+/// start, is off by 100%, 11%, 20% and 39%.
+#[test]
+fn argument_heads_learn_dial() {
+    let config = LearnerConfig { hidden: 16, learning_rate: 0.003, ..Default::default() };
+    let (mut l, mut rng) = policy_learner(1, config);
+    let mut env = Dial::new();
+    let mut tail = 0.0;
+    for i in 0..30_000 {
+        let e = l.run_continuous_episode(&mut env, &mut rng).unwrap();
+        if i >= 27_000 {
+            tail += e.ret / 3000.0;
+        }
+    }
+    let bounds = crate::action::Bounds::new("θ", vec![0.0], vec![4.0]).unwrap();
+    let mut errors = vec![];
+    for (x, set) in [(0, 2), (1, 3)] {
+        for y in 0..2 {
+            let mut knob = Observation { features: vec![0.0; 4], index: None };
+            knob.set_one_hot(2 + y);
+            let mut theta = [0.0];
+            l.argument_mean(&knob, set, &bounds, &mut theta);
+            errors.push((theta[0] - best_dial(x, y)) / best_dial(x, y));
+        }
+    }
+    eprintln!("argument heads on Dial: last 10% {tail}, relative errors of the means {errors:?}");
+    assert!(tail > -0.1 && errors.iter().all(|e| e.abs() < 0.1), "last 10% {tail}, errors {errors:?}");
 }
