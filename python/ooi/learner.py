@@ -132,8 +132,15 @@ class Learner:
     option acting its argument for one step). CACLA's settings are
     :data:`CACLA_CONFIG`'s (``sigma=0.1``, ``argument_learning_rate=0.0001``,
     ``argument_hidden=20``, ``argument_rule="cacla"``, or ``"gradient"``: the
-    Gaussian policy's gradient, see docs/continuous.md); ``network`` must be ``"mlp"``, ``fixed_steps``
-    ``"keep"``, ``algorithm`` ``"reinforce"``. The box's bounds must be finite
+    Gaussian policy's gradient, or ``"policy"``: θ is one more output of the
+    learner's own network, drawn with the top-level choice and learned by
+    its rule; see docs/continuous.md). Options may also be learned Gaussians
+    over the box (``Option(policy="learned", ends="learned")``: their mean,
+    log σ and termination are outputs of the one network; ``gaussian_sigma``
+    is σ before learning, 0.5 of the half-width). ``algorithm="ppo"`` and
+    ``network="lstm"`` work over a box, but for a parametric option under
+    CACLA's rules (``"cacla"``, ``"gradient"``), whose critic needs
+    ``network="mlp"`` and ``fixed_steps="keep"``. The box's bounds must be finite
     (give a bounded ``action_space`` inside the env's to act in part of an
     unbounded one). :meth:`learn` takes a single Gymnasium env (not a vector
     env); :meth:`act` returns an array of the action space's shape and dtype.

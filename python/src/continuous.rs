@@ -481,9 +481,10 @@ impl ContinuousLearnerCore {
             let rule = match argument_rule {
                 "cacla" => ArgumentRule::Cacla,
                 "gradient" => ArgumentRule::Gradient,
+                "policy" => ArgumentRule::Policy,
                 other => {
                     return Err(PyValueError::new_err(format!(
-                        "argument_rule: expected \"cacla\" or \"gradient\", found {other:?}"
+                        "argument_rule: expected \"cacla\", \"gradient\" or \"policy\", found {other:?}"
                     )))
                 }
             };

@@ -112,6 +112,25 @@ def test_pendulum_learns_with_a_gaussian_policy():
     np.testing.assert_array_equal(a, learner.argument_mean(obs, "gaussian"))
 
 
+def test_arguments_as_outputs_of_the_top_level_learn_dial():
+    """argument_rule="policy": θ is one more output of the learner's network (an argument head per parametric
+    option, drawn with the top-level choice), learned by the learner's own rule. On Dial with the designed OOIs the
+    greedy top level reports each cue and each setter's mean argument is within 10% of θ*(x, y) (the crate's test
+    measures 0.4–1.8% at seed 1)."""
+    env = Dial()
+    learner = ooi.Learner(dial_options(), env.observation_space, env.action_space, seed=1, hidden=16,
+                          learning_rate=0.003, argument_rule="policy")
+    returns = learner.learn(env, 30_000, progress=False)
+    assert returns[-3000:].mean() > -0.1, returns[-3000:].mean()
+    for x in (0, 1):
+        learner.begin_episode()
+        learner.act(x, greedy=True)
+        assert learner.previous_option == f"report-{x}"
+        for y in (0, 1):
+            theta = float(learner.argument_mean(2 + y, f"set-{x}")[0])
+            assert abs(theta - best_dial(x, y)) < 0.1 * best_dial(x, y), (x, y, theta)
+
+
 def test_pendulum_learns_with_two_learned_gaussian_options():
     """Two learned Gaussian options with learned terminations (their means, log σ and ends outputs of the one
     network, issue 33) learn Pendulum-v1 under PPO in 1,000 episodes (about 10 s). Measured at γ = 0.9, seeds 1–6,
@@ -327,7 +346,7 @@ def test_bad_arguments_and_spaces_are_value_errors_naming_the_field():
     assert error(lambda: ooi.Learner(None, obs, actions, argument_learning_rate=-1)) == \
         "argument_learning_rate: must be a number ≥ 0, found -1"
     assert error(lambda: ooi.Learner(None, obs, actions, argument_rule="sgd")) == \
-        "argument_rule: expected \"cacla\" or \"gradient\", found \"sgd\""
+        "argument_rule: expected \"cacla\", \"gradient\" or \"policy\", found \"sgd\""
     assert ooi.CACLA_CONFIG["argument_rule"] == "cacla"
     ooi.Learner(None, obs, actions, argument_rule="gradient")
     assert error(lambda: ooi.Learner(None, obs, actions, network="lstm")) == \

@@ -44,21 +44,33 @@ fn gaussian_actor_gradient_matches_finite_differences() {
     let gaussian = |e: usize| drew[e];
     assert!(learned.iter().filter(|&&e| gaussian(e)).count() >= 4, "the options' steps draw from the head");
     assert!(learned.iter().any(|&e| !gaussian(e)), "the top level's choices do not");
-    let critic = critic_mlp(&l);
+    check_gaussian_gradient(&mut l, 6, 0.4f64.ln(), "actor with a Gaussian head");
+}
+
+/// The actor's gradient of the batch in `l` (a memoryless network of
+/// `hidden` units, σ₀ = e^`ln_sigma0`) against central differences of
+/// `−1/(N·M) Σ_e A_e [log(y_e[k_e] + 1e-8) + log N(x_e; μ_e, σ_e)]`
+/// recomputed from the trace, the Gaussian term where the decision drew
+/// from a head (whichever), μ and log σ = ln σ₀ + z that head's outputs.
+fn check_gaussian_gradient(l: &mut Learner, hidden: usize, ln_sigma0: f64, what: &str) {
+    let (n, m, stride) = (l.trace.len(), l.mask.len(), l.heads.stride);
+    let learned: Vec<usize> = (0..n).filter(|&e| l.trace.slot[e] != NO_SLOT).collect();
+    let heads: Vec<u32> = learned.iter().map(|&e| l.trace.gaussian_head[l.trace.slot[e] as usize]).collect();
+    let critic = critic_mlp(l);
     let advantages: Vec<f64> = learned
         .iter()
         .map(|&e| {
-            let (mut h, mut v) = (vec![0.0; 6], [0.0]);
+            let (mut h, mut v) = (vec![0.0; hidden], [0.0]);
             critic.forward(l.trace.input(e), &mut h, &mut v);
             (l.trace.ret[e] - v[0]) as f64
         })
         .collect();
     l.actor.zero_grad();
     let stats = l.actor_gradient();
-    assert!(stats.learned == learned.len());
+    assert_eq!(stats.learned, learned.len());
     let analytic = l.actor.grads().to_vec();
-    let actor = actor_mlp(&l);
-    let ln_sigma0 = 0.4f64.ln();
+    let actor = actor_mlp(l);
+    let (l, list) = (&*l, l.heads.list.clone());
     let loss = |params: &[f64]| -> f64 {
         let mut total = 0.0;
         for (i, &e) in learned.iter().enumerate() {
@@ -68,17 +80,20 @@ fn gaussian_actor_gradient_matches_finite_differences() {
             let yhat: Vec<f64> = (0..m).map(|j| mask[j] / (1.0 + (-z[j]).exp())).collect();
             let k = l.trace.chosen[e] as usize;
             let mut log_p = (yhat[k] / yhat.iter().sum::<f64>() + 1e-8).ln();
-            if gaussian(e) {
-                let x = l.trace.gaussian[3 * d * s] as f64;
-                let (mu, ls) = (z[m], ln_sigma0 + z[m + 1]);
-                log_p += -0.5 * ((x - mu) / ls.exp()).powi(2) - ls - 0.5 * (2.0 * std::f64::consts::PI).ln();
+            if heads[i] != NO_SLOT {
+                let h = list[heads[i] as usize];
+                for j in 0..h.dim {
+                    let x = l.trace.gaussian[3 * stride * s + j] as f64;
+                    let (mu, ls) = (z[h.offset + j], ln_sigma0 + z[h.offset + h.dim + j]);
+                    log_p += -0.5 * ((x - mu) / ls.exp()).powi(2) - ls - 0.5 * (2.0 * std::f64::consts::PI).ln();
+                }
             }
             total -= advantages[i] * log_p;
         }
         total / (n * m) as f64
     };
     let numeric = numeric_gradient_f64(&actor.params, loss);
-    assert_gradients_match("actor with a Gaussian head", &analytic, &numeric, 1e-3, 1e-5);
+    assert_gradients_match(what, &analytic, &numeric, 1e-3, 1e-5);
 }
 
 /// A learned Gaussian option's step: the trace keeps the draw `x` with the
@@ -187,48 +202,13 @@ fn argument_head_gradient_matches_finite_differences() {
     for _ in 0..6 {
         l.run_continuous_episode(&mut env, &mut rng).unwrap();
     }
-    let (n, m, stride) = (l.trace.len(), l.mask.len(), l.heads.stride);
+    let n = l.trace.len();
     let learned: Vec<usize> = (0..n).filter(|&e| l.trace.slot[e] != NO_SLOT).collect();
     let head = |e: usize| l.trace.gaussian_head[l.trace.slot[e] as usize];
     let heads: Vec<u32> = learned.iter().map(|&e| head(e)).collect();
     assert!(heads.iter().filter(|&&h| h != NO_SLOT).count() >= 6, "the setters' choices draw θ: {heads:?}");
     assert!((0..n).any(|e| l.trace.input(e).iter().any(|&(i, _)| i == 8)), "θ is an input while a setter runs");
-    let critic = critic_mlp(&l);
-    let advantages: Vec<f64> = learned
-        .iter()
-        .map(|&e| {
-            let (mut h, mut v) = (vec![0.0; 6], [0.0]);
-            critic.forward(l.trace.input(e), &mut h, &mut v);
-            (l.trace.ret[e] - v[0]) as f64
-        })
-        .collect();
-    l.actor.zero_grad();
-    l.actor_gradient();
-    let analytic = l.actor.grads().to_vec();
-    let actor = actor_mlp(&l);
-    let list = l.heads.list.clone();
-    let ln_sigma0 = 0.3f64.ln();
-    let loss = |params: &[f64]| -> f64 {
-        let mut total = 0.0;
-        for (i, &e) in learned.iter().enumerate() {
-            let z = mlp_f64(&actor, params, l.trace.input(e));
-            let s = l.trace.slot[e] as usize;
-            let mask: Vec<f64> = l.trace.yhat[s * m..(s + 1) * m].iter().map(|&y| (y > 0.0) as u8 as f64).collect();
-            let yhat: Vec<f64> = (0..m).map(|j| mask[j] / (1.0 + (-z[j]).exp())).collect();
-            let k = l.trace.chosen[e] as usize;
-            let mut log_p = (yhat[k] / yhat.iter().sum::<f64>() + 1e-8).ln();
-            if heads[i] != NO_SLOT {
-                let h = list[heads[i] as usize];
-                let x = l.trace.gaussian[3 * stride * s] as f64;
-                let (mu, ls) = (z[h.offset], ln_sigma0 + z[h.offset + 1]);
-                log_p += -0.5 * ((x - mu) / ls.exp()).powi(2) - ls - 0.5 * (2.0 * std::f64::consts::PI).ln();
-            }
-            total -= advantages[i] * log_p;
-        }
-        total / (n * m) as f64
-    };
-    let numeric = numeric_gradient_f64(&actor.params, loss);
-    assert_gradients_match("actor with argument heads", &analytic, &numeric, 1e-3, 1e-5);
+    check_gaussian_gradient(&mut l, 6, 0.3f64.ln(), "actor with argument heads");
 }
 
 /// θ as the top level's output learns Dial's four interior optima
