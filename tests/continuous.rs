@@ -245,6 +245,10 @@ fn bad_continuous_files_name_the_field() {
             format!("{dial}[[options]]\nname = \"r\"\npolicy = {{ \"*\" = 0 }}\n[[agents]]\nname = \"a\"\noptions = [\"r\"]\n"),
             "`options[0].policy`: the `dial` environment's actions are continuous only: an option is a controller",
         ),
+        (
+            format!("{dial}{agent}learner = {{ algorithm = \"ppo\", envs = 2 }}\n"),
+            "`agents[0].learner`: CACLA's argument actor trains on one environment at a time, found envs = 2; learn θ with the network (cacla = { rule = \"policy\" }) to train side by side",
+        ),
         // Learned Gaussian options.
         (
             format!("{dial}[learner]\ngaussian_sigma = 0\n[[options]]\nname = \"g\"\npolicy = \"gaussian\"\n[[agents]]\nname = \"a\"\noptions = [\"g\"]\n"),
@@ -290,7 +294,8 @@ fn learned_gaussian_options_train_from_a_file() {
         [[options]]\nname = \"one\"\npolicy = \"gaussian\"\nends = \"always\"\n\
         [[agents]]\nname = \"two\"\noptions = [\"a\", \"b\"]\n\
         [[agents]]\nname = \"one\"\noptions = [\"one\"]\n\
-        [[agents]]\nname = \"lstm\"\noptions = [\"one\"]\nnetwork = \"lstm\"\nalgorithm = \"ppo\"\n";
+        [[agents]]\nname = \"lstm\"\noptions = [\"one\"]\nnetwork = \"lstm\"\nalgorithm = \"ppo\"\n\
+        [[agents]]\nname = \"lanes\"\noptions = \"dial-4\"\nalgorithm = \"ppo\"\nlearner = { envs = 3 }\ncacla = { rule = \"policy\" }\n";
     let file = write(dir.path(), "dial-gaussian.toml", text);
     let out = dir.path().join("out");
     let o = ooi(&["run", &file, "-q", "--jobs", "2", "--out", &s(&out)]);
@@ -303,4 +308,8 @@ fn learned_gaussian_options_train_from_a_file() {
     let (two, one) = (level("two"), level("one"));
     assert!(two > one + 0.2 && one < -0.5, "two Gaussian options {two}, one {one}");
     assert!(level("lstm").is_finite());
+    // θ from the network under PPO, three environments side by side: 3 × 2 runs' rows.
+    assert!(level("lanes").is_finite());
+    let rows = std::fs::read_to_string(out.join("runs/lanes/run-1.csv")).unwrap().lines().count();
+    assert_eq!(rows, 6001, "a header and every episode of the three lanes");
 }

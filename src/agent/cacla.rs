@@ -505,6 +505,36 @@ impl Cacla {
         draw_argument(&a.actor, &a.heads, n, scratch, observation, option, bounds, None, theta);
     }
 
+    /// Whether the argument actor of CACLA's rules learns some option's θ
+    /// (else every argument is the network's, `rule = "policy"`, or there
+    /// is none): then the episodes run one environment at a time.
+    pub fn uses_argument_actor(&self) -> bool {
+        self.arguments.config.rule != ArgumentRule::Policy && self.options.options().iter().any(|o| o.is_parametric())
+    }
+
+    /// `n` lanes for [`Cacla::run_lanes`], as [`Learner::lanes`].
+    pub fn lanes(&self, n: usize, rng: &mut Rng) -> super::Lanes {
+        self.learner.lanes(n, rng)
+    }
+
+    /// Runs `episodes` more episodes over `envs` side by side, as
+    /// [`Learner::run_continuous_lanes`]: for an agent whose arguments are
+    /// the network's or who has none ([`Cacla::uses_argument_actor`] false);
+    /// else [`LearnError::Lanes`].
+    pub fn run_lanes(
+        &mut self,
+        lanes: &mut super::Lanes,
+        envs: &mut [Box<dyn ContinuousEnvironment>],
+        episodes: usize,
+        rng: &mut Rng,
+        on_episode: &mut dyn FnMut(usize, Episode) -> Result<(), LearnError>,
+    ) -> Result<(), LearnError> {
+        if self.uses_argument_actor() {
+            return Err(LearnError::Lanes);
+        }
+        self.learner.run_continuous_lanes(lanes, envs, episodes, rng, on_episode)
+    }
+
     /// Runs one episode, learning from it: the top level as
     /// [`Learner::run_episode`] does (its update every `update_every`
     /// episodes), each parametric option's argument by CACLA as it ends.

@@ -50,6 +50,10 @@ pub enum LearnError {
         /// What was not finite.
         what: &'static str,
     },
+    /// Environments side by side for an agent whose arguments CACLA's
+    /// actor learns, which follows one option at a time.
+    #[error("CACLA's argument actor learns from one environment at a time: train on one, or learn θ with the network (rule = \"policy\")")]
+    Lanes,
 }
 
 /// Weights of another shape than the learner's networks.

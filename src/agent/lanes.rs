@@ -32,6 +32,7 @@
 use super::network::Network;
 use super::trace::{Trace, NO_SLOT};
 use super::{Algorithm, Episode, Hierarchy, LearnError, Learner, Recording};
+use crate::action::ContinuousEnvironment;
 use crate::env::{Environment, Observation};
 use crate::nn::sigmoid;
 use crate::Rng;
@@ -60,6 +61,8 @@ struct Lane {
     steps: i32,
     /// The running option's θ as the networks read it (argument heads).
     theta: Vec<f32>,
+    /// The lane's continuous action, over a box.
+    action: Vec<f32>,
     /// A reward the lane has not taken yet (and whether the episode ended
     /// with it): [`Learner::run_lanes`] stopped at its episode count.
     pending: Option<(f32, bool)>,
@@ -87,6 +90,26 @@ impl Lanes {
     pub fn running(&self, k: usize) -> bool {
         self.lanes[k].running
     }
+
+    /// Lane `k`'s last continuous action ([`Learner::lane_act_continuous`]).
+    pub fn action(&self, k: usize) -> &[f32] {
+        &self.lanes[k].action
+    }
+}
+
+/// The environments of the lanes, whichever their actions.
+enum LaneEnvs<'a> {
+    Discrete(&'a mut [Box<dyn Environment>]),
+    Continuous(&'a mut [Box<dyn ContinuousEnvironment>]),
+}
+
+impl LaneEnvs<'_> {
+    fn len(&self) -> usize {
+        match self {
+            LaneEnvs::Discrete(envs) => envs.len(),
+            LaneEnvs::Continuous(envs) => envs.len(),
+        }
+    }
 }
 
 impl Learner {
@@ -110,6 +133,7 @@ impl Learner {
             steps: self.actor_adam.steps(),
             pending: None,
             theta: Vec::new(),
+            action: self.action.clone(),
         };
         Lanes { lanes: (0..n).map(|_| lane(rng)).collect() }
     }
@@ -118,6 +142,19 @@ impl Learner {
     /// ([`Lanes::observation_mut`]), recorded in its episode; the first
     /// decision after an episode ended starts the lane's next one.
     pub fn lane_act(&mut self, lanes: &mut Lanes, k: usize) -> Result<usize, LearnError> {
+        Ok(self.lane_decide(lanes, k)?.action)
+    }
+
+    /// As [`Learner::lane_act`] over continuous actions (a learner of
+    /// [`Learner::new_continuous`]): lane `k`'s next action, read with
+    /// [`Lanes::action`]; parametric options' arguments from the network's
+    /// argument heads, or their boxes' centres.
+    pub fn lane_act_continuous(&mut self, lanes: &mut Lanes, k: usize) -> Result<(), LearnError> {
+        self.lane_decide(lanes, k).map(|_| ())
+    }
+
+    /// Lane `k`'s next step through its hierarchy, recorded in its episode.
+    fn lane_decide(&mut self, lanes: &mut Lanes, k: usize) -> Result<super::Act, LearnError> {
         let lane = &mut lanes.lanes[k];
         if lane.steps != self.actor_adam.steps() {
             lane.actor.params_mut().copy_from_slice(self.actor.params());
@@ -144,9 +181,14 @@ impl Learner {
             heads: &self.heads,
             theta: &mut lane.theta,
         };
-        let act = lane.hierarchy.act(&lane.observation, &mut recording, &mut lane.rng)?;
+        let act = if lane.hierarchy.continuous().is_some() {
+            let (obs, action, rng) = (&lane.observation, &mut lane.action, &mut lane.rng);
+            lane.hierarchy.act_continuous(obs, &mut recording, &mut super::Centre, action, rng)?
+        } else {
+            lane.hierarchy.act(&lane.observation, &mut recording, &mut lane.rng)?
+        };
         lane.folded = recording.folded;
-        Ok(act.action)
+        Ok(act)
     }
 
     /// The reward of lane `k`'s last action, and whether its episode ended
@@ -235,6 +277,31 @@ impl Learner {
         rng: &mut Rng,
         on_episode: &mut dyn FnMut(usize, Episode) -> Result<(), LearnError>,
     ) -> Result<(), LearnError> {
+        self.run_lanes_in(lanes, LaneEnvs::Discrete(envs), episodes, rng, on_episode)
+    }
+
+    /// As [`Learner::run_lanes`], over environments with continuous actions
+    /// (a learner of [`Learner::new_continuous`]).
+    pub fn run_continuous_lanes(
+        &mut self,
+        lanes: &mut Lanes,
+        envs: &mut [Box<dyn ContinuousEnvironment>],
+        episodes: usize,
+        rng: &mut Rng,
+        on_episode: &mut dyn FnMut(usize, Episode) -> Result<(), LearnError>,
+    ) -> Result<(), LearnError> {
+        self.run_lanes_in(lanes, LaneEnvs::Continuous(envs), episodes, rng, on_episode)
+    }
+
+    /// The rounds of [`Learner::run_lanes`], whichever the actions.
+    fn run_lanes_in(
+        &mut self,
+        lanes: &mut Lanes,
+        mut envs: LaneEnvs,
+        episodes: usize,
+        rng: &mut Rng,
+        on_episode: &mut dyn FnMut(usize, Episode) -> Result<(), LearnError>,
+    ) -> Result<(), LearnError> {
         crate::nn::flush_subnormals();
         assert_eq!(lanes.len(), envs.len(), "one environment per lane");
         assert!(episodes == 0 || !lanes.is_empty(), "episodes need at least one lane");
@@ -254,15 +321,28 @@ impl Learner {
             if ended == episodes {
                 return Ok(());
             }
-            for (k, env) in envs.iter_mut().enumerate() {
-                if !lanes.lanes[k].running {
-                    let lane = &mut lanes.lanes[k];
-                    env.reset(&mut lane.rng, &mut lane.observation);
-                }
-                let action = self.lane_act(lanes, k)?;
-                let lane = &mut lanes.lanes[k];
-                let step = env.step(action, &mut lane.rng, &mut lane.observation)?;
-                lane.pending = Some((step.reward, step.done()));
+            for k in 0..lanes.len() {
+                let step = match &mut envs {
+                    LaneEnvs::Discrete(envs) => {
+                        if !lanes.lanes[k].running {
+                            let lane = &mut lanes.lanes[k];
+                            envs[k].reset(&mut lane.rng, &mut lane.observation);
+                        }
+                        let action = self.lane_act(lanes, k)?;
+                        let lane = &mut lanes.lanes[k];
+                        envs[k].step(action, &mut lane.rng, &mut lane.observation)?
+                    }
+                    LaneEnvs::Continuous(envs) => {
+                        if !lanes.lanes[k].running {
+                            let lane = &mut lanes.lanes[k];
+                            envs[k].reset(&mut lane.rng, &mut lane.observation);
+                        }
+                        self.lane_act_continuous(lanes, k)?;
+                        let lane = &mut lanes.lanes[k];
+                        envs[k].step(&lane.action, &mut lane.rng, &mut lane.observation)?
+                    }
+                };
+                lanes.lanes[k].pending = Some((step.reward, step.done()));
             }
         }
     }

@@ -281,8 +281,17 @@ pub fn train_run(
         let mut env =
             exp.task.continuous_environment().expect("an agent over continuous options has a continuous task");
         let (mut cacla, mut rng) = new_cacla(exp, agent, env.as_ref(), seed);
-        for _ in 0..episodes {
-            push(cacla.run_episode(env.as_mut(), &mut rng)?)?;
+        let lanes = exp.agents[agent].learner.ppo().envs;
+        if lanes > 1 {
+            // As for discrete agents: fresh environments of the task.
+            let task = &exp.task;
+            let mut envs: Vec<_> = (0..lanes).map(|_| task.continuous_environment().expect("continuous")).collect();
+            let mut lanes = cacla.lanes(lanes, &mut rng);
+            cacla.run_lanes(&mut lanes, &mut envs, episodes, &mut rng, &mut |_, ep| push(ep))?;
+        } else {
+            for _ in 0..episodes {
+                push(cacla.run_episode(env.as_mut(), &mut rng)?)?;
+            }
         }
         progress.inc((episodes % TICK) as u64);
         return Ok((record, start.elapsed().as_secs_f64(), AgentLearner::Continuous(Box::new(cacla))));

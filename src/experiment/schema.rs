@@ -973,8 +973,11 @@ impl AgentContext<'_> {
             ),
             other => at("cacla")(other.to_string()),
         })?;
-        if learner.ppo().envs > 1 {
-            let m = format!("CACLA trains on one environment at a time, found envs = {}", learner.ppo().envs);
+        if learner.ppo().envs > 1 && parametric && cacla.rule != crate::agent::ArgumentRule::Policy {
+            let m = format!(
+                "CACLA's argument actor trains on one environment at a time, found envs = {}; learn θ with the network (cacla = {{ rule = \"policy\" }}) to train side by side",
+                learner.ppo().envs
+            );
             return Err(at("learner")(m));
         }
         let env = self.env;

@@ -3,6 +3,7 @@
 
 use super::super::*;
 use super::{actor_mlp, assert_gradients_match, critic_mlp, mlp_f64, numeric_gradient_f64};
+use crate::action::ContinuousEnvironment;
 use crate::envs::dial::{best_dial, Dial};
 use crate::options::parametric::{ContinuousOption, ContinuousOptions, GaussianEnds};
 use crate::options::InitiationSet;
@@ -242,4 +243,39 @@ fn argument_heads_learn_dial() {
     }
     eprintln!("argument heads on Dial: last 10% {tail}, relative errors of the means {errors:?}");
     assert!(tail > -0.1 && errors.iter().all(|e| e.abs() < 0.1), "last 10% {tail}, errors {errors:?}");
+}
+
+/// Four Dial environments side by side in lanes (`envs = 4` under PPO):
+/// the two learned Gaussian options learn the task as from one environment,
+/// well above a memoryless agent's best (−0.5625), and the same seed gives
+/// the same episodes. Measured at 20,000 episodes: here (seed 1) −0.097;
+/// through `ooi run`, 4 runs, four lanes −0.083 ± 0.016 against one
+/// environment −0.138 ± 0.139.
+#[test]
+fn continuous_lanes_learn_dial_side_by_side() {
+    let run = |episodes: usize| {
+        let mut rng = Rng::seed_from_u64(1);
+        let config = LearnerConfig {
+            algorithm: Algorithm::Ppo,
+            hidden: 16,
+            learning_rate: 0.003,
+            envs: Some(4),
+            ..Default::default()
+        };
+        let mut l = Learner::new_continuous(two_gaussians(GaussianEnds::Learned), 4, config, &mut rng);
+        let mut envs: Vec<Box<dyn ContinuousEnvironment>> = (0..4).map(|_| Box::new(Dial::new()) as _).collect();
+        let mut lanes = l.lanes(4, &mut rng);
+        let mut returns = vec![];
+        l.run_continuous_lanes(&mut lanes, &mut envs, episodes, &mut rng, &mut |_, e| {
+            returns.push(e.ret);
+            Ok(())
+        })
+        .unwrap();
+        returns
+    };
+    assert_eq!(run(300), run(300), "same seed, same episodes");
+    let returns = run(20_000);
+    let level = returns[18_000..].iter().sum::<f32>() / 2000.0;
+    eprintln!("four lanes, PPO: {level}");
+    assert!(level > -0.2, "four lanes, PPO: {level}");
 }
