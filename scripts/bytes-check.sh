@@ -28,6 +28,7 @@ runs=(
   "duplicated-input-lstm|experiments/lstm/duplicated-input-lstm.toml|1|1500"
   "tiger-random|$out/tiger-random.toml|2|800"
   "cue-corridor|$out/cue-corridor.toml|2|600"
+  "ppo-lanes|$out/ppo-lanes.toml|2|1500"
 )
 # The two user files run with the published quirks set, which were the
 # defaults before they learned a user's problem (docs/learner.md).
@@ -52,6 +53,25 @@ options = "random-4"
 name = "no-ooi-4"
 options = "random-4"
 oois = "none"
+EOT
+# PPO with four environments side by side (lanes), memoryless and LSTM.
+cat >"$out/ppo-lanes.toml" <<EOT
+name = "ppo-lanes"
+runs = 2
+episodes = 1500
+seed = 3
+[environment]
+kind = "treemaze"
+[learner]
+algorithm = "ppo"
+envs = 4
+[[agents]]
+name = "ooi-14"
+options = "treemaze-14"
+[[agents]]
+name = "lstm"
+options = "treemaze-14"
+network = "lstm"
 EOT
 for bin in old new; do
   b=${!bin}
