@@ -106,7 +106,8 @@ def make_env(name: str, full_state: bool = False) -> CountSteps:
         from popgym.core.observability import Observability
         from popgym.wrappers import Markovian
 
-        env = Markovian(env, Observability.FULL)  # (cos, sin, velocity), noise-free
+        # Markovian takes the POPGymEnv itself, not gym.make's checker around it.
+        env = Markovian(env.unwrapped, Observability.FULL)  # (cos, sin, velocity), noise-free
     return CountSteps(env)
 
 
