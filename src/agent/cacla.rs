@@ -253,15 +253,10 @@ impl Arguments {
         }
     }
 
-    /// An episode starts: no option runs.
-    pub(super) fn start_episode(&mut self) {
-        self.running = None;
-    }
-
     /// The hierarchy's [`ArgumentPolicy`] in training: θ drawn around the
     /// mean, the option's start kept for its update (`V(x, ω)` from
     /// `critic`).
-    pub(super) fn sampler<'a>(
+    fn sampler<'a>(
         &'a mut self,
         critic: &'a mut dyn super::network::Network,
         n_features: usize,
@@ -283,7 +278,7 @@ impl Arguments {
     /// environment said; `act` the hierarchy's): the running option's return
     /// so far, and CACLA's rule if it ended, with `value(x′, ω)` the critic
     /// ([`value_of`]) for the TD error of the choice.
-    pub(super) fn after_step(
+    fn step_done(
         &mut self,
         act: &super::Act,
         reward: f32,
@@ -336,6 +331,37 @@ impl Arguments {
         self.actor.backward(&r.input, &self.h, &self.dout, &mut self.dh);
         self.adam.step(&mut self.actor.params, &mut self.actor.grads);
         true
+    }
+}
+
+impl super::ArgumentLearner for Arguments {
+    fn start_episode(&mut self) {
+        self.running = None;
+    }
+
+    fn argument(
+        &mut self,
+        critic: &mut dyn super::network::Network,
+        n_features: usize,
+        observation: &Observation,
+        option: usize,
+        bounds: &Bounds,
+        theta: &mut [f32],
+        rng: &mut Rng,
+    ) {
+        self.sampler(critic, n_features).argument(observation, option, bounds, theta, rng);
+    }
+
+    fn after_step(
+        &mut self,
+        act: &super::Act,
+        reward: f32,
+        gamma: f32,
+        terminated: bool,
+        done: bool,
+        value: &mut dyn FnMut(Option<usize>) -> f32,
+    ) {
+        self.step_done(act, reward, gamma, terminated, done, value);
     }
 }
 
@@ -539,7 +565,8 @@ impl Cacla {
     /// [`Learner::run_episode`] does (its update every `update_every`
     /// episodes), each parametric option's argument by CACLA as it ends.
     pub fn run_episode(&mut self, env: &mut dyn ContinuousEnvironment, rng: &mut Rng) -> Result<Episode, LearnError> {
-        let arguments = (self.arguments.config.rule != ArgumentRule::Policy).then_some(&mut self.arguments);
+        let learns = self.arguments.config.rule != ArgumentRule::Policy;
+        let arguments = learns.then_some(&mut self.arguments as &mut dyn super::ArgumentLearner);
         self.learner.run(EnvRef::Continuous(env), arguments, rng)
     }
 }

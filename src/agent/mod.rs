@@ -481,7 +481,7 @@ impl Learner {
     fn run(
         &mut self,
         mut env: EnvRef,
-        mut arguments: Option<&mut cacla::Arguments>,
+        mut arguments: Option<&mut dyn ArgumentLearner>,
         rng: &mut Rng,
     ) -> Result<Episode, LearnError> {
         crate::nn::flush_subnormals();
@@ -528,7 +528,7 @@ impl Learner {
     fn act_episode(
         &mut self,
         env: &mut EnvRef,
-        mut arguments: Option<&mut cacla::Arguments>,
+        mut arguments: Option<&mut dyn ArgumentLearner>,
         rng: &mut Rng,
         obs: &mut Observation,
     ) -> Result<Episode, LearnError> {
@@ -555,9 +555,10 @@ impl Learner {
                 }
                 EnvRef::Continuous(env) => {
                     let act = match arguments.as_deref_mut() {
-                        Some(a) => {
-                            let mut sampler = a.sampler(self.critic.as_mut(), self.n_features);
-                            self.hierarchy.act_continuous(obs, &mut recording, &mut sampler, &mut self.action, rng)?
+                        Some(learner) => {
+                            let critic = self.critic.as_mut();
+                            let mut asking = Asking { learner, critic, n_features: self.n_features };
+                            self.hierarchy.act_continuous(obs, &mut recording, &mut asking, &mut self.action, rng)?
                         }
                         None => {
                             self.hierarchy.act_continuous(obs, &mut recording, &mut Centre, &mut self.action, rng)?
@@ -587,6 +588,61 @@ impl Learner {
                 return Ok(episode);
             }
         }
+    }
+}
+
+/// What learns the options' arguments beside the network (CACLA's actor,
+/// `cacla.rs`): the episode loop asks it for θ when a parametric option
+/// starts and tells it of every step.
+trait ArgumentLearner {
+    /// An episode starts: no option runs.
+    fn start_episode(&mut self);
+    /// θ of `option` starting at `observation`, into `theta` (within
+    /// `bounds`); `critic` values the start (`x ++ ω` of `n_features`
+    /// features).
+    #[allow(clippy::too_many_arguments)]
+    fn argument(
+        &mut self,
+        critic: &mut dyn network::Network,
+        n_features: usize,
+        observation: &Observation,
+        option: usize,
+        bounds: &Bounds,
+        theta: &mut [f32],
+        rng: &mut Rng,
+    );
+    /// After a primitive step with `reward` (`terminated` and `done` as the
+    /// environment said, `act` the hierarchy's), `value(ω)` the critic at
+    /// the new observation in ω (`None`: the top level).
+    #[allow(clippy::too_many_arguments)]
+    fn after_step(
+        &mut self,
+        act: &Act,
+        reward: f32,
+        gamma: f32,
+        terminated: bool,
+        done: bool,
+        value: &mut dyn FnMut(Option<usize>) -> f32,
+    );
+}
+
+/// An [`ArgumentLearner`] as the hierarchy's [`ArgumentPolicy`].
+struct Asking<'a> {
+    learner: &'a mut dyn ArgumentLearner,
+    critic: &'a mut dyn network::Network,
+    n_features: usize,
+}
+
+impl ArgumentPolicy for Asking<'_> {
+    fn argument(
+        &mut self,
+        observation: &Observation,
+        option: usize,
+        bounds: &Bounds,
+        theta: &mut [f32],
+        rng: &mut Rng,
+    ) {
+        self.learner.argument(self.critic, self.n_features, observation, option, bounds, theta, rng);
     }
 }
 
