@@ -707,6 +707,85 @@ mod tests {
         }
     }
 
+    /// Stopped at a deadline already past, QMDP and FIB keep their first
+    /// sweep, `Q = R`, and add the contraction's slack for a last change of
+    /// 100 (Tiger's largest |R|): 100·γ/(1 − γ) = 1,900, so listening's
+    /// −1 + 1,900 at b₀ and after x₀, above the converged 189 and 87.18.
+    #[test]
+    fn a_bound_stopped_at_its_deadline_adds_the_slack_of_its_last_sweep() {
+        let m = crate::pomdp::load("tiger").unwrap();
+        let now = Some(Instant::now());
+        for (b, q) in [qmdp_until(&m, infinite(&m), now).unwrap(), fib_until(&m, infinite(&m), now).unwrap()] {
+            let slack = 100.0 * 0.95 / (1.0 - 0.95);
+            for v in [b.start, b.first_observation] {
+                assert!((v - (slack - 1.0)).abs() < 1e-9, "{b:?}");
+            }
+            assert!((q[1][0] - (slack - 100.0)).abs() < 1e-9 && (q[1][1] - (slack + 10.0)).abs() < 1e-9, "{q:?}");
+        }
+    }
+
+    /// A chain of 30 states walked by its one action, one observation:
+    /// the beliefs explored are b₀ = e₀ (twice: b₀ and b₀ after x₀) and
+    /// e₁ … e_k, each walk k steps from b₀, k = 1/(1 − γ) (4 at γ = 0.75)
+    /// or the horizon H.
+    #[test]
+    fn exploration_restarts_every_one_over_one_minus_gamma_steps() {
+        let mut text =
+            "discount: 0.75\nstates: 30\nactions: 1\nobservations: 1\nstart: 0\nO: * : * : 0 1.0\n".to_string();
+        for s in 0..30 {
+            text += &format!("T: 0 : {s} : {} 1.0\nR: 0 : {s} : * : * 0\n", (s + 1).min(29));
+        }
+        let m = Pomdp::parse(&text).unwrap();
+        let model = Model::new(&m);
+        for (h, k) in [(infinite(&m), 4), (Horizon { gamma: 1.0, steps: Some(6) }, 6)] {
+            let set = explore(&model, h, 100, &mut Rng::seed_from_u64(0));
+            // Each belief a corner e_i, given by its i.
+            let at: Vec<usize> = set.iter().map(|b| b.iter().position(|&p| p == 1.0).unwrap()).collect();
+            assert!(set.iter().all(|b| b.iter().sum::<f64>() == 1.0), "{set:?}");
+            assert_eq!(at, [0].into_iter().chain(0..=k).collect::<Vec<_>>(), "{h:?}");
+        }
+    }
+
+    /// Exploration stops at n beliefs, or after 20 n attempts. Of 40
+    /// actions one walks a chain of 50 states and 39 stay: each attempt
+    /// draws its action and then the u of its observation, and only the
+    /// walking action finds a new belief. With n = 10 the set holds b₀ twice
+    /// and one belief per walking step in the first 200 draws, for a seed
+    /// where those steps are fewer than 8 and the 201st draw would walk.
+    #[test]
+    fn exploration_stops_at_n_beliefs_or_twenty_n_attempts() {
+        let na = 40;
+        let mut text = format!("discount: 1\nstates: 50\nactions: {na}\nobservations: 1\nstart: 0\nO: * : * : 0 1.0\n");
+        for s in 0..50 {
+            text += &format!("T: 0 : {s} : {} 1.0\n", (s + 1).min(49));
+            for a in 1..na {
+                text += &format!("T: {a} : {s} : {s} 1.0\n");
+            }
+        }
+        let m = Pomdp::parse(&text).unwrap();
+        let model = Model::new(&m);
+        // No restart within the attempts (it would draw a start).
+        let h = Horizon { gamma: 1.0, steps: Some(1000) };
+        let walks = |seed: u64, attempts: usize| {
+            let mut rng = Rng::seed_from_u64(seed);
+            (0..attempts)
+                .filter(|_| {
+                    let a = rng.random_range(0..na);
+                    let _u: f64 = rng.random();
+                    a == 0
+                })
+                .count()
+        };
+        let n = 10;
+        let seed = (0..).find(|&s| walks(s, 20 * n) + 2 < n && walks(s, 20 * n + 1) > walks(s, 20 * n)).unwrap();
+        let set = explore(&model, h, n, &mut Rng::seed_from_u64(seed));
+        assert_eq!(set.len(), 2 + walks(seed, 20 * n), "seed {seed}");
+        assert!(walks(seed, n + 20) < walks(seed, 20 * n), "seed {seed}: the budget matters");
+        // Enough walking: n beliefs exactly.
+        let seed = (0..).find(|&s| walks(s, 20 * n) + 2 > n).unwrap();
+        assert_eq!(explore(&model, h, n, &mut Rng::seed_from_u64(seed)).len(), n, "seed {seed}");
+    }
+
     #[test]
     fn bad_discounts_are_refused() {
         let m = crate::pomdp::load("tiger").unwrap();
