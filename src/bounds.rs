@@ -724,14 +724,14 @@ mod tests {
         }
     }
 
-    /// A chain of 30 states walked by its one action, one observation:
-    /// the beliefs explored are b₀ = e₀ (twice: b₀ and b₀ after x₀) and
-    /// e₁ … e_k, each walk k steps from b₀, k = 1/(1 − γ) (4 at γ = 0.75)
-    /// or the horizon H.
+    /// A chain of 30 states walked by its one action, observation 0 always
+    /// (1 never): the beliefs explored are b₀ = e₀ (twice: b₀ and b₀ after
+    /// x₀) and e₁ … e_k, each walk k steps from b₀, k = 1/(1 − γ) (4 at
+    /// γ = 0.75) or the horizon H.
     #[test]
     fn exploration_restarts_every_one_over_one_minus_gamma_steps() {
         let mut text =
-            "discount: 0.75\nstates: 30\nactions: 1\nobservations: 1\nstart: 0\nO: * : * : 0 1.0\n".to_string();
+            "discount: 0.75\nstates: 30\nactions: 1\nobservations: 2\nstart: 0\nO: * : * : 0 1.0\n".to_string();
         for s in 0..30 {
             text += &format!("T: 0 : {s} : {} 1.0\nR: 0 : {s} : * : * 0\n", (s + 1).min(29));
         }
@@ -743,6 +743,21 @@ mod tests {
             let at: Vec<usize> = set.iter().map(|b| b.iter().position(|&p| p == 1.0).unwrap()).collect();
             assert!(set.iter().all(|b| b.iter().sum::<f64>() == 1.0), "{set:?}");
             assert_eq!(at, [0].into_iter().chain(0..=k).collect::<Vec<_>>(), "{h:?}");
+        }
+    }
+
+    /// Tiger's beliefs explored are Bayes' rule's: each sums to 1, and its
+    /// odds are (0.85/0.15)^k for an integer k (k listens heard more on
+    /// the left than on the right since the last door opened).
+    #[test]
+    fn tiger_beliefs_explored_follow_bayes_rule() {
+        let m = crate::pomdp::load("tiger").unwrap();
+        let set = explore(&Model::new(&m), infinite(&m), 30, &mut Rng::seed_from_u64(0));
+        // Deeper than b₀, b₀ after x₀ and one listen more (5 beliefs).
+        assert!(set.len() > 5, "{set:?}");
+        for b in &set {
+            let k = (b[0] / b[1]).ln() / (0.85f64 / 0.15).ln();
+            assert!((b[0] + b[1] - 1.0).abs() < 1e-12 && (k - k.round()).abs() < 1e-6, "{b:?}");
         }
     }
 
