@@ -801,6 +801,20 @@ mod tests {
         assert_eq!(explore(&model, h, n, &mut Rng::seed_from_u64(seed)).len(), n, "seed {seed}");
     }
 
+    /// The point-based backup at e₀ of two states that stay where they are,
+    /// γ = 1/2: from the vectors (0, 0) and (0, 2), which tie at e₀, each
+    /// action adds the first's, so action 0 (rewards 1, 0) gives (1, 0) and
+    /// action 1 (rewards 1, 4) gives (1, 4); they tie at e₀ too, and the
+    /// first action's vector is the backup: ties are kept first.
+    #[test]
+    fn a_backup_keeps_the_first_of_tying_vectors_and_actions() {
+        let text = "discount: 0.5\nstates: 2\nactions: 2\nobservations: 1\nstart: 0\nT: * identity\n\
+                    O: * : * : 0 1.0\nR: * : 0 : * : * 1\nR: 1 : 1 : * : * 4\n";
+        let m = Pomdp::parse(text).unwrap();
+        let alpha = backup(&Model::new(&m), 0.5, &[vec![0.0, 0.0], vec![0.0, 2.0]], &[1.0, 0.0]);
+        assert_eq!(alpha, [1.0, 0.0]);
+    }
+
     #[test]
     fn bad_discounts_are_refused() {
         let m = crate::pomdp::load("tiger").unwrap();
