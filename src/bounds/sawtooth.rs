@@ -504,7 +504,7 @@ mod tests {
     use super::*;
     use crate::evaluate::tests::{random_fsc, random_pomdp};
     use crate::Rng;
-    use rand::SeedableRng;
+    use rand::{Rng as _, SeedableRng};
 
     fn infinite(m: &crate::pomdp::Pomdp) -> Horizon {
         Horizon { gamma: m.discount, steps: None }
@@ -516,6 +516,129 @@ mod tests {
             gap: 1e-6,
             perseus: PerseusSettings { beliefs: 100, max_iterations: 300, seed: 3 },
             ..Default::default()
+        }
+    }
+
+    fn point(p: &[f64], value: f64, corner: &[f64]) -> Point {
+        let support: Vec<u32> = (0..p.len() as u32).filter(|&s| p[s as usize] > 0.0).collect();
+        let c: f64 = support.iter().map(|&s| p[s as usize] * corner[s as usize]).sum();
+        Point { p: support.iter().map(|&s| p[s as usize]).collect(), support, value, delta: value - c }
+    }
+
+    /// The sawtooth bound as defined: the corners' interpolation lowered by
+    /// the best `λ_i (v_i − c(b_i))`, under the fast informed bound.
+    fn sawtooth(u: &Upper, b: &[f64]) -> f64 {
+        let c: f64 = b.iter().zip(&u.corner).map(|(x, y)| x * y).sum();
+        let mut low = 0.0f64;
+        for pt in &u.points {
+            let lambda = pt.support.iter().zip(&pt.p).map(|(&s, &p)| b[s as usize] / p).fold(f64::INFINITY, f64::min);
+            low = low.min(lambda * pt.delta);
+        }
+        let fib = u.fib.iter().map(|q| dot(q, b)).fold(f64::NEG_INFINITY, f64::max);
+        (c + low).min(fib)
+    }
+
+    /// Corners 10 and 20, points (½, ½) at 12 (15 − 3) and (¼, ¾) at 16
+    /// (17.5 − 1.5), FIB's one vector (9, 25); by hand: 12 and 16 at the
+    /// points; at (¾, ¼) 12.5 − ½·3 = 11 (λ = ½ for the first point, ⅓ for
+    /// the second); 22 at twice that (U is homogeneous); at e₀ λ = 0 and FIB
+    /// is lower: 9. A point above the corners (δ ≥ 0) lowers nothing.
+    #[test]
+    fn the_sawtooth_bound_by_hand() {
+        let corner = vec![10.0, 20.0];
+        let points = vec![point(&[0.5, 0.5], 12.0, &corner), point(&[0.25, 0.75], 16.0, &corner)];
+        let mut u = Upper { corner, fib: vec![vec![9.0, 25.0]], points };
+        let all = [0, 1];
+        for (b, v) in [([0.5, 0.5], 12.0), ([0.25, 0.75], 16.0), ([0.75, 0.25], 11.0), ([1.5, 0.5], 22.0)] {
+            assert!((u.value(&b, &all) - v).abs() < 1e-12, "{b:?}: {} not {v}", u.value(&b, &all));
+        }
+        assert_eq!(u.value(&[1.0, 0.0], &[0]), 9.0);
+        let high = point(&[0.75, 0.25], 14.0, &u.corner);
+        u.points.push(high);
+        assert!((u.value(&[0.75, 0.25], &all) - 11.0).abs() < 1e-12);
+        u.points = vec![point(&[0.75, 0.25], 14.0, &u.corner)];
+        assert!((u.value(&[0.75, 0.25], &all) - 12.5).abs() < 1e-12);
+    }
+
+    /// Over random corners, points and beliefs of 4 states (some points and
+    /// beliefs on fewer): `Upper::value`, which stops reading a point once it
+    /// cannot win, is the sawtooth bound as defined.
+    #[test]
+    fn the_sawtooth_bound_is_its_definition_on_random_points() {
+        let mut rng = Rng::seed_from_u64(5);
+        let mut belief = |rng: &mut Rng| {
+            let mut b: Vec<f64> =
+                (0..4).map(|_| if rng.random_bool(0.7) { rng.random::<f64>() } else { 0.0 }).collect();
+            let sum: f64 = b.iter().sum();
+            if sum == 0.0 {
+                b[0] = 1.0;
+            } else {
+                b.iter_mut().for_each(|p| *p /= sum);
+            }
+            b
+        };
+        for case in 0..200 {
+            let corner: Vec<f64> = (0..4).map(|_| rng.random_range(0.0..10.0)).collect();
+            let fib = (0..2).map(|_| (0..4).map(|_| rng.random_range(5.0..15.0)).collect()).collect();
+            let points = (0..rng.random_range(1..6))
+                .map(|_| {
+                    let b = belief(&mut rng);
+                    let c = dot(&b, &corner);
+                    point(&b, c + rng.random_range(-5.0..1.0), &corner)
+                })
+                .collect();
+            let u = Upper { corner, fib, points };
+            for _ in 0..10 {
+                let b = belief(&mut rng);
+                let (v, want) = (u.value(&b, &support_of(&b)), sawtooth(&u, &b));
+                assert!((v - want).abs() < 1e-12, "case {case}: {b:?}: {v} not {want}");
+            }
+        }
+    }
+
+    /// `refresh` re-reads every δ from the corners: corner 0 lowered from 10
+    /// to 6, the point (½, ½) at 12 has δ = 12 − 13 = −1: U is 12 there and
+    /// 9.5 − ½ at (¾, ¼).
+    #[test]
+    fn refreshed_points_follow_the_corners() {
+        let corner = vec![10.0, 20.0];
+        let points = vec![point(&[0.5, 0.5], 12.0, &corner)];
+        let mut u = Upper { corner, fib: vec![vec![100.0, 100.0]], points };
+        u.corner[0] = 6.0;
+        u.refresh();
+        assert_eq!(u.points[0].delta, -1.0);
+        assert_eq!(u.value(&[0.5, 0.5], &[0, 1]), 12.0);
+        assert_eq!(u.value(&[0.75, 0.25], &[0, 1]), 9.5 - 0.5);
+    }
+
+    /// Pruning drops the points that the others and the corners already
+    /// bound as low, and only those: with corners 10 and 20, (½, ½) at 12
+    /// bounds (¾, ¼) at 11 (dropped at 11.5, kept at 10.5) and (¼, ¾) at
+    /// 16 (dropped at 16, kept at 15.5); a point above the corners goes; of
+    /// two equal points one stays. U is unchanged everywhere.
+    #[test]
+    fn pruning_drops_exactly_the_points_already_implied() {
+        let corner = vec![10.0, 20.0];
+        let pts = [
+            ([0.5, 0.5], 12.0, true),
+            ([0.75, 0.25], 11.5, false),
+            ([0.75, 0.25], 10.5, true),
+            ([0.25, 0.75], 16.0, false),
+            ([0.25, 0.75], 15.5, true),
+            ([0.4, 0.6], 18.0, false),
+            ([0.9, 0.1], 10.0, false),
+            ([0.9, 0.1], 10.0, true),
+        ];
+        let points = pts.iter().map(|(b, v, _)| point(b, *v, &corner)).collect();
+        let mut u = Upper { corner, fib: vec![vec![100.0, 100.0]], points };
+        let grid: Vec<[f64; 2]> = (0..=20).map(|i| [i as f64 / 20.0, 1.0 - i as f64 / 20.0]).collect();
+        let before: Vec<f64> = grid.iter().map(|b| u.value(b, &[0, 1])).collect();
+        u.prune(2);
+        let kept: Vec<(f64, f64)> = u.points.iter().map(|pt| (pt.p[0], pt.value)).collect();
+        let want: Vec<(f64, f64)> = pts.iter().filter(|x| x.2).map(|(b, v, _)| (b[0], *v)).collect();
+        assert_eq!(kept, want);
+        for (b, v) in grid.iter().zip(before) {
+            assert!((u.value(b, &[0, 1]) - v).abs() < 1e-12, "{b:?}");
         }
     }
 
