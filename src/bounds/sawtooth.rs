@@ -642,6 +642,83 @@ mod tests {
         }
     }
 
+    /// Two states that stay where they are, one observation, γ = ½; action
+    /// 0 pays 1 in state 0, action 1 pays 1 in state 1. V*(b) = 2 max b(s);
+    /// FIB: Q(·, 0) = (2, 1) and Q(·, 1) = (1, 2).
+    fn two_stays() -> crate::pomdp::Pomdp {
+        let text = "discount: 0.5\nstates: 2\nactions: 2\nobservations: 1\nT: * identity\nO: * : * : 0 1.0\n\
+                    R: 0 : 0 : * : * 1\nR: 1 : 1 : * : * 1\n";
+        crate::pomdp::Pomdp::parse(text).unwrap()
+    }
+
+    fn a_search<'a>(model: &'a Model<'a>, corner: Vec<f64>, fib: Vec<Vec<f64>>, vectors: Vec<Vec<f64>>) -> Search<'a> {
+        let upper = Upper { corner, fib, points: vec![] };
+        let (tau, tau_support) = (vec![0.0; model.ns], vec![]);
+        Search { model, gamma: 0.5, upper, vectors, kept_at: vec![], tau, tau_support, backups: 0 }
+    }
+
+    /// Backups at b = (½, ½) of `two_stays`, by hand: U(b) starts at FIB's
+    /// 1.5; each backup gives ½ + ½ U(b) (1.25, 1.125), stored in one point
+    /// at b (δ = v − 2); the lower bound gains (1, 0), then (1.5, 0); at
+    /// another belief a second point. Where the lower vectors are V*'s, no
+    /// vector is added.
+    #[test]
+    fn backups_by_hand() {
+        let m = two_stays();
+        let (_, fib) = super::super::fib(&m, infinite(&m)).unwrap();
+        for (q, want) in fib.iter().zip([[2.0, 1.0], [1.0, 2.0]]) {
+            assert!(q.iter().zip(want).all(|(x, y)| (x - y).abs() < 1e-7), "{fib:?}");
+        }
+        let model = Model::new(&m);
+        let mut search = a_search(&model, vec![2.0, 2.0], vec![vec![2.0, 1.0], vec![1.0, 2.0]], vec![vec![0.0, 0.0]]);
+        let b = [0.5, 0.5];
+        assert_eq!(search.q_upper(&b), [1.25, 1.25]);
+        for (i, (v, alpha)) in [(1.25, [1.0, 0.0]), (1.125, [1.5, 0.0])].into_iter().enumerate() {
+            search.update(&b);
+            assert_eq!(search.backups, i + 1);
+            assert_eq!(search.upper.points.len(), 1);
+            let pt = &search.upper.points[0];
+            assert_eq!((pt.support.as_slice(), pt.p.as_slice(), pt.value, pt.delta), (&[0, 1][..], &b[..], v, v - 2.0));
+            assert_eq!(search.vectors.len(), i + 2);
+            assert_eq!(search.vectors[i + 1], alpha);
+            assert_eq!(search.gap_at(&b), v - alpha[0] / 2.0);
+        }
+        assert_eq!(search.kept_at, [b, b]);
+        search.update(&[0.75, 0.25]);
+        assert_eq!(search.upper.points.len(), 2);
+        assert_eq!(search.upper.points[0].value, 1.125);
+        let mut search = a_search(&model, vec![2.0, 2.0], fib, vec![vec![2.0, 0.0], vec![0.0, 2.0]]);
+        search.update(&b);
+        assert_eq!(search.vectors.len(), 2);
+    }
+
+    /// A backup at a corner lowers the corner in place and refreshes the
+    /// points: from corners and FIB at 4, at e₀ the backup is 1 + ½·4 = 3,
+    /// and the point (½, ½) at 3.5 (δ = −0.5) is then at δ = 0.
+    #[test]
+    fn a_backup_at_a_corner_lowers_it() {
+        let m = two_stays();
+        let model = Model::new(&m);
+        let mut search = a_search(&model, vec![4.0, 4.0], vec![vec![4.0, 4.0]], vec![vec![0.0, 0.0]]);
+        search.upper.points.push(point(&[0.5, 0.5], 3.5, &[4.0, 4.0]));
+        search.update(&[1.0, 0.0]);
+        assert_eq!(search.upper.corner, [3.0, 4.0]);
+        assert_eq!((search.upper.points.len(), search.upper.points[0].delta), (1, 0.0));
+    }
+
+    /// The α-vectors kept are those best at a belief kept: (1, 0) at
+    /// (0.9, 0.1) and (0, 1) at (0.2, 0.8); (0.4, 0.4) goes.
+    #[test]
+    fn vectors_best_nowhere_kept_are_pruned() {
+        let m = two_stays();
+        let model = Model::new(&m);
+        let vectors = vec![vec![1.0, 0.0], vec![0.4, 0.4], vec![0.0, 1.0]];
+        let mut search = a_search(&model, vec![2.0, 2.0], vec![vec![2.0, 2.0]], vectors);
+        search.kept_at = vec![vec![0.9, 0.1], vec![0.2, 0.8]];
+        search.prune_vectors();
+        assert_eq!(search.vectors, [[1.0, 0.0], [0.0, 1.0]]);
+    }
+
     /// Tiger closes to 0.01 in a fraction of its budget, around the
     /// published 19.37, and the sawtooth bound is far below FIB's 87.18.
     #[test]
