@@ -815,6 +815,37 @@ mod tests {
         assert_eq!(alpha, [1.0, 0.0]);
     }
 
+    /// Perseus stopped before its first stage keeps the blind policies'
+    /// values. Tiger's, by hand: always listening −1/(1 − γ) = −20; always
+    /// opening the left door −100 or 10 now, then the door's average −45
+    /// forever after the reset: −900 on average, so −955 and −845.
+    #[test]
+    fn perseus_stopped_at_once_keeps_the_blind_policies() {
+        let m = crate::pomdp::load("tiger").unwrap();
+        let (l, v) = perseus_vectors(&m, infinite(&m), PerseusSettings::default(), Some(Instant::now())).unwrap();
+        assert_eq!((l.iterations, l.vectors), (0, 3));
+        for (v, want) in v.iter().zip([[-20.0, -20.0], [-955.0, -845.0], [-845.0, -955.0]]) {
+            assert!(v.iter().zip(want).all(|(x, y)| (x - y).abs() < 1e-6), "{v:?}");
+        }
+        assert!((l.bound.start + 20.0).abs() < 1e-6, "{l:?}");
+    }
+
+    /// At γ = 1 − 10⁻⁵ the blind iteration stops at its limit short of the
+    /// values; iterated up from the worst reward forever, −1/(1 − γ), it
+    /// stays below them. One state, action 0 paying 0 (value 0, reached
+    /// as −10⁵·γ^k after k = 100,000 sweeps: −10⁵/e), action 1 paying −1
+    /// (value −10⁵, its start).
+    #[test]
+    fn blind_values_stay_below_the_policies_when_the_iteration_is_cut() {
+        let text = "discount: 0.99999\nstates: 1\nactions: 2\nobservations: 1\nT: * identity\nO: * : * : 0 1.0\n\
+                    R: 1 : * : * : * -1\n";
+        let m = Pomdp::parse(text).unwrap();
+        let (_, v) = perseus_vectors(&m, infinite(&m), PerseusSettings::default(), Some(Instant::now())).unwrap();
+        let cut = -1e5 * 0.99999f64.powi(MAX_ITERATIONS as i32);
+        assert!((cut + 1e5 / std::f64::consts::E).abs() < 1.0 && (v[0][0] - cut).abs() < 1e-3, "{v:?}");
+        assert!((v[1][0] + 1e5).abs() < 1e-6, "{v:?}");
+    }
+
     #[test]
     fn bad_discounts_are_refused() {
         let m = crate::pomdp::load("tiger").unwrap();
