@@ -846,6 +846,37 @@ mod tests {
         assert!((v[1][0] + 1e5).abs() < 1e-6, "{v:?}");
     }
 
+    /// Perseus's invariant: no belief of its set loses value from one stage
+    /// to the next (a backup that would lose at its belief is replaced by
+    /// the old vector best there). Over Tiger, `rounding.pomdp` and 20
+    /// random POMDPs, the
+    /// value after k stages at each belief of the set (the same set: the
+    /// same seed explores first) never falls as k grows.
+    #[test]
+    fn perseus_never_lowers_a_belief_of_its_set() {
+        let mut rng = Rng::seed_from_u64(41);
+        let rounding = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/pomdp/rounding.pomdp");
+        let models: Vec<Pomdp> = ["tiger", rounding]
+            .into_iter()
+            .map(|f| crate::pomdp::load(f).unwrap())
+            .chain((0..20).map(|_| random_pomdp(&mut rng)))
+            .collect();
+        for (case, m) in models.iter().enumerate() {
+            let h = infinite(m);
+            let settings = |k| PerseusSettings { beliefs: 200, max_iterations: k, seed: 2 };
+            let set = explore(&Model::new(m), h, 200, &mut Rng::seed_from_u64(2));
+            let mut before = vec![f64::NEG_INFINITY; set.len()];
+            for k in 0..20 {
+                let (_, v) = perseus_vectors(m, h, settings(k), None).unwrap();
+                for (j, b) in set.iter().enumerate() {
+                    let now = Model::value(&v, b);
+                    assert!(now >= before[j] - 1e-12, "case {case}, stage {k}, belief {j}: {now} < {}", before[j]);
+                    before[j] = now;
+                }
+            }
+        }
+    }
+
     #[test]
     fn bad_discounts_are_refused() {
         let m = crate::pomdp::load("tiger").unwrap();
