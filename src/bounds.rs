@@ -849,9 +849,8 @@ mod tests {
     /// Perseus's invariant: no belief of its set loses value from one stage
     /// to the next (a backup that would lose at its belief is replaced by
     /// the old vector best there). Over Tiger, `rounding.pomdp` and 20
-    /// random POMDPs, the
-    /// value after k stages at each belief of the set (the same set: the
-    /// same seed explores first) never falls as k grows.
+    /// random POMDPs, the value after k stages at each belief of the set
+    /// (the same set: the same seed explores first) never falls as k grows.
     #[test]
     fn perseus_never_lowers_a_belief_of_its_set() {
         let mut rng = Rng::seed_from_u64(41);
