@@ -876,6 +876,35 @@ mod tests {
         }
     }
 
+    /// One state paying 1 at γ = ½: the blind policy's value, 2, is V*.
+    /// Perseus's first stage reaches both beliefs of its set (b₀ and b₀
+    /// after x₀, the same) with one backup, which ties (2 = 1 + ½·2, so a
+    /// tie counts as reached), changes nothing and would gain nothing
+    /// anywhere: it stops there, one stage, one vector.
+    #[test]
+    fn perseus_stops_at_the_first_stage_that_gains_nothing() {
+        let text = "discount: 0.5\nstates: 1\nactions: 1\nobservations: 1\nT: * identity\nO: * : * : 0 1.0\n\
+                    R: * : * : * : * 1\n";
+        let m = Pomdp::parse(text).unwrap();
+        let l = perseus(&m, infinite(&m), PerseusSettings::default()).unwrap();
+        assert_eq!((l.bound.start, l.bound.first_observation), (2.0, 2.0));
+        assert_eq!((l.beliefs, l.iterations, l.vectors), (2, 1, 1), "{l:?}");
+    }
+
+    /// Over a horizon every stage is run, even once the values stop
+    /// changing: 1 in state 0 and then nothing in state 1, forever; the
+    /// value is 1 for every horizon H, after H stages.
+    #[test]
+    fn perseus_runs_every_stage_of_a_horizon() {
+        let text = "discount: 1\nstates: 2\nactions: 1\nobservations: 1\nstart: 0\nT: * : * : 1 1.0\n\
+                    O: * : * : 0 1.0\nR: * : 0 : * : * 1\n";
+        let m = Pomdp::parse(text).unwrap();
+        for steps in [1, 2, 5] {
+            let l = perseus(&m, Horizon { gamma: 1.0, steps: Some(steps) }, PerseusSettings::default()).unwrap();
+            assert_eq!((l.bound.start, l.iterations), (1.0, steps), "{l:?}");
+        }
+    }
+
     #[test]
     fn bad_discounts_are_refused() {
         let m = crate::pomdp::load("tiger").unwrap();
