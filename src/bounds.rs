@@ -891,6 +891,22 @@ mod tests {
         assert_eq!((l.beliefs, l.iterations, l.vectors), (2, 1, 1), "{l:?}");
     }
 
+    /// A backup that ties with the value at its belief is kept (Spaan &
+    /// Vlassis: the old vector replaces it only if it loses there). Two
+    /// states that stay, one observation, γ = 0, action 0 paying 1 in state
+    /// 0 and action 1 in state 1: the blind vectors (1, 0) and (0, 1) tie
+    /// at b₀ = (½, ½), the backup there is action 0's (1, 0), tying too,
+    /// and it is the one vector Perseus ends with.
+    #[test]
+    fn a_backup_that_ties_at_its_belief_is_kept() {
+        let text = "discount: 0\nstates: 2\nactions: 2\nobservations: 1\nT: * identity\nO: * : * : 0 1.0\n\
+                    R: 0 : 0 : * : * 1\nR: 1 : 1 : * : * 1\n";
+        let m = Pomdp::parse(text).unwrap();
+        let (l, v) = perseus_vectors(&m, infinite(&m), PerseusSettings::default(), None).unwrap();
+        assert_eq!((l.bound.start, l.iterations), (0.5, 1), "{l:?}");
+        assert_eq!(v, [[1.0, 0.0]]);
+    }
+
     /// Over a horizon every stage is run, even once the values stop
     /// changing: 1 in state 0 and then nothing in state 1, forever; the
     /// value is 1 for every horizon H, after H stages.
