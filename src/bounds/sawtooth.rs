@@ -566,7 +566,7 @@ mod tests {
     #[test]
     fn the_sawtooth_bound_is_its_definition_on_random_points() {
         let mut rng = Rng::seed_from_u64(5);
-        let mut belief = |rng: &mut Rng| {
+        let belief = |rng: &mut Rng| {
             let mut b: Vec<f64> =
                 (0..4).map(|_| if rng.random_bool(0.7) { rng.random::<f64>() } else { 0.0 }).collect();
             let sum: f64 = b.iter().sum();
@@ -719,6 +719,60 @@ mod tests {
         assert_eq!(search.vectors, [[1.0, 0.0], [0.0, 1.0]]);
     }
 
+    /// The gap at b₀ is the least upper bound there (the sawtooth's or
+    /// FIB's) minus the lower: 8 − 5, 10 − 5 with the sawtooth above FIB,
+    /// and FIB's 10 − 5 without a sawtooth bound.
+    #[test]
+    fn the_gap_is_the_least_upper_bound_minus_the_lower() {
+        let b = |start| Bound { start, first_observation: 0.0 };
+        let lower = Lower { bound: b(5.0), beliefs: 1, iterations: 1, vectors: 1 };
+        let mut sol = Solution {
+            qmdp: b(20.0),
+            fib: b(10.0),
+            perseus: lower,
+            lower: b(5.0),
+            upper: Some(b(8.0)),
+            points: 0,
+            vectors: 1,
+            trials: 0,
+            backups: 0,
+            seconds: 0.0,
+            stop: Stop::Gap,
+        };
+        assert_eq!(sol.gap(), 3.0);
+        sol.upper = Some(b(12.0));
+        assert_eq!(sol.gap(), 5.0);
+        sol.upper = None;
+        assert_eq!(sol.gap(), 5.0);
+    }
+
+    /// `after`: seconds added; not a number or ≤ 0 is now; past a year, a
+    /// year.
+    #[test]
+    fn after_clamps_to_now_and_a_year() {
+        let t = Instant::now();
+        assert_eq!(after(t, 2.5), t + Duration::from_millis(2500));
+        for s in [0.0, -3.0, f64::NAN, f64::NEG_INFINITY] {
+            assert_eq!(after(t, s), t, "{s}");
+        }
+        for s in [1e300, f64::INFINITY] {
+            assert_eq!(after(t, s), t + Duration::from_secs(365 * 86400), "{s}");
+        }
+    }
+
+    /// Perseus's share of the time is a share: none of it, no stage, and
+    /// the search starts from the blind policies (Tiger: always listening,
+    /// −20 at b₀, before the search).
+    #[test]
+    fn perseus_takes_only_its_share_of_the_time() {
+        let m = crate::pomdp::load("tiger").unwrap();
+        let s = SearchSettings { gap: 0.01, perseus_share: 0.0, ..quick(5.0) };
+        let sol = search(&m, infinite(&m), &s, &mut |_| {}).unwrap();
+        assert_eq!(sol.perseus.iterations, 0, "{sol:?}");
+        assert!((sol.perseus.bound.start + 20.0).abs() < 1e-6, "{sol:?}");
+        assert_eq!(sol.stop, Stop::Gap, "{sol:?}");
+    }
+
     /// Tiger closes to 0.01 in a fraction of its budget, around the
     /// published 19.37, and the sawtooth bound is far below FIB's 87.18.
     #[test]
@@ -832,10 +886,17 @@ mod tests {
     fn the_time_limit_holds() {
         let m = crate::pomdp::load(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/pomdp/tag.pomdp")).unwrap();
         let t = Instant::now();
-        let sol = search(&m, infinite(&m), &SearchSettings { gap: 0.0, ..quick(1.0) }, &mut |_| {}).unwrap();
+        let mut reports: Vec<Progress> = vec![];
+        let sol =
+            search(&m, infinite(&m), &SearchSettings { gap: 0.0, ..quick(1.0) }, &mut |p| reports.push(*p)).unwrap();
         // Well past 1 s only if a step were unbounded (a shared machine may
         // stretch one step, so the margin is wide).
         assert!(t.elapsed().as_secs_f64() < 6.0, "{:?}", t.elapsed());
+        // Progress a quarter second apart at most (not at every trial).
+        assert!(reports.len() as f64 <= 1.0 + sol.seconds / 0.25, "{} reports in {} s", reports.len(), sol.seconds);
+        for (i, r) in reports.iter().enumerate() {
+            assert!(r.seconds >= 0.25 * (i + 1) as f64 && r.lower <= r.upper, "{reports:?}");
+        }
         assert_eq!(sol.stop, Stop::Time);
         let u = sol.upper.unwrap();
         assert!(sol.lower.start <= u.start && u.start <= sol.fib.start + 1e-9, "{sol:?}");
