@@ -642,12 +642,14 @@ mod tests {
         }
     }
 
-    /// Two states that stay where they are, one observation, γ = ½; action
-    /// 0 pays 1 in state 0, action 1 pays 1 in state 1. V*(b) = 2 max b(s);
-    /// FIB: Q(·, 0) = (2, 1) and Q(·, 1) = (1, 2).
+    /// Two states that stay where they are, two observations that say
+    /// nothing (each half the time), γ = ½; action 0 pays 1 in state 0,
+    /// action 1 pays 1 in state 1. V*(b) = 2 max b(s); FIB: Q(·, 0) =
+    /// (2, 1) and Q(·, 1) = (1, 2). Each successor is b/2 (weight ½), so
+    /// U at the two is U(b).
     fn two_stays() -> crate::pomdp::Pomdp {
-        let text = "discount: 0.5\nstates: 2\nactions: 2\nobservations: 1\nT: * identity\nO: * : * : 0 1.0\n\
-                    R: 0 : 0 : * : * 1\nR: 1 : 1 : * : * 1\n";
+        let text = "discount: 0.5\nstates: 2\nactions: 2\nobservations: 2\nT: * identity\nO: * : * : 0 0.5\n\
+                    O: * : * : 1 0.5\nR: 0 : 0 : * : * 1\nR: 1 : 1 : * : * 1\n";
         crate::pomdp::Pomdp::parse(text).unwrap()
     }
 
@@ -690,6 +692,41 @@ mod tests {
         let mut search = a_search(&model, vec![2.0, 2.0], fib, vec![vec![2.0, 0.0], vec![0.0, 2.0]]);
         search.update(&b);
         assert_eq!(search.vectors.len(), 2);
+    }
+
+    /// A backup that does not lower U stores nothing: with V*'s point
+    /// (½, ½) at 1 in `two_stays`, U is V* at (¾, ¼) too (2 − ½·1 = 1.5)
+    /// and at e₀ (2), and the backups there give the same values.
+    #[test]
+    fn a_backup_that_lowers_nothing_stores_nothing() {
+        let m = two_stays();
+        let model = Model::new(&m);
+        let mut search = a_search(&model, vec![2.0, 2.0], vec![vec![2.0, 1.0], vec![1.0, 2.0]], vec![vec![0.0, 0.0]]);
+        search.upper.points.push(point(&[0.5, 0.5], 1.0, &[2.0, 2.0]));
+        for b in [[0.75, 0.25], [1.0, 0.0]] {
+            let q = search.q_upper(&b);
+            assert_eq!(q.iter().copied().fold(f64::NEG_INFINITY, f64::max), 2.0 * b[0], "{b:?}: {q:?}");
+            search.update(&b);
+        }
+        assert_eq!((search.upper.points.len(), search.upper.corner.as_slice()), (1, &[2.0, 2.0][..]));
+    }
+
+    /// One trial from b = (½, ½) of `two_stays` with ε = 0.1, by hand: the
+    /// gap at b is 1.25 (min(max_a Q, U) − 0) and both successors are b/2,
+    /// whose excess gap ½(1.5 − 0.1·2^(t+1)) stays positive for t < 3: the
+    /// path is b four times, then backed up four times (1 + 2⁻², …,
+    /// 1 + 2⁻⁵), the lower bound gaining (1, 0), (1.5, 0), (1.75, 0), (1.875, 0).
+    #[test]
+    fn a_trial_by_hand() {
+        let m = two_stays();
+        let model = Model::new(&m);
+        let mut search = a_search(&model, vec![2.0, 2.0], vec![vec![2.0, 1.0], vec![1.0, 2.0]], vec![vec![0.0, 0.0]]);
+        search.trial(&[0.5, 0.5], 0.1, Instant::now() + Duration::from_secs(3600));
+        assert_eq!(search.backups, 4);
+        assert_eq!(search.upper.points.len(), 1);
+        assert_eq!(search.upper.points[0].value, 1.03125);
+        let firsts: Vec<f64> = search.vectors.iter().map(|v| v[0]).collect();
+        assert_eq!(firsts, [0.0, 1.0, 1.5, 1.75, 1.875]);
     }
 
     /// A backup at a corner lowers the corner in place and refreshes the
@@ -785,6 +822,8 @@ mod tests {
         assert!(u.start >= sol.lower.start && u.start - sol.lower.start <= 0.01, "{sol:?}");
         assert!((sol.lower.start - 19.37).abs() < 0.01 && u.start < sol.fib.start - 60.0, "{sol:?}");
         assert!(u.first_observation >= sol.lower.first_observation - 1e-9);
+        // FIB's corners are far off: it took trials, each backing up.
+        assert!(sol.trials > 0 && sol.backups >= sol.trials, "{sol:?}");
     }
 
     /// Over 30 random POMDPs: the sawtooth bound lies under FIB and above
