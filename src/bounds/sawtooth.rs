@@ -646,11 +646,20 @@ mod tests {
     /// nothing (each half the time), γ = ½; action 0 pays 1 in state 0,
     /// action 1 pays 1 in state 1. V*(b) = 2 max b(s); FIB: Q(·, 0) =
     /// (2, 1) and Q(·, 1) = (1, 2). Each successor is b/2 (weight ½), so
-    /// U at the two is U(b).
+    /// U at the two is U(b). `two_stays_by(o)`: every reward o more, every
+    /// value 2o more.
     fn two_stays() -> crate::pomdp::Pomdp {
-        let text = "discount: 0.5\nstates: 2\nactions: 2\nobservations: 2\nT: * identity\nO: * : * : 0 0.5\n\
-                    O: * : * : 1 0.5\nR: 0 : 0 : * : * 1\nR: 1 : 1 : * : * 1\n";
-        crate::pomdp::Pomdp::parse(text).unwrap()
+        two_stays_by(0.0)
+    }
+
+    fn two_stays_by(o: f64) -> crate::pomdp::Pomdp {
+        let text = format!(
+            "discount: 0.5\nstates: 2\nactions: 2\nobservations: 2\nT: * identity\nO: * : * : 0 0.5\n\
+             O: * : * : 1 0.5\nR: * : * : * : * {o}\nR: 0 : 0 : * : * {}\nR: 1 : 1 : * : * {}\n",
+            1.0 + o,
+            1.0 + o
+        );
+        crate::pomdp::Pomdp::parse(&text).unwrap()
     }
 
     fn a_search<'a>(model: &'a Model<'a>, corner: Vec<f64>, fib: Vec<Vec<f64>>, vectors: Vec<Vec<f64>>) -> Search<'a> {
@@ -716,17 +725,22 @@ mod tests {
     /// whose excess gap ½(1.5 − 0.1·2^(t+1)) stays positive for t < 3: the
     /// path is b four times, then backed up four times (1 + 2⁻², …,
     /// 1 + 2⁻⁵), the lower bound gaining (1, 0), (1.5, 0), (1.75, 0), (1.875, 0).
+    /// Every reward 10 less, every value 20 less: the same trial (it reads
+    /// only gaps).
     #[test]
     fn a_trial_by_hand() {
-        let m = two_stays();
-        let model = Model::new(&m);
-        let mut search = a_search(&model, vec![2.0, 2.0], vec![vec![2.0, 1.0], vec![1.0, 2.0]], vec![vec![0.0, 0.0]]);
-        search.trial(&[0.5, 0.5], 0.1, Instant::now() + Duration::from_secs(3600));
-        assert_eq!(search.backups, 4);
-        assert_eq!(search.upper.points.len(), 1);
-        assert_eq!(search.upper.points[0].value, 1.03125);
-        let firsts: Vec<f64> = search.vectors.iter().map(|v| v[0]).collect();
-        assert_eq!(firsts, [0.0, 1.0, 1.5, 1.75, 1.875]);
+        for shift in [0.0, -20.0] {
+            let m = two_stays_by(shift / 2.0);
+            let model = Model::new(&m);
+            let (c, f) = (2.0 + shift, vec![vec![2.0 + shift, 1.0 + shift], vec![1.0 + shift, 2.0 + shift]]);
+            let mut search = a_search(&model, vec![c, c], f, vec![vec![shift, shift]]);
+            search.trial(&[0.5, 0.5], 0.1, Instant::now() + Duration::from_secs(3600));
+            assert_eq!(search.backups, 4);
+            assert_eq!(search.upper.points.len(), 1);
+            assert_eq!(search.upper.points[0].value, 1.03125 + shift);
+            let firsts: Vec<f64> = search.vectors.iter().map(|v| v[0] - shift).collect();
+            assert_eq!(firsts, [0.0, 1.0, 1.5, 1.75, 1.875], "{shift}");
+        }
     }
 
     /// A backup at a corner lowers the corner in place and refreshes the
