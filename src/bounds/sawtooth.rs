@@ -741,6 +741,35 @@ mod tests {
             let firsts: Vec<f64> = search.vectors.iter().map(|v| v[0] - shift).collect();
             assert_eq!(firsts, [0.0, 1.0, 1.5, 1.75, 1.875], "{shift}");
         }
+        // ε = 0.7: the excess ½(1.5 − 1.4) > 0 takes one step, where the gap
+        // 1.25 ≤ 1.4 closes the trial: two backups.
+        let m = two_stays();
+        let model = Model::new(&m);
+        let mut search = a_search(&model, vec![2.0, 2.0], vec![vec![2.0, 1.0], vec![1.0, 2.0]], vec![vec![0.0, 0.0]]);
+        search.trial(&[0.5, 0.5], 0.7, Instant::now() + Duration::from_secs(3600));
+        assert_eq!((search.backups, search.upper.points[0].value), (2, 1.125));
+        // ε = 0.75: the excess is ½(1.5 − 1.5) = 0, not positive: no step.
+        let mut search = a_search(&model, vec![2.0, 2.0], vec![vec![2.0, 1.0], vec![1.0, 2.0]], vec![vec![0.0, 0.0]]);
+        search.trial(&[0.5, 0.5], 0.75, Instant::now() + Duration::from_secs(3600));
+        assert_eq!(search.backups, 1);
+    }
+
+    /// Observations that tie keep the first: `two_stays` with observation 0
+    /// heard ¾ of the time in state 0 and ¼ in state 1 (1 the other way).
+    /// From (½, ½) the successors (⅜, ⅛) and (⅛, ⅜) have the same U, 0.875,
+    /// and the trial (ε = 0.85) goes to (¾, ¼), where its gap 1.625 (Q of
+    /// action 0: ¾ + ½(1.1875 + 0.5625)) is under 1.7: a point there at
+    /// 1.625, then one at (½, ½) at ½ + ½(0.8125 + 0.875) = 1.34375.
+    #[test]
+    fn a_trial_follows_the_first_of_tied_observations() {
+        let text = "discount: 0.5\nstates: 2\nactions: 2\nobservations: 2\nT: * identity\nO: *\n0.75 0.25\n0.25 0.75\n\
+                    R: 0 : 0 : * : * 1\nR: 1 : 1 : * : * 1\n";
+        let m = crate::pomdp::Pomdp::parse(text).unwrap();
+        let model = Model::new(&m);
+        let mut search = a_search(&model, vec![2.0, 2.0], vec![vec![2.0, 1.0], vec![1.0, 2.0]], vec![vec![0.0, 0.0]]);
+        search.trial(&[0.5, 0.5], 0.85, Instant::now() + Duration::from_secs(3600));
+        let points: Vec<(f64, f64)> = search.upper.points.iter().map(|pt| (pt.p[0], pt.value)).collect();
+        assert_eq!(points, [(0.75, 1.625), (0.5, 1.34375)]);
     }
 
     /// A backup at a corner lowers the corner in place and refreshes the
