@@ -962,6 +962,23 @@ mod tests {
         }
     }
 
+    /// Progress is reported a quarter second apart, not at every trial:
+    /// Tiger searched for 0.6 s towards a gap it cannot reach (−1) makes
+    /// many trials and at most 1 + 0.6/0.25 reports.
+    #[test]
+    fn progress_is_reported_every_quarter_second() {
+        let m = crate::pomdp::load("tiger").unwrap();
+        let mut reports: Vec<Progress> = vec![];
+        let sol =
+            search(&m, infinite(&m), &SearchSettings { gap: -1.0, ..quick(0.6) }, &mut |p| reports.push(*p)).unwrap();
+        assert_eq!(sol.stop, Stop::Time);
+        assert!(reports.len() as f64 <= 1.0 + sol.seconds / 0.25, "{} reports, {sol:?}", reports.len());
+        for (i, r) in reports.iter().enumerate() {
+            assert!(r.seconds >= 0.25 * (i + 1) as f64 && r.lower <= r.upper + 1e-9, "{reports:?}");
+        }
+        assert!(sol.trials > 10, "{sol:?}");
+    }
+
     /// The time limit holds on Tag (870 states) even with a gap it cannot
     /// reach, and the bounds it leaves are still ordered.
     #[test]
@@ -974,8 +991,6 @@ mod tests {
         // Well past 1 s only if a step were unbounded (a shared machine may
         // stretch one step, so the margin is wide).
         assert!(t.elapsed().as_secs_f64() < 6.0, "{:?}", t.elapsed());
-        // Progress a quarter second apart at most (not at every trial).
-        assert!(reports.len() as f64 <= 1.0 + sol.seconds / 0.25, "{} reports in {} s", reports.len(), sol.seconds);
         for (i, r) in reports.iter().enumerate() {
             assert!(r.seconds >= 0.25 * (i + 1) as f64 && r.lower <= r.upper, "{reports:?}");
         }
