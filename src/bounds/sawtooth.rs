@@ -458,14 +458,17 @@ pub fn search(
             });
         }
         // Every other trial from the first-observation belief whose gap
-        // weighs most, when that gap is still open.
+        // weighs most, when that gap is still open. The target is on the
+        // sum of the n weighted gaps, so one above gap / n is open: above
+        // the gap itself, each of two beliefs could stay at 0.6 of it, and
+        // the bound after x₀ never close.
         let from_first = (trials % 2 == 1)
             .then(|| {
                 firsts
                     .iter()
                     .map(|(p, b)| (p * search.gap_at(b), b))
                     .max_by(|x, y| x.0.total_cmp(&y.0))
-                    .filter(|(g, _)| *g > s.gap)
+                    .filter(|(g, _)| *g > s.gap / firsts.len() as f64)
                     .map(|(_, b)| b.clone())
             })
             .flatten();
@@ -977,6 +980,27 @@ mod tests {
             assert!(r.seconds >= 0.25 * (i + 1) as f64 && r.lower <= r.upper + 1e-9, "{reports:?}");
         }
         assert!(sol.trials > 10, "{sol:?}");
+    }
+
+    /// The bound after x₀ closes too, by the trials from the first-
+    /// observation beliefs: Tiger with a first action `peek` (cost 2, the
+    /// tiger heard right 70% of the time) whose observation is x₀'s, so the
+    /// beliefs after x₀, (0.7, 0.3) and (0.3, 0.7), are none that trials
+    /// from b₀ reach (they listen: odds (0.85/0.15)^k).
+    #[test]
+    fn the_bound_after_the_first_observation_closes_too() {
+        let text = "discount: 0.95\nstates: left right\nactions: peek listen open-left open-right\n\
+                    observations: hear-left hear-right\nT: peek identity\nT: listen identity\n\
+                    T: open-left uniform\nT: open-right uniform\nO: peek\n0.7 0.3\n0.3 0.7\n\
+                    O: listen\n0.85 0.15\n0.15 0.85\nO: open-left uniform\nO: open-right uniform\n\
+                    R: peek : * : * : * -2\nR: listen : * : * : * -1\nR: open-left : left : * : * -100\n\
+                    R: open-left : right : * : * 10\nR: open-right : left : * : * 10\n\
+                    R: open-right : right : * : * -100\n";
+        let m = crate::pomdp::Pomdp::parse(text).unwrap();
+        let sol = search(&m, infinite(&m), &SearchSettings { gap: 0.01, ..quick(10.0) }, &mut |_| {}).unwrap();
+        let u = sol.upper.unwrap();
+        assert_eq!(sol.stop, Stop::Gap, "{sol:?}");
+        assert!(u.first_observation - sol.lower.first_observation <= 0.01, "{sol:?}");
     }
 
     /// The time limit holds on Tag (870 states) even with a gap it cannot
