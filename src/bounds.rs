@@ -707,6 +707,220 @@ mod tests {
         }
     }
 
+    /// Stopped at a deadline already past, QMDP and FIB keep their first
+    /// sweep, `Q = R`, and add the contraction's slack for a last change of
+    /// 100 (Tiger's largest |R|): 100·γ/(1 − γ) = 1,900, so listening's
+    /// −1 + 1,900 at b₀ and after x₀, above the converged 189 and 87.18.
+    #[test]
+    fn a_bound_stopped_at_its_deadline_adds_the_slack_of_its_last_sweep() {
+        let m = crate::pomdp::load("tiger").unwrap();
+        let now = Some(Instant::now());
+        for (b, q) in [qmdp_until(&m, infinite(&m), now).unwrap(), fib_until(&m, infinite(&m), now).unwrap()] {
+            let slack = 100.0 * 0.95 / (1.0 - 0.95);
+            for v in [b.start, b.first_observation] {
+                assert!((v - (slack - 1.0)).abs() < 1e-9, "{b:?}");
+            }
+            assert!((q[1][0] - (slack - 100.0)).abs() < 1e-9 && (q[1][1] - (slack + 10.0)).abs() < 1e-9, "{q:?}");
+        }
+    }
+
+    /// A chain of 30 states walked by its one action, observation 0 always
+    /// (1 never): the beliefs explored are b₀ = e₀ (twice: b₀ and b₀ after
+    /// x₀) and e₁ … e_k, each walk k steps from b₀, k = 1/(1 − γ) (4 at
+    /// γ = 0.75) or the horizon H.
+    #[test]
+    fn exploration_restarts_every_one_over_one_minus_gamma_steps() {
+        let mut text =
+            "discount: 0.75\nstates: 30\nactions: 1\nobservations: 2\nstart: 0\nO: * : * : 0 1.0\n".to_string();
+        for s in 0..30 {
+            text += &format!("T: 0 : {s} : {} 1.0\nR: 0 : {s} : * : * 0\n", (s + 1).min(29));
+        }
+        let m = Pomdp::parse(&text).unwrap();
+        let model = Model::new(&m);
+        for (h, k) in [(infinite(&m), 4), (Horizon { gamma: 1.0, steps: Some(6) }, 6)] {
+            let set = explore(&model, h, 100, &mut Rng::seed_from_u64(0));
+            // Each belief a corner e_i, given by its i.
+            let at: Vec<usize> = set.iter().map(|b| b.iter().position(|&p| p == 1.0).unwrap()).collect();
+            assert!(set.iter().all(|b| b.iter().sum::<f64>() == 1.0), "{set:?}");
+            assert_eq!(at, [0].into_iter().chain(0..=k).collect::<Vec<_>>(), "{h:?}");
+        }
+    }
+
+    /// Tiger's beliefs explored are Bayes' rule's: each sums to 1, and its
+    /// odds are (0.85/0.15)^k for an integer k (k listens heard more on
+    /// the left than on the right since the last door opened).
+    #[test]
+    fn tiger_beliefs_explored_follow_bayes_rule() {
+        let m = crate::pomdp::load("tiger").unwrap();
+        let set = explore(&Model::new(&m), infinite(&m), 30, &mut Rng::seed_from_u64(0));
+        // Deeper than b₀, b₀ after x₀ and one listen more (5 beliefs).
+        assert!(set.len() > 5, "{set:?}");
+        for b in &set {
+            let k = (b[0] / b[1]).ln() / (0.85f64 / 0.15).ln();
+            assert!((b[0] + b[1] - 1.0).abs() < 1e-12 && (k - k.round()).abs() < 1e-6, "{b:?}");
+        }
+    }
+
+    /// Exploration stops at n beliefs, or after 20 n attempts. Of 40
+    /// actions one walks a chain of 50 states and 39 stay: each attempt
+    /// draws its action and then the u of its observation, and only the
+    /// walking action finds a new belief. With n = 10 the set holds b₀ twice
+    /// and one belief per walking step in the first 200 draws, for a seed
+    /// where those steps are fewer than 8 and the 201st draw would walk.
+    #[test]
+    fn exploration_stops_at_n_beliefs_or_twenty_n_attempts() {
+        let na = 40;
+        let mut text = format!("discount: 1\nstates: 50\nactions: {na}\nobservations: 1\nstart: 0\nO: * : * : 0 1.0\n");
+        for s in 0..50 {
+            text += &format!("T: 0 : {s} : {} 1.0\n", (s + 1).min(49));
+            for a in 1..na {
+                text += &format!("T: {a} : {s} : {s} 1.0\n");
+            }
+        }
+        let m = Pomdp::parse(&text).unwrap();
+        let model = Model::new(&m);
+        // No restart within the attempts (it would draw a start).
+        let h = Horizon { gamma: 1.0, steps: Some(1000) };
+        let walks = |seed: u64, attempts: usize| {
+            let mut rng = Rng::seed_from_u64(seed);
+            (0..attempts)
+                .filter(|_| {
+                    let a = rng.random_range(0..na);
+                    let _u: f64 = rng.random();
+                    a == 0
+                })
+                .count()
+        };
+        let n = 10;
+        let seed = (0..).find(|&s| walks(s, 20 * n) + 2 < n && walks(s, 20 * n + 1) > walks(s, 20 * n)).unwrap();
+        let set = explore(&model, h, n, &mut Rng::seed_from_u64(seed));
+        assert_eq!(set.len(), 2 + walks(seed, 20 * n), "seed {seed}");
+        assert!(walks(seed, n + 20) < walks(seed, 20 * n), "seed {seed}: the budget matters");
+        // Enough walking: n beliefs exactly.
+        let seed = (0..).find(|&s| walks(s, 20 * n) + 2 > n).unwrap();
+        assert_eq!(explore(&model, h, n, &mut Rng::seed_from_u64(seed)).len(), n, "seed {seed}");
+    }
+
+    /// The point-based backup at e₀ of two states that stay where they are,
+    /// γ = 1/2: from the vectors (0, 0) and (0, 2), which tie at e₀, each
+    /// action adds the first's, so action 0 (rewards 1, 0) gives (1, 0) and
+    /// action 1 (rewards 1, 4) gives (1, 4); they tie at e₀ too, and the
+    /// first action's vector is the backup: ties are kept first.
+    #[test]
+    fn a_backup_keeps_the_first_of_tying_vectors_and_actions() {
+        let text = "discount: 0.5\nstates: 2\nactions: 2\nobservations: 1\nstart: 0\nT: * identity\n\
+                    O: * : * : 0 1.0\nR: * : 0 : * : * 1\nR: 1 : 1 : * : * 4\n";
+        let m = Pomdp::parse(text).unwrap();
+        let alpha = backup(&Model::new(&m), 0.5, &[vec![0.0, 0.0], vec![0.0, 2.0]], &[1.0, 0.0]);
+        assert_eq!(alpha, [1.0, 0.0]);
+    }
+
+    /// Perseus stopped before its first stage keeps the blind policies'
+    /// values. Tiger's, by hand: always listening −1/(1 − γ) = −20; always
+    /// opening the left door −100 or 10 now, then the door's average −45
+    /// forever after the reset: −900 on average, so −955 and −845.
+    #[test]
+    fn perseus_stopped_at_once_keeps_the_blind_policies() {
+        let m = crate::pomdp::load("tiger").unwrap();
+        let (l, v) = perseus_vectors(&m, infinite(&m), PerseusSettings::default(), Some(Instant::now())).unwrap();
+        assert_eq!((l.iterations, l.vectors), (0, 3));
+        for (v, want) in v.iter().zip([[-20.0, -20.0], [-955.0, -845.0], [-845.0, -955.0]]) {
+            assert!(v.iter().zip(want).all(|(x, y)| (x - y).abs() < 1e-6), "{v:?}");
+        }
+        assert!((l.bound.start + 20.0).abs() < 1e-6, "{l:?}");
+    }
+
+    /// At γ = 1 − 10⁻⁵ the blind iteration stops at its limit short of the
+    /// values; iterated up from the worst reward forever, −1/(1 − γ), it
+    /// stays below them. One state, action 0 paying 0 (value 0, reached
+    /// as −10⁵·γ^k after k = 100,000 sweeps: −10⁵/e), action 1 paying −1
+    /// (value −10⁵, its start).
+    #[test]
+    fn blind_values_stay_below_the_policies_when_the_iteration_is_cut() {
+        let text = "discount: 0.99999\nstates: 1\nactions: 2\nobservations: 1\nT: * identity\nO: * : * : 0 1.0\n\
+                    R: 1 : * : * : * -1\n";
+        let m = Pomdp::parse(text).unwrap();
+        let (_, v) = perseus_vectors(&m, infinite(&m), PerseusSettings::default(), Some(Instant::now())).unwrap();
+        let cut = -1e5 * 0.99999f64.powi(MAX_ITERATIONS as i32);
+        assert!((cut + 1e5 / std::f64::consts::E).abs() < 1.0 && (v[0][0] - cut).abs() < 1e-3, "{v:?}");
+        assert!((v[1][0] + 1e5).abs() < 1e-6, "{v:?}");
+    }
+
+    /// Perseus's invariant: no belief of its set loses value from one stage
+    /// to the next (a backup that would lose at its belief is replaced by
+    /// the old vector best there). Over Tiger, `rounding.pomdp` and 20
+    /// random POMDPs, the value after k stages at each belief of the set
+    /// (the same set: the same seed explores first) never falls as k grows.
+    #[test]
+    fn perseus_never_lowers_a_belief_of_its_set() {
+        let mut rng = Rng::seed_from_u64(41);
+        let rounding = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/pomdp/rounding.pomdp");
+        let models: Vec<Pomdp> = ["tiger", rounding]
+            .into_iter()
+            .map(|f| crate::pomdp::load(f).unwrap())
+            .chain((0..20).map(|_| random_pomdp(&mut rng)))
+            .collect();
+        for (case, m) in models.iter().enumerate() {
+            let h = infinite(m);
+            let settings = |k| PerseusSettings { beliefs: 200, max_iterations: k, seed: 2 };
+            let set = explore(&Model::new(m), h, 200, &mut Rng::seed_from_u64(2));
+            let mut before = vec![f64::NEG_INFINITY; set.len()];
+            for k in 0..20 {
+                let (_, v) = perseus_vectors(m, h, settings(k), None).unwrap();
+                for (j, b) in set.iter().enumerate() {
+                    let now = Model::value(&v, b);
+                    assert!(now >= before[j] - 1e-12, "case {case}, stage {k}, belief {j}: {now} < {}", before[j]);
+                    before[j] = now;
+                }
+            }
+        }
+    }
+
+    /// One state paying 1 at γ = ½: the blind policy's value, 2, is V*.
+    /// Perseus's first stage reaches both beliefs of its set (b₀ and b₀
+    /// after x₀, the same) with one backup, which ties (2 = 1 + ½·2, so a
+    /// tie counts as reached), changes nothing and would gain nothing
+    /// anywhere: it stops there, one stage, one vector.
+    #[test]
+    fn perseus_stops_at_the_first_stage_that_gains_nothing() {
+        let text = "discount: 0.5\nstates: 1\nactions: 1\nobservations: 1\nT: * identity\nO: * : * : 0 1.0\n\
+                    R: * : * : * : * 1\n";
+        let m = Pomdp::parse(text).unwrap();
+        let l = perseus(&m, infinite(&m), PerseusSettings::default()).unwrap();
+        assert_eq!((l.bound.start, l.bound.first_observation), (2.0, 2.0));
+        assert_eq!((l.beliefs, l.iterations, l.vectors), (2, 1, 1), "{l:?}");
+    }
+
+    /// A backup that ties with the value at its belief is kept (Spaan &
+    /// Vlassis: the old vector replaces it only if it loses there). Two
+    /// states that stay, one observation, γ = 0, action 0 paying 1 in state
+    /// 0 and action 1 in state 1: the blind vectors (1, 0) and (0, 1) tie
+    /// at b₀ = (½, ½), the backup there is action 0's (1, 0), tying too,
+    /// and it is the one vector Perseus ends with.
+    #[test]
+    fn a_backup_that_ties_at_its_belief_is_kept() {
+        let text = "discount: 0\nstates: 2\nactions: 2\nobservations: 1\nT: * identity\nO: * : * : 0 1.0\n\
+                    R: 0 : 0 : * : * 1\nR: 1 : 1 : * : * 1\n";
+        let m = Pomdp::parse(text).unwrap();
+        let (l, v) = perseus_vectors(&m, infinite(&m), PerseusSettings::default(), None).unwrap();
+        assert_eq!((l.bound.start, l.iterations), (0.5, 1), "{l:?}");
+        assert_eq!(v, [[1.0, 0.0]]);
+    }
+
+    /// Over a horizon every stage is run, even once the values stop
+    /// changing: 1 in state 0 and then nothing in state 1, forever; the
+    /// value is 1 for every horizon H, after H stages.
+    #[test]
+    fn perseus_runs_every_stage_of_a_horizon() {
+        let text = "discount: 1\nstates: 2\nactions: 1\nobservations: 1\nstart: 0\nT: * : * : 1 1.0\n\
+                    O: * : * : 0 1.0\nR: * : 0 : * : * 1\n";
+        let m = Pomdp::parse(text).unwrap();
+        for steps in [1, 2, 5] {
+            let l = perseus(&m, Horizon { gamma: 1.0, steps: Some(steps) }, PerseusSettings::default()).unwrap();
+            assert_eq!((l.bound.start, l.iterations), (1.0, steps), "{l:?}");
+        }
+    }
+
     #[test]
     fn bad_discounts_are_refused() {
         let m = crate::pomdp::load("tiger").unwrap();

@@ -458,14 +458,17 @@ pub fn search(
             });
         }
         // Every other trial from the first-observation belief whose gap
-        // weighs most, when that gap is still open.
+        // weighs most, when that gap is still open. The target is on the
+        // sum of the n weighted gaps, so one above gap / n is open: above
+        // the gap itself, each of two beliefs could stay at 0.6 of it, and
+        // the bound after x₀ never close.
         let from_first = (trials % 2 == 1)
             .then(|| {
                 firsts
                     .iter()
                     .map(|(p, b)| (p * search.gap_at(b), b))
                     .max_by(|x, y| x.0.total_cmp(&y.0))
-                    .filter(|(g, _)| *g > s.gap)
+                    .filter(|(g, _)| *g > s.gap / firsts.len() as f64)
                     .map(|(_, b)| b.clone())
             })
             .flatten();
@@ -504,7 +507,7 @@ mod tests {
     use super::*;
     use crate::evaluate::tests::{random_fsc, random_pomdp};
     use crate::Rng;
-    use rand::SeedableRng;
+    use rand::{Rng as _, SeedableRng};
 
     fn infinite(m: &crate::pomdp::Pomdp) -> Horizon {
         Horizon { gamma: m.discount, steps: None }
@@ -519,6 +522,340 @@ mod tests {
         }
     }
 
+    fn point(p: &[f64], value: f64, corner: &[f64]) -> Point {
+        let support: Vec<u32> = (0..p.len() as u32).filter(|&s| p[s as usize] > 0.0).collect();
+        let c: f64 = support.iter().map(|&s| p[s as usize] * corner[s as usize]).sum();
+        Point { p: support.iter().map(|&s| p[s as usize]).collect(), support, value, delta: value - c }
+    }
+
+    /// The sawtooth bound as defined: the corners' interpolation lowered by
+    /// the best `λ_i (v_i − c(b_i))`, under the fast informed bound.
+    fn sawtooth(u: &Upper, b: &[f64]) -> f64 {
+        let c: f64 = b.iter().zip(&u.corner).map(|(x, y)| x * y).sum();
+        let mut low = 0.0f64;
+        for pt in &u.points {
+            let lambda = pt.support.iter().zip(&pt.p).map(|(&s, &p)| b[s as usize] / p).fold(f64::INFINITY, f64::min);
+            low = low.min(lambda * pt.delta);
+        }
+        let fib = u.fib.iter().map(|q| dot(q, b)).fold(f64::NEG_INFINITY, f64::max);
+        (c + low).min(fib)
+    }
+
+    /// Corners 10 and 20, points (½, ½) at 12 (15 − 3) and (¼, ¾) at 16
+    /// (17.5 − 1.5), FIB's one vector (9, 25); by hand: 12 and 16 at the
+    /// points; at (¾, ¼) 12.5 − ½·3 = 11 (λ = ½ for the first point, ⅓ for
+    /// the second); 22 at twice that (U is homogeneous); at e₀ λ = 0 and FIB
+    /// is lower: 9. A point above the corners (δ ≥ 0) lowers nothing.
+    #[test]
+    fn the_sawtooth_bound_by_hand() {
+        let corner = vec![10.0, 20.0];
+        let points = vec![point(&[0.5, 0.5], 12.0, &corner), point(&[0.25, 0.75], 16.0, &corner)];
+        let mut u = Upper { corner, fib: vec![vec![9.0, 25.0]], points };
+        let all = [0, 1];
+        for (b, v) in [([0.5, 0.5], 12.0), ([0.25, 0.75], 16.0), ([0.75, 0.25], 11.0), ([1.5, 0.5], 22.0)] {
+            assert!((u.value(&b, &all) - v).abs() < 1e-12, "{b:?}: {} not {v}", u.value(&b, &all));
+        }
+        assert_eq!(u.value(&[1.0, 0.0], &[0]), 9.0);
+        let high = point(&[0.75, 0.25], 14.0, &u.corner);
+        u.points.push(high);
+        assert!((u.value(&[0.75, 0.25], &all) - 11.0).abs() < 1e-12);
+        u.points = vec![point(&[0.75, 0.25], 14.0, &u.corner)];
+        assert!((u.value(&[0.75, 0.25], &all) - 12.5).abs() < 1e-12);
+    }
+
+    /// Over random corners, points and beliefs of 4 states (some points and
+    /// beliefs on fewer): `Upper::value`, which stops reading a point once it
+    /// cannot win, is the sawtooth bound as defined.
+    #[test]
+    fn the_sawtooth_bound_is_its_definition_on_random_points() {
+        let mut rng = Rng::seed_from_u64(5);
+        let belief = |rng: &mut Rng| {
+            let mut b: Vec<f64> =
+                (0..4).map(|_| if rng.random_bool(0.7) { rng.random::<f64>() } else { 0.0 }).collect();
+            let sum: f64 = b.iter().sum();
+            if sum == 0.0 {
+                b[0] = 1.0;
+            } else {
+                b.iter_mut().for_each(|p| *p /= sum);
+            }
+            b
+        };
+        for case in 0..200 {
+            let corner: Vec<f64> = (0..4).map(|_| rng.random_range(0.0..10.0)).collect();
+            let fib = (0..2).map(|_| (0..4).map(|_| rng.random_range(5.0..15.0)).collect()).collect();
+            let points = (0..rng.random_range(1..6))
+                .map(|_| {
+                    let b = belief(&mut rng);
+                    let c = dot(&b, &corner);
+                    point(&b, c + rng.random_range(-5.0..1.0), &corner)
+                })
+                .collect();
+            let u = Upper { corner, fib, points };
+            for _ in 0..10 {
+                let b = belief(&mut rng);
+                let (v, want) = (u.value(&b, &support_of(&b)), sawtooth(&u, &b));
+                assert!((v - want).abs() < 1e-12, "case {case}: {b:?}: {v} not {want}");
+            }
+        }
+    }
+
+    /// `refresh` re-reads every δ from the corners: corner 0 lowered from 10
+    /// to 6, the point (½, ½) at 12 has δ = 12 − 13 = −1: U is 12 there and
+    /// 9.5 − ½ at (¾, ¼).
+    #[test]
+    fn refreshed_points_follow_the_corners() {
+        let corner = vec![10.0, 20.0];
+        let points = vec![point(&[0.5, 0.5], 12.0, &corner)];
+        let mut u = Upper { corner, fib: vec![vec![100.0, 100.0]], points };
+        u.corner[0] = 6.0;
+        u.refresh();
+        assert_eq!(u.points[0].delta, -1.0);
+        assert_eq!(u.value(&[0.5, 0.5], &[0, 1]), 12.0);
+        assert_eq!(u.value(&[0.75, 0.25], &[0, 1]), 9.5 - 0.5);
+    }
+
+    /// Pruning drops the points that the others and the corners already
+    /// bound as low, and only those: with corners 10 and 20, (½, ½) at 12
+    /// bounds (¾, ¼) at 11 (dropped at 11.5, kept at 10.5) and (¼, ¾) at
+    /// 16 (dropped at 16, kept at 15.5); a point above the corners goes; of
+    /// two equal points one stays. U is unchanged everywhere.
+    #[test]
+    fn pruning_drops_exactly_the_points_already_implied() {
+        let corner = vec![10.0, 20.0];
+        let pts = [
+            ([0.5, 0.5], 12.0, true),
+            ([0.75, 0.25], 11.5, false),
+            ([0.75, 0.25], 10.5, true),
+            ([0.25, 0.75], 16.0, false),
+            ([0.25, 0.75], 15.5, true),
+            ([0.4, 0.6], 18.0, false),
+            ([0.9, 0.1], 10.0, false),
+            ([0.9, 0.1], 10.0, true),
+        ];
+        let points = pts.iter().map(|(b, v, _)| point(b, *v, &corner)).collect();
+        let mut u = Upper { corner, fib: vec![vec![100.0, 100.0]], points };
+        let grid: Vec<[f64; 2]> = (0..=20).map(|i| [i as f64 / 20.0, 1.0 - i as f64 / 20.0]).collect();
+        let before: Vec<f64> = grid.iter().map(|b| u.value(b, &[0, 1])).collect();
+        u.prune(2);
+        let kept: Vec<(f64, f64)> = u.points.iter().map(|pt| (pt.p[0], pt.value)).collect();
+        let want: Vec<(f64, f64)> = pts.iter().filter(|x| x.2).map(|(b, v, _)| (b[0], *v)).collect();
+        assert_eq!(kept, want);
+        for (b, v) in grid.iter().zip(before) {
+            assert!((u.value(b, &[0, 1]) - v).abs() < 1e-12, "{b:?}");
+        }
+    }
+
+    /// Two states that stay where they are, two observations that say
+    /// nothing (each half the time), γ = ½; action 0 pays 1 in state 0,
+    /// action 1 pays 1 in state 1. V*(b) = 2 max b(s); FIB: Q(·, 0) =
+    /// (2, 1) and Q(·, 1) = (1, 2). Each successor is b/2 (weight ½), so
+    /// U at the two is U(b). `two_stays_by(o)`: every reward o more, every
+    /// value 2o more.
+    fn two_stays() -> crate::pomdp::Pomdp {
+        two_stays_by(0.0)
+    }
+
+    fn two_stays_by(o: f64) -> crate::pomdp::Pomdp {
+        let text = format!(
+            "discount: 0.5\nstates: 2\nactions: 2\nobservations: 2\nT: * identity\nO: * : * : 0 0.5\n\
+             O: * : * : 1 0.5\nR: * : * : * : * {o}\nR: 0 : 0 : * : * {}\nR: 1 : 1 : * : * {}\n",
+            1.0 + o,
+            1.0 + o
+        );
+        crate::pomdp::Pomdp::parse(&text).unwrap()
+    }
+
+    fn a_search<'a>(model: &'a Model<'a>, corner: Vec<f64>, fib: Vec<Vec<f64>>, vectors: Vec<Vec<f64>>) -> Search<'a> {
+        let upper = Upper { corner, fib, points: vec![] };
+        let (tau, tau_support) = (vec![0.0; model.ns], vec![]);
+        Search { model, gamma: 0.5, upper, vectors, kept_at: vec![], tau, tau_support, backups: 0 }
+    }
+
+    /// Backups at b = (½, ½) of `two_stays`, by hand: U(b) starts at FIB's
+    /// 1.5; each backup gives ½ + ½ U(b) (1.25, 1.125), stored in one point
+    /// at b (δ = v − 2); the lower bound gains (1, 0), then (1.5, 0); at
+    /// another belief a second point. Where the lower vectors are V*'s, no
+    /// vector is added.
+    #[test]
+    fn backups_by_hand() {
+        let m = two_stays();
+        let (_, fib) = super::super::fib(&m, infinite(&m)).unwrap();
+        for (q, want) in fib.iter().zip([[2.0, 1.0], [1.0, 2.0]]) {
+            assert!(q.iter().zip(want).all(|(x, y)| (x - y).abs() < 1e-7), "{fib:?}");
+        }
+        let model = Model::new(&m);
+        let mut search = a_search(&model, vec![2.0, 2.0], vec![vec![2.0, 1.0], vec![1.0, 2.0]], vec![vec![0.0, 0.0]]);
+        let b = [0.5, 0.5];
+        assert_eq!(search.q_upper(&b), [1.25, 1.25]);
+        for (i, (v, alpha)) in [(1.25, [1.0, 0.0]), (1.125, [1.5, 0.0])].into_iter().enumerate() {
+            search.update(&b);
+            assert_eq!(search.backups, i + 1);
+            assert_eq!(search.upper.points.len(), 1);
+            let pt = &search.upper.points[0];
+            assert_eq!((pt.support.as_slice(), pt.p.as_slice(), pt.value, pt.delta), (&[0, 1][..], &b[..], v, v - 2.0));
+            assert_eq!(search.vectors.len(), i + 2);
+            assert_eq!(search.vectors[i + 1], alpha);
+            assert_eq!(search.gap_at(&b), v - alpha[0] / 2.0);
+        }
+        assert_eq!(search.kept_at, [b, b]);
+        search.update(&[0.75, 0.25]);
+        assert_eq!(search.upper.points.len(), 2);
+        assert_eq!(search.upper.points[0].value, 1.125);
+        let mut search = a_search(&model, vec![2.0, 2.0], fib, vec![vec![2.0, 0.0], vec![0.0, 2.0]]);
+        search.update(&b);
+        assert_eq!(search.vectors.len(), 2);
+    }
+
+    /// A backup that does not lower U stores nothing: with V*'s point
+    /// (½, ½) at 1 in `two_stays`, U is V* at (¾, ¼) too (2 − ½·1 = 1.5)
+    /// and at e₀ (2), and the backups there give the same values.
+    #[test]
+    fn a_backup_that_lowers_nothing_stores_nothing() {
+        let m = two_stays();
+        let model = Model::new(&m);
+        let mut search = a_search(&model, vec![2.0, 2.0], vec![vec![2.0, 1.0], vec![1.0, 2.0]], vec![vec![0.0, 0.0]]);
+        search.upper.points.push(point(&[0.5, 0.5], 1.0, &[2.0, 2.0]));
+        for b in [[0.75, 0.25], [1.0, 0.0]] {
+            let q = search.q_upper(&b);
+            assert_eq!(q.iter().copied().fold(f64::NEG_INFINITY, f64::max), 2.0 * b[0], "{b:?}: {q:?}");
+            search.update(&b);
+        }
+        assert_eq!((search.upper.points.len(), search.upper.corner.as_slice()), (1, &[2.0, 2.0][..]));
+    }
+
+    /// One trial from b = (½, ½) of `two_stays` with ε = 0.1, by hand: the
+    /// gap at b is 1.25 (min(max_a Q, U) − 0) and both successors are b/2,
+    /// whose excess gap ½(1.5 − 0.1·2^(t+1)) stays positive for t < 3: the
+    /// path is b four times, then backed up four times (1 + 2⁻², …,
+    /// 1 + 2⁻⁵), the lower bound gaining (1, 0), (1.5, 0), (1.75, 0), (1.875, 0).
+    /// Every reward 10 less, every value 20 less: the same trial (it reads
+    /// only gaps).
+    #[test]
+    fn a_trial_by_hand() {
+        for shift in [0.0, -20.0] {
+            let m = two_stays_by(shift / 2.0);
+            let model = Model::new(&m);
+            let (c, f) = (2.0 + shift, vec![vec![2.0 + shift, 1.0 + shift], vec![1.0 + shift, 2.0 + shift]]);
+            let mut search = a_search(&model, vec![c, c], f, vec![vec![shift, shift]]);
+            search.trial(&[0.5, 0.5], 0.1, Instant::now() + Duration::from_secs(3600));
+            assert_eq!(search.backups, 4);
+            assert_eq!(search.upper.points.len(), 1);
+            assert_eq!(search.upper.points[0].value, 1.03125 + shift);
+            let firsts: Vec<f64> = search.vectors.iter().map(|v| v[0] - shift).collect();
+            assert_eq!(firsts, [0.0, 1.0, 1.5, 1.75, 1.875], "{shift}");
+        }
+        // ε = 0.7: the excess ½(1.5 − 1.4) > 0 takes one step, where the gap
+        // 1.25 ≤ 1.4 closes the trial: two backups.
+        let m = two_stays();
+        let model = Model::new(&m);
+        let mut search = a_search(&model, vec![2.0, 2.0], vec![vec![2.0, 1.0], vec![1.0, 2.0]], vec![vec![0.0, 0.0]]);
+        search.trial(&[0.5, 0.5], 0.7, Instant::now() + Duration::from_secs(3600));
+        assert_eq!((search.backups, search.upper.points[0].value), (2, 1.125));
+        // ε = 0.75: the excess is ½(1.5 − 1.5) = 0, not positive: no step.
+        let mut search = a_search(&model, vec![2.0, 2.0], vec![vec![2.0, 1.0], vec![1.0, 2.0]], vec![vec![0.0, 0.0]]);
+        search.trial(&[0.5, 0.5], 0.75, Instant::now() + Duration::from_secs(3600));
+        assert_eq!(search.backups, 1);
+    }
+
+    /// Observations that tie keep the first: `two_stays` with observation 0
+    /// heard ¾ of the time in state 0 and ¼ in state 1 (1 the other way).
+    /// From (½, ½) the successors (⅜, ⅛) and (⅛, ⅜) have the same U, 0.875,
+    /// and the trial (ε = 0.85) goes to (¾, ¼), where its gap 1.625 (Q of
+    /// action 0: ¾ + ½(1.1875 + 0.5625)) is under 1.7: a point there at
+    /// 1.625, then one at (½, ½) at ½ + ½(0.8125 + 0.875) = 1.34375.
+    #[test]
+    fn a_trial_follows_the_first_of_tied_observations() {
+        let text = "discount: 0.5\nstates: 2\nactions: 2\nobservations: 2\nT: * identity\nO: *\n0.75 0.25\n0.25 0.75\n\
+                    R: 0 : 0 : * : * 1\nR: 1 : 1 : * : * 1\n";
+        let m = crate::pomdp::Pomdp::parse(text).unwrap();
+        let model = Model::new(&m);
+        let mut search = a_search(&model, vec![2.0, 2.0], vec![vec![2.0, 1.0], vec![1.0, 2.0]], vec![vec![0.0, 0.0]]);
+        search.trial(&[0.5, 0.5], 0.85, Instant::now() + Duration::from_secs(3600));
+        let points: Vec<(f64, f64)> = search.upper.points.iter().map(|pt| (pt.p[0], pt.value)).collect();
+        assert_eq!(points, [(0.75, 1.625), (0.5, 1.34375)]);
+    }
+
+    /// A backup at a corner lowers the corner in place and refreshes the
+    /// points: from corners and FIB at 4, at e₀ the backup is 1 + ½·4 = 3,
+    /// and the point (½, ½) at 3.5 (δ = −0.5) is then at δ = 0.
+    #[test]
+    fn a_backup_at_a_corner_lowers_it() {
+        let m = two_stays();
+        let model = Model::new(&m);
+        let mut search = a_search(&model, vec![4.0, 4.0], vec![vec![4.0, 4.0]], vec![vec![0.0, 0.0]]);
+        search.upper.points.push(point(&[0.5, 0.5], 3.5, &[4.0, 4.0]));
+        search.update(&[1.0, 0.0]);
+        assert_eq!(search.upper.corner, [3.0, 4.0]);
+        assert_eq!((search.upper.points.len(), search.upper.points[0].delta), (1, 0.0));
+    }
+
+    /// The α-vectors kept are those best at a belief kept: (1, 0) at
+    /// (0.9, 0.1) and (0, 1) at (0.2, 0.8); (0.4, 0.4) goes.
+    #[test]
+    fn vectors_best_nowhere_kept_are_pruned() {
+        let m = two_stays();
+        let model = Model::new(&m);
+        let vectors = vec![vec![1.0, 0.0], vec![0.4, 0.4], vec![0.0, 1.0]];
+        let mut search = a_search(&model, vec![2.0, 2.0], vec![vec![2.0, 2.0]], vectors);
+        search.kept_at = vec![vec![0.9, 0.1], vec![0.2, 0.8]];
+        search.prune_vectors();
+        assert_eq!(search.vectors, [[1.0, 0.0], [0.0, 1.0]]);
+    }
+
+    /// The gap at b₀ is the least upper bound there (the sawtooth's or
+    /// FIB's) minus the lower: 8 − 5, 10 − 5 with the sawtooth above FIB,
+    /// and FIB's 10 − 5 without a sawtooth bound.
+    #[test]
+    fn the_gap_is_the_least_upper_bound_minus_the_lower() {
+        let b = |start| Bound { start, first_observation: 0.0 };
+        let lower = Lower { bound: b(5.0), beliefs: 1, iterations: 1, vectors: 1 };
+        let mut sol = Solution {
+            qmdp: b(20.0),
+            fib: b(10.0),
+            perseus: lower,
+            lower: b(5.0),
+            upper: Some(b(8.0)),
+            points: 0,
+            vectors: 1,
+            trials: 0,
+            backups: 0,
+            seconds: 0.0,
+            stop: Stop::Gap,
+        };
+        assert_eq!(sol.gap(), 3.0);
+        sol.upper = Some(b(12.0));
+        assert_eq!(sol.gap(), 5.0);
+        sol.upper = None;
+        assert_eq!(sol.gap(), 5.0);
+    }
+
+    /// `after`: seconds added; not a number or ≤ 0 is now; past a year, a
+    /// year.
+    #[test]
+    fn after_clamps_to_now_and_a_year() {
+        let t = Instant::now();
+        assert_eq!(after(t, 2.5), t + Duration::from_millis(2500));
+        for s in [0.0, -3.0, f64::NAN, f64::NEG_INFINITY] {
+            assert_eq!(after(t, s), t, "{s}");
+        }
+        for s in [1e300, f64::INFINITY] {
+            assert_eq!(after(t, s), t + Duration::from_secs(365 * 86400), "{s}");
+        }
+    }
+
+    /// Perseus's share of the time is a share: none of it, no stage, and
+    /// the search starts from the blind policies (Tiger: always listening,
+    /// −20 at b₀, before the search).
+    #[test]
+    fn perseus_takes_only_its_share_of_the_time() {
+        let m = crate::pomdp::load("tiger").unwrap();
+        let s = SearchSettings { gap: 0.01, perseus_share: 0.0, ..quick(5.0) };
+        let sol = search(&m, infinite(&m), &s, &mut |_| {}).unwrap();
+        assert_eq!(sol.perseus.iterations, 0, "{sol:?}");
+        assert!((sol.perseus.bound.start + 20.0).abs() < 1e-6, "{sol:?}");
+        assert_eq!(sol.stop, Stop::Gap, "{sol:?}");
+    }
+
     /// Tiger closes to 0.01 in a fraction of its budget, around the
     /// published 19.37, and the sawtooth bound is far below FIB's 87.18.
     #[test]
@@ -531,6 +868,8 @@ mod tests {
         assert!(u.start >= sol.lower.start && u.start - sol.lower.start <= 0.01, "{sol:?}");
         assert!((sol.lower.start - 19.37).abs() < 0.01 && u.start < sol.fib.start - 60.0, "{sol:?}");
         assert!(u.first_observation >= sol.lower.first_observation - 1e-9);
+        // FIB's corners are far off: it took trials, each backing up.
+        assert!(sol.trials > 0 && sol.backups >= sol.trials, "{sol:?}");
     }
 
     /// Over 30 random POMDPs: the sawtooth bound lies under FIB and above
@@ -626,16 +965,59 @@ mod tests {
         }
     }
 
+    /// Progress is reported a quarter second apart, not at every trial:
+    /// Tiger searched for 0.6 s towards a gap it cannot reach (−1) makes
+    /// many trials and at most 1 + 0.6/0.25 reports.
+    #[test]
+    fn progress_is_reported_every_quarter_second() {
+        let m = crate::pomdp::load("tiger").unwrap();
+        let mut reports: Vec<Progress> = vec![];
+        let sol =
+            search(&m, infinite(&m), &SearchSettings { gap: -1.0, ..quick(0.6) }, &mut |p| reports.push(*p)).unwrap();
+        assert_eq!(sol.stop, Stop::Time);
+        assert!(reports.len() as f64 <= 1.0 + sol.seconds / 0.25, "{} reports, {sol:?}", reports.len());
+        for (i, r) in reports.iter().enumerate() {
+            assert!(r.seconds >= 0.25 * (i + 1) as f64 && r.lower <= r.upper + 1e-9, "{reports:?}");
+        }
+        assert!(sol.trials > 10, "{sol:?}");
+    }
+
+    /// The bound after x₀ closes too, by the trials from the first-
+    /// observation beliefs: Tiger with a first action `peek` (cost 2, the
+    /// tiger heard right 70% of the time) whose observation is x₀'s, so the
+    /// beliefs after x₀, (0.7, 0.3) and (0.3, 0.7), are none that trials
+    /// from b₀ reach (they listen: odds (0.85/0.15)^k).
+    #[test]
+    fn the_bound_after_the_first_observation_closes_too() {
+        let text = "discount: 0.95\nstates: left right\nactions: peek listen open-left open-right\n\
+                    observations: hear-left hear-right\nT: peek identity\nT: listen identity\n\
+                    T: open-left uniform\nT: open-right uniform\nO: peek\n0.7 0.3\n0.3 0.7\n\
+                    O: listen\n0.85 0.15\n0.15 0.85\nO: open-left uniform\nO: open-right uniform\n\
+                    R: peek : * : * : * -2\nR: listen : * : * : * -1\nR: open-left : left : * : * -100\n\
+                    R: open-left : right : * : * 10\nR: open-right : left : * : * 10\n\
+                    R: open-right : right : * : * -100\n";
+        let m = crate::pomdp::Pomdp::parse(text).unwrap();
+        let sol = search(&m, infinite(&m), &SearchSettings { gap: 0.01, ..quick(10.0) }, &mut |_| {}).unwrap();
+        let u = sol.upper.unwrap();
+        assert_eq!(sol.stop, Stop::Gap, "{sol:?}");
+        assert!(u.first_observation - sol.lower.first_observation <= 0.01, "{sol:?}");
+    }
+
     /// The time limit holds on Tag (870 states) even with a gap it cannot
     /// reach, and the bounds it leaves are still ordered.
     #[test]
     fn the_time_limit_holds() {
         let m = crate::pomdp::load(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/pomdp/tag.pomdp")).unwrap();
         let t = Instant::now();
-        let sol = search(&m, infinite(&m), &SearchSettings { gap: 0.0, ..quick(1.0) }, &mut |_| {}).unwrap();
+        let mut reports: Vec<Progress> = vec![];
+        let sol =
+            search(&m, infinite(&m), &SearchSettings { gap: 0.0, ..quick(1.0) }, &mut |p| reports.push(*p)).unwrap();
         // Well past 1 s only if a step were unbounded (a shared machine may
         // stretch one step, so the margin is wide).
         assert!(t.elapsed().as_secs_f64() < 6.0, "{:?}", t.elapsed());
+        for (i, r) in reports.iter().enumerate() {
+            assert!(r.seconds >= 0.25 * (i + 1) as f64 && r.lower <= r.upper, "{reports:?}");
+        }
         assert_eq!(sol.stop, Stop::Time);
         let u = sol.upper.unwrap();
         assert!(sol.lower.start <= u.start && u.start <= sol.fib.start + 1e-9, "{sol:?}");
