@@ -96,9 +96,11 @@ def test_bad_arguments_name_the_argument():
         ooi.Learner(ooi.OptionSet([ooi.Option("up")]), gym.spaces.Tuple([obs, gym.spaces.Text(5)]), act)
     with pytest.raises(TypeError, match="action_space"):
         ooi.Learner(ooi.OptionSet([ooi.Option("up")]), obs, gym.spaces.MultiBinary(2))
-    # A Box action space takes parametric options (test_continuous.py), not learned policies.
+    # Over a Box action space a learned option is a learned Gaussian (test_continuous.py); a table is refused.
+    box = gym.spaces.Box(0, 1, (2,))
+    assert ooi.Learner(ooi.OptionSet([ooi.Option("up")]), obs, box).episodes == 0
     with pytest.raises(ValueError, match="options: option `up`: policy: over a Box action space"):
-        ooi.Learner(ooi.OptionSet([ooi.Option("up")]), obs, gym.spaces.Box(0, 1, (2,)))
+        ooi.Learner(ooi.OptionSet([ooi.Option("up", policy={"*": 0})]), obs, box)
     with pytest.raises(TypeError, match="hiden"):
         ooi.Learner(ooi.OptionSet([ooi.Option("up")]), obs, act, hiden=10)
     with pytest.raises(ValueError, match="learning_rate"):
