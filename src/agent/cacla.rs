@@ -274,39 +274,6 @@ impl Arguments {
         }
     }
 
-    /// After a primitive step with `reward` (`terminated` and `done` as the
-    /// environment said; `act` the hierarchy's): the running option's return
-    /// so far, and CACLA's rule if it ended, with `value(x′, ω)` the critic
-    /// ([`value_of`]) for the TD error of the choice.
-    fn step_done(
-        &mut self,
-        act: &super::Act,
-        reward: f32,
-        gamma: f32,
-        terminated: bool,
-        done: bool,
-        value: &mut dyn FnMut(Option<usize>) -> f32,
-    ) {
-        if let Some(r) = &mut self.running {
-            r.ret += r.discount * reward;
-            r.discount *= gamma;
-        }
-        if act.end || done {
-            if let Some(r) = self.running.take() {
-                let next = match (terminated, act.end) {
-                    (true, _) => 0.0,
-                    (false, true) => value(None),
-                    (false, false) => value(Some(act.option)),
-                };
-                let delta = r.ret + r.discount * next - r.value;
-                self.stats.ended += 1;
-                if self.update(&r, delta) {
-                    self.stats.updates += 1;
-                }
-            }
-        }
-    }
-
     /// The actor's rule for the option `r` that ended with TD error `delta`
     /// ([`ArgumentRule`]): CACLA's, if `δ > 0`, one Adam step on
     /// `½ ‖u(x) − target‖²` over its head (gradient `u − target` there, 0 on
@@ -361,7 +328,24 @@ impl super::ArgumentLearner for Arguments {
         done: bool,
         value: &mut dyn FnMut(Option<usize>) -> f32,
     ) {
-        self.step_done(act, reward, gamma, terminated, done, value);
+        if let Some(r) = &mut self.running {
+            r.ret += r.discount * reward;
+            r.discount *= gamma;
+        }
+        if act.end || done {
+            if let Some(r) = self.running.take() {
+                let next = match (terminated, act.end) {
+                    (true, _) => 0.0,
+                    (false, true) => value(None),
+                    (false, false) => value(Some(act.option)),
+                };
+                let delta = r.ret + r.discount * next - r.value;
+                self.stats.ended += 1;
+                if self.update(&r, delta) {
+                    self.stats.updates += 1;
+                }
+            }
+        }
     }
 }
 
