@@ -55,6 +55,21 @@ def _space_sizes(observation_space: Any, action_space: Any,
     return Observations(observation_space, ignore), Actions(action_space)
 
 
+def _same_step(env: VectorEnv) -> bool:
+    """Whether the vector env auto-resets in the same step (``AutoresetMode.SAME_STEP``), else in the next
+    (``NEXT_STEP``, Gymnasium's default); any other mode is a ``ValueError``."""
+    found = env.metadata.get("autoreset_mode", AutoresetMode.NEXT_STEP)
+    try:
+        mode = AutoresetMode(found)
+    except ValueError:
+        mode = None
+    if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
+        name = str(mode) if mode is not None else repr(found)
+        raise ValueError(f"env: autoreset_mode {name} is not supported; the learner steps vector envs whose "
+                         "autoreset_mode is AutoresetMode.NEXT_STEP (Gymnasium's default) or AutoresetMode.SAME_STEP")
+    return mode == AutoresetMode.SAME_STEP
+
+
 def _builtin_core(env: Any) -> Any:
     """The Rust core of an ooi env under only the wrappers ``gym.make`` adds (which change
     nothing), or None: any other wrapper (a ``TimeLimit``, a reward wrapper) is
@@ -196,9 +211,6 @@ class Learner:
         if not np.issubdtype(action_space.dtype, np.floating):
             raise TypeError(f"action_space: a Box of {action_space.dtype} actions; the learner takes a float Box "
                             "(continuous actions), or Discrete/MultiDiscrete ones")
-        if int(config.get("envs", 1)) != 1:
-            raise ValueError("envs: over a Box action space the learner trains on one env (vector envs are not "
-                             "implemented for Box actions)")
         low = np.asarray(action_space.low, dtype=np.float64).ravel().tolist()
         high = np.asarray(action_space.high, dtype=np.float64).ravel().tolist()
         _core.check_bounds("action_space", low, high)
@@ -255,10 +267,16 @@ class Learner:
         vectorization_mode="vector_entry_point")``) is trained on ``num_envs``
         fresh Rust environments of its kind, as a built-in env is.
 
-        Over a ``Box`` action space: one Gymnasium env (a vector env is a
-        ``ValueError``), stepped from Rust with actions of its action space's
-        shape and dtype, inside its bounds; its action space must be the
-        learner's or contain it (a bounded box inside an unbounded one).
+        Over a ``Box`` action space: a Gymnasium env stepped from Rust with
+        actions of its action space's shape and dtype, inside its bounds; its
+        action space must be the learner's or contain it (a bounded box inside
+        an unbounded one). A vector env is stepped side by side as above (the
+        actions a ``(num_envs, *shape)`` array), for an agent whose arguments
+        the network learns: learned Gaussian options, options without
+        arguments, or ``argument_rule="policy"``; CACLA's argument actor
+        (``argument_rule`` ``"cacla"`` or ``"gradient"`` over parametric
+        options) follows one env at a time, and a vector env is then a
+        ``ValueError``.
         """
         if not isinstance(episodes, (int, np.integer)) or episodes < 1:
             raise ValueError(f"episodes: expected a positive int, found {episodes!r}")
@@ -279,48 +297,55 @@ class Learner:
                              "or gymnasium.make_vec) or a built-in ooi env; this is a single Python env")
         return self._core.learn_python(env, int(episodes), bool(progress))
 
-    def _learn_continuous(self, env: gym.Env, episodes: int, progress: bool) -> np.ndarray:
-        """:meth:`learn` over a ``Box`` action space: CACLA, the env stepped from Rust."""
-        if isinstance(env, VectorEnv):
-            raise ValueError("env: vector envs are not implemented for Box action spaces; train on one env")
-        if env.observation_space != self.observation_space:
-            raise ValueError(f"env: its observation_space is {env.observation_space}, the learner was made for "
+    def _learn_continuous(self, env: gym.Env | VectorEnv, episodes: int, progress: bool) -> np.ndarray:
+        """:meth:`learn` over a ``Box`` action space, the env (or each of a vector env's) stepped from Rust."""
+        vector = isinstance(env, VectorEnv)
+        single = "single_" if vector else ""
+        observation_space = env.single_observation_space if vector else env.observation_space
+        if observation_space != self.observation_space:
+            raise ValueError(f"env: its {single}observation_space is {observation_space}, the learner was made for "
                              f"{self.observation_space}")
-        mine, theirs = self.action_space, env.action_space
+        mine, theirs = self.action_space, env.single_action_space if vector else env.action_space
         inside = (isinstance(theirs, spaces.Box) and theirs.shape == mine.shape and theirs.dtype == mine.dtype
                   and bool(np.all(theirs.low <= mine.low)) and bool(np.all(mine.high <= theirs.high)))
         if not inside:
-            raise ValueError(f"env: its action_space is {theirs}, the learner was made for {mine} (which must be "
-                             "the env's, or a box inside it of the same shape and dtype)")
+            raise ValueError(f"env: its {single}action_space is {theirs}, the learner was made for {mine} (which "
+                             "must be the env's, or a box inside it of the same shape and dtype)")
         cast = None if mine.dtype == np.float32 else (mine.dtype, mine.low, mine.high)
-        return self._core.learn_python(env, episodes, progress, list(mine.shape), cast)
+        if not vector:
+            lanes = int(self.config.get("envs", 1))
+            if lanes > 1:
+                raise ValueError(f"envs: {lanes} environments side by side need a vector env "
+                                 "(gymnasium.vector.SyncVectorEnv or gymnasium.make_vec); this is a single env")
+            return self._core.learn_python(env, episodes, progress, list(mine.shape), cast)
+        n = self._vector_size(env)
+        if self._core.uses_argument_actor:
+            raise ValueError("env: CACLA's argument actor learns from one environment at a time: train on one env, "
+                             "or learn θ with the network (argument_rule=\"policy\")")
+        return self._core.learn_vector(env, n, episodes, progress, _same_step(env), list(mine.shape), cast)
+
+    def _vector_size(self, env: VectorEnv) -> int:
+        """The vector env's ``num_envs``, checked against the ``envs`` setting."""
+        n = int(env.num_envs)
+        if n < 1:
+            raise ValueError(f"env: a vector env of {n} environments")
+        envs = self.config.get("envs")
+        if envs is not None and int(envs) != n:
+            raise ValueError(f"envs: the learner was made for {envs} environments side by side, the vector env has {n}")
+        return n
 
     def _learn_vector(self, env: VectorEnv, episodes: int, progress: bool) -> np.ndarray:
         """:meth:`learn` over a vector env, one lane per sub-environment."""
         from .vector import OoiVectorEnv
 
-        n = int(env.num_envs)
-        if n < 1:
-            raise ValueError(f"env: a vector env of {n} environments")
         for name, mine, theirs in (("observation_space", self.observation_space, env.single_observation_space),
                                    ("action_space", self.action_space, env.single_action_space)):
             if mine != theirs:
                 raise ValueError(f"env: its single_{name} is {theirs}, the learner was made for {mine}")
-        envs = self.config.get("envs")
-        if envs is not None and int(envs) != n:
-            raise ValueError(f"envs: the learner was made for {envs} environments side by side, the vector env has {n}")
+        n = self._vector_size(env)
         if type(env) is OoiVectorEnv:
             return self._core.learn_builtin(_core.EnvCore(env.kind, json.dumps(env.params)), episodes, progress, n)
-        found = env.metadata.get("autoreset_mode", AutoresetMode.NEXT_STEP)
-        try:
-            mode = AutoresetMode(found)
-        except ValueError:
-            mode = None
-        if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
-            name = str(mode) if mode is not None else repr(found)
-            raise ValueError(f"env: autoreset_mode {name} is not supported; the learner steps vector envs whose "
-                             "autoreset_mode is AutoresetMode.NEXT_STEP (Gymnasium's default) or AutoresetMode.SAME_STEP")
-        return self._core.learn_vector(env, n, episodes, progress, mode == AutoresetMode.SAME_STEP)
+        return self._core.learn_vector(env, n, episodes, progress, _same_step(env))
 
     def act(self, obs: Any, greedy: bool = False) -> Any:
         """The primitive action for observation ``obs``, for evaluation (nothing is learned): an int, or for

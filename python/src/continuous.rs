@@ -11,22 +11,23 @@
 //! parked exception and ends the episode with an error before calling
 //! Python, and the learner raises the parked exception in its place.
 
-use crate::learner::in_chunks;
+use crate::learner::{in_chunks, learn_error, weights};
 use crate::optionset::initiation_sets;
-use crate::pyenv::{park, pending, read_observation, take_pending, ObsKind};
+use crate::pyenv::{park, pending, read_observation, take_pending, GymEnv, ObsKind};
 use crate::spaces::space_from_json;
+use crate::vector_train::{train_vector, Vector, VectorActions};
 use crate::{guard, toml_table};
 use numpy::{IntoPyArray, PyArray1, PyArrayDyn, PyArrayMethods};
 use ooi::action::{ActionError, Bounds, BoundsError, ContinuousEnvironment};
 use ooi::agent::{ArgumentRule, Cacla, CaclaConfig, CaclaError, Hierarchy};
-use ooi::experiment::results::{self, ArgumentWeights, Weights, WEIGHTS_FORMAT};
+use ooi::experiment::results::{self, ArgumentWeights};
 use ooi::options::parametric::{ActArgument, ContinuousController, ContinuousOption, ContinuousOptions, GaussianEnds};
 use ooi::task::parse_params;
-use ooi::{LearnError, LearnerConfig, Observation, Rng, Step};
-use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
+use ooi::{LearnerConfig, Observation, Rng, Step};
+use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
-use rand::{Rng as _, SeedableRng};
+use rand::SeedableRng;
 use std::sync::Arc;
 
 /// A shape as Python writes it: `(2,)`, `()`, `(2, 3)`.
@@ -316,26 +317,36 @@ impl ContinuousOptionsCore {
     }
 }
 
-/// A Python Gymnasium env with `Box` actions, stepped from Rust. Its first
-/// reset is seeded from the learner's RNG, as [`crate::pyenv::PyEnv`]'s.
+/// A Python Gymnasium env with `Box` actions, stepped from Rust
+/// ([`GymEnv`]).
 pub struct PyBoxEnv {
-    env: Py<PyAny>,
-    kind: ObsKind,
+    gym: GymEnv,
     bounds: Bounds,
     shape: Vec<usize>,
     /// For an action space of another dtype than float32: `(dtype, low,
     /// high)`, the action cast to the dtype and clipped to the space's
     /// bounds there (a float32 bound may round outside a float64 box).
-    cast: Option<(Py<PyAny>, Py<PyAny>, Py<PyAny>)>,
-    seeded: bool,
-    failed: bool,
+    cast: Option<Cast>,
 }
 
-impl PyBoxEnv {
-    fn fail(&mut self, e: PyErr) -> ActionError {
-        park(e);
-        self.failed = true;
-        ActionError::EpisodeOver { env: "python" }
+/// An action space's dtype other than float32, and its bounds there.
+pub type Cast = (Py<PyAny>, Py<PyAny>, Py<PyAny>);
+
+/// `action` (float32, flat) as the env takes it: reshaped to `shape`, and
+/// cast and clipped as `cast` says.
+pub fn box_action<'py>(
+    py: Python<'py>,
+    action: &[f32],
+    shape: &[usize],
+    cast: Option<&Cast>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let a = PyArray1::from_slice(py, action).reshape(shape.to_vec())?.into_any();
+    match cast {
+        None => Ok(a),
+        Some((dtype, low, high)) => {
+            let cast = a.call_method1(pyo3::intern!(py, "astype"), (dtype,))?;
+            py.import("numpy")?.getattr("clip")?.call1((cast, low, high))
+        }
     }
 }
 
@@ -344,73 +355,25 @@ impl ContinuousEnvironment for PyBoxEnv {
         "python"
     }
     fn n_features(&self) -> usize {
-        self.kind.n_features()
+        self.gym.n_features()
     }
     fn n_observations(&self) -> Option<usize> {
-        self.kind.n_observations()
+        self.gym.n_observations()
     }
     fn action_bounds(&self) -> &Bounds {
         &self.bounds
     }
     fn reset(&mut self, rng: &mut Rng, observation: &mut Observation) {
-        // Below 2^32, as PyEnv's (NumPy's legacy seeding).
-        let seed = (!self.seeded).then(|| rng.random::<u64>() >> 32);
-        self.seeded = true;
-        let result = Python::attach(|py| -> PyResult<()> {
-            let kw = PyDict::new(py);
-            if let Some(s) = seed {
-                kw.set_item(pyo3::intern!(py, "seed"), s)?;
-            }
-            let r = self.env.bind(py).call_method(pyo3::intern!(py, "reset"), (), Some(&kw))?;
-            let r = r.cast_into::<PyTuple>().map_err(|_| PyTypeError::new_err("env.reset must return (obs, info)"))?;
-            read_observation(py, &self.kind, &r.get_item(0)?, observation)
-        });
-        self.failed = false;
-        if let Err(e) = result {
-            // Reset cannot fail: the next step reports it.
-            park(e);
-            self.failed = true;
-        }
+        self.gym.reset(rng, observation)
     }
     fn step(&mut self, action: &[f32], _rng: &mut Rng, observation: &mut Observation) -> Result<Step, ActionError> {
         // A controller's exception ends the episode before the env acts.
-        if self.failed || pending() {
-            return Err(ActionError::EpisodeOver { env: "python" });
+        let over = ActionError::EpisodeOver { env: "python" };
+        if pending() {
+            return Err(over);
         }
-        let result = Python::attach(|py| -> PyResult<Step> {
-            let mut a = PyArray1::from_slice(py, action).reshape(self.shape.clone())?.into_any();
-            if let Some((dtype, low, high)) = &self.cast {
-                let cast = a.call_method1(pyo3::intern!(py, "astype"), (dtype,))?;
-                a = py.import("numpy")?.getattr("clip")?.call1((cast, low, high))?;
-            }
-            let r = self.env.bind(py).call_method1(pyo3::intern!(py, "step"), (a,))?;
-            let r = r
-                .cast_into::<PyTuple>()
-                .map_err(|_| PyTypeError::new_err("env.step must return (obs, reward, terminated, truncated, info)"))?;
-            if r.len() != 5 {
-                return Err(PyTypeError::new_err(format!(
-                    "env.step must return (obs, reward, terminated, truncated, info), found {} values",
-                    r.len()
-                )));
-            }
-            read_observation(py, &self.kind, &r.get_item(0)?, observation)?;
-            let reward: f64 = r.get_item(1)?.extract()?;
-            let terminated: bool = r.get_item(2)?.is_truthy()?;
-            let truncated: bool = r.get_item(3)?.is_truthy()?;
-            Ok(Step { reward: reward as f32, terminated, truncated })
-        });
-        result.map_err(|e| self.fail(e))
-    }
-}
-
-fn learn_error(e: LearnError) -> PyErr {
-    // A Python exception behind the error is the real cause.
-    if let Some(p) = take_pending() {
-        return p;
-    }
-    match e {
-        LearnError::NonFinite { .. } => PyRuntimeError::new_err(e.to_string()),
-        _ => PyValueError::new_err(e.to_string()),
+        let (shape, cast) = (&self.shape, self.cast.as_ref());
+        self.gym.step(observation, |py| box_action(py, action, shape, cast)).ok_or(over)
     }
 }
 
@@ -530,10 +493,10 @@ impl ContinuousLearnerCore {
         episodes: usize,
         progress: bool,
         shape: Vec<usize>,
-        cast: Option<(Py<PyAny>, Py<PyAny>, Py<PyAny>)>,
+        cast: Option<Cast>,
     ) -> PyResult<Bound<'py, PyArray1<f32>>> {
         let bounds = self.cacla.options().actions().clone();
-        let mut env = PyBoxEnv { env, kind: self.kind.clone(), bounds, shape, cast, seeded: false, failed: false };
+        let mut env = PyBoxEnv { gym: GymEnv::new(env, self.kind.clone()), bounds, shape, cast };
         take_pending();
         let (cacla, rng) = (&mut self.cacla, &mut self.rng);
         let returns = guard("learn", || {
@@ -545,6 +508,48 @@ impl ContinuousLearnerCore {
             })
         })?;
         Ok(returns.into_pyarray(py))
+    }
+
+    /// Trains `episodes` episodes on the Gymnasium vector env `env` of `n`
+    /// environments, one lane each, as [`crate::learner::LearnerCore`]'s
+    /// `learn_vector` (`shape` and `cast` as [`ContinuousLearnerCore::learn_python`]'s):
+    /// for an agent without CACLA's argument actor
+    /// ([`ContinuousLearnerCore::uses_argument_actor`]).
+    #[pyo3(signature = (env, n, episodes, progress, same_step, shape, cast=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn learn_vector<'py>(
+        &mut self,
+        py: Python<'py>,
+        env: Bound<'py, PyAny>,
+        n: usize,
+        episodes: usize,
+        progress: bool,
+        same_step: bool,
+        shape: Vec<usize>,
+        cast: Option<Cast>,
+    ) -> PyResult<Bound<'py, PyArray1<f32>>> {
+        take_pending();
+        let actions = self.cacla.options().actions();
+        let idle = actions.low().iter().zip(actions.high()).map(|(l, h)| 0.5 * (l + h)).collect();
+        let (cacla, rng, kind) = (&mut self.cacla, &mut self.rng, &self.kind);
+        let returns = guard("learn", || {
+            let learner = cacla.lanes_learner().map_err(|_| {
+                PyValueError::new_err(
+                    "env: CACLA's argument actor learns from one environment at a time: train on one env, \
+                     or learn θ with the network (argument_rule=\"policy\")",
+                )
+            })?;
+            let actions = VectorActions::Box { shape: &shape, cast: cast.as_ref(), idle };
+            train_vector(py, learner, rng, Vector { env: &env, n, kind, same_step, actions }, episodes, progress)
+        })?;
+        Ok(returns.into_pyarray(py))
+    }
+
+    /// Whether CACLA's argument actor learns some option's θ: then the
+    /// learner trains on one env at a time (not a vector env).
+    #[getter]
+    fn uses_argument_actor(&self) -> bool {
+        self.cacla.uses_argument_actor()
     }
 
     /// Forgets the running option: the next `act` starts an episode.
@@ -626,19 +631,7 @@ impl ContinuousLearnerCore {
     /// with the argument actor as `arguments`, as `ooi run` writes it
     /// ([`results::weights_json`]).
     fn weights_json(&self) -> String {
-        let l = self.cacla.learner();
-        let (inputs, hidden, outputs) = l.actor_shape();
-        let w = Weights {
-            format: WEIGHTS_FORMAT.into(),
-            agent: "python-cacla".into(),
-            run: 0,
-            network: self.config.network,
-            inputs,
-            hidden,
-            outputs,
-            actor: l.actor_params().to_vec(),
-            critic: l.critic_params().to_vec(),
-        };
+        let w = weights(self.cacla.learner(), "python-cacla", self.config.network);
         let (inputs, hidden, outputs) = self.cacla.actor_shape();
         let arguments = ArgumentWeights { inputs, hidden, outputs, actor: self.cacla.actor_params().to_vec() };
         results::weights_json(&w, Some(&arguments))

@@ -7,13 +7,14 @@ use crate::guard;
 use crate::optionset::OptionSetCore;
 use crate::pyenv::{read_observation, take_pending, ObsKind, PyEnv};
 use crate::spaces::{space_from_json, ActionKind};
+use crate::vector_train::{train_vector, Vector, VectorActions};
 use indicatif::{ProgressBar, ProgressStyle};
-use numpy::{IntoPyArray, PyArray1, PyArrayMethods};
+use numpy::{IntoPyArray, PyArray1};
 use ooi::agent::Hierarchy;
 use ooi::experiment::results::{read_weights, Weights, WeightsShape, WEIGHTS_FORMAT};
 use ooi::task::parse_params;
 use ooi::{Environment, LearnError, Learner, LearnerConfig, Observation, Rng};
-use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use rand::SeedableRng;
 
@@ -43,7 +44,7 @@ pub fn learner_defaults() -> String {
 }
 
 /// Episodes between two checks for Ctrl-C (and progress updates).
-const CHUNK: usize = 64;
+pub(crate) const CHUNK: usize = 64;
 
 /// A learner, its RNG, and the state of its acting for evaluation.
 #[pyclass(module = "ooi._core", unsendable)]
@@ -61,7 +62,26 @@ pub struct LearnerCore {
     obs: Observation,
 }
 
-fn learn_error(e: LearnError) -> PyErr {
+/// `learner`'s networks as the crate's weights format (`ooi-weights-1`)
+/// writes them, for `agent`.
+pub(crate) fn weights(learner: &Learner, agent: &str, network: ooi::agent::Network) -> Weights {
+    let (inputs, hidden, outputs) = learner.actor_shape();
+    Weights {
+        format: WEIGHTS_FORMAT.into(),
+        agent: agent.into(),
+        run: 0,
+        network,
+        inputs,
+        hidden,
+        outputs,
+        actor: learner.actor_params().to_vec(),
+        critic: learner.critic_params().to_vec(),
+    }
+}
+
+/// `e` as the Python exception to raise: a parked Python exception behind
+/// it, else a `RuntimeError` for a non-finite number, a `ValueError` otherwise.
+pub(crate) fn learn_error(e: LearnError) -> PyErr {
     // A Python exception behind the error is the real cause.
     if let Some(p) = take_pending() {
         return p;
@@ -72,7 +92,7 @@ fn learn_error(e: LearnError) -> PyErr {
     }
 }
 
-fn bar(episodes: usize, progress: bool) -> ProgressBar {
+pub(crate) fn bar(episodes: usize, progress: bool) -> ProgressBar {
     let bar = if progress { ProgressBar::new(episodes as u64) } else { ProgressBar::hidden() };
     bar.set_style(
         ProgressStyle::with_template(
@@ -158,22 +178,6 @@ where
     }
     bar.finish_and_clear();
     Ok(returns)
-}
-
-/// `x` as a NumPy array of `dtype`, read-only (through `numpy.asarray`,
-/// which returns an array of that dtype as it is).
-fn as_array<'py, T: numpy::Element + Copy>(py: Python<'py>, x: &Bound<'py, PyAny>, dtype: &str) -> PyResult<Vec<T>> {
-    if let Ok(a) = x.cast::<PyArray1<T>>() {
-        return Ok(a.readonly().as_slice()?.to_vec());
-    }
-    let kw = pyo3::types::PyDict::new(py);
-    kw.set_item("dtype", dtype)?;
-    let a = py.import("numpy")?.getattr("asarray")?.call((x,), Some(&kw))?;
-    let a = a
-        .cast_into::<PyArray1<T>>()
-        .map_err(|_| PyValueError::new_err("env: step must return one value per environment"))?;
-    let v = a.readonly().as_slice()?.to_vec();
-    Ok(v)
 }
 
 #[pymethods]
@@ -281,7 +285,12 @@ impl LearnerCore {
         same_step: bool,
     ) -> PyResult<Bound<'py, PyArray1<f32>>> {
         take_pending();
-        let returns = guard("learn", || self.train_vector(py, &env, n, episodes, progress, same_step))?;
+        let actions = VectorActions::Discrete(&self.actions);
+        let (learner, rng, kind) = (&mut self.learner, &mut self.rng, &self.kind);
+        let returns = guard("learn", || {
+            let vector = Vector { env: &env, n, kind, same_step, actions };
+            train_vector(py, learner, rng, vector, episodes, progress)
+        })?;
         Ok(returns.into_pyarray(py))
     }
 
@@ -350,18 +359,7 @@ impl LearnerCore {
 
     /// The networks in the crate's weights format (`ooi-weights-1`), as JSON.
     fn weights_json(&self) -> String {
-        let (inputs, hidden, outputs) = self.learner.actor_shape();
-        let w = Weights {
-            format: WEIGHTS_FORMAT.into(),
-            agent: "python".into(),
-            run: 0,
-            network: self.config.network,
-            inputs,
-            hidden,
-            outputs,
-            actor: self.learner.actor_params().to_vec(),
-            critic: self.learner.critic_params().to_vec(),
-        };
+        let w = weights(&self.learner, "python", self.config.network);
         serde_json::to_string(&w).expect("serialisable")
     }
 
@@ -406,111 +404,6 @@ impl LearnerCore {
             )));
         }
         Ok(rust_env)
-    }
-
-    /// The rounds of [`LearnerCore::learn_vector`]: every lane acts, the
-    /// vector env steps once, the lanes take their rewards in order. Its
-    /// first `reset` is seeded from the learner's RNG (environment `i` then
-    /// gets that seed + `i`, as Gymnasium's vector envs do).
-    fn train_vector(
-        &mut self,
-        py: Python<'_>,
-        env: &Bound<'_, PyAny>,
-        n: usize,
-        episodes: usize,
-        progress: bool,
-        same_step: bool,
-    ) -> PyResult<Vec<f32>> {
-        use pyo3::types::{PyDict, PyTuple};
-        use rand::Rng as _;
-        ooi::nn::flush_subnormals();
-        let bar = bar(episodes, progress);
-        let mut lanes = self.learner.lanes(n, &mut self.rng);
-        let seed = self.rng.random::<u64>() >> 1;
-        let kw = PyDict::new(py);
-        kw.set_item("seed", seed)?;
-        let r = env.call_method("reset", (), Some(&kw))?;
-        let r = r.cast_into::<PyTuple>().map_err(|_| PyTypeError::new_err("env.reset must return (obs, info)"))?;
-        let structured = matches!(self.kind, ObsKind::Space(_));
-        let read = |lanes: &mut ooi::agent::Lanes, obs: &Bound<'_, PyAny>, k: usize| -> PyResult<()> {
-            let one = if structured { sub_observation(py, obs, k)? } else { obs.get_item(k)? };
-            read_observation(py, &self.kind, &one, lanes.observation_mut(k))
-        };
-        let obs = r.get_item(0)?;
-        for k in 0..n {
-            read(&mut lanes, &obs, k)?;
-        }
-        // Next-step auto-reset: lanes whose next step is their env's reset.
-        let mut resetting = vec![false; n];
-        // One row of components per environment (a MultiDiscrete's), or
-        // one int each.
-        let width = self.actions.width();
-        let multi = matches!(self.actions, ActionKind::MultiDiscrete { .. });
-        let mut actions = vec![0i64; n * width];
-        let mut returns = Vec::with_capacity(episodes);
-        let mut rounds = 0usize;
-        let fail = |e: LearnError| take_pending().unwrap_or_else(|| learn_error(e));
-        while returns.len() < episodes {
-            for k in 0..n {
-                // A resetting lane's action is ignored: any valid one.
-                let a = match resetting[k] {
-                    true => 0,
-                    false => self.learner.lane_act(&mut lanes, k).map_err(fail)?,
-                };
-                self.actions.write_components(a, &mut actions[k * width..(k + 1) * width]);
-            }
-            let batch = PyArray1::from_slice(py, &actions);
-            let batch = if multi { batch.reshape([n, width])?.into_any() } else { batch.into_any() };
-            let r = env.call_method1("step", (batch,))?;
-            let r = r.cast_into::<PyTuple>().map_err(|_| {
-                PyTypeError::new_err("env.step must return (obs, rewards, terminated, truncated, infos)")
-            })?;
-            if r.len() != 5 {
-                return Err(PyTypeError::new_err(format!(
-                    "env.step must return (obs, rewards, terminated, truncated, infos), found {} values",
-                    r.len()
-                )));
-            }
-            let obs = r.get_item(0)?;
-            let rewards: Vec<f64> = as_array(py, &r.get_item(1)?, "float64")?;
-            let terminated: Vec<bool> = as_array(py, &r.get_item(2)?, "bool")?;
-            let truncated: Vec<bool> = as_array(py, &r.get_item(3)?, "bool")?;
-            if rewards.len() != n || terminated.len() != n || truncated.len() != n {
-                return Err(PyValueError::new_err(format!(
-                    "env: step returned {} rewards, {} terminated and {} truncated for {n} environments",
-                    rewards.len(),
-                    terminated.len(),
-                    truncated.len()
-                )));
-            }
-            for k in 0..n {
-                read(&mut lanes, &obs, k)?;
-                if resetting[k] {
-                    resetting[k] = false;
-                    continue;
-                }
-                let done = terminated[k] || truncated[k];
-                let ended =
-                    self.learner.lane_step(&mut lanes, k, rewards[k] as f32, done, &mut self.rng).map_err(fail)?;
-                if let Some(ep) = ended {
-                    returns.push(ep.ret);
-                    bar.inc(1);
-                    if returns.len() == episodes {
-                        break;
-                    }
-                }
-                resetting[k] = done && !same_step;
-            }
-            rounds += 1;
-            if rounds % CHUNK == 0 {
-                if let Err(e) = py.check_signals() {
-                    bar.abandon();
-                    return Err(e);
-                }
-            }
-        }
-        bar.finish_and_clear();
-        Ok(returns)
     }
 }
 
@@ -563,23 +456,4 @@ impl Environment for OneHot {
         self.encode(observation);
         Ok(s)
     }
-}
-
-/// Environment `k`'s observation out of a vector env's batch: a `Dict` or
-/// `Tuple` space is batched part by part (a dict of arrays, a tuple of
-/// arrays), each with the environments along its first axis.
-fn sub_observation<'py>(py: Python<'py>, batch: &Bound<'py, PyAny>, k: usize) -> PyResult<Bound<'py, PyAny>> {
-    use pyo3::types::{PyDict, PyTuple};
-    if let Ok(d) = batch.cast::<PyDict>() {
-        let out = PyDict::new(py);
-        for (key, v) in d.iter() {
-            out.set_item(key, sub_observation(py, &v, k)?)?;
-        }
-        return Ok(out.into_any());
-    }
-    if let Ok(t) = batch.cast::<PyTuple>() {
-        let parts = t.iter().map(|v| sub_observation(py, &v, k)).collect::<PyResult<Vec<_>>>()?;
-        return Ok(PyTuple::new(py, parts)?.into_any());
-    }
-    batch.get_item(k)
 }

@@ -14,6 +14,8 @@
 //!   `ObservationSpace`, read part by part; `MultiDiscrete` actions as one
 //!   flat index.
 //! - [`learner`]: the paper's learner, trained over either kind of env.
+//! - [`vector_train`]: training over a Gymnasium vector env, one lane per
+//!   sub-environment, whichever the action kind.
 //! - [`continuous`]: `Box` action spaces: parametric options with Python
 //!   policies of (observation, θ), and CACLA over a Python env.
 //! - [`run`]: experiments through `ooi::experiment::run`.
@@ -34,6 +36,7 @@ pub mod pyenv;
 pub mod run;
 pub mod spaces;
 pub mod vec_env;
+pub mod vector_train;
 
 /// Runs `f`, turning a Rust panic into a Python `RuntimeError` that names
 /// what was being done (a bug in ooi, to be reported).

@@ -120,46 +120,43 @@ pub fn read_observation(py: Python<'_>, kind: &ObsKind, o: &Bound<'_, PyAny>, ob
     Ok(())
 }
 
-/// A Python Gymnasium env stepped from Rust. Its first reset is seeded from
-/// the learner's RNG, so that a seeded learner gives the same episodes;
-/// later resets go on with the env's own generator, as Gymnasium intends.
-pub struct PyEnv {
+/// A Python Gymnasium env as both action kinds step it from Rust: its first
+/// reset is seeded from the learner's RNG, so that a seeded learner gives
+/// the same episodes; later resets go on with the env's own generator, as
+/// Gymnasium intends. An exception is parked and the episode ends with an
+/// error ([`GymEnv::failed`]) before Python is called again.
+pub struct GymEnv {
     env: Py<PyAny>,
     kind: ObsKind,
-    n_actions: usize,
-    actions: ActionKind,
     seeded: bool,
     failed: bool,
 }
 
-impl PyEnv {
-    /// `env` with observations of `kind` and `n_actions` actions, given to
-    /// it as `actions` says (checked against its spaces by the Python side).
-    pub fn new(env: Py<PyAny>, kind: ObsKind, n_actions: usize, actions: ActionKind) -> PyEnv {
-        PyEnv { env, kind, n_actions, actions, seeded: false, failed: false }
+impl GymEnv {
+    /// `env` with observations of `kind`.
+    pub fn new(env: Py<PyAny>, kind: ObsKind) -> GymEnv {
+        GymEnv { env, kind, seeded: false, failed: false }
     }
 
-    fn fail(&mut self, e: PyErr) -> EnvError {
-        park(e);
-        self.failed = true;
-        EnvError::EpisodeOver { env: "python" }
-    }
-}
-
-impl Environment for PyEnv {
-    fn name(&self) -> &'static str {
-        "python"
-    }
-    fn n_features(&self) -> usize {
+    /// Length of the feature vector.
+    pub fn n_features(&self) -> usize {
         self.kind.n_features()
     }
-    fn n_actions(&self) -> usize {
-        self.n_actions
-    }
-    fn n_observations(&self) -> Option<usize> {
+
+    /// Observations of a discrete (indexed) space.
+    pub fn n_observations(&self) -> Option<usize> {
         self.kind.n_observations()
     }
-    fn reset(&mut self, rng: &mut Rng, observation: &mut Observation) {
+
+    /// Whether the episode ended with a parked exception (of `reset` or
+    /// `step`), so that the next step must fail without calling Python.
+    pub fn failed(&self) -> bool {
+        self.failed
+    }
+
+    /// `env.reset()`, the observation written into `observation`. It cannot
+    /// fail: an exception is parked and the next step reports it.
+    pub fn reset(&mut self, rng: &mut Rng, observation: &mut Observation) {
         // Below 2^32: envs that seed NumPy's legacy generator with it
         // (POPGym's Labyrinths: `np.random.seed`) refuse larger seeds.
         let seed = (!self.seeded).then(|| rng.random::<u64>() >> 32);
@@ -175,17 +172,23 @@ impl Environment for PyEnv {
         });
         self.failed = false;
         if let Err(e) = result {
-            // Reset cannot fail: the next step reports it.
             park(e);
             self.failed = true;
         }
     }
-    fn step(&mut self, action: usize, _rng: &mut Rng, observation: &mut Observation) -> Result<Step, EnvError> {
+
+    /// `env.step(action(py))`, its observation written into `observation`;
+    /// `None` when it failed (the exception parked).
+    pub fn step(
+        &mut self,
+        observation: &mut Observation,
+        action: impl for<'a> FnOnce(Python<'a>) -> PyResult<Bound<'a, PyAny>>,
+    ) -> Option<Step> {
         if self.failed {
-            return Err(EnvError::EpisodeOver { env: "python" });
+            return None;
         }
         let result = Python::attach(|py| -> PyResult<Step> {
-            let a = self.actions.to_python(py, action)?;
+            let a = action(py)?;
             let r = self.env.bind(py).call_method1(pyo3::intern!(py, "step"), (a,))?;
             let r = r
                 .cast_into::<PyTuple>()
@@ -202,7 +205,50 @@ impl Environment for PyEnv {
             let truncated: bool = r.get_item(3)?.is_truthy()?;
             Ok(Step { reward: reward as f32, terminated, truncated })
         });
-        result.map_err(|e| self.fail(e))
+        result
+            .map_err(|e| {
+                park(e);
+                self.failed = true;
+            })
+            .ok()
+    }
+}
+
+/// A Python Gymnasium env with discrete actions, stepped from Rust
+/// ([`GymEnv`]).
+pub struct PyEnv {
+    gym: GymEnv,
+    n_actions: usize,
+    actions: ActionKind,
+}
+
+impl PyEnv {
+    /// `env` with observations of `kind` and `n_actions` actions, given to
+    /// it as `actions` says (checked against its spaces by the Python side).
+    pub fn new(env: Py<PyAny>, kind: ObsKind, n_actions: usize, actions: ActionKind) -> PyEnv {
+        PyEnv { gym: GymEnv::new(env, kind), n_actions, actions }
+    }
+}
+
+impl Environment for PyEnv {
+    fn name(&self) -> &'static str {
+        "python"
+    }
+    fn n_features(&self) -> usize {
+        self.gym.n_features()
+    }
+    fn n_actions(&self) -> usize {
+        self.n_actions
+    }
+    fn n_observations(&self) -> Option<usize> {
+        self.gym.n_observations()
+    }
+    fn reset(&mut self, rng: &mut Rng, observation: &mut Observation) {
+        self.gym.reset(rng, observation)
+    }
+    fn step(&mut self, action: usize, _rng: &mut Rng, observation: &mut Observation) -> Result<Step, EnvError> {
+        let actions = &self.actions;
+        self.gym.step(observation, |py| actions.to_python(py, action)).ok_or(EnvError::EpisodeOver { env: "python" })
     }
 }
 

@@ -355,7 +355,9 @@ def test_bad_arguments_and_spaces_are_value_errors_naming_the_field():
     with pytest.raises(TypeError) as e:
         ooi.Learner(ooi.OptionSet([ooi.Option("a")]), obs, spaces.Discrete(2), sigma=0.2)
     assert str(e.value) == "sigma: a CACLA setting, for a Box action space only; the action space is Discrete(2)"
-    with pytest.raises(ValueError, match="^env: vector envs are not implemented for Box action spaces"):
+    # CACLA's argument actor follows one env at a time (a vector env over a Box: test_vector_learn.py).
+    with pytest.raises(ValueError, match="^env: CACLA's argument actor learns from one environment at a time: .*"
+                                         "argument_rule=\"policy\""):
         ooi.Learner(None, Reach.observation_space, actions).learn(gym.vector.SyncVectorEnv([Reach, Reach]), 1)
 
 

@@ -206,3 +206,99 @@ def test_a_vector_env_of_tuple_observations_learns_with_option_tables():
     # Chance 0: the choice at the cue must be learned. Seeds 1-4 measured 0.96-0.98 over
     # episodes 2000-2500.
     assert returns[-500:].mean() >= 0.9, returns[-500:].mean()
+
+
+class KnownBoxLengths(KnownLengths):
+    """:class:`KnownLengths` over ``Box(low, high, (2,))`` actions of ``dtype``: every batch of actions is
+    recorded, to check its shape, dtype and bounds, and that a resetting sub-environment gets the box's centre."""
+
+    def __init__(self, lengths, mode, dtype=np.float32):
+        super().__init__(lengths, mode)
+        self.single_action_space = spaces.Box(np.array([-1.0, 0.0], dtype=dtype), np.array([1.0, 4.0], dtype=dtype),
+                                             (2,), dtype=dtype)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.batches = []
+
+    def step(self, actions):
+        self.batches.append((actions.copy(), self.resetting.copy()))
+        return super().step(np.zeros(self.num_envs, dtype=np.int64))
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+@pytest.mark.parametrize("mode, expected, steps", [
+    (AutoresetMode.NEXT_STEP, [1, 2, 1, 3, 1, 2, 1, 3, 2, 1, 1, 2, 3], 11),
+    (AutoresetMode.SAME_STEP, [1, 1, 2, 1, 3, 1, 2, 1, 1, 2, 3], 6),
+])
+def test_a_vector_env_over_a_box_is_stepped_as_gymnasium_resets_it(mode, expected, steps, dtype):
+    # The discrete test's lengths and episodes, over a Box: a learned Gaussian option under PPO. Each round's
+    # actions are one (3, 2) array of the action space's dtype inside its bounds; a resetting sub-environment's
+    # row (ignored by it) is the box's centre, (0, 2).
+    env = KnownBoxLengths([1, 2, 3], mode, dtype)
+    options = ooi.OptionSet([ooi.Option("g", policy="learned", ends="always")])
+    learner = ooi.Learner(options, env.single_observation_space, env.single_action_space, seed=0,
+                          algorithm="ppo", rollout=8, minibatch=4)
+    returns = learner.learn(env, episodes=len(expected), progress=False)
+    np.testing.assert_array_equal(returns, np.array(expected, dtype=np.float32))
+    assert env.steps == steps and learner.episodes == len(expected)
+    resets = 0
+    for actions, resetting in env.batches:
+        assert actions.shape == (3, 2) and actions.dtype == dtype
+        assert all(env.single_action_space.contains(a) for a in actions), actions
+        for a, r in zip(actions, resetting):
+            if r:
+                resets += 1
+                np.testing.assert_array_equal(a, np.array([0.0, 2.0], dtype=dtype))
+    assert resets == (len(expected) - 3 if mode == AutoresetMode.NEXT_STEP else 0)
+    # Learning: the Gaussian's draws differ from round to round.
+    assert len({a.tobytes() for actions, r in env.batches for a, rr in zip(actions, r) if not rr}) > 10
+
+
+def pendulum_options() -> ooi.OptionSet:
+    return ooi.OptionSet([ooi.Option("swing", policy="learned", ends="learned"),
+                          ooi.Option("hold", policy="learned", ends="learned")])
+
+
+def test_a_sync_vector_env_of_pendulums_learns_and_repeats_itself():
+    """Four Pendulum-v1 side by side (issue 33): two learned Gaussian options with learned terminations under
+    PPO at γ = 0.9, as the single-env test in test_continuous.py. Measured, the mean return of the first 100 of
+    1,000 episodes → of the last 100 (about 10 s): seed 1 −1,128 → −207, seed 2 −1,233 → −242, seed 3
+    −1,191 → −240 (margins 921–991); the single env's margins were 853–1,001."""
+    make = lambda: SyncVectorEnv([lambda: gym.make("Pendulum-v1") for _ in range(4)])
+    env = make()
+    learn = lambda n: ooi.Learner(pendulum_options(), env.single_observation_space, env.single_action_space,
+                                  seed=1, algorithm="ppo", gamma=0.9).learn(make(), episodes=n, progress=False)
+    returns = learn(1000)
+    assert returns.shape == (1000,) and returns.dtype == np.float32
+    assert returns[-100:].mean() - returns[:100].mean() > 800, (returns[:100].mean(), returns[-100:].mean())
+    np.testing.assert_array_equal(returns[:60], learn(60))
+
+
+def test_bad_vector_arguments_over_a_box_name_the_argument():
+    env = SyncVectorEnv([lambda: gym.make("Pendulum-v1") for _ in range(2)])
+    obs, actions = env.single_observation_space, env.single_action_space
+
+    def error(f) -> str:
+        with pytest.raises(ValueError) as e:
+            f()
+        return str(e.value)
+
+    # CACLA's argument actor (options=None: one option acting its argument θ, learned by CACLA).
+    assert error(lambda: ooi.Learner(None, obs, actions).learn(env, 2, progress=False)) == \
+        "env: CACLA's argument actor learns from one environment at a time: train on one env, or learn θ with " \
+        "the network (argument_rule=\"policy\")"
+    # ... which argument_rule="policy" lifts.
+    assert ooi.Learner(None, obs, actions, argument_rule="policy").learn(env, 2, progress=False).shape == (2,)
+    assert error(lambda: ooi.Learner(pendulum_options(), obs, actions, algorithm="ppo", envs=3).learn(env, 2, progress=False)) == \
+        "envs: the learner was made for 3 environments side by side, the vector env has 2"
+    wide = spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
+    assert error(lambda: ooi.Learner(pendulum_options(), obs, wide).learn(env, 2, progress=False)).startswith(
+        "env: its single_action_space is Box(-2.0, 2.0, (1,), float32), the learner was made for Box(-1.0, 1.0, "
+        "(2,), float32)")
+    assert error(lambda: ooi.Learner(pendulum_options(), obs, actions, algorithm="ppo", envs=2).learn(gym.make("Pendulum-v1"), 2,
+                                                                                     progress=False)) == \
+        "envs: 2 environments side by side need a vector env (gymnasium.vector.SyncVectorEnv or gymnasium.make_vec); " \
+        "this is a single env"
+    disabled = KnownBoxLengths([1, 2], AutoresetMode.DISABLED)
+    with pytest.raises(ValueError, match="^env: autoreset_mode AutoresetMode.DISABLED is not supported"):
+        ooi.Learner(pendulum_options(), disabled.single_observation_space, disabled.single_action_space,
+                    algorithm="ppo").learn(disabled, 3, progress=False)

@@ -545,6 +545,18 @@ impl Cacla {
         self.learner.run_continuous_lanes(lanes, envs, episodes, rng, on_episode)
     }
 
+    /// The learner whose lanes ([`Learner::lane_act_continuous`],
+    /// [`Learner::lane_step`]) a caller steps over environments of its own
+    /// side by side (a Python vector env), under [`Cacla::run_lanes`]'s
+    /// rule: for an agent without the argument actor; else
+    /// [`LearnError::Lanes`].
+    pub fn lanes_learner(&mut self) -> Result<&mut Learner, LearnError> {
+        if self.uses_argument_actor() {
+            return Err(LearnError::Lanes);
+        }
+        Ok(&mut self.learner)
+    }
+
     /// Runs one episode, learning from it: the top level as
     /// [`Learner::run_episode`] does (its update every `update_every`
     /// episodes), each parametric option's argument by CACLA as it ends.
