@@ -12,9 +12,14 @@
 # are the library's unit tests under the file's module path
 # (`experiment::claim` for src/experiment/claim.rs, `agent::` for any file
 # of src/agent/, whose tests are in agent/tests.rs); set OOI_MUTANTS_TESTS
-# to another test-name filter. A mutant whose tests run past OOI_MUTANTS_TIMEOUT
-# seconds (default 120) counts as a timeout. Results go to
-# target/mutants/<module>/mutants.out (caught.txt, missed.txt, unviable.txt,
+# to another test-name filter. OOI_MUTANTS_SKIP leaves out the tests whose
+# names contain any of its space-separated words (the test binary's
+# `--skip`: a slow learning test that does not exercise the file);
+# OOI_MUTANTS_ARGS adds arguments for cargo-mutants itself, split on spaces
+# (`--re REGEX` or `--exclude-re REGEX` runs a subset of the file's
+# mutants, as `cargo mutants --list -f FILE` names them). A mutant whose
+# tests run past OOI_MUTANTS_TIMEOUT seconds (default 120) counts as a
+# timeout. Results go to target/mutants/<module>/mutants.out (caught.txt, missed.txt, unviable.txt,
 # timeout.txt); the last line per file is the count. Needs
 # `cargo install cargo-mutants`. Not run in CI: a module takes minutes to
 # an hour on two cores.
@@ -41,10 +46,13 @@ for file in "$@"; do
     [[ $module == agent::* && -z ${OOI_MUTANTS_TESTS:-} ]] && filter="agent::"
     out="target/mutants/${module//::/-}"
     mkdir -p "$out"
-    echo "== $file: tests matching '$filter'" >&2
+    skip=()
+    for word in ${OOI_MUTANTS_SKIP:-}; do skip+=(--skip "$word"); done
+    echo "== $file: tests matching '$filter'${OOI_MUTANTS_SKIP:+, skipping $OOI_MUTANTS_SKIP}" >&2
     status=0
+    # shellcheck disable=SC2086 # the extra arguments are split on purpose
     cargo mutants -p ooi -f "$file" --profile mutants --jobs 1 --timeout "$timeout" --output "$out" \
-        --cargo-arg=--lib -- "$filter" || status=$?
+        --cargo-arg=--lib ${OOI_MUTANTS_ARGS:-} -- "$filter" ${skip[@]:+--} "${skip[@]}" || status=$?
     # cargo-mutants exits 2 when mutants were missed, 3 on timeouts: the
     # counts are the result, not a failure of this script.
     [[ $status -le 3 ]] || exit "$status"
