@@ -939,4 +939,258 @@ mod tests {
             assert!(e.iter().flatten().all(|v| v.abs() < 0.05), "seed {seed}: relative errors {e:?}");
         }
     }
+
+    /// A fresh learner over Dial's options with `rule` (every mean at 2).
+    fn fresh(rule: ArgumentRule) -> Cacla {
+        let mut rng = Rng::seed_from_u64(1);
+        let config = CaclaConfig { rule, ..Default::default() };
+        Cacla::new(dial::options(true), 4, LearnerConfig::default(), config, &mut rng).unwrap()
+    }
+
+    /// When a parametric option ends, `δ = Σ_i γ^i r_i + γ^k V(s′) − V(x,
+    /// ω)`, with V(s′) 0 if the episode terminated, `V(x′, ∅)` if the
+    /// option ended, `V(x′, ω)` if the episode was cut while it ran;
+    /// CACLA steps iff δ > 0. Two steps of rewards 1 and 2 at γ = 0.5 (a
+    /// return of 2, then γ² = 0.25), V(x′, ∅) = 4 and V(x′, ω) = 8: δ is 3,
+    /// 2 or 4 minus V(x, ω); each is tried with V(x, ω) 0.05 below it
+    /// (a step) and 0.05 above (none). An episode's start forgets an option
+    /// under way.
+    #[test]
+    fn the_td_error_of_an_option_is_its_return_plus_the_next_value_minus_its_own() {
+        use super::super::{Act, ArgumentLearner};
+        let mut c = fresh(ArgumentRule::Cacla);
+        let a = &mut c.arguments;
+        let mut input = vec![];
+        set_input(&mut input, 4, &knob(0), None);
+        let start =
+            |value| Running { option: 2, input: input.clone(), target: vec![0.25], value, ret: 0.0, discount: 1.0 };
+        let mut value = |o: Option<usize>| match o {
+            None => 4.0,
+            Some(2) => 8.0,
+            Some(o) => panic!("V of option {o}"),
+        };
+        let act = |end| Act { option: 2, action: 0, end, sampled: false };
+        // (terminated, the option ends, the episode is done, the total).
+        for (terminated, end, done, total) in
+            [(false, true, false, 3.0), (true, false, true, 2.0), (false, false, true, 4.0)]
+        {
+            for (offset, steps) in [(-0.05, true), (0.05, false)] {
+                a.running = Some(start(total + offset));
+                let before = a.stats;
+                a.after_step(&act(false), 1.0, 0.5, false, false, &mut value);
+                assert_eq!(a.stats, before, "the option runs on");
+                let r = a.running.as_ref().expect("under way");
+                assert_eq!((r.ret, r.discount), (1.0, 0.5));
+                a.after_step(&act(end), 2.0, 0.5, terminated, done, &mut value);
+                assert!(a.running.is_none());
+                let want = CaclaStats { ended: before.ended + 1, updates: before.updates + steps as usize };
+                assert_eq!(a.stats, want, "terminated {terminated}, end {end}, V(x, ω) = {}", total + offset);
+            }
+        }
+        assert_eq!(a.stats, CaclaStats { ended: 6, updates: 3 });
+        a.running = Some(start(0.0));
+        a.start_episode();
+        assert!(a.running.is_none(), "an episode starts with no option under way");
+    }
+
+    /// θ drawn for a training step is `clip(c + h (u + σ ε))`, `u` the
+    /// actor's output for the option's head, `ε` the RNG's next standard
+    /// normals; its record keeps the features, the target `(θ − c) / h` (0
+    /// where the box is a point) and `V(x, ω)` from the critic. The mean
+    /// apart from training is `clip(c + h u)`. Options over boxes [1, 5] and
+    /// [−2, 0] × [3, 3], the actor's weights moved off their zero start.
+    #[test]
+    fn an_argument_is_the_box_centre_plus_half_width_times_the_draw() {
+        use super::super::ArgumentLearner;
+        use crate::options::parametric::ActArgument;
+        use crate::options::InitiationSet;
+        use rand::Rng as _;
+        let p = ContinuousOption::new("p", vec![1.0], vec![5.0], Arc::new(ActArgument)).unwrap();
+        let q = ContinuousOption::new("q", vec![-2.0, 3.0], vec![0.0, 3.0], Arc::new(ActArgument)).unwrap();
+        let actions = Bounds::new("actions", vec![0.0], vec![1.0]).unwrap();
+        let options = ContinuousOptions::new(actions, vec![p, q], vec![InitiationSet::everywhere(2); 2]).unwrap();
+        let mut rng = Rng::seed_from_u64(3);
+        let config = CaclaConfig { sigma: 0.3, hidden: 5, ..Default::default() };
+        let mut c = Cacla::new(options.clone(), 3, LearnerConfig::default(), config, &mut rng).unwrap();
+        for w in c.arguments.actor.params.iter_mut() {
+            *w += rng.random_range(-0.5..0.5f32);
+        }
+        let obs = Observation { features: vec![1.0, 0.0, 0.5], index: None };
+        let mut features = vec![];
+        set_input(&mut features, 3, &obs, None);
+        let (mut h, mut u) = (vec![0.0; 5], vec![0.0; 3]);
+        c.arguments.actor.forward(&features, &mut h, &mut u);
+        assert_eq!(c.arguments.heads, [0, 1]);
+        let clip = |v: f32, lo: f32, hi: f32| v.clamp(lo, hi);
+        // The means.
+        let mut theta = vec![0.0];
+        c.mean(&obs, 0, &mut theta);
+        assert!((theta[0] - clip(3.0 + 2.0 * u[0], 1.0, 5.0)).abs() < 1e-6, "{theta:?}, u = {u:?}");
+        assert!(theta[0] != 3.0, "the mean is off the centre");
+        let mut theta = vec![0.0; 2];
+        c.mean(&obs, 1, &mut theta);
+        assert!((theta[0] - clip(-1.0 + u[1], -2.0, 0.0)).abs() < 1e-6 && theta[1] == 3.0, "{theta:?}");
+        // Draws, replayed.
+        for option in [0, 1, 0, 1] {
+            let bounds = options.options()[option].argument.clone();
+            let d = bounds.dim();
+            let mut replay = rng.clone();
+            let mut theta = vec![0.0; d];
+            let critic = c.learner.critic.as_mut();
+            c.arguments.argument(critic, 3, &obs, option, &bounds, &mut theta, &mut rng);
+            let r = c.arguments.running.clone().expect("the draw is kept");
+            assert_eq!((r.option, &r.input, r.ret, r.discount), (option, &features, 0.0, 1.0));
+            for i in 0..d {
+                let (lo, hi) = (bounds.low()[i], bounds.high()[i]);
+                let x = u[c.arguments.heads[option] + i] + 0.3 * standard_normal(&mut replay);
+                let want = clip(0.5 * (lo + hi) + 0.5 * (hi - lo) * x, lo, hi);
+                assert!((theta[i] - want).abs() < 1e-5, "option {option}, θ[{i}] = {}, want {want}", theta[i]);
+                let target = if hi > lo { (theta[i] - 0.5 * (lo + hi)) / (0.5 * (hi - lo)) } else { 0.0 };
+                assert!((r.target[i] - target).abs() < 1e-5, "option {option}, target[{i}] = {}", r.target[i]);
+            }
+            let mut with_option = vec![];
+            set_input(&mut with_option, 3, &obs, Some(option));
+            let mut v = [0.0];
+            c.learner.critic.inspect(&with_option, &mut v);
+            assert_eq!(r.value, v[0], "V(x, ω)");
+        }
+    }
+
+    /// Every setting out of range is refused by its key; with `rule =
+    /// "policy"` the critic's settings do not matter (no CACLA critic), its
+    /// own still do.
+    #[test]
+    fn each_setting_out_of_range_is_refused() {
+        let ok = CaclaConfig::default();
+        let field = |c: CaclaConfig| match c.check(&LearnerConfig::default()) {
+            Err(CaclaError::Setting { field, .. }) => field,
+            other => panic!("{c:?}: {other:?}"),
+        };
+        for sigma in [0.0, -0.1, f32::NAN, f32::INFINITY] {
+            assert_eq!(field(CaclaConfig { sigma, ..ok }), "sigma", "σ = {sigma}");
+        }
+        for learning_rate in [-0.1, f32::NAN, f32::INFINITY] {
+            assert_eq!(field(CaclaConfig { learning_rate, ..ok }), "learning_rate", "{learning_rate}");
+        }
+        assert_eq!(field(CaclaConfig { hidden: 0, ..ok }), "hidden");
+        assert_eq!(ok.check(&LearnerConfig::default()), Ok(()));
+        assert_eq!(CaclaConfig { learning_rate: 0.0, ..ok }.check(&LearnerConfig::default()), Ok(()));
+        let policy = CaclaConfig { rule: ArgumentRule::Policy, ..ok };
+        let lstm = LearnerConfig { network: Network::Lstm, fixed_steps: FixedSteps::Skip, ..Default::default() };
+        assert_eq!(policy.check(&lstm), Ok(()));
+        assert_eq!(ok.check(&lstm), Err(CaclaError::Network));
+        assert!(matches!(
+            CaclaConfig { sigma: 0.0, ..policy }.check(&lstm),
+            Err(CaclaError::Setting { field: "sigma", .. })
+        ));
+    }
+
+    /// Training on Dial: one CACLA record per episode (its setter ends
+    /// with it), some stepping; the log of options has one per primitive
+    /// step, a report then its setter; the accessors say what was built.
+    #[test]
+    fn training_counts_each_setter_and_logs_each_step() {
+        let mut rng = Rng::seed_from_u64(4);
+        let config = CaclaConfig { learning_rate: 0.001, sigma: 0.2, hidden: 7, rule: ArgumentRule::Cacla };
+        let mut c = Cacla::new(dial::options(true), 4, LearnerConfig::default(), config, &mut rng).unwrap();
+        assert_eq!(c.config(), &config);
+        assert_eq!(c.options().options().len(), 4);
+        assert!(c.uses_argument_actor());
+        let mut env = Dial::new();
+        c.log_options(true);
+        for e in 0..50 {
+            c.run_episode(&mut env, &mut rng).unwrap();
+            let log = c.take_option_log();
+            assert!(log.len() == 2 && log[0] < 2 && log[1] == log[0] + 2, "episode {e}: {log:?}");
+        }
+        let stats = c.stats();
+        assert_eq!(stats, c.arguments.stats);
+        assert!(stats.ended == 50 && stats.updates > 0 && stats.updates < 50, "{stats:?}");
+        assert_eq!(c.actor_params(), &c.arguments.actor.params[..]);
+        assert_eq!(c.learner().episodes(), 50);
+    }
+
+    /// Lanes are for an agent whose arguments are not the argument actor's:
+    /// with `rule = "policy"` they run; with CACLA's rule over parametric
+    /// options they are refused; without parametric options the actor is
+    /// not used.
+    #[test]
+    fn lanes_run_only_without_the_argument_actor() {
+        use crate::options::parametric::GaussianEnds;
+        use crate::options::InitiationSet;
+        let mut rng = Rng::seed_from_u64(5);
+        let mut envs: Vec<Box<dyn ContinuousEnvironment>> = (0..2).map(|_| Box::new(Dial::new()) as _).collect();
+        let mut c = fresh(ArgumentRule::Cacla);
+        let mut lanes = c.lanes(2, &mut rng);
+        assert_eq!(lanes.len(), 2);
+        assert!(matches!(c.run_lanes(&mut lanes, &mut envs, 4, &mut rng, &mut |_, _| Ok(())), Err(LearnError::Lanes)));
+        let mut p = fresh(ArgumentRule::Policy);
+        assert!(!p.uses_argument_actor());
+        let mut lanes = p.lanes(2, &mut rng);
+        let mut ended = 0;
+        p.run_lanes(&mut lanes, &mut envs, 4, &mut rng, &mut |_, e| {
+            ended += 1;
+            assert_eq!(e.length, 2);
+            Ok(())
+        })
+        .unwrap();
+        assert_eq!((ended, p.learner().episodes()), (4, 4));
+        let gaussians = vec![ContinuousOption::gaussian("g", GaussianEnds::Always)];
+        let options =
+            ContinuousOptions::new(Dial::new().action_bounds().clone(), gaussians, vec![InitiationSet::everywhere(1)])
+                .unwrap();
+        let g = Cacla::new(options, 4, LearnerConfig::default(), CaclaConfig::default(), &mut rng).unwrap();
+        assert!(!g.uses_argument_actor());
+    }
+
+    /// With `rule = "policy"` the network draws θ with the top-level choice:
+    /// apart from training, `started` tells the setter's θ, the network's
+    /// mean (`Cacla::mean`, off the centre once the network's weights
+    /// move), and a report (no argument) starts none. `act_sampling`
+    /// with `greedy` acts the argument actor's mean under CACLA's rule, and
+    /// draws around it without.
+    #[test]
+    fn acting_tells_the_argument_of_either_rule() {
+        use rand::Rng as _;
+        let mut rng = Rng::seed_from_u64(6);
+        let mut p = fresh(ArgumentRule::Policy);
+        for w in p.learner.actor.params_mut() {
+            *w += rng.random_range(-0.5..0.5f32);
+        }
+        let mut c = fresh(ArgumentRule::Cacla);
+        for w in c.arguments.actor.params.iter_mut() {
+            *w += rng.random_range(-0.5..0.5f32);
+        }
+        let mut env = Dial::new();
+        let mut obs = Observation { features: vec![0.0; 4], index: None };
+        let mut action = [0.0];
+        for e in 0..10 {
+            let mut hierarchy = p.learner().hierarchy().clone();
+            hierarchy.start_episode(e);
+            env.reset(&mut rng, &mut obs);
+            let act = p.act(&mut hierarchy, &obs, true, &mut action, &mut rng).unwrap();
+            assert!(act.option < 2 && p.started().is_none(), "a report: no argument");
+            env.step(&action, &mut rng, &mut obs).unwrap();
+            let act = p.act(&mut hierarchy, &obs, true, &mut action, &mut rng).unwrap();
+            let (option, theta) = p.started().map(|(o, t)| (o, t.to_vec())).expect("a setter starts");
+            let mut mean = [0.0];
+            p.mean(&obs, option, &mut mean);
+            assert_eq!((option, &theta[..]), (act.option, &mean[..]));
+            assert!(mean[0] != 2.0, "the network's mean, not the centre");
+
+            for greedy in [true, false] {
+                let mut hierarchy = c.learner().hierarchy().clone();
+                hierarchy.start_episode(e);
+                env.reset(&mut rng, &mut obs);
+                c.act_sampling(&mut hierarchy, &obs, true, &mut rng, &mut action).unwrap();
+                env.step(&action, &mut rng, &mut obs).unwrap();
+                let act = c.act_sampling(&mut hierarchy, &obs, greedy, &mut rng, &mut action).unwrap();
+                let mut mean = [0.0];
+                c.mean(&obs, act.option, &mut mean);
+                assert!(mean[0] != 2.0, "the actor's mean, not the centre");
+                assert_eq!(action == mean, greedy, "greedy {greedy}: {action:?} against the mean {mean:?}");
+                assert!((0.0..=4.0).contains(&action[0]));
+            }
+        }
+    }
 }
