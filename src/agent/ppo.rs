@@ -507,4 +507,147 @@ mod tests {
         }
         assert!(inside > 20 && outside > 20, "both regions checked: {inside} inside, {outside} clipped");
     }
+
+    /// The advantages of a batch's sampled decisions, by hand: 1, 2 and 6
+    /// (mean 3, sample variance (4 + 1 + 9) / 2 = 7) become (a − 3) / √7;
+    /// a decision not sampled is left alone; one sampled decision keeps its
+    /// advantage; none, nothing.
+    #[test]
+    fn advantages_are_normalised_over_the_sampled_decisions_by_hand() {
+        let t = super::super::trace::Trace { slot: vec![0, NO_SLOT, 1, 2], ..Default::default() };
+        let advantages = [1.0, 5.0, 2.0, 6.0];
+        let mut out = [9.0; 4];
+        assert_eq!(normalise(&t, &[0, 1, 2, 3], &advantages, &mut out), 3);
+        let s7 = 7.0f32.sqrt();
+        let want = [-2.0 / s7, 9.0, -1.0 / s7, 3.0 / s7];
+        for (o, w) in out.iter().zip(want) {
+            assert!((o - w).abs() < 1e-6, "{out:?} against {want:?}");
+        }
+        let mut out = [9.0; 4];
+        assert_eq!(normalise(&t, &[3, 1], &advantages, &mut out), 1);
+        assert_eq!(out, [9.0, 9.0, 9.0, 6.0]);
+        assert_eq!(normalise(&t, &[1], &advantages, &mut out), 0);
+        assert_eq!(out, [9.0, 9.0, 9.0, 6.0]);
+    }
+
+    /// A learner of one fixed one-step option over one action, PPO with
+    /// `rollout` and `minibatch`.
+    fn ppo_learner(rollout: usize, minibatch: usize) -> Learner {
+        use crate::options::{InitiationSet, OptionDef, OptionPolicy, OptionSet, Termination};
+        let o = OptionDef { name: "o".into(), policy: OptionPolicy::Fixed(vec![0]), termination: Termination::Always };
+        let set = OptionSet::new(1, vec![o], vec![InitiationSet::everywhere(1)]).unwrap();
+        let config = super::super::LearnerConfig {
+            algorithm: super::super::Algorithm::Ppo,
+            rollout: Some(rollout),
+            minibatch: Some(minibatch),
+            single_option: super::super::SingleOption::Train,
+            ..Default::default()
+        };
+        let mut l = Learner::new(set, 1, config, &mut Rng::seed_from_u64(0));
+        // One option: nothing to learn, but the trace is kept and updated.
+        l.learns = true;
+        l
+    }
+
+    /// An epoch's minibatches cover the rollout once: shuffled decisions
+    /// in chunks of `minibatch` (the last what is left), or, for a
+    /// recurrent network, whole episodes, a batch closed as soon as it holds
+    /// `minibatch` decisions.
+    #[test]
+    fn minibatches_cover_the_rollout_once() {
+        let mut l = ppo_learner(100, 4);
+        l.trace.chosen = vec![0; 10];
+        l.trace.episode_start = vec![0, 3, 4, 8];
+        let episodes = [0..3, 3..4, 4..8, 8..10];
+        let mut rng = Rng::seed_from_u64(1);
+        let mut orders = std::collections::HashSet::new();
+        for _ in 0..20 {
+            let batches = l.minibatches(false, &mut rng);
+            assert_eq!(batches.iter().map(Vec::len).collect::<Vec<_>>(), [4, 4, 2]);
+            let mut all: Vec<u32> = batches.concat();
+            orders.insert(all.clone());
+            all.sort_unstable();
+            assert_eq!(all, (0..10).collect::<Vec<u32>>());
+
+            let batches = l.minibatches(true, &mut rng);
+            let mut all: Vec<u32> = batches.concat();
+            all.sort_unstable();
+            assert_eq!(all, (0..10).collect::<Vec<u32>>(), "{batches:?}");
+            for (b, batch) in batches.iter().enumerate() {
+                // Whole episodes, in some order.
+                let mut rest = &batch[..];
+                let mut last = 0;
+                while let Some(&first) = rest.first() {
+                    let r = episodes.iter().find(|r| r.start == first as usize).expect("an episode's start");
+                    assert_eq!(&rest[..r.len()], &(r.start as u32..r.end as u32).collect::<Vec<_>>()[..]);
+                    last = r.len();
+                    rest = &rest[r.len()..];
+                }
+                if b + 1 < batches.len() {
+                    assert!(batch.len() >= 4 && batch.len() - last < 4, "closed at 4: {batches:?}");
+                }
+            }
+        }
+        assert!(orders.len() > 1, "shuffled");
+    }
+
+    /// `reward_scaling = "returns"`: every return of the rollout, `G_e = r_e
+    /// + d_e G_{e+1}` within its episode, joins the statistic, then the
+    /// rewards are divided by its standard deviation. By hand: rewards 1, 2
+    /// then 3, discounts 0.5: returns 2, 2 and 3, sample variance 1/3, so
+    /// every reward is multiplied by √3.
+    #[test]
+    fn rewards_are_scaled_by_the_std_of_the_returns() {
+        let mut l = ppo_learner(100, 4);
+        l.trace.chosen = vec![0; 3];
+        l.trace.reward = vec![1.0, 2.0, 3.0];
+        l.trace.discount = vec![0.5; 3];
+        l.trace.episode_start = vec![0, 2];
+        l.scale_rewards();
+        assert_eq!(l.returns.count, 3.0);
+        assert!((l.returns.mean - 7.0 / 3.0).abs() < 1e-9);
+        let r3 = 3.0f32.sqrt();
+        for (r, w) in l.trace.reward.iter().zip([r3, 2.0 * r3, 3.0 * r3]) {
+            assert!((r - w).abs() < 1e-5, "{:?}", l.trace.reward);
+        }
+    }
+
+    /// The update comes once the rollout holds `rollout` decisions, not
+    /// before: episodes of 6 decisions (3 steps of a one-step option, each
+    /// after its top-level choice) with a rollout of 12.
+    #[test]
+    fn an_update_comes_when_the_rollout_is_full() {
+        use crate::env::{EnvError, Environment, Observation, Step};
+        struct Three(usize);
+        impl Environment for Three {
+            fn name(&self) -> &'static str {
+                "three"
+            }
+            fn n_features(&self) -> usize {
+                1
+            }
+            fn n_actions(&self) -> usize {
+                1
+            }
+            fn n_observations(&self) -> Option<usize> {
+                Some(1)
+            }
+            fn reset(&mut self, _: &mut Rng, o: &mut Observation) {
+                self.0 = 0;
+                o.set_one_hot(0);
+            }
+            fn step(&mut self, _: usize, _: &mut Rng, o: &mut Observation) -> Result<Step, EnvError> {
+                self.0 += 1;
+                o.set_one_hot(0);
+                Ok(Step { reward: self.0 as f32, terminated: self.0 == 3, truncated: false })
+            }
+        }
+        let mut l = ppo_learner(12, 4);
+        let mut rng = Rng::seed_from_u64(2);
+        l.run_episode(&mut Three(0), &mut rng).unwrap();
+        assert_eq!((l.trace.len(), l.last_update().decisions), (6, 0), "6 of 12: no update");
+        l.run_episode(&mut Three(0), &mut rng).unwrap();
+        assert_eq!((l.trace.len(), l.last_update().decisions), (0, 12), "12 of 12: the update, the rollout emptied");
+        assert_eq!(l.last_update().learned, 6, "the top level's choices, sampled under `single_option = \"train\"`");
+    }
 }
