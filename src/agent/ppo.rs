@@ -591,8 +591,8 @@ mod tests {
         assert!(orders.len() > 1, "shuffled");
     }
 
-    /// `reward_scaling = "returns"`: every return of the rollout, `G_e = r_e
-    /// + d_e G_{e+1}` within its episode, joins the statistic, then the
+    /// `reward_scaling = "returns"`: every return of the rollout,
+    /// `G_e = r_e + d_e G_{e+1}` within its episode, joins the statistic, then the
     /// rewards are divided by its standard deviation. By hand: rewards 1, 2
     /// then 3, discounts 0.5: returns 2, 2 and 3, sample variance 1/3, so
     /// every reward is multiplied by √3.
