@@ -1056,6 +1056,46 @@ mod tests {
         }
     }
 
+    /// The output's gradient of an update is `u − t` over the option's head
+    /// and 0 on the other heads under CACLA's rule, `δ / σ² (u − t)` under
+    /// the gradient's (the gradients of `½ ‖u − t‖²` and of `δ log N(θ; μ,
+    /// σ²)` in the head's units): options over [1, 5] and a box of two,
+    /// [−2, 0] × [1, 3], the second's head outputs 1 and 2, the actor's
+    /// weights moved off their zero start.
+    #[test]
+    fn an_update_s_output_gradient_is_that_of_its_rule() {
+        use crate::options::parametric::ActArgument;
+        use crate::options::InitiationSet;
+        use rand::Rng as _;
+        let p = ContinuousOption::new("p", vec![1.0], vec![5.0], Arc::new(ActArgument)).unwrap();
+        let q = ContinuousOption::new("q", vec![-2.0, 1.0], vec![0.0, 3.0], Arc::new(ActArgument)).unwrap();
+        let actions = Bounds::new("actions", vec![0.0], vec![1.0]).unwrap();
+        let options = ContinuousOptions::new(actions, vec![p, q], vec![InitiationSet::everywhere(2); 2]).unwrap();
+        for (rule, delta, scale) in
+            [(ArgumentRule::Cacla, 0.7, 1.0), (ArgumentRule::Gradient, -0.5, -0.5 / (0.3 * 0.3))]
+        {
+            let mut rng = Rng::seed_from_u64(4);
+            let config = CaclaConfig { sigma: 0.3, hidden: 5, rule, ..Default::default() };
+            let mut c = Cacla::new(options.clone(), 3, LearnerConfig::default(), config, &mut rng).unwrap();
+            for w in c.arguments.actor.params.iter_mut() {
+                *w += rng.random_range(-0.5..0.5f32);
+            }
+            let obs = Observation { features: vec![0.5, 1.0, 0.0], index: None };
+            let mut input = vec![];
+            set_input(&mut input, 3, &obs, None);
+            let (mut h, mut u) = (vec![0.0; 5], vec![0.0; 3]);
+            c.arguments.actor.forward(&input, &mut h, &mut u);
+            assert!(u.iter().all(|&v| v != 0.0) && u[1] != u[2], "{u:?}");
+            let target = vec![0.5, -0.25];
+            let r = Running { option: 1, input, target: target.clone(), value: 0.0, ret: 0.0, discount: 1.0 };
+            assert!(c.arguments.update(&r, delta));
+            let want = [0.0, scale * (u[1] - target[0]), scale * (u[2] - target[1])];
+            for (d, w) in c.arguments.dout.iter().zip(want) {
+                assert!((d - w).abs() < 1e-5 * (1.0 + w.abs()), "{rule:?}: {:?} against {want:?}", c.arguments.dout);
+            }
+        }
+    }
+
     /// Every setting out of range is refused by its key; with `rule =
     /// "policy"` the critic's settings do not matter (no CACLA critic), its
     /// own still do.
