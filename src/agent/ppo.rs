@@ -650,4 +650,58 @@ mod tests {
         assert_eq!((l.trace.len(), l.last_update().decisions), (0, 12), "12 of 12: the update, the rollout emptied");
         assert_eq!(l.last_update().learned, 6, "the top level's choices, sampled under `single_option = \"train\"`");
     }
+
+    /// GAE(λ) where a fixed option's step is folded into the top-level
+    /// choice before it (`fixed_steps = "skip"`): every entry is a choice
+    /// that holds its step, so λ applies at each, the last of the rollout
+    /// included: `A_e = Σ_{l ≥ e} (γλ)^{l−e} δ_l`, `δ_l = r_l + γ V_{l+1} −
+    /// V_l`, 0 past the end.
+    #[test]
+    fn gae_over_folded_steps_applies_lambda_at_every_choice() {
+        use crate::env::{EnvError, Environment, Observation, Step};
+        struct Three(usize);
+        impl Environment for Three {
+            fn name(&self) -> &'static str {
+                "three"
+            }
+            fn n_features(&self) -> usize {
+                1
+            }
+            fn n_actions(&self) -> usize {
+                1
+            }
+            fn n_observations(&self) -> Option<usize> {
+                Some(1)
+            }
+            fn reset(&mut self, _: &mut Rng, o: &mut Observation) {
+                self.0 = 0;
+                o.set_one_hot(0);
+            }
+            fn step(&mut self, _: usize, _: &mut Rng, o: &mut Observation) -> Result<Step, EnvError> {
+                self.0 += 1;
+                o.set_one_hot(0);
+                Ok(Step { reward: self.0 as f32, terminated: self.0 == 3, truncated: false })
+            }
+        }
+        let (gamma, lambda) = (0.9f32, 0.8f32);
+        let mut l = ppo_learner(1000, 4);
+        l.config.gamma = gamma;
+        l.config.gae_lambda = Some(lambda);
+        l.config.fixed_steps = super::super::FixedSteps::Skip;
+        let mut rng = Rng::seed_from_u64(3);
+        l.run_episode(&mut Three(0), &mut rng).unwrap();
+        assert_eq!(l.trace.len(), 3, "three choices, each step folded into its own");
+        assert_eq!(l.trace.discount, [gamma; 3]);
+        let mut values = [0.0f32; 3];
+        l.critic.evaluate(&l.trace, &mut |e, v| values[e] = v[0]);
+        let (mut advantages, mut targets) = (vec![0.0; 3], vec![0.0; 3]);
+        l.gae(&mut advantages, &mut targets);
+        let value = |e: usize| if e < 3 { values[e] as f64 } else { 0.0 };
+        let delta = |e: usize| (e + 1) as f64 + gamma as f64 * value(e + 1) - value(e);
+        for e in 0..3 {
+            let expected: f64 = (e..3).map(|k| ((gamma * lambda) as f64).powi((k - e) as i32) * delta(k)).sum();
+            assert!((advantages[e] as f64 - expected).abs() < 1e-5, "entry {e}: {} against {expected}", advantages[e]);
+            assert!((targets[e] as f64 - expected - value(e)).abs() < 1e-5);
+        }
+    }
 }
