@@ -617,36 +617,12 @@ mod tests {
     /// after its top-level choice) with a rollout of 12.
     #[test]
     fn an_update_comes_when_the_rollout_is_full() {
-        use crate::env::{EnvError, Environment, Observation, Step};
-        struct Three(usize);
-        impl Environment for Three {
-            fn name(&self) -> &'static str {
-                "three"
-            }
-            fn n_features(&self) -> usize {
-                1
-            }
-            fn n_actions(&self) -> usize {
-                1
-            }
-            fn n_observations(&self) -> Option<usize> {
-                Some(1)
-            }
-            fn reset(&mut self, _: &mut Rng, o: &mut Observation) {
-                self.0 = 0;
-                o.set_one_hot(0);
-            }
-            fn step(&mut self, _: usize, _: &mut Rng, o: &mut Observation) -> Result<Step, EnvError> {
-                self.0 += 1;
-                o.set_one_hot(0);
-                Ok(Step { reward: self.0 as f32, terminated: self.0 == 3, truncated: false })
-            }
-        }
+        use crate::agent::tests::Chain;
         let mut l = ppo_learner(12, 4);
         let mut rng = Rng::seed_from_u64(2);
-        l.run_episode(&mut Three(0), &mut rng).unwrap();
+        l.run_episode(&mut Chain(0), &mut rng).unwrap();
         assert_eq!((l.trace.len(), l.last_update().decisions), (6, 0), "6 of 12: no update");
-        l.run_episode(&mut Three(0), &mut rng).unwrap();
+        l.run_episode(&mut Chain(0), &mut rng).unwrap();
         assert_eq!((l.trace.len(), l.last_update().decisions), (0, 12), "12 of 12: the update, the rollout emptied");
         assert_eq!(l.last_update().learned, 6, "the top level's choices, sampled under `single_option = \"train\"`");
     }
@@ -658,38 +634,14 @@ mod tests {
     /// V_l`, 0 past the end.
     #[test]
     fn gae_over_folded_steps_applies_lambda_at_every_choice() {
-        use crate::env::{EnvError, Environment, Observation, Step};
-        struct Three(usize);
-        impl Environment for Three {
-            fn name(&self) -> &'static str {
-                "three"
-            }
-            fn n_features(&self) -> usize {
-                1
-            }
-            fn n_actions(&self) -> usize {
-                1
-            }
-            fn n_observations(&self) -> Option<usize> {
-                Some(1)
-            }
-            fn reset(&mut self, _: &mut Rng, o: &mut Observation) {
-                self.0 = 0;
-                o.set_one_hot(0);
-            }
-            fn step(&mut self, _: usize, _: &mut Rng, o: &mut Observation) -> Result<Step, EnvError> {
-                self.0 += 1;
-                o.set_one_hot(0);
-                Ok(Step { reward: self.0 as f32, terminated: self.0 == 3, truncated: false })
-            }
-        }
+        use crate::agent::tests::Chain;
         let (gamma, lambda) = (0.9f32, 0.8f32);
         let mut l = ppo_learner(1000, 4);
         l.config.gamma = gamma;
         l.config.gae_lambda = Some(lambda);
         l.config.fixed_steps = super::super::FixedSteps::Skip;
         let mut rng = Rng::seed_from_u64(3);
-        l.run_episode(&mut Three(0), &mut rng).unwrap();
+        l.run_episode(&mut Chain(0), &mut rng).unwrap();
         assert_eq!(l.trace.len(), 3, "three choices, each step folded into its own");
         assert_eq!(l.trace.discount, [gamma; 3]);
         let mut values = [0.0f32; 3];

@@ -12,8 +12,9 @@ use rand::SeedableRng;
 
 mod gaussian;
 
-/// One observation, one action; the reward of step t is t; ends after 3.
-struct Chain(usize);
+/// One observation, one action; the reward of step t is t; ends after 3
+/// (also the rollout of `ppo.rs`'s tests).
+pub(super) struct Chain(pub(super) usize);
 impl Environment for Chain {
     fn name(&self) -> &'static str {
         "chain"
