@@ -437,8 +437,7 @@ pub fn search(
     };
     let mut trials = 0;
     let mut last_report = started;
-    let (mut prune_points, mut prune_vectors) = (64, 2 * search.vectors.len().max(64));
-    let mut corner_sweep = 0;
+    let mut schedule = Schedule::new(search.vectors.len());
     loop {
         let (lower, upper) = bounds(&search);
         let gap = (upper.start - lower.start).max(upper.first_observation - lower.first_observation);
@@ -457,30 +456,14 @@ pub fn search(
                 points: search.upper.points.len(),
             });
         }
-        // Every other trial from the first-observation belief whose gap
-        // weighs most, when that gap is still open. The target is on the
-        // sum of the n weighted gaps, so one above gap / n is open: above
-        // the gap itself, each of two beliefs could stay at 0.6 of it, and
-        // the bound after x₀ never close.
-        let from_first = (trials % 2 == 1)
-            .then(|| {
-                firsts
-                    .iter()
-                    .map(|(p, b)| (p * search.gap_at(b), b))
-                    .max_by(|x, y| x.0.total_cmp(&y.0))
-                    .filter(|(g, _)| *g > s.gap / firsts.len() as f64)
-                    .map(|(_, b)| b.clone())
-            })
+        let from_first = Schedule::from_first_observation(trials)
+            .then(|| widest_first(&firsts, |b| search.gap_at(b), s.gap).map(<[f64]>::to_vec))
             .flatten();
         let root = from_first.unwrap_or_else(|| m.start.clone());
         let eps = (0.5 * search.gap_at(&root)).max(0.5 * s.gap);
         search.trial(&root, eps, deadline);
         trials += 1;
-        // The corners too, once the trials have made twice as many backups
-        // since the last sweep (a third of the time at most): trials seldom
-        // reach a known state, and c(b), under every point, is read from them.
-        if search.backups >= corner_sweep + 2 * model.ns {
-            corner_sweep = search.backups + model.ns;
+        if schedule.sweep_corners(search.backups, model.ns) {
             let mut e = vec![0.0; model.ns];
             for st in 0..model.ns {
                 if Instant::now() >= deadline {
@@ -491,14 +474,86 @@ pub fn search(
                 e[st] = 0.0;
             }
         }
-        if search.upper.points.len() >= prune_points {
+        if schedule.prune_points.due(search.upper.points.len()) {
             search.upper.prune(model.ns);
-            prune_points = 2 * search.upper.points.len().max(32);
+            schedule.prune_points.pruned(search.upper.points.len());
         }
-        if search.vectors.len() >= prune_vectors {
+        if schedule.prune_vectors.due(search.vectors.len()) {
             search.prune_vectors();
-            prune_vectors = 2 * search.vectors.len().max(64);
+            schedule.prune_vectors.pruned(search.vectors.len());
         }
+    }
+}
+
+/// The first-observation belief to start a trial from: the one whose
+/// weighted gap `P(x) (U − L)(b | x)` is largest, when that gap is still
+/// open. The target is on the sum of the n weighted gaps, so one above
+/// `target / n` is open: against the target itself, each of two beliefs
+/// could stay at 0.6 of it, and the bound after x₀ never close.
+fn widest_first(firsts: &[(f64, Vec<f64>)], gap_at: impl Fn(&[f64]) -> f64, target: f64) -> Option<&[f64]> {
+    firsts
+        .iter()
+        .map(|(p, b)| (p * gap_at(b), b))
+        .max_by(|x, y| x.0.total_cmp(&y.0))
+        .filter(|(g, _)| *g > target / firsts.len() as f64)
+        .map(|(_, b)| b.as_slice())
+}
+
+/// When the search does the work that is not a trial: the corner sweeps and
+/// the pruning of both bounds, each spaced so that it takes a bounded share
+/// of the time.
+struct Schedule {
+    /// The backup count at which the last corner sweep ended.
+    swept_at: usize,
+    prune_points: Doubling,
+    prune_vectors: Doubling,
+}
+
+impl Schedule {
+    /// Points are pruned at 64 and vectors at twice Perseus's count (128
+    /// at least), then each time they have doubled.
+    fn new(vectors: usize) -> Self {
+        Schedule { swept_at: 0, prune_points: Doubling::after(0, 32), prune_vectors: Doubling::after(vectors, 64) }
+    }
+
+    /// Every other trial (the second, the fourth, …) starts after the first
+    /// observation, so that the `-x0` bound closes too; the first from b₀.
+    fn from_first_observation(trials: usize) -> bool {
+        trials % 2 == 1
+    }
+
+    /// Whether to back up the `ns` corners now: once the trials have made
+    /// `2 ns` backups since the last sweep ended, so that sweeps are a third
+    /// of the backups at most. Trials seldom reach a known state, and c(b),
+    /// under every point, is read from the corners.
+    fn sweep_corners(&mut self, backups: usize, ns: usize) -> bool {
+        let due = backups >= self.swept_at + 2 * ns;
+        if due {
+            self.swept_at = backups + ns;
+        }
+        due
+    }
+}
+
+/// A size that is pruned when it doubles: due at `2 max(kept, floor)`,
+/// where `kept` is what the last pruning left, so the pruning's cost is
+/// spread over the growth it removes.
+struct Doubling {
+    at: usize,
+    floor: usize,
+}
+
+impl Doubling {
+    fn after(kept: usize, floor: usize) -> Self {
+        Doubling { at: 2 * kept.max(floor), floor }
+    }
+
+    fn due(&self, len: usize) -> bool {
+        len >= self.at
+    }
+
+    fn pruned(&mut self, kept: usize) {
+        *self = Doubling::after(kept, self.floor);
     }
 }
 
@@ -539,6 +594,60 @@ mod tests {
         }
         let fib = u.fib.iter().map(|q| dot(q, b)).fold(f64::NEG_INFINITY, f64::max);
         (c + low).min(fib)
+    }
+
+    /// Three states: the first sweep is due at 6 backups, not 5; it makes
+    /// 3 (6 → 9), so the next is due at 9 + 6 = 15, not 14. A sweep cut
+    /// short by the deadline counts as made.
+    #[test]
+    fn the_corners_are_swept_every_2ns_backups_of_the_trials() {
+        let mut schedule = Schedule::new(0);
+        assert!(!schedule.sweep_corners(0, 3));
+        assert!(!schedule.sweep_corners(5, 3));
+        assert!(schedule.sweep_corners(6, 3));
+        for backups in 9..15 {
+            assert!(!schedule.sweep_corners(backups, 3), "at {backups}");
+        }
+        assert!(schedule.sweep_corners(15, 3));
+        assert!(!schedule.sweep_corners(23, 3));
+        assert!(schedule.sweep_corners(24, 3));
+    }
+
+    /// Points at 64 first; 50 kept: due again at 100; 10 kept: at 64 (the
+    /// floor of 32). Vectors: Perseus's 100 give 200; its 10, 128.
+    #[test]
+    fn pruning_is_due_when_the_size_has_doubled() {
+        let mut points = Schedule::new(0).prune_points;
+        assert!(!points.due(63) && points.due(64));
+        points.pruned(50);
+        assert!(!points.due(99) && points.due(100));
+        points.pruned(10);
+        assert!(!points.due(63) && points.due(64));
+        let vectors = Schedule::new(100).prune_vectors;
+        assert!(!vectors.due(199) && vectors.due(200));
+        let mut vectors = Schedule::new(10).prune_vectors;
+        assert!(!vectors.due(127) && vectors.due(128));
+        vectors.pruned(70);
+        assert!(!vectors.due(139) && vectors.due(140));
+    }
+
+    #[test]
+    fn trials_alternate_from_b0_and_after_the_first_observation() {
+        let roots: Vec<bool> = (0..4).map(Schedule::from_first_observation).collect();
+        assert_eq!(roots, [false, true, false, true]);
+    }
+
+    /// Weights 0.9 and 0.1, gaps 0.01 and 0.5: the weighted gaps are 0.009
+    /// and 0.05, so the second (a sum p + gap would pick the first). Under
+    /// a target of 0.1 (0.05 each) it is closed, open under 0.099.
+    #[test]
+    fn the_trial_after_the_first_observation_starts_at_the_widest_weighted_gap() {
+        let firsts = vec![(0.9, vec![1.0, 0.0]), (0.1, vec![0.0, 1.0])];
+        let gap = |b: &[f64]| if b[0] == 1.0 { 0.01 } else { 0.5 };
+        assert_eq!(widest_first(&firsts, gap, 0.099), Some(&[0.0, 1.0][..]));
+        assert_eq!(widest_first(&firsts, gap, 0.1), None);
+        let even = |_: &[f64]| 0.5;
+        assert_eq!(widest_first(&firsts, even, 0.1), Some(&[1.0, 0.0][..]));
     }
 
     /// Corners 10 and 20, points (½, ½) at 12 (15 − 3) and (¼, ¾) at 16
