@@ -627,6 +627,99 @@ mod tests {
         assert_eq!(l.last_update().learned, 6, "the top level's choices, sampled under `single_option = \"train\"`");
     }
 
+    /// The update's statistics against their definitions, on two episodes
+    /// of `Chain` with two one-step options (the top level's choice
+    /// sampled, the options' steps fixed), two epochs of one minibatch:
+    /// `learned`, the mean and mean |·| of the advantages over the sampled
+    /// decisions, the critic's loss Σ A² / N over all N; the entropy, the
+    /// mean `ρ − 1 − ln ρ` and the clipped fraction over both epochs'
+    /// sampled decisions (the first at the old policy, ρ = 1; the second at
+    /// the actor after one step, taken from the same update run for one
+    /// epoch); the actor's gradient norm, the second epoch's, with `c_π =
+    /// 1 / n` and `c_H = entropy / n`.
+    #[test]
+    fn update_statistics_are_their_definitions() {
+        use crate::agent::tests::Chain;
+        use crate::options::{InitiationSet, OptionDef, OptionPolicy, OptionSet, Termination};
+        let o = |name: &str| OptionDef {
+            name: name.into(),
+            policy: OptionPolicy::Fixed(vec![0]),
+            termination: Termination::Always,
+        };
+        let set = OptionSet::new(1, vec![o("a"), o("b")], vec![InitiationSet::everywhere(2); 2]).unwrap();
+        let (clip, entropy) = (0.2f32, 0.5f32);
+        let config = super::super::LearnerConfig {
+            algorithm: super::super::Algorithm::Ppo,
+            learning_rate: 0.05,
+            rollout: Some(1000),
+            minibatch: Some(1000),
+            epochs: Some(2),
+            clip: Some(clip),
+            entropy: Some(entropy),
+            max_grad_norm: Some(1e9),
+            ..Default::default()
+        };
+        let mut l = Learner::new(set, 1, config, &mut Rng::seed_from_u64(0));
+        let mut rng = Rng::seed_from_u64(5);
+        for _ in 0..2 {
+            l.run_episode(&mut Chain(0), &mut rng).unwrap();
+        }
+        let mut before = l.clone();
+        let mut one_epoch = l.clone();
+        one_epoch.config.epochs = Some(1);
+        l.ppo_update(&mut Rng::seed_from_u64(9)).unwrap();
+        one_epoch.ppo_update(&mut Rng::seed_from_u64(9)).unwrap();
+        let stats = l.last_update();
+
+        let n = before.trace.len();
+        let (mut adv, mut targets) = (vec![0.0f32; n], vec![0.0f32; n]);
+        before.gae(&mut adv, &mut targets);
+        let t = &before.trace;
+        let sampled: Vec<usize> = (0..n).filter(|&e| t.slot[e] != NO_SLOT).collect();
+        assert_eq!((n, sampled.len()), (12, 6), "3 steps an episode, each a sampled choice and a fixed step");
+        assert_eq!((stats.decisions, stats.learned), (n, sampled.len()));
+        let close = |x: f32, y: f64, what: &str| {
+            assert!((x as f64 - y).abs() <= 1e-5 * y.abs().max(1e-3), "{what}: {x} against {y}")
+        };
+        let k = sampled.len() as f64;
+        close(stats.mean_advantage, sampled.iter().map(|&e| adv[e] as f64).sum::<f64>() / k, "mean advantage");
+        close(stats.mean_abs_advantage, sampled.iter().map(|&e| adv[e].abs() as f64).sum::<f64>() / k, "mean |A|");
+        close(stats.critic_loss, adv.iter().map(|&a| (a as f64).powi(2)).sum::<f64>() / n as f64, "critic loss");
+
+        let m = before.mask.len();
+        let old = |e: usize| &t.yhat[t.slot[e] as usize * m..(t.slot[e] as usize + 1) * m];
+        let h_old: f64 = sampled
+            .iter()
+            .map(|&e| {
+                let sum: f32 = old(e).iter().sum();
+                -old(e).iter().filter(|&&y| y > 0.0).map(|&y| (y / sum) as f64 * ((y / sum) as f64).ln()).sum::<f64>()
+            })
+            .sum();
+        let batch: Vec<u32> = (0..n as u32).collect();
+        let mut normalised = vec![0.0f32; n];
+        assert_eq!(normalise(t, &batch, &adv, &mut normalised), sampled.len());
+        let surrogate = Surrogate { clip, c_pi: 1.0 / k as f32, c_h: entropy / k as f32 };
+        let (mut h_new, mut kl, mut clipped) = (0.0f64, 0.0f64, 0usize);
+        let actor = &mut one_epoch.actor;
+        actor.zero_grad();
+        actor.train_entries(t, &batch, &mut |e, z, dout| {
+            dout.fill(0.0);
+            if t.slot[e] == NO_SLOT {
+                return;
+            }
+            let d = surrogate.gradient(z, old(e), t.chosen[e] as usize, normalised[e], dout);
+            h_new += d.entropy as f64;
+            kl += d.ratio as f64 - 1.0 - (d.ratio as f64).ln();
+            clipped += d.clipped as usize;
+        });
+        assert!(kl > 1e-4 && clipped > 0, "the first step moved the policy: KL {kl}, {clipped} clipped");
+        close(stats.entropy, (h_old + h_new) / (2.0 * k), "entropy");
+        close(stats.approx_kl, kl / (2.0 * k), "approximate KL");
+        assert_eq!(stats.clip_fraction, clipped as f32 / (2.0 * k) as f32);
+        let g = actor.grads();
+        close(stats.actor_grad_norm, dot(g, g).sqrt() as f64, "the actor's gradient norm");
+    }
+
     /// GAE(λ) where a fixed option's step is folded into the top-level
     /// choice before it (`fixed_steps = "skip"`): every entry is a choice
     /// that holds its step, so λ applies at each, the last of the rollout
