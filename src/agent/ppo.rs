@@ -533,6 +533,10 @@ mod tests {
     /// A learner of one fixed one-step option over one action, PPO with
     /// `rollout` and `minibatch`.
     fn ppo_learner(rollout: usize, minibatch: usize) -> Learner {
+        ppo_learner_with(rollout, minibatch, super::super::SingleOption::Train)
+    }
+
+    fn ppo_learner_with(rollout: usize, minibatch: usize, single_option: super::super::SingleOption) -> Learner {
         use crate::options::{InitiationSet, OptionDef, OptionPolicy, OptionSet, Termination};
         let o = OptionDef { name: "o".into(), policy: OptionPolicy::Fixed(vec![0]), termination: Termination::Always };
         let set = OptionSet::new(1, vec![o], vec![InitiationSet::everywhere(1)]).unwrap();
@@ -540,7 +544,7 @@ mod tests {
             algorithm: super::super::Algorithm::Ppo,
             rollout: Some(rollout),
             minibatch: Some(minibatch),
-            single_option: super::super::SingleOption::Train,
+            single_option,
             ..Default::default()
         };
         let mut l = Learner::new(set, 1, config, &mut Rng::seed_from_u64(0));
@@ -718,6 +722,40 @@ mod tests {
         assert_eq!(stats.clip_fraction, clipped as f32 / (2.0 * k) as f32);
         let g = actor.grads();
         close(stats.actor_grad_norm, dot(g, g).sqrt() as f64, "the actor's gradient norm");
+    }
+
+    /// A minibatch without a sampled decision steps the critic, not the
+    /// actor (Adam's moments would move it on a zero gradient); a rollout
+    /// without one reports 0, not 0 / 0, for the advantages, the entropy,
+    /// the KL and the clipping. One option and `single_option = "skip"`:
+    /// every decision fixed; with `"train"`, minibatches of one decision,
+    /// half of them the top level's sampled choice.
+    #[test]
+    fn minibatches_without_a_sampled_decision_leave_the_actor() {
+        use crate::agent::tests::Chain;
+        let mut l = ppo_learner_with(1000, 1, super::super::SingleOption::Skip);
+        l.config.epochs = Some(2);
+        let mut rng = Rng::seed_from_u64(4);
+        l.run_episode(&mut Chain(0), &mut rng).unwrap();
+        let n = l.trace.len();
+        assert!(n > 0 && l.trace.slot.iter().all(|&s| s == NO_SLOT), "{:?}", l.trace.slot);
+        l.ppo_update(&mut rng).unwrap();
+        let s = l.last_update();
+        assert_eq!((s.decisions, s.learned), (n, 0));
+        for (x, what) in [(s.mean_advantage, "mean advantage"), (s.mean_abs_advantage, "mean |A|")] {
+            assert_eq!(x, 0.0, "{what}");
+        }
+        assert_eq!((s.entropy, s.approx_kl, s.clip_fraction), (0.0, 0.0, 0.0));
+        assert_eq!((l.actor_adam.steps(), l.critic_adam.steps()), (0, 2 * n as i32), "minibatches of one");
+
+        let mut l = ppo_learner(1000, 1);
+        l.config.epochs = Some(1);
+        l.run_episode(&mut Chain(0), &mut rng).unwrap();
+        let sampled = l.trace.slot.iter().filter(|&&s| s != NO_SLOT).count() as i32;
+        let n = l.trace.len() as i32;
+        assert!(0 < sampled && sampled < n, "{:?}", l.trace.slot);
+        l.ppo_update(&mut rng).unwrap();
+        assert_eq!((l.actor_adam.steps(), l.critic_adam.steps()), (sampled, n));
     }
 
     /// GAE(λ) where a fixed option's step is folded into the top-level
