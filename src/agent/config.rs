@@ -64,6 +64,11 @@ pub struct LearnerConfig {
     pub gae_lambda: Option<f32>,
     /// PPO: weight of the entropy bonus (0.0).
     pub entropy: Option<f32>,
+    /// PPO: the entropy bonus falls linearly from `entropy` to 0 over this
+    /// many of the run's episodes, then stays 0 (unset: constant). An early
+    /// bonus keeps the top level from settling on the first plateau
+    /// (Tiger's "listen forever"); see docs/defaults.md.
+    pub entropy_episodes: Option<usize>,
     /// PPO: weight of the value loss (0.5).
     pub value_coef: Option<f32>,
     /// PPO: the gradients of both networks are scaled together to this
@@ -145,6 +150,8 @@ pub struct Ppo {
     pub gae_lambda: f32,
     /// Entropy bonus weight.
     pub entropy: f32,
+    /// Episodes over which the entropy bonus falls to 0 (`None`: constant).
+    pub entropy_episodes: Option<usize>,
     /// Value loss weight.
     pub value_coef: f32,
     /// Largest L2 norm of the gradient of both networks.
@@ -155,6 +162,17 @@ pub struct Ppo {
     pub envs: usize,
 }
 
+impl Ppo {
+    /// The entropy bonus' weight after `episodes` episodes: `entropy`, or
+    /// with `entropy_episodes` its linear fall to 0.
+    pub fn entropy_at(&self, episodes: usize) -> f32 {
+        match self.entropy_episodes {
+            Some(n) => self.entropy * (1.0 - episodes as f32 / n as f32).max(0.0),
+            None => self.entropy,
+        }
+    }
+}
+
 impl Default for Ppo {
     fn default() -> Self {
         Ppo {
@@ -163,6 +181,7 @@ impl Default for Ppo {
             minibatch: 64,
             gae_lambda: 0.95,
             entropy: 0.0,
+            entropy_episodes: None,
             value_coef: 0.5,
             max_grad_norm: 0.5,
             rollout: 2048,
@@ -335,6 +354,7 @@ impl LearnerConfig {
             minibatch: None,
             gae_lambda: None,
             entropy: None,
+            entropy_episodes: None,
             value_coef: None,
             max_grad_norm: None,
             rollout: None,
@@ -458,6 +478,7 @@ impl LearnerConfig {
             ("minibatch", self.minibatch.is_some()),
             ("gae_lambda", self.gae_lambda.is_some()),
             ("entropy", self.entropy.is_some()),
+            ("entropy_episodes", self.entropy_episodes.is_some()),
             ("value_coef", self.value_coef.is_some()),
             ("max_grad_norm", self.max_grad_norm.is_some()),
             ("rollout", self.rollout.is_some()),
@@ -480,6 +501,7 @@ impl LearnerConfig {
             ("minibatch", p.minibatch, 1_000_000),
             ("rollout", p.rollout, 10_000_000),
             ("envs", p.envs, MAX_ENVS),
+            ("entropy_episodes", p.entropy_episodes.unwrap_or(1), 1_000_000_000),
         ] {
             if v == 0 || v > max {
                 return Err(ConfigError::Range { key, max, found: v });
@@ -547,6 +569,7 @@ impl LearnerConfig {
             minibatch: self.minibatch.unwrap_or(d.minibatch),
             gae_lambda: self.gae_lambda.unwrap_or(d.gae_lambda),
             entropy: self.entropy.unwrap_or(d.entropy),
+            entropy_episodes: self.entropy_episodes.or(d.entropy_episodes),
             value_coef: self.value_coef.unwrap_or(d.value_coef),
             max_grad_norm: self.max_grad_norm.unwrap_or(d.max_grad_norm),
             rollout: self.rollout.unwrap_or(d.rollout),
@@ -568,5 +591,29 @@ mod tests {
         assert_eq!(c.describe(), "ppo (clip = 0.1, learning_rate = 0.0003)");
         assert_eq!(LearnerConfig::default().describe(), "reinforce (the defaults)");
         assert_eq!(c.to_table()["clip"], toml::Value::Float(0.1));
+    }
+
+    /// `entropy_episodes = 100`: the weight 0.05 falls to 0.025 at 50
+    /// episodes and 0 at 100, and stays there; unset, it stays 0.05. The
+    /// key is PPO's and counts from 1.
+    #[test]
+    fn the_entropy_bonus_falls_linearly_over_entropy_episodes() {
+        let ppo = |entropy_episodes| LearnerConfig {
+            algorithm: Algorithm::Ppo,
+            entropy: Some(0.05),
+            entropy_episodes,
+            ..Default::default()
+        };
+        let p = ppo(Some(100)).ppo();
+        let at: Vec<f32> = [0, 50, 100, 150].iter().map(|&e| p.entropy_at(e)).collect();
+        assert_eq!(at, [0.05, 0.025, 0.0, 0.0]);
+        assert_eq!(ppo(None).ppo().entropy_at(1_000_000), 0.05);
+        assert_eq!(ppo(Some(100)).check(), Ok(()));
+        assert_eq!(
+            ppo(Some(0)).check(),
+            Err(ConfigError::Range { key: "entropy_episodes", max: 1_000_000_000, found: 0 })
+        );
+        let reinforce = LearnerConfig { entropy_episodes: Some(100), ..Default::default() };
+        assert_eq!(reinforce.check(), Err(ConfigError::PpoOnly { key: "entropy_episodes" }));
     }
 }

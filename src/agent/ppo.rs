@@ -152,7 +152,8 @@ impl Learner {
             for batch in self.minibatches(whole_episodes, rng) {
                 let t = &self.trace;
                 let n_sampled = normalise(t, &batch, &advantages, &mut normalised);
-                let (c_pi, c_h) = (1.0 / n_sampled.max(1) as f32, p.entropy / n_sampled.max(1) as f32);
+                let c_pi = 1.0 / n_sampled.max(1) as f32;
+                let c_h = p.entropy_at(self.episodes) / n_sampled.max(1) as f32;
                 self.actor.train_entries(t, &batch, &mut |e, z, dout| {
                     dout.fill(0.0);
                     let slot = t.slot[e];
@@ -439,6 +440,18 @@ mod tests {
                 inside += 1;
             }
             assert_eq!(dout[1], 0.0, "a masked output has no gradient");
+            // The entropy it reports: the discrete part's, and each
+            // Gaussian's log σ + ½ ln(2πe).
+            let y: Vec<f64> = (0..m).map(|j| if old[j] > 0.0 { sigmoid(z[j]) as f64 } else { 0.0 }).collect();
+            let sum: f64 = y.iter().sum();
+            let h: f64 = -y.iter().filter(|&&y| y > 0.0).map(|y| y / sum * (y / sum).ln()).sum::<f64>()
+                + (0..d)
+                    .map(|i| {
+                        (ln_sigma0 + z[m + d + i]) as f64
+                            + 0.5 * (2.0 * std::f64::consts::PI * std::f64::consts::E).ln()
+                    })
+                    .sum::<f64>();
+            assert!((step.entropy as f64 - h).abs() < 1e-5, "case {case}: entropy {} against {h}", step.entropy);
             let r = step.ratio as f64;
             if (r - 1.2).abs() < 1e-3 || (r - 0.8).abs() < 1e-3 {
                 continue;
