@@ -616,4 +616,48 @@ mod tests {
         let reinforce = LearnerConfig { entropy_episodes: Some(100), ..Default::default() };
         assert_eq!(reinforce.check(), Err(ConfigError::PpoOnly { key: "entropy_episodes" }));
     }
+
+    /// PPO's settings at their bounds: a count at its largest passes and
+    /// one past it is refused, a minibatch as large as the rollout passes,
+    /// and a clip of 0 or ∞, an infinite entropy or value weight, and a
+    /// max_grad_norm of 0 are refused, each naming its key.
+    #[test]
+    fn ppo_settings_are_checked_at_their_bounds() {
+        let ppo = LearnerConfig { algorithm: Algorithm::Ppo, rollout: Some(10_000_000), ..Default::default() };
+        let with = |f: &dyn Fn(&mut LearnerConfig)| {
+            let mut c = ppo;
+            f(&mut c);
+            c.check()
+        };
+        assert_eq!(with(&|c| c.epochs = Some(10_000)), Ok(()));
+        assert_eq!(
+            with(&|c| c.epochs = Some(10_001)),
+            Err(ConfigError::Range { key: "epochs", max: 10_000, found: 10_001 })
+        );
+        assert_eq!(with(&|c| c.epochs = Some(0)), Err(ConfigError::Range { key: "epochs", max: 10_000, found: 0 }));
+        assert_eq!(
+            with(&|c| c.minibatch = Some(10_000_000)),
+            Err(ConfigError::Range { key: "minibatch", max: 1_000_000, found: 10_000_000 })
+        );
+        assert_eq!(with(&|c| (c.minibatch, c.rollout) = (Some(100), Some(100))), Ok(()));
+        assert_eq!(
+            with(&|c| (c.minibatch, c.rollout) = (Some(101), Some(100))),
+            Err(ConfigError::MinibatchOverRollout { minibatch: 101, rollout: 100 })
+        );
+        for clip in [0.0, f32::INFINITY] {
+            assert_eq!(with(&|c| c.clip = Some(clip)), Err(ConfigError::Positive { key: "clip", found: clip }));
+        }
+        assert_eq!(with(&|c| c.clip = Some(1e-6)), Ok(()));
+        assert_eq!(with(&|c| c.entropy = Some(0.0)), Ok(()));
+        assert_eq!(
+            with(&|c| c.entropy = Some(f32::INFINITY)),
+            Err(ConfigError::Negative { key: "entropy", found: f32::INFINITY })
+        );
+        assert_eq!(
+            with(&|c| c.value_coef = Some(f32::INFINITY)),
+            Err(ConfigError::Negative { key: "value_coef", found: f32::INFINITY })
+        );
+        assert_eq!(with(&|c| c.max_grad_norm = Some(0.0)), Err(ConfigError::MaxGradNorm(0.0)));
+        assert_eq!(with(&|c| c.entropy_episodes = Some(1_000_000_000)), Ok(()));
+    }
 }
