@@ -147,13 +147,14 @@ impl Learner {
         let whole_episodes =
             self.config.network == super::Network::Lstm && self.config.lstm_input == super::LstmInput::Recurrent;
         let mut normalised = vec![0.0f32; n];
+        // The bonus' weight at this update (`entropy_episodes`: falling).
+        let entropy_weight = p.entropy_at(self.episodes);
         let (mut clipped, mut kl, mut entropy, mut counted) = (0usize, 0.0f64, 0.0f64, 0usize);
         for _ in 0..p.epochs {
             for batch in self.minibatches(whole_episodes, rng) {
                 let t = &self.trace;
                 let n_sampled = normalise(t, &batch, &advantages, &mut normalised);
-                let c_pi = 1.0 / n_sampled.max(1) as f32;
-                let c_h = p.entropy_at(self.episodes) / n_sampled.max(1) as f32;
+                let (c_pi, c_h) = (1.0 / n_sampled.max(1) as f32, entropy_weight / n_sampled.max(1) as f32);
                 self.actor.train_entries(t, &batch, &mut |e, z, dout| {
                     dout.fill(0.0);
                     let slot = t.slot[e];
@@ -735,6 +736,43 @@ mod tests {
         assert_eq!(stats.clip_fraction, clipped as f32 / (2.0 * k) as f32);
         let g = actor.grads();
         close(stats.actor_grad_norm, dot(g, g).sqrt() as f64, "the actor's gradient norm");
+    }
+
+    /// The update uses the bonus' weight at the learner's episode count:
+    /// after 2 episodes, `entropy_episodes = 2` has brought 0.5 to 0, and
+    /// the update is the one without a bonus; `entropy_episodes = 4` (0.25
+    /// left) is not.
+    #[test]
+    fn the_update_takes_the_entropy_weight_at_its_episode() {
+        use crate::agent::tests::Chain;
+        use crate::options::{InitiationSet, OptionDef, OptionPolicy, OptionSet, Termination};
+        let o = |name: &str| OptionDef {
+            name: name.into(),
+            policy: OptionPolicy::Fixed(vec![0]),
+            termination: Termination::Always,
+        };
+        let set = OptionSet::new(1, vec![o("a"), o("b")], vec![InitiationSet::everywhere(2); 2]).unwrap();
+        let config = super::super::LearnerConfig {
+            algorithm: super::super::Algorithm::Ppo,
+            rollout: Some(1000),
+            minibatch: Some(1000),
+            ..Default::default()
+        };
+        let mut l = Learner::new(set, 1, config, &mut Rng::seed_from_u64(0));
+        let mut rng = Rng::seed_from_u64(5);
+        for _ in 0..2 {
+            l.run_episode(&mut Chain(0), &mut rng).unwrap();
+        }
+        assert_eq!(l.episodes, 2);
+        let updated = |entropy: f32, entropy_episodes: Option<usize>| {
+            let mut l = l.clone();
+            (l.config.entropy, l.config.entropy_episodes) = (Some(entropy), entropy_episodes);
+            l.ppo_update(&mut Rng::seed_from_u64(9)).unwrap();
+            l.actor.params().to_vec()
+        };
+        let none = updated(0.0, None);
+        assert_eq!(updated(0.5, Some(2)), none);
+        assert_ne!(updated(0.5, Some(4)), none);
     }
 
     /// A minibatch without a sampled decision steps the critic, not the
