@@ -76,6 +76,16 @@ impl ObsKind {
     }
 }
 
+/// `env.step`'s result as the 5-tuple Gymnasium's API returns; `fields`
+/// names its parts in the error (a vector env's are plural).
+pub(crate) fn step_result<'py>(r: Bound<'py, PyAny>, fields: &str) -> PyResult<Bound<'py, PyTuple>> {
+    let r = r.cast_into::<PyTuple>().map_err(|_| PyTypeError::new_err(format!("env.step must return ({fields})")))?;
+    if r.len() != 5 {
+        return Err(PyTypeError::new_err(format!("env.step must return ({fields}), found {} values", r.len())));
+    }
+    Ok(r)
+}
+
 static ASARRAY: PyOnceLock<Py<PyAny>> = PyOnceLock::new();
 
 /// Writes the Python observation `o` into `obs`.
@@ -190,15 +200,7 @@ impl GymEnv {
         let result = Python::attach(|py| -> PyResult<Step> {
             let a = action(py)?;
             let r = self.env.bind(py).call_method1(pyo3::intern!(py, "step"), (a,))?;
-            let r = r
-                .cast_into::<PyTuple>()
-                .map_err(|_| PyTypeError::new_err("env.step must return (obs, reward, terminated, truncated, info)"))?;
-            if r.len() != 5 {
-                return Err(PyTypeError::new_err(format!(
-                    "env.step must return (obs, reward, terminated, truncated, info), found {} values",
-                    r.len()
-                )));
-            }
+            let r = step_result(r, "obs, reward, terminated, truncated, info")?;
             read_observation(py, &self.kind, &r.get_item(0)?, observation)?;
             let reward: f64 = r.get_item(1)?.extract()?;
             let terminated: bool = r.get_item(2)?.is_truthy()?;

@@ -8,7 +8,7 @@
 
 use crate::continuous::{box_action, Cast};
 use crate::learner::{bar, learn_error, CHUNK};
-use crate::pyenv::{read_observation, take_pending, ObsKind};
+use crate::pyenv::{read_observation, step_result, take_pending, ObsKind};
 use crate::spaces::ActionKind;
 use numpy::{PyArray1, PyArrayMethods};
 use ooi::agent::Lanes;
@@ -99,15 +99,7 @@ pub(crate) fn train_vector(
             }
         }
         let r = env.call_method1("step", (batch.to_python(py)?,))?;
-        let r = r
-            .cast_into::<PyTuple>()
-            .map_err(|_| PyTypeError::new_err("env.step must return (obs, rewards, terminated, truncated, infos)"))?;
-        if r.len() != 5 {
-            return Err(PyTypeError::new_err(format!(
-                "env.step must return (obs, rewards, terminated, truncated, infos), found {} values",
-                r.len()
-            )));
-        }
+        let r = step_result(r, "obs, rewards, terminated, truncated, infos")?;
         let obs = r.get_item(0)?;
         let rewards: Vec<f64> = as_array(py, &r.get_item(1)?, "float64")?;
         let terminated: Vec<bool> = as_array(py, &r.get_item(2)?, "bool")?;

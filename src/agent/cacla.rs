@@ -1005,6 +1005,17 @@ mod tests {
         assert!(a.running.is_none(), "an episode starts with no option under way");
     }
 
+    /// Two options that act their argument, anywhere: `p` over [1, 5] and
+    /// `q` over the box from `q_low` to `q_high`, under actions in [0, 1].
+    fn p_and_q(q_low: [f32; 2], q_high: [f32; 2]) -> ContinuousOptions {
+        use crate::options::parametric::ActArgument;
+        use crate::options::InitiationSet;
+        let p = ContinuousOption::new("p", vec![1.0], vec![5.0], Arc::new(ActArgument)).unwrap();
+        let q = ContinuousOption::new("q", q_low.to_vec(), q_high.to_vec(), Arc::new(ActArgument)).unwrap();
+        let actions = Bounds::new("actions", vec![0.0], vec![1.0]).unwrap();
+        ContinuousOptions::new(actions, vec![p, q], vec![InitiationSet::everywhere(2); 2]).unwrap()
+    }
+
     /// θ drawn for a training step is `clip(c + h (u + σ ε))`, `u` the
     /// actor's output for the option's head, `ε` the RNG's next standard
     /// normals; its record keeps the features, the target `(θ − c) / h` (0
@@ -1014,13 +1025,8 @@ mod tests {
     #[test]
     fn an_argument_is_the_box_centre_plus_half_width_times_the_draw() {
         use super::super::ArgumentLearner;
-        use crate::options::parametric::ActArgument;
-        use crate::options::InitiationSet;
         use rand::Rng as _;
-        let p = ContinuousOption::new("p", vec![1.0], vec![5.0], Arc::new(ActArgument)).unwrap();
-        let q = ContinuousOption::new("q", vec![-2.0, 3.0], vec![0.0, 3.0], Arc::new(ActArgument)).unwrap();
-        let actions = Bounds::new("actions", vec![0.0], vec![1.0]).unwrap();
-        let options = ContinuousOptions::new(actions, vec![p, q], vec![InitiationSet::everywhere(2); 2]).unwrap();
+        let options = p_and_q([-2.0, 3.0], [0.0, 3.0]);
         let mut rng = Rng::seed_from_u64(3);
         let config = CaclaConfig { sigma: 0.3, hidden: 5, ..Default::default() };
         let mut c = Cacla::new(options.clone(), 3, LearnerConfig::default(), config, &mut rng).unwrap();
@@ -1076,13 +1082,8 @@ mod tests {
     /// weights moved off their zero start.
     #[test]
     fn an_update_s_output_gradient_is_that_of_its_rule() {
-        use crate::options::parametric::ActArgument;
-        use crate::options::InitiationSet;
         use rand::Rng as _;
-        let p = ContinuousOption::new("p", vec![1.0], vec![5.0], Arc::new(ActArgument)).unwrap();
-        let q = ContinuousOption::new("q", vec![-2.0, 1.0], vec![0.0, 3.0], Arc::new(ActArgument)).unwrap();
-        let actions = Bounds::new("actions", vec![0.0], vec![1.0]).unwrap();
-        let options = ContinuousOptions::new(actions, vec![p, q], vec![InitiationSet::everywhere(2); 2]).unwrap();
+        let options = p_and_q([-2.0, 1.0], [0.0, 3.0]);
         for (rule, delta, scale) in
             [(ArgumentRule::Cacla, 0.7, 1.0), (ArgumentRule::Gradient, -0.5, -0.5 / (0.3 * 0.3))]
         {
