@@ -318,11 +318,9 @@ class Learner:
                 raise ValueError(f"envs: {lanes} environments side by side need a vector env "
                                  "(gymnasium.vector.SyncVectorEnv or gymnasium.make_vec); this is a single env")
             return self._core.learn_python(env, episodes, progress, list(mine.shape), cast)
-        n = self._vector_size(env)
-        if self._core.uses_argument_actor:
-            raise ValueError("env: CACLA's argument actor learns from one environment at a time: train on one env, "
-                             "or learn θ with the network (argument_rule=\"policy\")")
-        return self._core.learn_vector(env, n, episodes, progress, _same_step(env), list(mine.shape), cast)
+        # CACLA's argument actor follows one env at a time: the core refuses a vector env for it (ValueError).
+        return self._core.learn_vector(env, self._vector_size(env), episodes, progress, _same_step(env),
+                                       list(mine.shape), cast)
 
     def _vector_size(self, env: VectorEnv) -> int:
         """The vector env's ``num_envs``, checked against the ``envs`` setting."""
