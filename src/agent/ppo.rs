@@ -645,6 +645,26 @@ mod tests {
         assert_eq!(l.last_update().learned, 6, "the top level's choices, sampled under `single_option = \"train\"`");
     }
 
+    /// A PPO learner of two one-step options (fixed policies: the top
+    /// level's choice is the one sampled decision) after two episodes of
+    /// `Chain` (12 decisions, 6 sampled), before its first update.
+    fn two_episodes_of_two_options(config: super::super::LearnerConfig) -> Learner {
+        use crate::agent::tests::Chain;
+        use crate::options::{InitiationSet, OptionDef, OptionPolicy, OptionSet, Termination};
+        let o = |name: &str| OptionDef {
+            name: name.into(),
+            policy: OptionPolicy::Fixed(vec![0]),
+            termination: Termination::Always,
+        };
+        let set = OptionSet::new(1, vec![o("a"), o("b")], vec![InitiationSet::everywhere(2); 2]).unwrap();
+        let mut l = Learner::new(set, 1, config, &mut Rng::seed_from_u64(0));
+        let mut rng = Rng::seed_from_u64(5);
+        for _ in 0..2 {
+            l.run_episode(&mut Chain(0), &mut rng).unwrap();
+        }
+        l
+    }
+
     /// The update's statistics against their definitions, on two episodes
     /// of `Chain` with two one-step options (the top level's choice
     /// sampled, the options' steps fixed), two epochs of one minibatch:
@@ -657,14 +677,6 @@ mod tests {
     /// 1 / n` and `c_H = entropy / n`.
     #[test]
     fn update_statistics_are_their_definitions() {
-        use crate::agent::tests::Chain;
-        use crate::options::{InitiationSet, OptionDef, OptionPolicy, OptionSet, Termination};
-        let o = |name: &str| OptionDef {
-            name: name.into(),
-            policy: OptionPolicy::Fixed(vec![0]),
-            termination: Termination::Always,
-        };
-        let set = OptionSet::new(1, vec![o("a"), o("b")], vec![InitiationSet::everywhere(2); 2]).unwrap();
         let (clip, entropy) = (0.2f32, 0.5f32);
         let config = super::super::LearnerConfig {
             algorithm: super::super::Algorithm::Ppo,
@@ -677,11 +689,7 @@ mod tests {
             max_grad_norm: Some(1e9),
             ..Default::default()
         };
-        let mut l = Learner::new(set, 1, config, &mut Rng::seed_from_u64(0));
-        let mut rng = Rng::seed_from_u64(5);
-        for _ in 0..2 {
-            l.run_episode(&mut Chain(0), &mut rng).unwrap();
-        }
+        let mut l = two_episodes_of_two_options(config);
         let mut before = l.clone();
         let mut one_epoch = l.clone();
         one_epoch.config.epochs = Some(1);
@@ -744,25 +752,13 @@ mod tests {
     /// left) is not.
     #[test]
     fn the_update_takes_the_entropy_weight_at_its_episode() {
-        use crate::agent::tests::Chain;
-        use crate::options::{InitiationSet, OptionDef, OptionPolicy, OptionSet, Termination};
-        let o = |name: &str| OptionDef {
-            name: name.into(),
-            policy: OptionPolicy::Fixed(vec![0]),
-            termination: Termination::Always,
-        };
-        let set = OptionSet::new(1, vec![o("a"), o("b")], vec![InitiationSet::everywhere(2); 2]).unwrap();
         let config = super::super::LearnerConfig {
             algorithm: super::super::Algorithm::Ppo,
             rollout: Some(1000),
             minibatch: Some(1000),
             ..Default::default()
         };
-        let mut l = Learner::new(set, 1, config, &mut Rng::seed_from_u64(0));
-        let mut rng = Rng::seed_from_u64(5);
-        for _ in 0..2 {
-            l.run_episode(&mut Chain(0), &mut rng).unwrap();
-        }
+        let l = two_episodes_of_two_options(config);
         assert_eq!(l.episodes, 2);
         let updated = |entropy: f32, entropy_episodes: Option<usize>| {
             let mut l = l.clone();
