@@ -207,6 +207,10 @@ enum Command {
     /// option); the Monte-Carlo line replays its frozen policy at the same
     /// discount. Example: `ooi evaluate --pomdp tiger --agent results/tiger
     /// --agent-name random-oois`.
+    ///
+    /// An agent with no exact value (an LSTM's memory, continuous actions)
+    /// is refused with the reason; `--monte-carlo` values it, or any agent,
+    /// by the replayed episodes alone: one line, `monte-carlo: …`.
     #[command(group(clap::ArgGroup::new("what").required(true).args(["fsc", "agent"])))]
     Evaluate {
         /// A `.pomdp` file, or a shipped one: tiger, load-unload, abab.
@@ -230,6 +234,10 @@ enum Command {
         /// Seed of the Monte-Carlo check.
         #[arg(long, default_value_t = 1)]
         seed: u64,
+        /// With --agent: value by the Monte-Carlo check alone, for agents
+        /// that have no exact value (an LSTM's memory, continuous actions).
+        #[arg(long, requires = "agent")]
+        monte_carlo: bool,
         /// How to solve the chain: auto (dense LU up to 2,000 unknowns, value
         /// iteration above), dense or iterative.
         #[arg(long, default_value = "auto", value_parser = ["auto", "dense", "iterative"])]
@@ -528,7 +536,7 @@ fn list(kinds: &TaskKinds) -> Result<()> {
 /// What `ooi evaluate` values.
 enum Valued<'a> {
     Fsc(&'a str),
-    Agent { dir: &'a Path, name: &'a str, run: usize, episodes: usize, seed: u64 },
+    Agent { dir: &'a Path, name: &'a str, run: usize, episodes: usize, seed: u64, exact: bool },
 }
 
 /// `ooi evaluate`: an FSC's exact value and its Theorem 1 reduction's, or a
@@ -543,8 +551,8 @@ fn evaluate(pomdp: &str, what: Valued, solver: &str, kinds: &TaskKinds) -> Resul
     };
     let fsc = match what {
         Valued::Fsc(fsc) => fsc,
-        Valued::Agent { dir, name, run, episodes, seed } => {
-            return evaluate_agent(model, pomdp, (dir, name, run), episodes, seed, solver, kinds)
+        Valued::Agent { dir, name, run, episodes, seed, exact } => {
+            return evaluate_agent(model, pomdp, (dir, name, run, exact), episodes, seed, solver, kinds)
         }
     };
     let controller = ooi::fsc::Fsc::load(fsc).map_err(anyhow::Error::msg)?;
@@ -561,11 +569,12 @@ fn evaluate(pomdp: &str, what: Valued, solver: &str, kinds: &TaskKinds) -> Resul
 }
 
 /// `ooi evaluate --agent`: the exact value of run `run` of a trained agent
-/// on `model`, and the mean of its replayed returns.
+/// on `model` (unless `exact` is false), and the mean of its replayed
+/// returns.
 fn evaluate_agent(
     model: ooi::pomdp::Pomdp,
     pomdp: &str,
-    (dir, name, run): (&Path, &str, usize),
+    (dir, name, run, exact): (&Path, &str, usize, bool),
     episodes: usize,
     seed: u64,
     solver: ooi::evaluate::Solver,
@@ -588,16 +597,30 @@ fn evaluate_agent(
             model.observations.len()
         );
     }
-    let decisions = trained.decisions()?;
-    let exact = ooi::evaluate::evaluate_decisions(&model, &decisions, solver)
-        .map_err(|e| anyhow::anyhow!("agent `{name}` on {pomdp}: {e}"))?;
+    let exact = if exact {
+        let decisions = match trained.decisions() {
+            Err(e @ ooi::explain::ExplainError::NotMemoryless { .. }) => {
+                anyhow::bail!("{e}; give --monte-carlo to value it by replayed episodes alone")
+            }
+            other => other?,
+        };
+        let exact = ooi::evaluate::evaluate_decisions(&model, &decisions, solver)
+            .map_err(|e| anyhow::anyhow!("agent `{name}` on {pomdp}: {e}"))?;
+        Some(exact)
+    } else {
+        None
+    };
     if episodes == 0 {
         anyhow::bail!("--episodes: the Monte-Carlo check needs at least 1 episode");
     }
     let (mean, se) = trained.monte_carlo(std::sync::Arc::new(model), episodes, seed)?;
-    outln!("exact: {}", exact.value);
+    if let Some(exact) = &exact {
+        outln!("exact: {}", exact.value);
+    }
     outln!("monte-carlo: {mean} ± {se} ({episodes} episodes)");
-    eprintln!("solver: {exact}");
+    if let Some(exact) = exact {
+        eprintln!("solver: {exact}");
+    }
     Ok(())
 }
 
@@ -786,12 +809,12 @@ fn real_main(kinds: &TaskKinds) -> Result<()> {
             bounds(&pomdp, horizon, gamma, s, max_states)
         }
         Command::Solve { pomdp, nodes, out, seconds, seed } => solve(&pomdp, nodes, &out, seconds, seed),
-        Command::Evaluate { pomdp, fsc, agent, agent_name, run, episodes, seed, solver } => {
+        Command::Evaluate { pomdp, fsc, agent, agent_name, run, episodes, seed, solver, monte_carlo } => {
             let what = match (&fsc, &agent) {
                 (Some(fsc), _) => Valued::Fsc(fsc),
                 (None, Some(dir)) => {
                     let name = agent_name.as_deref().unwrap_or_default();
-                    Valued::Agent { dir, name, run, episodes, seed }
+                    Valued::Agent { dir, name, run, episodes, seed, exact: !monte_carlo }
                 }
                 (None, None) => unreachable!("clap requires --fsc or --agent"),
             };

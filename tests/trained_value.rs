@@ -103,6 +103,65 @@ fn exact_values_of_trained_agents_agree_with_monte_carlo() {
     assert_eq!(checked, 7);
 }
 
+/// `--monte-carlo` values an agent by its replayed episodes alone: an LSTM
+/// on the cue corridor, which no memoryless agent can value above 0 (the
+/// blank cells look alike, so a late choice is a coin and an early one
+/// costs 0.5), is valued near the 0.81 of choosing right after two steps,
+/// so the replay carries its memory through each episode and resets it
+/// between them; a memoryless agent gets the same estimate as beside its
+/// exact value.
+#[test]
+fn monte_carlo_values_an_lstm_that_has_no_exact_value() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let cue = write(d, "cue.pomdp", CUE);
+    let agents =
+        "[[agents]]\nname = \"lstm\"\n[[agents]]\nname = \"mlp\"\noptions = \"primitive\"\nnetwork = \"mlp\"\n";
+    let exp = experiment(d, "cue", &cue, 8, agents);
+    let out = d.join("cue");
+    train(&exp, &out);
+    let mc = |agent: &str| {
+        let o = ooi(&[
+            "evaluate",
+            "--pomdp",
+            &cue,
+            "--agent",
+            out.to_str().unwrap(),
+            "--agent-name",
+            agent,
+            "--monte-carlo",
+            "--episodes",
+            "5000",
+        ]);
+        assert!(o.status.success(), "{agent}: {}", stderr(&o));
+        let text = String::from_utf8_lossy(&o.stdout).into_owned();
+        assert_eq!(text.lines().count(), 1, "{text}");
+        assert!(!stderr(&o).contains("solver"), "{}", stderr(&o));
+        let line = text.trim_end().strip_prefix("monte-carlo: ").expect("monte-carlo line").to_string();
+        assert!(line.ends_with(" (5000 episodes)"), "{line}");
+        let (mean, rest) = line.split_once(" ± ").unwrap();
+        let se: f64 = rest.split_once(' ').unwrap().0.parse().unwrap();
+        (mean.parse::<f64>().unwrap(), se, line)
+    };
+    let (lstm, se, _) = mc("lstm");
+    assert!(lstm > 0.5 && lstm <= 0.81 + 3.0 * se, "the LSTM is valued at {lstm} ± {se}");
+    let (mlp, _, line) = mc("mlp");
+    assert!(mlp <= 0.0 + 0.02, "a memoryless agent cannot pass 0 here: {mlp}");
+    let o = ooi(&[
+        "evaluate",
+        "--pomdp",
+        &cue,
+        "--agent",
+        out.to_str().unwrap(),
+        "--agent-name",
+        "mlp",
+        "--episodes",
+        "5000",
+    ]);
+    let text = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert_eq!(text.lines().nth(1), Some(format!("monte-carlo: {line}").as_str()), "{text}");
+}
+
 /// What has no exact value says why, on one line, with exit 2.
 #[test]
 fn agents_without_an_exact_value_are_refused_with_the_reason() {
@@ -131,6 +190,7 @@ fn agents_without_an_exact_value_are_refused_with_the_reason() {
     };
     let agent = |name: &'static str| ["evaluate", "--pomdp", "tiger", "--agent", dir_s, "--agent-name", name];
     refused(&agent("lstm"), "its LSTM's memory is not finite");
+    refused(&agent("lstm"), "; give --monte-carlo to value it by replayed episodes alone");
     // The Monte-Carlo check is bounded (issue 34): 10⁷ episodes of Tiger's
     // 405 steps at γ = 0.95 are past 10⁹ steps.
     refused(

@@ -6,7 +6,9 @@ Not part of CI (POPGym comes from PyPI in a venv of its own; see README-defaults
 - ``pomdp:FILE``: a Cassandra ``.pomdp`` file (the shipped ``tiger``, ``abab``, or a path), trained by
   ``ooi run`` on an experiment file this script writes (one agent per candidate, ``gamma`` the file's
   discount); the level is the last 10%'s mean return, as for every task (an LSTM has no exact value), and
-  memoryless agents are also valued **exactly** at the file's discount by ``ooi evaluate --agent``.
+  memoryless agents are also valued **exactly** at the file's discount by ``ooi evaluate --agent``; every
+  agent, the LSTM too, gets the discounted value of 2,000 replayed episodes (``monte_carlo``; an LSTM's by
+  ``ooi evaluate --agent --monte-carlo``).
 - ``paper:NAME``: a built-in paper task (``treemaze``, ``object-gathering``, ``duplicated-input``) with the
   default agent's options (no option set), trained by ``ooi run``; the level is the mean return of the last
   10% of episodes.
@@ -133,8 +135,12 @@ def run_file_task(args, task: str, candidates: list[str], seeds: list[int], rows
                    "level": finals[c], "seconds": time.perf_counter() - start,
                    "steps_per_s": speed[c] * sum(lengths) / max(1, len(lengths)), "valued_by": "last 10%"}
             if kind == "pomdp":
-                e = subprocess.run([args.ooi, "evaluate", "--pomdp", str(path), "--agent", str(out), "--agent-name", c,
-                                    "--episodes", "2000"], capture_output=True, text=True)
+                cmd = [args.ooi, "evaluate", "--pomdp", str(path), "--agent", str(out), "--agent-name", c,
+                       "--episodes", "2000"]
+                e = subprocess.run(cmd, capture_output=True, text=True)
+                if "give --monte-carlo" in e.stderr:
+                    # An LSTM has no exact value: its discounted value by replayed episodes alone.
+                    e = subprocess.run(cmd + ["--monte-carlo"], capture_output=True, text=True)
                 exact = re.search(r"^exact: (\S+)", e.stdout, re.M)
                 mc = re.search(r"^monte-carlo: (\S+)", e.stdout, re.M)
                 if exact:
