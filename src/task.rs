@@ -338,8 +338,23 @@ impl TaskKinds {
         self.kinds.iter().map(|(k, _)| k.as_str()).collect()
     }
 
-    /// The task of `[environment]`: its `kind` and its parameters.
+    /// The task of `[environment]`: its `kind` and its parameters, seen
+    /// through its last `history` steps if the table says so (any kind:
+    /// [`WithHistory`]).
     pub fn build(&self, mut environment: toml::Table) -> Result<Arc<dyn Task>, String> {
+        let history = environment.remove("history").map(|v| crate::envs::history::check_history(&v)).transpose()?;
+        let task = self.build_kind(environment)?;
+        match history {
+            None => Ok(task),
+            Some(_) if task.continuous_environment().is_some() => Err(
+                "`history` applies to environments with discrete actions; this one's are continuous (remove `history`)"
+                    .into(),
+            ),
+            Some(k) => Ok(Arc::new(WithHistory { task, k })),
+        }
+    }
+
+    fn build_kind(&self, mut environment: toml::Table) -> Result<Arc<dyn Task>, String> {
         let names = self.names().join(", ");
         let kind = match environment.remove("kind") {
             Some(toml::Value::String(k)) => k,
@@ -352,6 +367,33 @@ impl TaskKinds {
             .find(|(k, _)| *k == kind)
             .ok_or_else(|| format!("unknown kind `{kind}`; the kinds are: {names}"))?;
         build(environment)
+    }
+}
+
+/// A task whose agents see its environment through the last `k` steps
+/// ([`History`](crate::envs::history::History)); everything else is the
+/// task's own.
+#[derive(Debug)]
+pub struct WithHistory {
+    task: Arc<dyn Task>,
+    k: usize,
+}
+
+impl Task for WithHistory {
+    fn environment(&self) -> Box<dyn Environment> {
+        Box::new(crate::envs::history::History::new(self.task.environment(), self.k))
+    }
+    fn option_set_names(&self) -> Vec<String> {
+        self.task.option_set_names()
+    }
+    fn option_set(&self, name: &str) -> Option<OptionSet> {
+        self.task.option_set(name)
+    }
+    fn expert(&self, option_set: &str) -> Option<(OptionSet, FixedTopLevel)> {
+        self.task.expert(option_set)
+    }
+    fn optimum(&self) -> Option<f32> {
+        self.task.optimum()
     }
 }
 

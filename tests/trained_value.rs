@@ -162,6 +162,70 @@ fn monte_carlo_values_an_lstm_that_has_no_exact_value() {
     assert_eq!(text.lines().nth(1), Some(format!("monte-carlo: {line}").as_str()), "{text}");
 }
 
+/// `history = 3` in `[environment]`: a memoryless MLP that sees the last 3
+/// steps learns the cue corridor, which no agent seeing one observation can
+/// value above 0; its value comes from the replay alone (`--monte-carlo`,
+/// the replay seeing the same window), and the exact value is refused with
+/// the reason.
+#[test]
+fn a_window_of_the_history_lets_a_memoryless_agent_learn_the_cue() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let cue = write(d, "cue.pomdp", CUE);
+    let agents = "[[agents]]\nname = \"window\"\noptions = \"primitive\"\nnetwork = \"mlp\"\nalgorithm = \"ppo\"\n";
+    let exp = experiment(d, "cue", &cue, 8, agents);
+    let text = std::fs::read_to_string(&exp).unwrap().replace("max_steps = 8\n", "max_steps = 8\nhistory = 3\n");
+    let exp = write(d, "cue-history.toml", &text);
+    let out = d.join("cue");
+    train(&exp, &out);
+    let dir_s = out.to_str().unwrap();
+    let args = ["evaluate", "--pomdp", &cue, "--agent", dir_s, "--agent-name", "window", "--episodes", "5000"];
+    let o = ooi(&args);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(
+        e.contains("it sees the last 3 steps (`history` in [environment])") && e.contains("give --monte-carlo"),
+        "{e}"
+    );
+    let o = ooi(&[&args[..], &["--monte-carlo"]].concat());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout).into_owned();
+    let mean: f64 = text.strip_prefix("monte-carlo: ").unwrap().split_once(' ').unwrap().0.parse().unwrap();
+    assert!(mean > 0.5, "the window agent is valued at {mean}: {text}");
+    // The same agent without the window cannot pass 0.
+    let flat = write(d, "cue-flat.toml", &std::fs::read_to_string(d.join("cue.toml")).unwrap());
+    let out = d.join("flat");
+    train(&flat, &out);
+    let o = ooi(&["evaluate", "--pomdp", &cue, "--agent", out.to_str().unwrap(), "--agent-name", "window"]);
+    let exact: f64 =
+        String::from_utf8_lossy(&o.stdout).lines().next().unwrap().strip_prefix("exact: ").unwrap().parse().unwrap();
+    assert!(exact <= 0.0, "{exact}");
+}
+
+/// `history` out of range, or on an environment with continuous actions,
+/// exits 2 naming `environment`.
+#[test]
+fn a_bad_history_is_refused_naming_the_field() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    for (env, needle) in [
+        ("kind = \"pomdp\"\nfile = \"tiger\"\nhistory = 0", "`history` must be an integer from 1 to 64"),
+        ("kind = \"pomdp\"\nfile = \"tiger\"\nhistory = \"8\"", "`history` must be an integer from 1 to 64"),
+        ("kind = \"dial\"\nhistory = 2", "`history` applies to environments with discrete actions"),
+    ] {
+        let exp = write(
+            d,
+            "bad.toml",
+            &format!("name = \"bad\"\nepisodes = 2\n[environment]\n{env}\n[[agents]]\nname = \"a\"\n"),
+        );
+        let o = ooi(&["run", &exp, "--out", d.join("out").to_str().unwrap(), "--quiet"]);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{env}: {e}");
+        assert!(e.contains("environment") && e.contains(needle), "{env}: {e}");
+        assert!(!d.join("out").exists(), "{env}: a refused file writes nothing");
+    }
+}
+
 /// What has no exact value says why, on one line, with exit 2.
 #[test]
 fn agents_without_an_exact_value_are_refused_with_the_reason() {

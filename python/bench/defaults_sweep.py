@@ -54,6 +54,9 @@ CANDIDATES: dict[str, tuple[str | None, dict]] = {
     "learned-4-paper-rule": ("learned-4", {"algorithm": "reinforce"}),
     "lstm-ppo": ("primitive", {"algorithm": "ppo", "network": "lstm"}),  # the default agent, written out
     "lstm-ppo-entropy": ("primitive", {"algorithm": "ppo", "network": "lstm", "entropy": 0.01}),
+    # The default agent with larger minibatches: fewer, less noisy Adam steps per rollout (session 13, Tiger).
+    "lstm-mb256": (None, {"minibatch": 256}),
+    "lstm-mb512": (None, {"minibatch": 512}),
     # The paper's turnkey agent and its control, at their defaults (the paper's rule): 4 learned options
     # with random OOIs drawn by the run's seed, and the same options without OOIs.
     "random-4": ("random-4", {}),

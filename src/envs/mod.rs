@@ -1,9 +1,11 @@
 //! The paper's environments, one file each; Dial, a continuous-action task
-//! whose best actions are known in closed form; and Khepera on continuous
-//! wheel speeds.
+//! whose best actions are known in closed form; Khepera on continuous
+//! wheel speeds; and [`history::History`], any of them seen through its
+//! last K steps.
 
 pub mod dial;
 pub mod duplicated_input;
+pub mod history;
 pub mod khepera;
 pub mod khepera_continuous;
 pub mod object_gathering;

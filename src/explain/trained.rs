@@ -107,10 +107,18 @@ impl Trained {
         &self.experiment.agents[self.agent].name
     }
 
-    /// Whether its network is memoryless (an MLP): its choices then depend
-    /// on (observation, option, previous option) alone.
+    /// Whether its network is memoryless (an MLP) and sees one observation
+    /// (no `history`): its choices then depend on (observation, option,
+    /// previous option) alone.
     pub fn memoryless(&self) -> bool {
-        self.experiment.agents[self.agent].learner.network == crate::agent::Network::Mlp
+        self.experiment.agents[self.agent].learner.network == crate::agent::Network::Mlp && self.history().is_none()
+    }
+
+    /// The steps its environment shows it (`history` of `[environment]`),
+    /// if more than the last observation.
+    pub fn history(&self) -> Option<usize> {
+        let h = self.experiment.environment.get("history")?;
+        crate::envs::history::check_history(h).ok()
     }
 
     /// Observation `x` as the environment shows it: its one-hot features
@@ -170,9 +178,14 @@ impl Trained {
                 limit: MAX_MONTE_CARLO_STEPS,
             });
         }
-        let mut env = PomdpEnv::new(model, horizon.max(1));
+        let pomdp: Box<dyn Environment> = Box::new(PomdpEnv::new(model, horizon.max(1)));
+        // The agent sees what it saw in training: its window, if it had one.
+        let mut env = match self.history() {
+            Some(k) => Box::new(crate::envs::history::History::new(pomdp, k)) as Box<dyn Environment>,
+            None => pomdp,
+        };
         let mut rng = Rng::seed_from_u64(seed);
-        let mut obs = Observation::for_env(&env);
+        let mut obs = Observation::for_env(env.as_ref());
         let mut hierarchy = self.learner.hierarchy().clone();
         let (mut sum, mut sum_sq) = (0.0f64, 0.0f64);
         let replay = |source| ExplainError::Replay {
@@ -209,6 +222,12 @@ impl Trained {
     /// discrete environment. Otherwise the reason it has none.
     pub fn decisions(&mut self) -> Result<Decisions, ExplainError> {
         let not = |reason: String| ExplainError::NotMemoryless { agent: self.name().to_string(), reason };
+        if let Some(k) = self.history() {
+            return Err(not(format!(
+                "it sees the last {k} steps (`history` in [environment]), so its choices depend on more than \
+                 (observation, option): it is no Markov chain over (state, observation, option)"
+            )));
+        }
         if !self.memoryless() {
             return Err(not("its LSTM's memory is not finite: its choices depend on the whole history, so it is \
                             no Markov chain over (state, observation, option)"
