@@ -57,6 +57,9 @@ CANDIDATES: dict[str, tuple[str | None, dict]] = {
     # The default agent with larger minibatches: fewer, less noisy Adam steps per rollout (session 13, Tiger).
     "lstm-mb256": (None, {"minibatch": 256}),
     "lstm-mb512": (None, {"minibatch": 512}),
+    # Memory without recurrence: a memoryless MLP under PPO over the last 8 steps (`[environment] history = 8`;
+    # pomdp: and paper: tasks only).
+    "window-8": ("primitive", {"history": 8, "network": "mlp", "algorithm": "ppo"}),
     # The paper's turnkey agent and its control, at their defaults (the paper's rule): 4 learned options
     # with random OOIs drawn by the run's seed, and the same options without OOIs.
     "random-4": ("random-4", {}),
@@ -113,25 +116,32 @@ def run_file_task(args, task: str, candidates: list[str], seeds: list[int], rows
     else:
         env = f'[environment]\nkind = "{name}"\n'
         learner = "[learner]\n"
-    for seed in seeds:
-        text = f'name = "sweep"\nruns = 1\nepisodes = {args.episodes}\nseed = {seed}\n{env}{learner}'
-        for c in candidates:
+    # A candidate's `history` is the environment's (`[environment] history`): one file per history.
+    groups: dict[int | None, list[str]] = {}
+    for c in candidates:
+        groups.setdefault(CANDIDATES[c][1].get("history"), []).append(c)
+    for seed, (history, group) in ((s, g) for s in seeds for g in groups.items()):
+        suffix = "" if history is None else f"-history-{history}"
+        text = f'name = "sweep"\nruns = 1\nepisodes = {args.episodes}\nseed = {seed}\n{env}'
+        text += ("" if history is None else f"history = {history}\n") + learner
+        for c in group:
             options, settings = CANDIDATES[c]
+            settings = {k: v for k, v in settings.items() if k != "history"}
             text += f'[[agents]]\nname = "{c}"\n{options_toml(options)}[agents.learner]\n{learner_toml(settings)}'
-        exp = work / f"seed-{seed}.toml"
+        exp = work / f"seed-{seed}{suffix}.toml"
         exp.write_text(text)
-        out = work / f"seed-{seed}"
+        out = work / f"seed-{seed}{suffix}"
         start = time.perf_counter()
         cmd = [args.ooi, "run", str(exp), "--out", str(out), "--jobs", str(args.jobs), "--quiet", "--resume"]
         r = subprocess.run(cmd, capture_output=True, text=True)
         if r.returncode != 0:
-            for c in candidates:
+            for c in group:
                 rows.append({"task": task, "candidate": c, "seed": seed, "note": f"ooi run: {r.stderr.strip()[-300:]}"})
             continue
         summary = json.loads((out / "summary.json").read_text())
         speed = {a["name"]: a["episodes_per_second"] for a in summary["agents"]}
         finals = {a["name"]: a["final_mean"] for a in summary["agents"]}
-        for c in candidates:
+        for c in group:
             csv_rows = (out / "runs" / c / "run-0.csv").read_text().splitlines()[1:]
             lengths = [int(line.split(",")[2]) for line in csv_rows]
             row = {"task": task, "candidate": c, "seed": seed, "episodes": args.episodes, "steps": sum(lengths),
@@ -142,7 +152,7 @@ def run_file_task(args, task: str, candidates: list[str], seeds: list[int], rows
                        "--episodes", "2000"]
                 e = subprocess.run(cmd, capture_output=True, text=True)
                 if "give --monte-carlo" in e.stderr:
-                    # An LSTM has no exact value: its discounted value by replayed episodes alone.
+                    # An LSTM, or a window of the history, has no exact value: its value by replayed episodes alone.
                     e = subprocess.run(cmd + ["--monte-carlo"], capture_output=True, text=True)
                 exact = re.search(r"^exact: (\S+)", e.stdout, re.M)
                 mc = re.search(r"^monte-carlo: (\S+)", e.stdout, re.M)
