@@ -210,7 +210,8 @@ enum Command {
     ///
     /// An agent with no exact value (an LSTM's memory, continuous actions)
     /// is refused with the reason; `--monte-carlo` values it, or any agent,
-    /// by the replayed episodes alone: one line, `monte-carlo: …`.
+    /// by the replayed episodes alone: one line, `monte-carlo: …`
+    /// (`--greedy`: of its most probable choices).
     #[command(group(clap::ArgGroup::new("what").required(true).args(["fsc", "agent"])))]
     Evaluate {
         /// A `.pomdp` file, or a shipped one: tiger, load-unload, abab.
@@ -238,6 +239,10 @@ enum Command {
         /// that have no exact value (an LSTM's memory, continuous actions).
         #[arg(long, requires = "agent")]
         monte_carlo: bool,
+        /// With --monte-carlo: replay the policy's most probable choice at
+        /// every decision instead of sampling it (the greedy policy).
+        #[arg(long, requires = "monte_carlo")]
+        greedy: bool,
         /// How to solve the chain: auto (dense LU up to 2,000 unknowns, value
         /// iteration above), dense or iterative.
         #[arg(long, default_value = "auto", value_parser = ["auto", "dense", "iterative"])]
@@ -536,7 +541,7 @@ fn list(kinds: &TaskKinds) -> Result<()> {
 /// What `ooi evaluate` values.
 enum Valued<'a> {
     Fsc(&'a str),
-    Agent { dir: &'a Path, name: &'a str, run: usize, episodes: usize, seed: u64, exact: bool },
+    Agent { dir: &'a Path, name: &'a str, run: usize, episodes: usize, seed: u64, exact: bool, greedy: bool },
 }
 
 /// `ooi evaluate`: an FSC's exact value and its Theorem 1 reduction's, or a
@@ -551,8 +556,8 @@ fn evaluate(pomdp: &str, what: Valued, solver: &str, kinds: &TaskKinds) -> Resul
     };
     let fsc = match what {
         Valued::Fsc(fsc) => fsc,
-        Valued::Agent { dir, name, run, episodes, seed, exact } => {
-            return evaluate_agent(model, pomdp, (dir, name, run, exact), episodes, seed, solver, kinds)
+        Valued::Agent { dir, name, run, episodes, seed, exact, greedy } => {
+            return evaluate_agent(model, pomdp, (dir, name, run, exact, greedy), episodes, seed, solver, kinds)
         }
     };
     let controller = ooi::fsc::Fsc::load(fsc).map_err(anyhow::Error::msg)?;
@@ -574,7 +579,7 @@ fn evaluate(pomdp: &str, what: Valued, solver: &str, kinds: &TaskKinds) -> Resul
 fn evaluate_agent(
     model: ooi::pomdp::Pomdp,
     pomdp: &str,
-    (dir, name, run, exact): (&Path, &str, usize, bool),
+    (dir, name, run, exact, greedy): (&Path, &str, usize, bool, bool),
     episodes: usize,
     seed: u64,
     solver: ooi::evaluate::Solver,
@@ -613,7 +618,7 @@ fn evaluate_agent(
     if episodes == 0 {
         anyhow::bail!("--episodes: the Monte-Carlo check needs at least 1 episode");
     }
-    let (mean, se) = trained.monte_carlo(std::sync::Arc::new(model), episodes, seed)?;
+    let (mean, se) = trained.monte_carlo(std::sync::Arc::new(model), episodes, seed, greedy)?;
     if let Some(exact) = &exact {
         outln!("exact: {}", exact.value);
     }
@@ -809,12 +814,12 @@ fn real_main(kinds: &TaskKinds) -> Result<()> {
             bounds(&pomdp, horizon, gamma, s, max_states)
         }
         Command::Solve { pomdp, nodes, out, seconds, seed } => solve(&pomdp, nodes, &out, seconds, seed),
-        Command::Evaluate { pomdp, fsc, agent, agent_name, run, episodes, seed, solver, monte_carlo } => {
+        Command::Evaluate { pomdp, fsc, agent, agent_name, run, episodes, seed, solver, monte_carlo, greedy } => {
             let what = match (&fsc, &agent) {
                 (Some(fsc), _) => Valued::Fsc(fsc),
                 (None, Some(dir)) => {
                     let name = agent_name.as_deref().unwrap_or_default();
-                    Valued::Agent { dir, name, run, episodes, seed, exact: !monte_carlo }
+                    Valued::Agent { dir, name, run, episodes, seed, exact: !monte_carlo, greedy }
                 }
                 (None, None) => unreachable!("clap requires --fsc or --agent"),
             };

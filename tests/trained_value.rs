@@ -145,6 +145,26 @@ fn monte_carlo_values_an_lstm_that_has_no_exact_value() {
     };
     let (lstm, se, _) = mc("lstm");
     assert!(lstm > 0.5 && lstm <= 0.81 + 3.0 * se, "the LSTM is valued at {lstm} ± {se}");
+    // Its most probable choices are the optimal policy: go, go, then the cued
+    // side, worth 0.9² in every episode.
+    let o = ooi(&[
+        "evaluate",
+        "--pomdp",
+        &cue,
+        "--agent",
+        out.to_str().unwrap(),
+        "--agent-name",
+        "lstm",
+        "--monte-carlo",
+        "--greedy",
+        "--episodes",
+        "500",
+    ]);
+    let text = String::from_utf8_lossy(&o.stdout).into_owned();
+    let greedy: f64 = text.strip_prefix("monte-carlo: ").unwrap().split_once(' ').unwrap().0.parse().unwrap();
+    assert!((greedy - 0.81).abs() < 1e-6, "{text}");
+    let o = ooi(&["evaluate", "--pomdp", &cue, "--agent", out.to_str().unwrap(), "--agent-name", "lstm", "--greedy"]);
+    assert_eq!(o.status.code(), Some(2), "--greedy needs --monte-carlo: {}", stderr(&o));
     let (mlp, _, line) = mc("mlp");
     assert!(mlp <= 0.0 + 0.02, "a memoryless agent cannot pass 0 here: {mlp}");
     let o = ooi(&[

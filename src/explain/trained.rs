@@ -161,12 +161,19 @@ impl Trained {
     }
 
     /// The discounted return of `episodes` episodes of the trained, frozen
-    /// policy on `model` at its discount (mean, standard error), each run
+    /// policy on `model` at its discount (mean, standard error; with
+    /// `greedy`, of its most probable choice at every decision), each run
     /// until γ^t < 10⁻⁹, where what is left of any return is below 10⁻⁹ of
     /// its largest reward over 1 − γ: a sample of the exact value.
     /// At most [`MAX_MONTE_CARLO_STEPS`] steps (episodes times that
     /// horizon) are run: more is refused before the first.
-    pub fn monte_carlo(&mut self, model: Arc<Pomdp>, episodes: usize, seed: u64) -> Result<(f64, f64), ExplainError> {
+    pub fn monte_carlo(
+        &mut self,
+        model: Arc<Pomdp>,
+        episodes: usize,
+        seed: u64,
+        greedy: bool,
+    ) -> Result<(f64, f64), ExplainError> {
         let gamma = model.discount;
         let horizon = if gamma > 0.0 && gamma < 1.0 { (1e-9f64.ln() / gamma.ln()).ceil() as usize } else { 1 };
         let steps = (episodes as u128) * (horizon.max(1) as u128);
@@ -199,7 +206,7 @@ impl Trained {
             env.reset(&mut rng, &mut obs);
             let (mut ret, mut discount) = (0.0f64, 1.0f64);
             loop {
-                let act = self.learner.act(&mut hierarchy, &obs, false, &mut rng).map_err(replay)?;
+                let act = self.learner.act(&mut hierarchy, &obs, greedy, &mut rng).map_err(replay)?;
                 let step = env.step(act.action, &mut rng, &mut obs).map_err(|e| replay(e.into()))?;
                 ret += discount * step.reward as f64;
                 discount *= gamma;
