@@ -222,6 +222,44 @@ fn a_window_of_the_history_lets_a_memoryless_agent_learn_the_cue() {
     assert!(exact <= 0.0, "{exact}");
 }
 
+/// Tiger (tiger.95), learned: PPO over a window of the last 8 steps opens
+/// the right door. After 6,000 episodes of 59 steps (seed 1) its sampled
+/// policy is worth more than 5 (measured 10.7; listening forever is −20,
+/// and recurrent PPO ended between −20 and 9 after 20,000 episodes in
+/// docs/defaults.md); the same agent reaches 20.1 of the optimum's 21.44
+/// after 60,000 (the command there), too long for a test.
+#[test]
+fn a_window_of_8_steps_learns_tiger() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let agents = "[learner]\ngamma = 0.95\n[[agents]]\nname = \"window\"\noptions = \"primitive\"\nnetwork = \"mlp\"\n\
+                  algorithm = \"ppo\"\nlearner = { minibatch = 512 }\n";
+    let exp = experiment(d, "tiger", "tiger", 59, agents);
+    let text = std::fs::read_to_string(&exp)
+        .unwrap()
+        .replace("episodes = 1500\nseed = 3", "episodes = 6000\nseed = 1")
+        .replace("max_steps = 59\n", "max_steps = 59\nhistory = 8\n");
+    let exp = write(d, "tiger-window.toml", &text);
+    let out = d.join("tiger");
+    train(&exp, &out);
+    let o = ooi(&[
+        "evaluate",
+        "--pomdp",
+        "tiger",
+        "--agent",
+        out.to_str().unwrap(),
+        "--agent-name",
+        "window",
+        "--monte-carlo",
+        "--episodes",
+        "2000",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout).into_owned();
+    let mean: f64 = text.strip_prefix("monte-carlo: ").unwrap().split_once(' ').unwrap().0.parse().unwrap();
+    assert!(mean > 5.0, "{text}");
+}
+
 /// `history` out of range, or on an environment with continuous actions,
 /// exits 2 naming `environment`.
 #[test]
