@@ -8,7 +8,7 @@ Not part of CI (POPGym comes from PyPI in a venv of its own; see README-defaults
   discount); the level is the last 10%'s mean return, as for every task (an LSTM has no exact value), and
   memoryless agents are also valued **exactly** at the file's discount by ``ooi evaluate --agent``; every
   agent, the LSTM too, gets the discounted value of 2,000 replayed episodes (``monte_carlo``; an LSTM's by
-  ``ooi evaluate --agent --monte-carlo``).
+  ``ooi evaluate --agent --monte-carlo``), and of its greedy policy (``monte_carlo_greedy``: ``--greedy``).
 - ``paper:NAME``: a built-in paper task (``treemaze``, ``object-gathering``, ``duplicated-input``) with the
   default agent's options (no option set), trained by ``ooi run``; the level is the mean return of the last
   10% of episodes.
@@ -76,7 +76,8 @@ BEST_KNOWN = {
     "popgym:MineSweeperEasy": 0.693, "popgym:AutoencodeEasy": -0.312, "popgym:ConcentrationEasy": -0.039,
 }
 
-FIELDS = ["task", "candidate", "seed", "episodes", "steps", "level", "mmer", "exact", "monte_carlo", "random",
+FIELDS = ["task", "candidate", "seed", "episodes", "steps", "level", "mmer", "exact", "monte_carlo",
+          "monte_carlo_greedy", "random",
           "seconds", "steps_per_s", "random_steps_per_s", "valued_by", "note"]
 
 
@@ -154,6 +155,11 @@ def run_file_task(args, task: str, candidates: list[str], seeds: list[int], rows
                 if "give --monte-carlo" in e.stderr:
                     # An LSTM, or a window of the history, has no exact value: its value by replayed episodes alone.
                     e = subprocess.run(cmd + ["--monte-carlo"], capture_output=True, text=True)
+                # The greedy policy (the most probable choice at every decision), by replay too.
+                g = subprocess.run(cmd + ["--monte-carlo", "--greedy"], capture_output=True, text=True)
+                greedy = re.search(r"^monte-carlo: (\S+)", g.stdout, re.M)
+                if greedy:
+                    row["monte_carlo_greedy"] = float(greedy.group(1))
                 exact = re.search(r"^exact: (\S+)", e.stdout, re.M)
                 mc = re.search(r"^monte-carlo: (\S+)", e.stdout, re.M)
                 if exact:
