@@ -68,6 +68,22 @@ fn values(pomdp: &str, out: &Path, agent: &str) -> (f64, f64, f64) {
     (exact, mean.parse().unwrap(), se.parse().unwrap())
 }
 
+/// `evaluate --agent --monte-carlo` with `extra` arguments: (mean, standard
+/// error, the line after `monte-carlo: `), checking it prints that one line
+/// and no solver.
+fn replayed(pomdp: &str, out: &Path, agent: &str, extra: &[&str]) -> (f64, f64, String) {
+    let args = ["evaluate", "--pomdp", pomdp, "--agent", out.to_str().unwrap(), "--agent-name", agent, "--monte-carlo"];
+    let o = ooi(&[&args[..], extra].concat());
+    assert!(o.status.success(), "{agent}: {}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert_eq!(text.lines().count(), 1, "{text}");
+    assert!(!stderr(&o).contains("solver"), "{}", stderr(&o));
+    let line = text.trim_end().strip_prefix("monte-carlo: ").expect("monte-carlo line").to_string();
+    let (mean, rest) = line.split_once(" ± ").unwrap();
+    let se: f64 = rest.split_once(' ').unwrap().0.parse().unwrap();
+    (mean.parse().unwrap(), se, line)
+}
+
 /// The exact value agrees with 20,000 replayed episodes within 3 standard
 /// errors, for learned and random OOIs on Tiger, Load/Unload, ABAB and the
 /// cue corridor above (whose options end after some actions only, so
@@ -121,48 +137,16 @@ fn monte_carlo_values_an_lstm_that_has_no_exact_value() {
     let out = d.join("cue");
     train(&exp, &out);
     let mc = |agent: &str| {
-        let o = ooi(&[
-            "evaluate",
-            "--pomdp",
-            &cue,
-            "--agent",
-            out.to_str().unwrap(),
-            "--agent-name",
-            agent,
-            "--monte-carlo",
-            "--episodes",
-            "5000",
-        ]);
-        assert!(o.status.success(), "{agent}: {}", stderr(&o));
-        let text = String::from_utf8_lossy(&o.stdout).into_owned();
-        assert_eq!(text.lines().count(), 1, "{text}");
-        assert!(!stderr(&o).contains("solver"), "{}", stderr(&o));
-        let line = text.trim_end().strip_prefix("monte-carlo: ").expect("monte-carlo line").to_string();
+        let (mean, se, line) = replayed(&cue, &out, agent, &["--episodes", "5000"]);
         assert!(line.ends_with(" (5000 episodes)"), "{line}");
-        let (mean, rest) = line.split_once(" ± ").unwrap();
-        let se: f64 = rest.split_once(' ').unwrap().0.parse().unwrap();
-        (mean.parse::<f64>().unwrap(), se, line)
+        (mean, se, line)
     };
     let (lstm, se, _) = mc("lstm");
     assert!(lstm > 0.5 && lstm <= 0.81 + 3.0 * se, "the LSTM is valued at {lstm} ± {se}");
     // Its most probable choices are the optimal policy: go, go, then the cued
     // side, worth 0.9² in every episode.
-    let o = ooi(&[
-        "evaluate",
-        "--pomdp",
-        &cue,
-        "--agent",
-        out.to_str().unwrap(),
-        "--agent-name",
-        "lstm",
-        "--monte-carlo",
-        "--greedy",
-        "--episodes",
-        "500",
-    ]);
-    let text = String::from_utf8_lossy(&o.stdout).into_owned();
-    let greedy: f64 = text.strip_prefix("monte-carlo: ").unwrap().split_once(' ').unwrap().0.parse().unwrap();
-    assert!((greedy - 0.81).abs() < 1e-6, "{text}");
+    let (greedy, _, line) = replayed(&cue, &out, "lstm", &["--greedy", "--episodes", "500"]);
+    assert!((greedy - 0.81).abs() < 1e-6, "{line}");
     let o = ooi(&["evaluate", "--pomdp", &cue, "--agent", out.to_str().unwrap(), "--agent-name", "lstm", "--greedy"]);
     assert_eq!(o.status.code(), Some(2), "--greedy needs --monte-carlo: {}", stderr(&o));
     let (mlp, _, line) = mc("mlp");
@@ -207,11 +191,8 @@ fn a_window_of_the_history_lets_a_memoryless_agent_learn_the_cue() {
         e.contains("it sees the last 3 steps (`history` in [environment])") && e.contains("give --monte-carlo"),
         "{e}"
     );
-    let o = ooi(&[&args[..], &["--monte-carlo"]].concat());
-    assert!(o.status.success(), "{}", stderr(&o));
-    let text = String::from_utf8_lossy(&o.stdout).into_owned();
-    let mean: f64 = text.strip_prefix("monte-carlo: ").unwrap().split_once(' ').unwrap().0.parse().unwrap();
-    assert!(mean > 0.5, "the window agent is valued at {mean}: {text}");
+    let (mean, _, line) = replayed(&cue, &out, "window", &["--episodes", "5000"]);
+    assert!(mean > 0.5, "the window agent is valued at {line}");
     // The same agent without the window cannot pass 0.
     let flat = write(d, "cue-flat.toml", &std::fs::read_to_string(d.join("cue.toml")).unwrap());
     let out = d.join("flat");
@@ -242,22 +223,8 @@ fn a_window_of_8_steps_learns_tiger() {
     let exp = write(d, "tiger-window.toml", &text);
     let out = d.join("tiger");
     train(&exp, &out);
-    let o = ooi(&[
-        "evaluate",
-        "--pomdp",
-        "tiger",
-        "--agent",
-        out.to_str().unwrap(),
-        "--agent-name",
-        "window",
-        "--monte-carlo",
-        "--episodes",
-        "2000",
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let text = String::from_utf8_lossy(&o.stdout).into_owned();
-    let mean: f64 = text.strip_prefix("monte-carlo: ").unwrap().split_once(' ').unwrap().0.parse().unwrap();
-    assert!(mean > 5.0, "{text}");
+    let (mean, _, line) = replayed("tiger", &out, "window", &["--episodes", "2000"]);
+    assert!(mean > 5.0, "{line}");
 }
 
 /// `history` out of range, or on an environment with continuous actions,
