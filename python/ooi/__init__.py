@@ -15,6 +15,7 @@ Built on the Rust crate ``ooi``:
   over ``Box`` actions, parametric options (``Option(..., argument=Box)``)
   whose arguments CACLA learns, or a Gaussian policy (``options=None``);
 - :class:`OptionsEnv`: OOIs as action masks for other learners;
+- :class:`History`: an env seen through its last K steps (memory without recurrence);
 - :func:`run`: the paper's experiments, as ``ooi run``.
 
 Example::
@@ -31,10 +32,10 @@ from .experiment import run
 from .learner import CACLA_CONFIG, LEARNER_CONFIG, Learner, default_options
 from .options import Option, OptionSet
 from .vector import OoiVectorEnv
-from .wrappers import OptionsEnv
+from .wrappers import History, OptionsEnv
 
 __version__ = _core.__version__
-__all__ = ["Option", "OptionSet", "Learner", "default_options", "OptionsEnv", "run", "OoiEnv", "OoiVectorEnv", "LEARNER_CONFIG",
+__all__ = ["Option", "OptionSet", "Learner", "default_options", "OptionsEnv", "History", "run", "OoiEnv", "OoiVectorEnv", "LEARNER_CONFIG",
            "CACLA_CONFIG", "register_envs"]
 
 register_envs()

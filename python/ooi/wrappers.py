@@ -1,4 +1,5 @@
-"""OOIs as action masks for any mask-aware learner: :class:`OptionsEnv`."""
+"""OOIs as action masks for any mask-aware learner: :class:`OptionsEnv`; the last K steps as the
+observation, for a memoryless learner: :class:`History`."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ from gymnasium import spaces
 
 from .options import OptionSet
 
-__all__ = ["OptionsEnv"]
+__all__ = ["OptionsEnv", "History"]
 
 
 class OptionsEnv(gym.Wrapper):
@@ -140,3 +141,70 @@ class OptionsEnv(gym.Wrapper):
         info["option_steps"] = steps
         obs, info = self._out(info)
         return obs, total, terminated, truncated, info
+
+
+class History(gym.Wrapper):
+    """``env`` seen through its last ``k`` steps: each observation is the window of the last ``k``
+    (action, observation) pairs, the newest first, flattened into one ``Box``.
+
+    The Python side of an experiment file's ``[environment] history = K`` (frame stacking, as
+    Gymnasium's ``FrameStackObservation``, with the actions kept): a memoryless policy over the
+    window is memory without recurrence. On Tiger, PPO over a window of 8 learns to open the right
+    door where recurrent PPO does not (docs/defaults.md)::
+
+        env = ooi.History(gym.make("ooi/Pomdp-v0", file="tiger", max_steps=59), 8)
+        act = ooi.OptionSet([ooi.Option("act", policy="learned", ends="always")])
+        learner = ooi.Learner(act, env.observation_space, env.action_space, algorithm="ppo", gamma=0.95,
+                              minibatch=512)
+
+    Each slot is ``[start, action, observation]``: ``start`` is 1 in the slot of the episode's first
+    observation (which no action led to) and 0 elsewhere, ``action`` and ``observation`` are
+    ``gymnasium.spaces.flatten`` of the action that led to the observation (zeros at the start) and
+    of the observation (a ``Discrete`` one-hot; a ``Box`` its values). Slots before the episode's
+    start are zeros.
+
+    Args:
+        env: a Gymnasium env whose observation and action spaces ``gymnasium.spaces.flatten``
+            takes (``Discrete``, ``Box``, ``MultiDiscrete``, ``MultiBinary``, ``Tuple``, ``Dict``).
+        k: the steps seen, from 1 to 64 (the observation has ``k`` slots).
+
+    Raises:
+        ValueError: ``k`` outside 1 to 64, naming it.
+    """
+
+    MAX_K = 64
+
+    def __init__(self, env: gym.Env, k: int) -> None:
+        super().__init__(env)
+        if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or not 1 <= k <= self.MAX_K:
+            raise ValueError(f"k: the steps seen must be an integer from 1 to {self.MAX_K}, found {k!r}")
+        self.k = int(k)
+        obs = spaces.flatten_space(env.observation_space)
+        act = spaces.flatten_space(env.action_space)
+        # Slot bounds hold the zeros of the padding too.
+        low = np.concatenate([[0.0], np.minimum(act.low, 0.0), np.minimum(obs.low, 0.0)])
+        high = np.concatenate([[1.0], np.maximum(act.high, 0.0), np.maximum(obs.high, 0.0)])
+        self._width, self._n_act = low.size, act.shape[0]
+        self.observation_space = spaces.Box(np.tile(low, self.k).astype(np.float32),
+                                            np.tile(high, self.k).astype(np.float32), dtype=np.float32)
+        self._window = np.zeros(self.k * self._width, dtype=np.float32)
+
+    def _push(self, action: Any, obs: Any) -> np.ndarray:
+        slot = np.zeros(self._width, dtype=np.float32)
+        if action is None:
+            slot[0] = 1.0
+        else:
+            slot[1:1 + self._n_act] = spaces.flatten(self.env.action_space, action)
+        slot[1 + self._n_act:] = spaces.flatten(self.env.observation_space, obs)
+        self._window[self._width:] = self._window[:-self._width].copy()
+        self._window[:self._width] = slot
+        return self._window.copy()
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        obs, info = self.env.reset(seed=seed, options=options)
+        self._window[:] = 0.0
+        return self._push(None, obs), info
+
+    def step(self, action: Any):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        return self._push(action, obs), reward, terminated, truncated, info
