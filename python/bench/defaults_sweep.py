@@ -58,8 +58,9 @@ CANDIDATES: dict[str, tuple[str | None, dict]] = {
     "lstm-mb256": (None, {"minibatch": 256}),
     "lstm-mb512": (None, {"minibatch": 512}),
     # Memory without recurrence: a memoryless MLP under PPO over the last 8 steps (`[environment] history = 8`;
-    # pomdp: and paper: tasks only).
+    # on POPGym, ooi.History(env, 8)).
     "window-8": ("primitive", {"history": 8, "network": "mlp", "algorithm": "ppo"}),
+    "window-8-mb512": ("primitive", {"history": 8, "network": "mlp", "algorithm": "ppo", "minibatch": 512}),
     # The paper's turnkey agent and its control, at their defaults (the paper's rule): 4 learned options
     # with random OOIs drawn by the run's seed, and the same options without OOIs.
     "random-4": ("random-4", {}),
@@ -240,15 +241,19 @@ def run_popgym_task(args, task: str, candidates: list[str], seeds: list[int], ro
     for seed in seeds:
         for c in candidates:
             options, settings = CANDIDATES[c]
-            env = Count(cls())
-            env.lengths = []
+            counted = Count(cls())
+            counted.lengths = []
+            # A candidate's `history` is ooi.History over the env (the file tasks' `[environment] history`).
+            settings = dict(settings)
+            history = settings.pop("history", None)
+            env = counted if history is None else ooi.History(counted, history)
             opts = popgym_options(options, env.action_space, seed)
             start = time.perf_counter()
             try:
                 learner = ooi.Learner(opts, env.observation_space, env.action_space, seed=seed, **settings)
                 returns: list[float] = []
                 # In chunks until the budget: --steps env steps, or --episodes episodes.
-                while (sum(env.lengths) < args.steps) if args.steps else (len(returns) < args.episodes):
+                while (sum(counted.lengths) < args.steps) if args.steps else (len(returns) < args.episodes):
                     chunk = 100 if args.steps else min(1000, args.episodes - len(returns))
                     returns += [float(x) for x in learner.learn(env, episodes=chunk, progress=False)]
             except Exception as e:  # reported; the sweep goes on
@@ -256,7 +261,7 @@ def run_popgym_task(args, task: str, candidates: list[str], seeds: list[int], ro
                 print(rows[-1], flush=True)
                 continue
             seconds = time.perf_counter() - start
-            lengths = env.lengths[:len(returns)]
+            lengths = counted.lengths[:len(returns)]
             tail = returns[-max(1, len(returns) // 10):]
             row = {"task": task, "candidate": c, "seed": seed, "episodes": len(returns), "steps": sum(lengths),
                    "level": float(np.mean(tail)), "mmer": mmer(returns, lengths, args.batch),
