@@ -171,6 +171,10 @@ mod tests {
         let mut rng = Rng::seed_from_u64(1);
         let mut o = Observation::for_env(&h);
         assert_eq!((h.n_features(), h.n_actions(), h.n_observations()), (18, 2, Some(3)));
+        assert_eq!(
+            (h.name(), h.k(), h.observation_label(2), h.action_label(1)),
+            ("counter", 3, "x2".into(), "a1".into())
+        );
         let zeros = vec![0.0; 6];
         let window = |slots: &[&Vec<f32>]| slots.iter().flat_map(|s| s.iter().copied()).collect::<Vec<f32>>();
         h.reset(&mut rng, &mut o);
