@@ -98,7 +98,6 @@ impl Environment for History {
     }
     fn reset(&mut self, rng: &mut Rng, observation: &mut Observation) {
         self.env.reset(rng, &mut self.newest);
-        self.filled = 0;
         self.push(None, observation);
     }
     fn observation_label(&self, index: usize) -> String {
