@@ -98,6 +98,7 @@ impl Environment for History {
     }
     fn reset(&mut self, rng: &mut Rng, observation: &mut Observation) {
         self.env.reset(rng, &mut self.newest);
+        self.filled = 0;
         self.push(None, observation);
     }
     fn observation_label(&self, index: usize) -> String {
