@@ -193,6 +193,15 @@ mod tests {
         assert_eq!(o.features, window(&[&slot(None, 0), &zeros, &zeros]));
     }
 
+    /// `ooi render` draws the world under the window: the scene is the
+    /// environment's.
+    #[test]
+    fn the_scene_is_the_environments() {
+        let env = crate::envs::Khepera::new(crate::envs::KheperaConfig::default());
+        assert!(History::new(Box::new(env), 2).scene().is_some());
+        assert!(History::new(Box::new(Counter { t: 0 }), 2).scene().is_none());
+    }
+
     #[test]
     fn history_is_an_integer_from_1_to_the_limit() {
         assert_eq!(check_history(&toml::Value::Integer(1)), Ok(1));
