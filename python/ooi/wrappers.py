@@ -190,15 +190,13 @@ class History(gym.Wrapper):
         self._window = np.zeros(self.k * self._width, dtype=np.float32)
 
     def _push(self, action: Any, obs: Any) -> np.ndarray:
-        slot = np.zeros(self._width, dtype=np.float32)
-        if action is None:
-            slot[0] = 1.0
-        else:
-            slot[1:1 + self._n_act] = spaces.flatten(self.env.action_space, action)
+        w = self._width
+        self._window[w:] = self._window[:-w]  # one slot older (NumPy copies overlapping slices safely)
+        slot = self._window[:w]
+        slot[0] = action is None
+        slot[1:1 + self._n_act] = 0.0 if action is None else spaces.flatten(self.env.action_space, action)
         slot[1 + self._n_act:] = spaces.flatten(self.env.observation_space, obs)
-        self._window[self._width:] = self._window[:-self._width].copy()
-        self._window[:self._width] = slot
-        return self._window.copy()
+        return self._window.copy()  # the caller's, not the next step's
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         obs, info = self.env.reset(seed=seed, options=options)

@@ -31,11 +31,8 @@ pub struct History {
     k: usize,
     /// The newest step's observation, as `env` wrote it.
     newest: Observation,
-    /// The last `k` slots, the newest at `slots[head]`; `filled` of them
-    /// are of this episode.
-    slots: Vec<Vec<f32>>,
-    head: usize,
-    filled: usize,
+    /// The window, newest slot first (the features it shows).
+    window: Vec<f32>,
 }
 
 impl History {
@@ -43,8 +40,8 @@ impl History {
     /// the caller: [`check_history`]).
     pub fn new(env: Box<dyn Environment>, k: usize) -> History {
         let newest = Observation::for_env(env.as_ref());
-        let slot = env.n_actions() + 1 + env.n_features();
-        History { env, k, newest, slots: vec![vec![0.0; slot]; k], head: 0, filled: 0 }
+        let width = env.n_actions() + 1 + env.n_features();
+        History { env, k, newest, window: vec![0.0; k * width] }
     }
 
     /// The steps seen.
@@ -52,23 +49,19 @@ impl History {
         self.k
     }
 
-    /// Pushes the newest step (reached by `action`, `None` at the start)
-    /// and writes the window to `observation`.
+    /// Shifts the window one slot older, writes the newest step (reached by
+    /// `action`, `None` at the start) in front and shows it in
+    /// `observation`.
     fn push(&mut self, action: Option<usize>, observation: &mut Observation) {
         let na = self.env.n_actions();
-        self.head = (self.head + self.k - 1) % self.k;
-        let slot = &mut self.slots[self.head];
+        let width = self.window.len() / self.k;
+        self.window.copy_within(..(self.k - 1) * width, width);
+        let slot = &mut self.window[..width];
         slot.fill(0.0);
         slot[action.unwrap_or(na)] = 1.0;
         slot[na + 1..].copy_from_slice(&self.newest.features);
-        self.filled = (self.filled + 1).min(self.k);
-        let width = slot.len();
-        observation.features.resize(self.k * width, 0.0);
-        observation.features.fill(0.0);
-        for age in 0..self.filled {
-            let s = &self.slots[(self.head + age) % self.k];
-            observation.features[age * width..(age + 1) * width].copy_from_slice(s);
-        }
+        observation.features.clear();
+        observation.features.extend_from_slice(&self.window);
         observation.index = self.newest.index;
     }
 }
@@ -98,7 +91,7 @@ impl Environment for History {
     }
     fn reset(&mut self, rng: &mut Rng, observation: &mut Observation) {
         self.env.reset(rng, &mut self.newest);
-        self.filled = 0;
+        self.window.fill(0.0);
         self.push(None, observation);
     }
     fn observation_label(&self, index: usize) -> String {

@@ -76,12 +76,12 @@ pub fn explain_with(dir: &Path, agent: &str, run: usize, kinds: &TaskKinds) -> R
         }
         Some(n_obs) if memoryless => by_policy(&mut s, &mut t, n_obs),
         _ => {
-            let why = match t.history() {
-                _ if memoryless => "the observations are continuous: shown by the coarse label the environment gives",
-                Some(_) => {
-                    "a policy over the last steps (`history`) depends on more than (observation, previous option)"
-                }
-                None => "a recurrent policy depends on the whole history, not on (observation, previous option) alone",
+            let why = if memoryless {
+                "the observations are continuous: shown by the coarse label the environment gives"
+            } else if t.history().is_some() {
+                "a policy over the last steps (`history`) depends on more than (observation, previous option)"
+            } else {
+                "a recurrent policy depends on the whole history, not on (observation, previous option) alone"
             };
             let behaviour = t.behaviour()?;
             let _ = writeln!(s, "\nby behaviour over {} episodes of the trained policy ({why})", behaviour.episodes);
