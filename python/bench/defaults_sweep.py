@@ -57,6 +57,8 @@ CANDIDATES: dict[str, tuple[str | None, dict]] = {
     # The default agent with larger minibatches: fewer, less noisy Adam steps per rollout (session 13, Tiger).
     "lstm-mb256": (None, {"minibatch": 256}),
     "lstm-mb512": (None, {"minibatch": 512}),
+    # The default agent at a third of its Adam rate: CountRecall rose and then collapsed at 1e-3 (session 13).
+    "lstm-lr3e-4": (None, {"learning_rate": 0.0003}),
     # Memory without recurrence: a memoryless MLP under PPO over the last 8 steps (`[environment] history = 8`;
     # on POPGym, ooi.History(env, 8)).
     "window-8": ("primitive", {"history": 8, "network": "mlp", "algorithm": "ppo"}),
