@@ -1,7 +1,7 @@
 """The sweep that chose the learner's defaults (issue 31): candidate defaults on a suite of POMDPs nobody
 designed options for, each candidate exactly as a user would get it by leaving the settings out.
 
-Not part of CI (POPGym comes from PyPI in a venv of its own; see README-defaults.md). Three kinds of task:
+Not part of CI (POPGym comes from PyPI in a venv of its own; see README-memory.md). Three kinds of task:
 
 - ``pomdp:FILE``: a Cassandra ``.pomdp`` file (the shipped ``tiger``, ``abab``, or a path), trained by
   ``ooi run`` on an experiment file this script writes (one agent per candidate, ``gamma`` the file's
@@ -22,7 +22,8 @@ settings. A task's score
 of a candidate is its level rescaled so that 0 is the task's random level (or the worst candidate's) and 1
 the best known level (the optimum, a published one, or the best candidate's); the winner has the best mean
 score over the suite. Writes ``OUT/sweep.csv`` (one row per task, candidate and seed: pandas reads it) and
-``OUT/sweep.md`` (the table, the winner first).
+``OUT/sweep.md`` (the table, the winner first); a POPGym run also writes its learning curve,
+``OUT/curve-NAME-CANDIDATE-seed-S.csv`` (``episode,steps,return``), and says where it is on stderr once a minute.
 
     python python/bench/defaults_sweep.py --ooi target/ci/ooi --out /tmp/sweep \\
         --tasks pomdp:tiger,pomdp:abab,popgym:RepeatPreviousEasy --seeds 1,2 --episodes 4000
@@ -254,16 +255,30 @@ def run_popgym_task(args, task: str, candidates: list[str], seeds: list[int], ro
             try:
                 learner = ooi.Learner(opts, env.observation_space, env.action_space, seed=seed, **settings)
                 returns: list[float] = []
+                shown = time.perf_counter()
                 # In chunks until the budget: --steps env steps, or --episodes episodes.
                 while (sum(counted.lengths) < args.steps) if args.steps else (len(returns) < args.episodes):
                     chunk = 100 if args.steps else min(1000, args.episodes - len(returns))
-                    returns += [float(x) for x in learner.learn(env, episodes=chunk, progress=False)]
+                    got = [float(x) for x in learner.learn(env, episodes=chunk, progress=False)]
+                    returns += got
+                    if time.perf_counter() - shown > 60:  # a long run says where it is, once a minute
+                        shown = time.perf_counter()
+                        done = f"{sum(counted.lengths):,} of {args.steps:,} steps" if args.steps else \
+                            f"{len(returns):,} of {args.episodes:,} episodes"
+                        print(f"{task} {c} seed {seed}: {done}, last {len(got)} episodes' mean return "
+                              f"{np.mean(got):.3f}", file=sys.stderr, flush=True)
             except Exception as e:  # reported; the sweep goes on
                 rows.append({"task": task, "candidate": c, "seed": seed, "note": f"failed: {type(e).__name__}: {e}"})
                 print(rows[-1], flush=True)
                 continue
             seconds = time.perf_counter() - start
             lengths = counted.lengths[:len(returns)]
+            # The learning curve, an episode a row (pandas reads it), for MMER's groups or a plot.
+            curve = Path(args.out) / f"curve-{name}-{c}-seed-{seed}.csv"
+            with open(curve, "w", newline="") as f:
+                w = csv.writer(f)
+                w.writerow(["episode", "steps", "return"])
+                w.writerows((i, n, f"{r:.6g}") for i, (n, r) in enumerate(zip(lengths, returns)))
             tail = returns[-max(1, len(returns) // 10):]
             row = {"task": task, "candidate": c, "seed": seed, "episodes": len(returns), "steps": sum(lengths),
                    "level": float(np.mean(tail)), "mmer": mmer(returns, lengths, args.batch),
