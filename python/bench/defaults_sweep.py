@@ -60,10 +60,16 @@ CANDIDATES: dict[str, tuple[str | None, dict]] = {
     "lstm-mb512": (None, {"minibatch": 512}),
     # The default agent at a third of its Adam rate: CountRecall rose and then collapsed at 1e-3 (session 13).
     "lstm-lr3e-4": (None, {"learning_rate": 0.0003}),
+    "lstm-lr1e-4": (None, {"learning_rate": 0.0001}),
+    # The default agent with a larger LSTM (20 units is the paper's LSTM-over-options size; POPGym's are 128+).
+    "lstm-64": (None, {"lstm_units": 64}),
+    "lstm-64-lr3e-4": (None, {"lstm_units": 64, "learning_rate": 0.0003}),
     # Memory without recurrence: a memoryless MLP under PPO over the last 8 steps (`[environment] history = 8`;
     # on POPGym, ooi.History(env, 8)).
     "window-8": ("primitive", {"history": 8, "network": "mlp", "algorithm": "ppo"}),
     "window-8-mb512": ("primitive", {"history": 8, "network": "mlp", "algorithm": "ppo", "minibatch": 512}),
+    # A window as long as MineSweeperEasy's episodes (16 cells): the whole episode seen, memory made Markov.
+    "window-16-mb512": ("primitive", {"history": 16, "network": "mlp", "algorithm": "ppo", "minibatch": 512}),
     # The paper's turnkey agent and its control, at their defaults (the paper's rule): 4 learned options
     # with random OOIs drawn by the run's seed, and the same options without OOIs.
     "random-4": ("random-4", {}),
