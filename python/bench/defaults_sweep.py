@@ -64,6 +64,11 @@ CANDIDATES: dict[str, tuple[str | None, dict]] = {
     # The default agent with a larger LSTM (20 units is the paper's LSTM-over-options size; POPGym's are 128+).
     "lstm-64": (None, {"lstm_units": 64}),
     "lstm-64-lr3e-4": (None, {"lstm_units": 64, "learning_rate": 0.0003}),
+    # The default agent seeing its own last action beside the observation (ooi.History(env, 1); `[environment]
+    # history = 1`), as POPGym's baselines see it (its ppo.py wraps every env in PreviousAction): a recurrent
+    # policy samples its actions, so without this it cannot tell which cell MineSweeper's count is of.
+    "lstm-last-action": (None, {"history": 1}),
+    "lstm-last-action-lr3e-4": (None, {"history": 1, "learning_rate": 0.0003}),
     # Memory without recurrence: a memoryless MLP under PPO over the last 8 steps (`[environment] history = 8`;
     # on POPGym, ooi.History(env, 8)).
     "window-8": ("primitive", {"history": 8, "network": "mlp", "algorithm": "ppo"}),
