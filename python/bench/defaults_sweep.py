@@ -225,7 +225,11 @@ def run_popgym_task(args, task: str, candidates: list[str], seeds: list[int], ro
     import ooi
 
     name = task.split(":", 1)[1]
-    cls = next(c for c, spec in pe.ALL_EASY.items() if spec["id"] == f"popgym-{name}-v0")
+    cls = next((c for c, spec in pe.ALL_EASY.items() if spec["id"] == f"popgym-{name}-v0"), None)
+    if cls is None:
+        known = ", ".join(sorted(spec["id"][len("popgym-"):-len("-v0")] for spec in pe.ALL_EASY.values()))
+        raise SystemExit(f"--tasks: {task}: not a POPGym Easy env this popgym has (the Labyrinth envs need "
+                         f"mazelib installed, python/bench/README-memory.md); known: {known}")
 
     class Count(gym.Wrapper):
         """Counts each episode's steps (POPGym's MMER groups episodes by steps)."""
