@@ -73,6 +73,8 @@ CANDIDATES: dict[str, tuple[str | None, dict]] = {
     # on POPGym, ooi.History(env, 8)).
     "window-8": ("primitive", {"history": 8, "network": "mlp", "algorithm": "ppo"}),
     "window-8-mb512": ("primitive", {"history": 8, "network": "mlp", "algorithm": "ppo", "minibatch": 512}),
+    "window-8-mb512-lr3e-4": ("primitive", {"history": 8, "network": "mlp", "algorithm": "ppo", "minibatch": 512,
+                                            "learning_rate": 0.0003}),
     # A window as long as MineSweeperEasy's episodes (16 cells): the whole episode seen, memory made Markov.
     "window-16-mb512": ("primitive", {"history": 16, "network": "mlp", "algorithm": "ppo", "minibatch": 512}),
     # The paper's turnkey agent and its control, at their defaults (the paper's rule): 4 learned options
