@@ -189,16 +189,27 @@ def run_file_task(args, task: str, candidates: list[str], seeds: list[int], rows
             print_row(row)
 
 
-def mmer(returns: list[float], lengths: list[int], batch: int) -> float:
-    """POPGym's max-mean episodic return: the best mean return over consecutive episodes holding `batch` steps."""
-    best, acc, group = -math.inf, 0, []
+def group_means(returns: list[float], lengths: list[int], batch: int) -> list[tuple[int, float]]:
+    """POPGym's groups: consecutive episodes, one group closed by the episode that brings it to `batch` steps;
+    each filled group's last env step and mean return (a last, unfilled group is left out)."""
+    out, acc, total, group = [], 0, 0, []
     for r, n in zip(returns, lengths):
         group.append(r)
         acc += n
+        total += n
         if acc >= batch:
-            best = max(best, sum(group) / len(group))
+            out.append((total, sum(group) / len(group)))
             acc, group = 0, []
-    return best if best > -math.inf else (sum(group) / len(group) if group else math.nan)
+    return out
+
+
+def mmer(returns: list[float], lengths: list[int], batch: int) -> float:
+    """POPGym's max-mean episodic return: the best mean return over consecutive episodes holding `batch` steps
+    (a run shorter than one group: its mean return)."""
+    means = [m for _, m in group_means(returns, lengths, batch)]
+    if means:
+        return max(means)
+    return sum(returns) / len(returns) if returns else math.nan
 
 
 def popgym_options(options: str | None, action_space, seed: int):

@@ -17,18 +17,13 @@ from pathlib import Path
 
 import pandas as pd
 
+# The script's folder is on sys.path when it runs as `python python/bench/mmer_curves.py`.
+from defaults_sweep import group_means
+
 
 def groups(curve: pd.DataFrame, batch: int) -> pd.DataFrame:
-    """Each group's last step and mean return, the groups closed as ``defaults_sweep.mmer`` closes them (an
-    episode ends a group once the group holds ``batch`` steps; a last, unfilled group is dropped)."""
-    rows, acc, returns, total = [], 0, [], 0
-    for n, r in zip(curve["steps"], curve["return"]):
-        returns.append(r)
-        acc += n
-        total += n
-        if acc >= batch:
-            rows.append({"steps": total, "mean_return": sum(returns) / len(returns)})
-            acc, returns = 0, []
+    """Each group's last step and mean return, as ``defaults_sweep.mmer`` groups them."""
+    rows = group_means(list(curve["return"]), list(curve["steps"]), batch)
     return pd.DataFrame(rows, columns=["steps", "mean_return"])
 
 
